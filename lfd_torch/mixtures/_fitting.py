@@ -1,0 +1,157 @@
+"""Fit many (TP-)GMMs in one batched EM call: batch members x candidate K x restarts.
+
+Data are standardised per frame and dimension before EM (EM is affine-equivariant, so this changes
+only rounding and the k-means++ seeding, which would otherwise be dominated by the largest-scale
+feature). The covariance floor is added in standardised coordinates:
+
+* ``reg_scale="variance"`` (default): ``reg_covar * I`` there, i.e. ``reg_covar * Var[x_d]`` on the
+  diagonal in the data's units. Demonstrations that scatter by 0.1 mm in metres (variance 1e-8 m^2)
+  keep their structure, where an absolute 1e-6 floor would flatten them.
+* ``reg_scale="absolute"``: ``reg_covar`` in the data's units (scikit-learn's convention).
+
+A dimension with zero variance (constant, e.g. duplicated points) is scaled by the largest standard
+deviation of its frame (or 1 when all are zero), so its floor stays positive.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+
+from lfd_torch.mixtures.em import MixtureParams, m_step, run_em
+from lfd_torch.mixtures.kmeans import kmeans_labels
+
+RegScale = Literal["variance", "absolute"]
+
+
+@dataclass
+class SweepFit:
+    """Best-of-restarts fits for every batch member and candidate K.
+
+    weights (B, nK, Kmax), means (B, nK, J, Kmax, D), covariances (B, nK, J, Kmax, D, D) in data units
+    (components beyond a candidate's K have weight 0); log_likelihood (B, nK) mean per point in data
+    units; converged / n_iter (B, nK) of the retained restart.
+    """
+
+    ks: list[int]
+    weights: torch.Tensor
+    means: torch.Tensor
+    covariances: torch.Tensor
+    log_likelihood: torch.Tensor
+    converged: torch.Tensor
+    n_iter: torch.Tensor
+
+
+def standardisation(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-frame, per-dimension shift and safe scale of ``x`` (B, J, N, D) -> two (B, J, D) tensors."""
+    shift = x.mean(-2)
+    std = x.std(-2, correction=0) if x.shape[-2] > 1 else torch.zeros_like(shift)
+    top = std.amax(-1, keepdim=True)
+    fallback = torch.where(top > 0, top, torch.ones_like(top))
+    tiny = 1e-12 * fallback
+    scale = torch.where(std > tiny, std, fallback.expand_as(std))
+    return shift, scale
+
+
+def fit_sweep(
+    x: torch.Tensor,
+    ks: Sequence[int],
+    *,
+    n_init: int,
+    reg_covar: float,
+    reg_scale: RegScale,
+    max_iter: int,
+    tol: float,
+    seed: int,
+    init_params: MixtureParams | None = None,
+) -> SweepFit:
+    """Fit every K in ``ks`` with ``n_init`` restarts for each of B data sets, in one EM call.
+
+    :param x: (B, J, N, D) data seen from J frames (J = 1 for a plain GMM).
+    :param init_params: optional starting parameters in data units, weights (B, K), means (B, J, K, D),
+        covariances (B, J, K, D, D); only with a single K and n_init = 1 (skips k-means++).
+    """
+    b, j, n, d = x.shape
+    ks = [int(k) for k in ks]
+    if min(ks) < 1:
+        raise ValueError(f"n_components must be >= 1, got {min(ks)}")
+    if max(ks) > n:
+        raise ValueError(f"n_components={max(ks)} exceeds the number of samples N={n}; use fewer components")
+    if reg_covar < 0:
+        raise ValueError(f"reg_covar must be >= 0, got {reg_covar}")
+    if n_init < 1:
+        raise ValueError(f"n_init must be >= 1, got {n_init}")
+    kmax, nk = max(ks), len(ks)
+    shift, scale = standardisation(x)
+    xw = (x - shift.unsqueeze(-2)) / scale.unsqueeze(-2)
+    if reg_scale == "variance":
+        reg = torch.full_like(scale, reg_covar)
+    elif reg_scale == "absolute":
+        reg = reg_covar / scale.square()
+    else:
+        raise ValueError(f"reg_scale must be 'variance' or 'absolute', got {reg_scale!r}")
+
+    p = b * nk * n_init  # problems, ordered (b, k, restart)
+    member = torch.arange(b, device=x.device).repeat_interleave(nk * n_init)
+    k_of = torch.tensor(ks, device=x.device).repeat_interleave(n_init).repeat(b)
+    active = torch.arange(kmax, device=x.device).unsqueeze(0) < k_of.unsqueeze(1)  # (P, Kmax)
+    xp = xw[member]  # (P, J, N, D)
+    regp = reg[member]
+
+    if init_params is not None:
+        if nk != 1 or n_init != 1:
+            raise ValueError("init_params needs a single n_components and n_init=1")
+        sc = scale.unsqueeze(2)  # (B, J, 1, D)
+        means0 = (init_params.means - shift.unsqueeze(2)) / sc
+        covs0 = init_params.covariances / (sc.unsqueeze(-1) * sc.unsqueeze(-2))
+        init = MixtureParams(init_params.weights.to(x), means0.to(x), covs0.to(x))
+    else:
+        gen = torch.Generator().manual_seed(int(seed))
+        feats = xp.permute(0, 2, 1, 3).reshape(p, n, j * d)
+        labels = kmeans_labels(feats, kmax, gen, active=active)
+        resp = torch.nn.functional.one_hot(labels, kmax).to(x.dtype).transpose(1, 2)  # (P, K, N)
+        init = m_step(xp, resp, regp, active)
+
+    res = run_em(xp, init, regp, active, max_iter=max_iter, tol=tol)
+
+    ll = res.log_likelihood.view(b, nk, n_init)
+    best = ll.argmax(-1)  # (B, nK)
+    flat = (torch.arange(b * nk, device=x.device) * n_init + best.reshape(-1)).view(b, nk)
+
+    def pick(t: torch.Tensor) -> torch.Tensor:
+        return t[flat.reshape(-1)].view(b, nk, *t.shape[1:])
+
+    sc = scale[:, None, :, None, :]  # (B, 1, J, 1, D)
+    means = pick(res.params.means) * sc + shift[:, None, :, None, :]
+    covs = pick(res.params.covariances) * (sc.unsqueeze(-1) * sc.unsqueeze(-2))
+    log_scale = scale.log().sum((-1, -2))  # (B,)
+    return SweepFit(
+        ks=ks,
+        weights=pick(res.params.weights),
+        means=means,
+        covariances=0.5 * (covs + covs.transpose(-1, -2)),
+        log_likelihood=ll.gather(-1, best.unsqueeze(-1)).squeeze(-1) - log_scale.unsqueeze(-1),
+        converged=pick(res.converged),
+        n_iter=pick(res.n_iter),
+    )
+
+
+def n_free_parameters(n_components: int, n_dims: int, n_frames: int = 1) -> int:
+    """Free parameters of a full-covariance (TP-)GMM: ``K - 1 + K J (D + D (D + 1) / 2)``."""
+    return n_components - 1 + n_components * n_frames * (n_dims + n_dims * (n_dims + 1) // 2)
+
+
+def information_criteria(
+    mean_log_likelihood: torch.Tensor, n_samples: int, n_params: int | torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """BIC and AIC from the mean per-point log-likelihood.
+
+    ``BIC = -2 N ll + n_p log N`` (the standard form; seed 001 eq. 2 prints log K, a typo) and
+    ``AIC = -2 N ll + 2 n_p``.
+    """
+    total = -2.0 * n_samples * mean_log_likelihood
+    return total + n_params * math.log(n_samples), total + 2.0 * n_params

@@ -1,0 +1,373 @@
+"""Gaussian mixture model fitted by batched EM, with GMR prediction.
+
+>>> gmm = GMM(n_components=8, seed=0).fit(X)            # X (N, D), or (B, N, D) for B models
+>>> mean, cov = gmm.predict(t, in_dims=[0], out_dims=[1, 2, 3])
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from os import PathLike
+from typing import Any
+
+import torch
+
+from lfd_torch.mixtures._fitting import (
+    RegScale,
+    fit_sweep,
+    information_criteria,
+    n_free_parameters,
+)
+from lfd_torch.mixtures._validation import (
+    ArrayLike,
+    as_float_tensor,
+    check_dims,
+    check_finite,
+    check_ndim,
+)
+from lfd_torch.mixtures.em import MixtureParams
+from lfd_torch.mixtures.gaussian import component_log_prob, safe_cholesky
+from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
+
+_FORMAT = "lfd_torch.GMM/1"
+
+
+def validate_mixture_params(
+    weights: torch.Tensor, means: torch.Tensor, covariances: torch.Tensor, n_frames: int | None = None
+) -> None:
+    """Check shapes, finiteness, normalised weights and positive-definite covariances.
+
+    Accepted layouts: weights (*B, K), means (*B, [J,] K, D), covariances (*B, [J,] K, D, D).
+    """
+    for name, t in (("weights", weights), ("means", means), ("covariances", covariances)):
+        check_finite(t, name)
+    k = weights.shape[-1]
+    if means.ndim < 2 or means.shape[-2] != k:
+        raise ValueError(f"means must have shape (..., K={k}, D), got {tuple(means.shape)}")
+    d = means.shape[-1]
+    if covariances.shape != (*means.shape, d):
+        raise ValueError(
+            f"covariances must have shape {(*means.shape, d)} to match means {tuple(means.shape)}, "
+            f"got {tuple(covariances.shape)}"
+        )
+    if bool((weights < 0).any()):
+        raise ValueError("weights must be non-negative")
+    sums = weights.sum(-1)
+    if not bool(torch.allclose(sums, torch.ones_like(sums), atol=1e-5)):
+        raise ValueError(f"weights must sum to 1 over components, got sums {sums.tolist()}")
+    if not bool(torch.allclose(covariances, covariances.transpose(-1, -2), rtol=1e-5, atol=1e-12)):
+        raise ValueError("covariances must be symmetric")
+    _, info = torch.linalg.cholesky_ex(covariances)
+    if bool((info > 0).any()):
+        bad = torch.nonzero(info > 0)[0].tolist()
+        raise ValueError(f"covariance at index {bad} is not positive definite")
+
+
+class GMM:
+    """Full-covariance Gaussian mixture fitted by EM in the log domain (seed 001 eq. 1-3).
+
+    :param n_components: K.
+    :param reg_covar: covariance floor. With ``reg_scale="variance"`` (default) the floor on dimension d
+        is ``reg_covar * Var[x_d]`` (relative to the data's spread, so sub-millimetre structure in
+        metres survives); with ``"absolute"`` it is ``reg_covar`` in data units (scikit-learn).
+    :param max_iter: EM iterations at most.
+    :param tol: stop when the mean log-likelihood per point changes by less than this (per model).
+    :param n_init: restarts from different k-means++ seeds; the best log-likelihood is kept.
+    :param seed: seed of the k-means++ initialisation (fits are reproducible).
+    :param reg_scale: ``"variance"`` or ``"absolute"``.
+
+    After ``fit``: ``weights`` (K,), ``means`` (K, D), ``covariances`` (K, D, D), with a leading B when
+    fitted on a batch (B, N, D); ``converged_``, ``n_iter_`` and ``lower_bound_`` per model.
+    All computation stays in torch on the data's device and dtype; numpy input is converted.
+    """
+
+    def __init__(
+        self,
+        n_components: int = 1,
+        reg_covar: float = 1e-6,
+        max_iter: int = 100,
+        tol: float = 1e-3,
+        n_init: int = 1,
+        seed: int = 0,
+        reg_scale: RegScale = "variance",
+    ) -> None:
+        if int(n_components) < 1:
+            raise ValueError(f"n_components must be >= 1, got {n_components}")
+        self.n_components = int(n_components)
+        self.reg_covar = float(reg_covar)
+        self.max_iter = int(max_iter)
+        self.tol = float(tol)
+        self.n_init = int(n_init)
+        self.seed = int(seed)
+        self.reg_scale: RegScale = reg_scale
+        self._weights: torch.Tensor | None = None
+        self._means: torch.Tensor | None = None
+        self._covs: torch.Tensor | None = None
+        self._batched = False
+        self.converged_: torch.Tensor | None = None
+        self.n_iter_: torch.Tensor | None = None
+        self.lower_bound_: torch.Tensor | None = None
+
+    # ------------------------------------------------------------------ construction
+    def fit(self, X: ArrayLike, init_params: dict[str, ArrayLike] | None = None) -> GMM:
+        """Fit by EM.
+
+        :param X: (N, D) or (B, N, D) data (B independent models in one call).
+        :param init_params: optional ``{"weights", "means", "covariances"}`` to start EM from (then
+            k-means++ is skipped; ``n_init`` must be 1). Shapes as the fitted attributes.
+        """
+        x = as_float_tensor(X, "X")
+        check_ndim(x, "X", (2, 3), "(N, D) or (B, N, D)")
+        check_finite(x, "X")
+        batched = x.ndim == 3
+        xb = x if batched else x.unsqueeze(0)
+        init = None
+        if init_params is not None:
+            w, m, c = (as_float_tensor(init_params[k], k, like=x) for k in ("weights", "means", "covariances"))
+            if not batched:
+                w, m, c = w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0)
+            init = MixtureParams(w, m.unsqueeze(1), c.unsqueeze(1))
+        res = fit_sweep(
+            xb.unsqueeze(1),
+            [self.n_components],
+            n_init=self.n_init,
+            reg_covar=self.reg_covar,
+            reg_scale=self.reg_scale,
+            max_iter=self.max_iter,
+            tol=self.tol,
+            seed=self.seed,
+            init_params=init,
+        )
+        self._set(res.weights[:, 0], res.means[:, 0, 0], res.covariances[:, 0, 0], batched)
+        self.converged_ = res.converged[:, 0] if batched else res.converged[0, 0]
+        self.n_iter_ = res.n_iter[:, 0] if batched else res.n_iter[0, 0]
+        self.lower_bound_ = res.log_likelihood[:, 0] if batched else res.log_likelihood[0, 0]
+        if not bool(res.converged.all()):
+            warnings.warn(
+                f"EM did not converge in {self.max_iter} iterations for "
+                f"{int((~res.converged).sum())} of {res.converged.numel()} model(s); "
+                "raise max_iter or tol",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+        return self
+
+    @classmethod
+    def from_params(cls, weights: ArrayLike, means: ArrayLike, covariances: ArrayLike, **kwargs: Any) -> GMM:
+        """Build a model from parameters (kept as given, so gradients flow to them).
+
+        :param weights: (K,) or (B, K).  :param means: (K, D) or (B, K, D).
+        :param covariances: (K, D, D) or (B, K, D, D).
+        """
+        m = as_float_tensor(means, "means")
+        w = as_float_tensor(weights, "weights", like=m)
+        c = as_float_tensor(covariances, "covariances", like=m)
+        check_ndim(w, "weights", (1, 2), "(K,) or (B, K)")
+        validate_mixture_params(w, m, c)
+        if m.ndim != w.ndim + 1:
+            raise ValueError(f"means {tuple(m.shape)} and weights {tuple(w.shape)} disagree on the batch")
+        gmm = cls(n_components=w.shape[-1], **kwargs)
+        batched = w.ndim == 2
+        if batched:
+            gmm._set(w, m, c, True)
+        else:
+            gmm._set(w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0), False)
+        return gmm
+
+    def _set(self, w: torch.Tensor, m: torch.Tensor, c: torch.Tensor, batched: bool) -> None:
+        self._weights, self._means, self._covs, self._batched = w, m, c, batched
+
+    def _require_fitted(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        if self._weights is None or self._means is None or self._covs is None:
+            raise RuntimeError("this GMM is not fitted yet; call fit(X) or build it with GMM.from_params")
+        return self._weights, self._means, self._covs
+
+    # ------------------------------------------------------------------ parameters
+    @property
+    def weights(self) -> torch.Tensor:
+        """(K,) or (B, K) mixing weights."""
+        w = self._require_fitted()[0]
+        return w if self._batched else w[0]
+
+    @property
+    def means(self) -> torch.Tensor:
+        """(K, D) or (B, K, D)."""
+        m = self._require_fitted()[1]
+        return m if self._batched else m[0]
+
+    @property
+    def covariances(self) -> torch.Tensor:
+        """(K, D, D) or (B, K, D, D)."""
+        c = self._require_fitted()[2]
+        return c if self._batched else c[0]
+
+    @property
+    def n_features(self) -> int:
+        return self._require_fitted()[1].shape[-1]
+
+    @property
+    def batch_size(self) -> int | None:
+        """B for a batched model, None otherwise."""
+        return self._require_fitted()[0].shape[0] if self._batched else None
+
+    def __getitem__(self, i: int) -> GMM:
+        """The i-th model of a batched GMM as an unbatched one."""
+        w, m, c = self._require_fitted()
+        if not self._batched:
+            raise TypeError("indexing needs a batched GMM (fitted on (B, N, D))")
+        out = GMM(self.n_components, self.reg_covar, self.max_iter, self.tol, self.n_init, self.seed, self.reg_scale)
+        out._set(w[i : i + 1], m[i : i + 1], c[i : i + 1], False)
+        return out
+
+    def n_parameters(self) -> int:
+        """Free parameters: ``K - 1 + K (D + D (D + 1) / 2)``."""
+        return n_free_parameters(self.n_components, self.n_features)
+
+    # ------------------------------------------------------------------ densities
+    def _as_batched_points(self, X: ArrayLike, name: str = "X") -> torch.Tensor:
+        w, m, _ = self._require_fitted()
+        x = as_float_tensor(X, name, like=m)
+        check_ndim(x, name, (2, 3), f"(N, {m.shape[-1]}) or (B, N, {m.shape[-1]})")
+        check_finite(x, name)
+        if x.shape[-1] != m.shape[-1]:
+            raise ValueError(f"{name} has {x.shape[-1]} features, the model has {m.shape[-1]}")
+        if x.ndim == 3 and not self._batched:
+            raise ValueError(f"{name} is batched {tuple(x.shape)} but the model is not; pass (N, D)")
+        return x if x.ndim == 3 else x.unsqueeze(0)
+
+    def log_prob(self, X: ArrayLike) -> torch.Tensor:
+        """log p(x) per point: (N,) for (N, D), or (B, N) for a batched model. Differentiable."""
+        w, m, c = self._require_fitted()
+        x = self._as_batched_points(X)
+        chol = safe_cholesky(c, "component covariance")
+        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        lp = torch.logsumexp(component_log_prob(x, m, chol) + log_w.unsqueeze(-1), dim=-2)
+        return lp if self._batched else lp[0]
+
+    def score(self, X: ArrayLike) -> torch.Tensor:
+        """Mean log-likelihood per point: scalar, or (B,) for a batched model."""
+        return self.log_prob(X).mean(-1)
+
+    def bic(self, X: ArrayLike) -> torch.Tensor:
+        """Bayesian information criterion ``-2 N score + n_p log N`` (lower is better)."""
+        n = self._as_batched_points(X).shape[-2]
+        return information_criteria(self.score(X), n, self.n_parameters())[0]
+
+    def aic(self, X: ArrayLike) -> torch.Tensor:
+        """Akaike information criterion ``-2 N score + 2 n_p`` (lower is better)."""
+        n = self._as_batched_points(X).shape[-2]
+        return information_criteria(self.score(X), n, self.n_parameters())[1]
+
+    def responsibilities(self, X: ArrayLike) -> torch.Tensor:
+        """Posterior p(k | x): (N, K), or (B, N, K)."""
+        w, m, c = self._require_fitted()
+        x = self._as_batched_points(X)
+        chol = safe_cholesky(c, "component covariance")
+        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        r = torch.softmax(component_log_prob(x, m, chol) + log_w.unsqueeze(-1), dim=-2).transpose(-1, -2)
+        return r if self._batched else r[0]
+
+    def sample(self, n: int, seed: int | None = None) -> torch.Tensor:
+        """Draw n points: (n, D), or (B, n, D) for a batched model."""
+        w, m, c = self._require_fitted()
+        gen = torch.Generator(device="cpu").manual_seed(self.seed if seed is None else int(seed))
+        comp = torch.multinomial(w.detach().to("cpu", torch.float64), int(n), replacement=True, generator=gen)
+        comp = comp.to(m.device)
+        z = torch.randn(w.shape[0], int(n), m.shape[-1], generator=gen, dtype=torch.float64).to(m)
+        chol = safe_cholesky(c, "component covariance")
+        bi = torch.arange(w.shape[0], device=m.device).unsqueeze(-1)
+        x = m[bi, comp] + (chol[bi, comp] @ z.unsqueeze(-1)).squeeze(-1)
+        return x if self._batched else x[0]
+
+    # ------------------------------------------------------------------ regression
+    def predict(
+        self,
+        x_in: ArrayLike,
+        in_dims: Sequence[int],
+        out_dims: Sequence[int],
+        covariance: CovarianceForm = "exact",
+        return_responsibilities: bool = False,
+    ) -> tuple[torch.Tensor, torch.Tensor] | tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Gaussian mixture regression (seed 001 eq. 4-5, seed 000 eq. 3).
+
+        :param x_in: (M, Din) queries, or (M,) when Din = 1; (B, M, Din) for a batched model (an
+            unbatched (M, Din) is shared by all B).
+        :param in_dims: input dimensions; :param out_dims: output dimensions.
+        :param covariance: ``"exact"`` (mixture covariance, default) or ``"sum_h2"`` (the papers'
+            ``sum h_k^2 Sigma_k``).
+        :return: mean (M, Dout) and covariance (M, Dout, Dout) (leading B when batched), and the
+            responsibilities (M, K) if asked. Differentiable w.r.t. inputs and parameters.
+        """
+        w, m, c = self._require_fitted()
+        d = m.shape[-1]
+        i_dims = check_dims(in_dims, d, "in_dims")
+        o_dims = check_dims(out_dims, d, "out_dims")
+        if set(i_dims) & set(o_dims):
+            raise ValueError(f"in_dims {i_dims} and out_dims {o_dims} overlap")
+        x = as_float_tensor(x_in, "x_in", like=m)
+        if x.ndim == 1 and len(i_dims) == 1:
+            x = x.unsqueeze(-1)
+        check_ndim(x, "x_in", (2, 3), f"(M, {len(i_dims)}) or (B, M, {len(i_dims)})")
+        check_finite(x, "x_in")
+        if x.shape[-1] != len(i_dims):
+            raise ValueError(f"x_in has {x.shape[-1]} columns but in_dims names {len(i_dims)}")
+        if x.ndim == 3 and not self._batched:
+            raise ValueError("x_in is batched (B, M, Din) but the model is not")
+        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        if self._batched:
+            mean, cov, h = condition_mixture(
+                log_w[:, None], m[:, None], c[:, None], x if x.ndim == 3 else x.unsqueeze(0), i_dims, o_dims, covariance
+            )
+        else:
+            mean, cov, h = condition_mixture(log_w[0], m[0], c[0], x, i_dims, o_dims, covariance)
+        if return_responsibilities:
+            return mean, cov, h
+        return mean, cov
+
+    # ------------------------------------------------------------------ persistence
+    def state_dict(self) -> dict[str, Any]:
+        """Tensors and configuration (plain types only)."""
+        w, m, c = self._require_fitted()
+        return {
+            "format": _FORMAT,
+            "batched": self._batched,
+            "config": {
+                "n_components": self.n_components,
+                "reg_covar": self.reg_covar,
+                "max_iter": self.max_iter,
+                "tol": self.tol,
+                "n_init": self.n_init,
+                "seed": self.seed,
+                "reg_scale": self.reg_scale,
+            },
+            "weights": w.detach().cpu(),
+            "means": m.detach().cpu(),
+            "covariances": c.detach().cpu(),
+        }
+
+    def save(self, path: str | PathLike[str]) -> None:
+        """Write the model with ``torch.save`` (tensors + plain config; loads with ``weights_only``)."""
+        torch.save(self.state_dict(), path)
+
+    @classmethod
+    def load(cls, path: str | PathLike[str], map_location: str | torch.device | None = None) -> GMM:
+        """Load a model saved by :meth:`save` without arbitrary unpickling (``weights_only=True``)."""
+        state = torch.load(path, map_location=map_location, weights_only=True)
+        if not isinstance(state, dict) or state.get("format") != _FORMAT:
+            raise ValueError(f"{path} is not an lfd_torch GMM file (format {_FORMAT})")
+        gmm = cls(**state["config"])
+        validate_mixture_params(state["weights"], state["means"], state["covariances"])
+        gmm._set(state["weights"], state["means"], state["covariances"], bool(state["batched"]))
+        return gmm
+
+    def __repr__(self) -> str:
+        fitted = self._weights is not None
+        shape = f", batch={self.batch_size}" if fitted and self._batched else ""
+        dims = f", D={self.n_features}" if fitted else ""
+        return f"GMM(n_components={self.n_components}{dims}{shape}, fitted={fitted})"
+
+
+def _log2pi(d: int) -> float:
+    return d * math.log(2.0 * math.pi)

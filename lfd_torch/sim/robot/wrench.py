@@ -1,0 +1,124 @@
+"""Wrist force/torque sensor readings and the project's wrench convention.
+
+Convention (used by recorded demonstrations, the impedance feed-forward and the admittance action)
+--------------------------------------------------------------------------------------------------
+``w = [f; m]``, shape (6,): the **contact wrench exerted BY the environment ON the held part (and
+tool)**, with the weight of everything distal to the sensor (sensor body, tool, held part) removed;
+force ``f`` [N] in **world axes**; moment ``m`` [Nm] in world axes **about the EE site point**
+(``ee_site``). Pressing the part down onto a table (world z up) reads ``f_z > 0``.
+
+Raw MuJoCo readings: the ``force`` / ``torque`` sensors on ``ft_site`` give the wrench exerted by
+the parent (``panda_link7``) on the sensor body's subtree, expressed in the site frame, moment about
+the site. Newton-Euler for that subtree (mass ``m_s``, centre of mass ``c``, gravity ``g``)::
+
+    F_parent + m_s g + f_env = m_s a_c
+
+so, quasi-statically (``a_c`` neglected, as a real gravity-compensation module does)::
+
+    f_env        = -R F_parent_site - m_s g
+    m_env@site   = -R M_parent_site - (c - p_site) x (m_s g)
+    m_env@ee     = m_env@site + (p_site - p_ee) x f_env
+
+The neglected inertial term is ``m_s a_c`` (0.55 kg x the tool acceleration: < 0.5 N for motions
+below 1 m/s^2). MuJoCo fills these sensors inside ``mj_step`` from the state *before* integration,
+so after ``mj_step`` the reading lags the state by one physics step (1 ms).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from lfd_torch.sim.robot.handles import PandaHandles
+
+__all__ = ["raw_ft_reading", "contact_wrench", "contact_wrench_from_contacts", "world_to_frame"]
+
+
+def raw_ft_reading(model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None) -> np.ndarray:
+    """Raw sensor wrench ``[F; M]`` exerted by the flange on the sensor body, site frame, shape (6,)."""
+    h = handles or PandaHandles.from_model(model)
+    return np.concatenate(
+        [data.sensordata[h.force_adr : h.force_adr + 3], data.sensordata[h.torque_adr : h.torque_adr + 3]]
+    )
+
+
+def contact_wrench(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    handles: PandaHandles | None = None,
+    raw: np.ndarray | None = None,
+) -> np.ndarray:
+    """Convert the F/T sensor reading into the project convention (module docstring).
+
+    :param raw: a raw reading ``[F; M]`` (site frame, shape (6,)) taken at the current kinematic state;
+        defaults to ``data.sensordata``.
+    :returns: environment-on-part wrench ``[f; m]``, world axes, moment about ``ee_site``, weight
+        removed, shape (6,).
+    """
+    h = handles or PandaHandles.from_model(model)
+    r = raw_ft_reading(model, data, h) if raw is None else np.asarray(raw, dtype=np.float64)
+    if r.shape != (6,):
+        raise ValueError(f"raw F/T reading must have shape (6,), got {r.shape}")
+    rot = data.site_xmat[h.ft_site_id].reshape(3, 3)
+    p_site = data.site_xpos[h.ft_site_id]
+    p_ee = data.site_xpos[h.ee_site_id]
+    weight = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
+    com = data.subtree_com[h.ft_body_id]
+    f = -(rot @ r[:3]) - weight
+    m_site = -(rot @ r[3:]) - np.cross(com - p_site, weight)
+    m_ee = m_site + np.cross(p_site - p_ee, f)
+    return np.concatenate([f, m_ee])
+
+
+def contact_wrench_from_contacts(
+    model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None
+) -> np.ndarray:
+    """Exact contact wrench on the sensor subtree summed from the active contacts (no sensor model).
+
+    Same convention as :func:`contact_wrench` (environment on part, world axes, moment about
+    ``ee_site``); useful as ground truth and for "clean wrench" recordings. Shape (6,).
+    """
+    h = handles or PandaHandles.from_model(model)
+    root = h.ft_body_id
+    # bodies of the sensor subtree
+    in_sub = np.zeros(model.nbody, dtype=bool)
+    for b in range(model.nbody):
+        j = b
+        while j > 0 and j != root:
+            j = model.body_parentid[j]
+        in_sub[b] = j == root
+    p_ee = data.site_xpos[h.ee_site_id]
+    out = np.zeros(6)
+    c6 = np.zeros(6)
+    for i in range(data.ncon):
+        con = data.contact[i]
+        if con.efc_address < 0:
+            continue
+        b1 = model.geom_bodyid[con.geom1]
+        b2 = model.geom_bodyid[con.geom2]
+        s1, s2 = in_sub[b1], in_sub[b2]
+        if s1 == s2:
+            continue
+        mujoco.mj_contactForce(model, data, i, c6)
+        frame = con.frame.reshape(3, 3)  # rows: contact normal (from geom1 to geom2), tangents
+        f_world = frame.T @ c6[:3]  # force exerted by geom1 on geom2
+        t_world = frame.T @ c6[3:]
+        sign = 1.0 if s2 else -1.0  # force on the subtree
+        f = sign * f_world
+        out[:3] += f
+        out[3:] += sign * t_world + np.cross(con.pos - p_ee, f)
+    return out
+
+
+def world_to_frame(wrench: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """Express a wrench (or batch (..., 6)) given in world axes in the axes of a frame.
+
+    :param wrench: ``[f; m]`` in world axes, shape (..., 6).
+    :param rotation: frame orientation as a world-from-frame rotation matrix, shape (3, 3).
+    :returns: ``[R^T f; R^T m]``, shape (..., 6) (same reference point).
+    """
+    w = np.asarray(wrench, dtype=np.float64)
+    rot = np.asarray(rotation, dtype=np.float64)
+    if w.shape[-1] != 6 or rot.shape != (3, 3):
+        raise ValueError(f"need wrench (..., 6) and rotation (3, 3), got {w.shape}, {rot.shape}")
+    return np.concatenate([w[..., :3] @ rot, w[..., 3:] @ rot], axis=-1)
