@@ -169,7 +169,11 @@ def read_columns(
                 check_finite(values, path, k, ep)
             parts[k].append(values)
         files.append((path, table.num_rows))
-    return {k: np.concatenate(v) if len(v) > 1 else v[0] for k, v in parts.items()}, files
+    out = {}
+    for k, v in parts.items():
+        arr = np.concatenate(v) if len(v) > 1 else v[0]
+        out[k] = arr if arr.flags.writeable else arr.copy()  # zero-copy arrow views are read-only
+    return out, files
 
 
 def read_episodes_meta(root: Path, columns: list[str] | None = None) -> pa.Table:

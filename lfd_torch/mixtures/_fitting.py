@@ -1,16 +1,18 @@
 """Fit many (TP-)GMMs in one batched EM call: batch members x candidate K x restarts.
 
-Data are standardised per frame and dimension before EM (EM is affine-equivariant, so this changes
-only rounding and the k-means++ seeding, which would otherwise be dominated by the largest-scale
-feature). The covariance floor is added in standardised coordinates:
+Data are centred and divided by one scale per frame (the root-mean-square standard deviation
+over dimensions) before EM. The scale is isotropic on purpose: k-means++ then sees the data's own
+geometry (in a trajectory, the time axis dominates and clusters follow time, as in the papers),
+instead of amplifying millimetre noise on one axis to the size of the time axis. The covariance floor
+is added per dimension:
 
-* ``reg_scale="variance"`` (default): ``reg_covar * I`` there, i.e. ``reg_covar * Var[x_d]`` on the
-  diagonal in the data's units. Demonstrations that scatter by 0.1 mm in metres (variance 1e-8 m^2)
-  keep their structure, where an absolute 1e-6 floor would flatten them.
+* ``reg_scale="variance"`` (default): ``reg_covar * Var[x_d]`` on the diagonal in the data's units.
+  Demonstrations that scatter by 0.1 mm in metres (variance 1e-8 m^2) keep their structure, where an
+  absolute 1e-6 floor would flatten them.
 * ``reg_scale="absolute"``: ``reg_covar`` in the data's units (scikit-learn's convention).
 
-A dimension with zero variance (constant, e.g. duplicated points) is scaled by the largest standard
-deviation of its frame (or 1 when all are zero), so its floor stays positive.
+A dimension with zero variance (constant, e.g. duplicated points) takes the largest variance of its
+frame for its floor (or 1 when all are zero), so the floor stays positive.
 """
 
 from __future__ import annotations
@@ -46,15 +48,19 @@ class SweepFit:
     n_iter: torch.Tensor
 
 
-def standardisation(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Per-frame, per-dimension shift and safe scale of ``x`` (B, J, N, D) -> two (B, J, D) tensors."""
+def standardisation(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Centring, isotropic scale and safe per-dimension variance of ``x`` (B, J, N, D).
+
+    :return: shift (B, J, D), scale (B, J, 1) and variance (B, J, D) with zero variances replaced.
+    """
     shift = x.mean(-2)
-    std = x.std(-2, correction=0) if x.shape[-2] > 1 else torch.zeros_like(shift)
-    top = std.amax(-1, keepdim=True)
+    var = x.var(-2, correction=0) if x.shape[-2] > 1 else torch.zeros_like(shift)
+    top = var.amax(-1, keepdim=True)
     fallback = torch.where(top > 0, top, torch.ones_like(top))
-    tiny = 1e-12 * fallback
-    scale = torch.where(std > tiny, std, fallback.expand_as(std))
-    return shift, scale
+    safe_var = torch.where(var > 1e-24 * fallback, var, fallback.expand_as(var))
+    scale = var.mean(-1, keepdim=True).sqrt()
+    scale = torch.where(scale > 0, scale, torch.ones_like(scale))
+    return shift, scale, safe_var
 
 
 def fit_sweep(
@@ -86,10 +92,11 @@ def fit_sweep(
     if n_init < 1:
         raise ValueError(f"n_init must be >= 1, got {n_init}")
     kmax, nk = max(ks), len(ks)
-    shift, scale = standardisation(x)
+    shift, scale1, safe_var = standardisation(x)
+    scale = scale1.expand_as(shift)
     xw = (x - shift.unsqueeze(-2)) / scale.unsqueeze(-2)
     if reg_scale == "variance":
-        reg = torch.full_like(scale, reg_covar)
+        reg = reg_covar * safe_var / scale.square()
     elif reg_scale == "absolute":
         reg = reg_covar / scale.square()
     else:

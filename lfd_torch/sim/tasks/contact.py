@@ -190,18 +190,18 @@ def chamfer_ring(
     Each segment is a box rotated 45 degrees about its tangential axis. Its inclined inner face runs
     from radius ``inner_radius`` at height ``z_top`` (the top of the cylindrical bore) to radius
     ``inner_radius + chamfer`` at ``z_top + chamfer``; the box lies behind the face (``thickness``),
-    its lower back edge buried in the bore wall (the face is extended past its upper end, which
-    leaves a small lip above ``z_top + chamfer``).
+    its lower back edge buried in the bore wall (its upper back edge leaves a small lip
+    ``thickness / sqrt(2)`` above ``z_top + chamfer``, outside the chamfer).
     """
     half_t = (inner_radius + chamfer + thickness) * np.tan(np.pi / n_segments) * 1.05
-    s = chamfer * np.sqrt(2.0) + 2 * thickness  # face length, extended into the wall below
+    s = chamfer * np.sqrt(2.0)  # face length
     half_n = thickness / 2
     n_r, n_z = np.sqrt(0.5), -np.sqrt(0.5)  # from the face into the material: outwards and down
     q_tilt = np.array([np.cos(np.pi / 8), 0.0, np.sin(np.pi / 8), 0.0])  # +45 deg about y
     geoms = []
     for i in range(n_segments):
         a = 2 * np.pi * i / n_segments
-        # the face starts exactly at the bore's top edge and is extended upwards/outwards only
+        # the face starts exactly at the bore's top edge
         r_mid = inner_radius + s / 2 * np.sqrt(0.5)
         z_mid = z_top + s / 2 * np.sqrt(0.5)
         cr, cz = r_mid + n_r * half_n, z_mid + n_z * half_n

@@ -1,0 +1,310 @@
+"""Export a :class:`~lfd_torch.data.DemonstrationSet` as a LeRobot v3.0 dataset, written by lerobot.
+
+Layout (feature key, dtype, shape; ``J`` joints, ``A`` action width), present only where the set has the
+field — see :data:`lfd_torch.data.schema.EXPORT_KEYS`::
+
+    observation.state          float32 (J,)   joint_positions
+    observation.velocity       float32 (J,)   joint_velocities
+    observation.effort         float32 (J,)   joint_torques
+    observation.ee_position    float32 (3,)   ee_position
+    observation.ee_quaternion  float32 (4,)   ee_quaternion (w, x, y, z)
+    observation.wrench         float32 (6,)   wrench [fx, fy, fz, tx, ty, tz]
+    action                     float32 (A,)   action
+    next.reward                float32 (1,)   reward
+    next.done                  bool    (1,)   done
+    phase                      int64   (1,)   phase (names in meta/lfd_torch.json)
+    episode.initial_pose       float32 (7,)   [x, y, z, qw, qx, qy, qz], repeated on every frame
+    episode.goal_pose          float32 (7,)   idem
+    episode.switch_pose        float32 (7,)   idem
+    episode.success            bool    (1,)   repeated on every frame
+    <extras key>               float32 / int64 / bool, the extra's trailing shape
+
+plus LeRobot's own ``timestamp`` (our timestamps, float32), ``frame_index``, ``episode_index``, ``index``
+and ``task_index``; the task text goes to ``meta/tasks.parquet``. ``meta/lfd_torch.json`` records the
+field mapping and phase names. ``meta/stats.json`` and the per-episode stats in ``meta/episodes`` are
+replaced by exact ones (:mod:`lfd_torch.data.stats`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+import warnings
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import torch
+
+from lfd_torch.data import _arrow
+from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet
+from lfd_torch.data.schema import EXPORT_KEYS, LFD_META_PATH
+from lfd_torch.data.stats import dataset_stats, feature_stats
+
+__all__ = ["export_lerobot", "write_exact_stats"]
+
+LFD_FORMAT_VERSION = 1
+_RESERVED = {"timestamp", "frame_index", "episode_index", "index", "task_index", "task", *EXPORT_KEYS.values()}
+_NAMES: dict[str, list[str]] = {
+    "ee_position": ["x", "y", "z"],
+    "ee_quaternion": ["qw", "qx", "qy", "qz"],
+    "wrench": ["fx", "fy", "fz", "tx", "ty", "tz"],
+    **{f: ["x", "y", "z", "qw", "qx", "qy", "qz"] for f in FRAME_FIELDS},
+}
+
+
+@dataclass(frozen=True)
+class _Column:
+    key: str  # LeRobot feature key
+    dtype: str  # numpy dtype string
+    shape: tuple[int, ...]
+    names: list[str] | None
+    get: Callable[[Demonstration], np.ndarray]  # (T, *shape) for vectors, (T,) for (1,) scalars
+
+    @property
+    def scalar(self) -> bool:
+        return self.shape == (1,)
+
+    def feature(self) -> dict[str, Any]:
+        return {"dtype": self.dtype, "shape": self.shape, "names": self.names}
+
+
+def _np(t: torch.Tensor, dtype: str) -> np.ndarray:
+    return np.ascontiguousarray(t.detach().cpu().numpy().astype(dtype, copy=False))
+
+
+def _dtype_of(t: torch.Tensor) -> str:
+    if t.dtype == torch.bool:
+        return "bool"
+    return "float32" if t.is_floating_point() else "int64"
+
+
+def _columns(ds: DemonstrationSet) -> list[_Column]:
+    ref = ds[0]
+    cols: list[_Column] = []
+    for name in ref.present_fields():
+        value: torch.Tensor = getattr(ref, name)
+        dtype = {"done": "bool", "phase": "int64"}.get(name, "float32")
+        shape = (1,) if value.ndim == 1 else (int(value.shape[1]),)
+        names = _NAMES.get(name)
+        if names is None and value.ndim == 2:
+            prefix = "joint" if name.startswith("joint_") else name
+            names = [f"{prefix}_{i}" for i in range(value.shape[1])]
+        cols.append(_Column(EXPORT_KEYS[name], dtype, shape, names,
+                            lambda d, n=name, dt=dtype: _np(getattr(d, n), dt)))
+    for name in FRAME_FIELDS:
+        if getattr(ref, name) is not None:
+            cols.append(_Column(EXPORT_KEYS[name], "float32", (7,), _NAMES[name],
+                                lambda d, n=name: np.tile(_np(getattr(d, n).to_vector(), "float32"), (len(d), 1))))
+    if ref.success is not None:
+        cols.append(_Column(EXPORT_KEYS["success"], "bool", (1,), None,
+                            lambda d: np.full(len(d), bool(d.success))))
+    for key, value in ref.extras.items():
+        if key in _RESERVED or "/" in key:
+            raise ValueError(f"to_lerobot: extras key {key!r} is reserved or contains '/'; rename it")
+        dtype = _dtype_of(value)
+        shape = (1,) if value.ndim == 1 else tuple(int(s) for s in value.shape[1:])
+        cols.append(_Column(key, dtype, shape, None, lambda d, k=key, dt=dtype: _np(d.extras[k], dt)))
+    return cols
+
+
+def _identity(dataset: Any) -> Any:
+    return dataset
+
+
+@contextlib.contextmanager
+def _lerobot_writer_context() -> Iterator[None]:
+    """Around lerobot's writer: silence its per-episode ``datasets`` progress bars and its
+    bool-histogram warning, and skip ``embed_images``.
+
+    ``save_episode`` runs ``embed_images`` (``datasets.Dataset.map(embed_table_storage)`` row by row,
+    ~1 ms per frame) on every episode; it only embeds image / audio / video bytes, and our datasets have
+    none, so it is replaced by the identity for the duration of the export (100 x 1000 frames: minutes
+    -> seconds). The parquet bytes are the same.
+    """
+    from datasets.utils import logging as ds_logging
+    from lerobot.datasets import lerobot_dataset
+
+    was_enabled = ds_logging.is_progress_bar_enabled()
+    ds_logging.disable_progress_bar()
+    original = lerobot_dataset.embed_images
+    lerobot_dataset.embed_images = _identity
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"lerobot\.")
+            warnings.filterwarnings("ignore", message=".*torchcodec.*")
+            yield
+    finally:
+        lerobot_dataset.embed_images = original
+        if was_enabled:
+            ds_logging.enable_progress_bar()
+
+
+def _write_episode(lds: Any, demo: Demonstration, cols: list[_Column]) -> None:
+    data = {c.key: c.get(demo) for c in cols}
+    for t in range(len(demo)):
+        frame: dict[str, Any] = {}
+        for c in cols:
+            v = data[c.key][t]
+            frame[c.key] = v.reshape(1) if c.scalar else v
+        frame["task"] = demo.task
+        lds.add_frame(frame)
+    # lerobot 0.4.4's add_frame rejects a "timestamp" key (validate_frame) and stamps frame_index / fps;
+    # put our exact timestamps in its episode buffer. (1,) features are stored as scalar parquet columns,
+    # which datasets can only encode from 0-d values under numpy 2, so hand it scalars.
+    buf = lds.episode_buffer
+    buf["timestamp"] = list(_np(demo.timestamps, "float32"))
+    for c in cols:
+        if c.scalar:
+            buf[c.key] = list(data[c.key])
+    lds.save_episode()
+
+
+def write_exact_stats(root: Path) -> None:
+    """Replace ``meta/stats.json`` and the ``stats/*`` columns of ``meta/episodes`` with exact values.
+
+    :param root: a finalized LeRobot v3.0 dataset directory (tabular features only are recomputed;
+        image / video stats are left as lerobot wrote them).
+    """
+    from lerobot.datasets.utils import write_stats
+
+    info = _arrow.read_info(root)
+    keys = [k for k, ft in info["features"].items() if ft["dtype"] in _arrow.TABULAR_DTYPES]
+    columns, _ = _arrow.read_columns(root, info, keys, check_nan=False)
+    stats_path = root / _arrow.STATS_PATH
+    old = json.loads(stats_path.read_text()) if stats_path.is_file() else {}
+    new = dataset_stats(columns)
+    merged = {**{k: v for k, v in old.items() if k not in new}, **new}
+    write_stats(merged, root)
+
+    order = np.argsort(columns["index"], kind="stable")
+    ep_sorted = columns["episode_index"][order]
+    for path in sorted((root / _arrow.EPISODES_DIR).glob("chunk-*/file-*.parquet")):
+        table = pq.read_table(path)
+        eps = table.column("episode_index").to_numpy()
+        per_ep = {}
+        for e in eps:
+            lo, hi = np.searchsorted(ep_sorted, [e, e + 1])
+            rows = order[lo:hi]
+            per_ep[int(e)] = {k: feature_stats(columns[k][rows]) for k in keys}
+        for i, name in enumerate(table.column_names):
+            parts = name.split("/")
+            if len(parts) != 3 or parts[0] != "stats" or parts[1] not in keys:
+                continue
+            _, key, stat = parts
+            values = [per_ep[int(e)][key][stat].tolist() for e in eps]
+            table = table.set_column(i, name, pa.array(values, type=table.schema.field(i).type))
+        pq.write_table(table, path)
+
+
+def _write_sidecar(root: Path, ds: DemonstrationSet, cols: list[_Column]) -> None:
+    ref = ds[0]
+    fields = {EXPORT_KEYS[f]: f for f in (*ref.present_fields(), *ref.frames())}
+    if ref.success is not None:
+        fields[EXPORT_KEYS["success"]] = "success"
+    for key in ref.extras:
+        fields[key] = f"extras.{key}"
+    meta = {
+        "format": "lfd_torch.demonstration",
+        "version": LFD_FORMAT_VERSION,
+        "fields": fields,
+        "phase_names": list(ref.phase_names) if ref.phase_names is not None else None,
+        "frames": list(ref.frames()),
+        "wrench": "contact wrench on the end effector [fx, fy, fz, tx, ty, tz], world frame, about the TCP, "
+        "held part's weight removed",
+        "quaternion": "w, x, y, z",
+    }
+    (root / LFD_META_PATH).write_text(json.dumps(meta, indent=2))
+
+
+def _swap_into_place(new: Path, dest: Path, scratch: Path) -> None:
+    """Rename ``new`` to ``dest``; an existing ``dest`` is moved into ``scratch`` first and restored if the
+    rename fails. Both live in ``dest``'s parent, so each rename is atomic."""
+    if dest.exists():
+        backup = scratch / "previous"
+        os.rename(dest, backup)
+        try:
+            os.rename(new, dest)
+        except BaseException:
+            os.rename(backup, dest)
+            raise
+    else:
+        os.rename(new, dest)
+
+
+def export_lerobot(
+    ds: DemonstrationSet,
+    root: str | Path,
+    repo_id: str = "local/lfd_torch",
+    *,
+    overwrite: bool = False,
+    tolerance_s: float | None = 1e-4,
+    progress: bool = False,
+) -> Path:
+    """Write ``ds`` as a LeRobot v3.0 dataset at ``root`` with ``LeRobotDataset.create`` /
+    ``add_frame`` / ``save_episode`` / ``finalize``.
+
+    Atomic: the dataset is built in a hidden temporary directory next to ``root`` and renamed into place
+    at the end; on any error (also mid-episode) ``finalize`` still runs, the temporary directory is
+    removed and ``root`` keeps its previous content (or stays absent). Lossless: float32 tensors,
+    timestamps, episode boundaries, task strings, phases, frames and success come back bit-identical
+    through :func:`~lfd_torch.data.lerobot_import.import_lerobot`; float64 fields are rounded to float32
+    (LeRobot's dtype). Stats are exact (see :mod:`lfd_torch.data.stats`).
+
+    :param ds: a non-empty set.
+    :param root: destination directory.
+    :param repo_id: LeRobot repo id recorded in the dataset (``LeRobotDataset(repo_id, root=root)``).
+    :param overwrite: replace an existing ``root`` (atomically); otherwise an existing ``root`` raises.
+    :param tolerance_s: require timestamps to step by ``1 / fps`` within this many seconds (LeRobot's
+        ``delta_timestamps`` windows rely on it); ``None`` skips the check.
+    :param progress: show a tqdm bar over episodes.
+    :return: ``root`` as an absolute path.
+    """
+    if len(ds) == 0:
+        raise ValueError("to_lerobot: the DemonstrationSet is empty")
+    if tolerance_s is not None:
+        ds.check_timing(tolerance_s)
+    dest = Path(root).expanduser().absolute()
+    if dest.exists() and not overwrite:
+        raise FileExistsError(f"to_lerobot: {dest} exists; pass overwrite=True to replace it")
+    if dest.exists() and not (dest / _arrow.INFO_PATH).is_file():
+        raise FileExistsError(f"to_lerobot: {dest} exists and is not a LeRobot dataset; refusing to replace it")
+    cols = _columns(ds)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))
+    tmp = scratch / "dataset"
+    try:
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        with _lerobot_writer_context():
+            lds = LeRobotDataset.create(
+                repo_id,
+                fps=ds.fps,
+                features={c.key: c.feature() for c in cols},
+                root=tmp,
+                robot_type=ds.robot_type,
+                use_videos=False,
+            )
+            try:
+                episodes = ds
+                if progress:
+                    from tqdm.auto import tqdm
+
+                    episodes = tqdm(ds, desc=f"export {dest.name}", unit="episode")
+                for demo in episodes:
+                    _write_episode(lds, demo, cols)
+            finally:
+                lds.finalize()
+        write_exact_stats(tmp)
+        _write_sidecar(tmp, ds, cols)
+        _swap_into_place(tmp, dest, scratch)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return dest

@@ -1,0 +1,247 @@
+"""Admittance (force-driven) controller of seed 003 eq. 1-3 over an inner Cartesian impedance.
+
+Outer loop (default 125 Hz, seed 003 sec. 5.1): with the measured contact wrench ``f_e`` and the
+desired ``f_d`` (both in the project convention: environment on part, moment about the EE site,
+axes of the task frame ``R``, :mod:`lfd_torch.sim.robot.wrench`)::
+
+    M_d xdd_c + K_D xd_c + K_P (x_c - x_0) = f_e - f_d                    (eq. 1; eq. 2 for K_P = 0)
+
+integrated over the outer period ``T`` into a commanded pose ``x_c`` (eq. 3), which the inner
+Cartesian impedance (:class:`~lfd_torch.sim.controllers.CartesianImpedanceController`, stiff gains)
+tracks at every physics step (1 kHz). Rotations are integrated as angular velocity (geometric, the
+``T(x_e)`` of eq. 1 is the identity because we do not use Euler angles) and composed onto the
+commanded orientation with the quaternion exponential, in the task frame's axes.
+
+Action: the desired 5-D wrench ``[f_x, f_y, f_z, m_x, m_y]`` (seed 003 eq. 17) in the task frame;
+the z moment is regulated to 0 with rotation about the task z held by the inner stiffness (not
+admitted). With the default task frame = world (z up), pressing down with 25 N is ``f_z = +25``,
+matching seed 003's action range ``f_z in [20, 30] N``. The policy rate (2 Hz in seed 003) is the
+environment's business: hold an action for as many :meth:`step` calls as needed.
+
+Discretisation: eq. 3 as written is explicit Euler, which is unstable when ``T K_D / M_d > 2``; seed
+003's sec. 5.1 values give 3.2 (x, y) and 6.4 (z) at 125 Hz. The default ``"exact"`` uses the exact
+zero-order-hold solution of the same linear ODE (identical continuous law, stable for any ``T``);
+``"euler"`` reproduces eq. 3 literally and refuses unstable settings.
+
+Fixed-force use (a constant ``f_d``, no learning) is seed 003's "pure impedance control" baseline.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from lfd_torch.sim.controllers.base import quat_exp_rotvec, quat_mul
+from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceController, ImpedanceGains
+from lfd_torch.sim.robot.handles import PandaHandles
+from lfd_torch.sim.robot.wrench import contact_wrench
+
+__all__ = ["AdmittanceController", "SEED003_MASS", "SEED003_DAMPING", "SEED003_ACTION_LOW", "SEED003_ACTION_HIGH"]
+
+#: seed 003 sec. 5.1: M_d = diag(0.67, 0.67, 0.67, 0.017, 0.017, 0.017).
+SEED003_MASS = np.array([0.67, 0.67, 0.67, 0.017, 0.017, 0.017])
+#: seed 003 sec. 5.1: K_D = diag(266.7, 266.7, 533.3, 3.3, 3.3, 3.3).
+SEED003_DAMPING = np.array([266.7, 266.7, 533.3, 3.3, 3.3, 3.3])
+#: seed 003 sec. 5.1 action limits [fx, fy, fz, mx, my] (N, Nm).
+SEED003_ACTION_LOW = np.array([-5.0, -5.0, 20.0, -0.5, -0.5])
+SEED003_ACTION_HIGH = np.array([5.0, 5.0, 30.0, 0.5, 0.5])
+
+
+class AdmittanceController:
+    """Desired-force admittance (outer, ``outer_period``) over a stiff Cartesian impedance (inner, 1 kHz).
+
+    :param model: compiled Panda scene (timestep must divide ``outer_period``).
+    :param mass: ``M_d`` diagonal, shape (6,); default :data:`SEED003_MASS`.
+    :param damping: ``K_D`` diagonal, shape (6,); default :data:`SEED003_DAMPING`.
+    :param stiffness: ``K_P`` diagonal (6,) of eq. 1 (spring to the reset pose); default 0 (eq. 2).
+    :param outer_period: admittance period ``T`` [s]; default 1/125.
+    :param inner_gains: gains of the inner impedance; default K_pos 6000 N/m, K_ori 200 Nm/rad,
+        D_pos 150, D_ori 12 (stiff, so the command, not the inner spring, sets the compliance).
+    :param frame_rotation: world-from-task rotation ``R`` (3, 3) in which action and admittance are
+        expressed (e.g. the hole frame); default identity (world axes).
+    :param discretization: ``"exact"`` (default) or ``"euler"`` (eq. 3 literally).
+    :param max_velocity: bound on the commanded translational / angular speed [m/s, rad/s].
+    :param filter_wrench: average the F/T reading over the outer period (True) or sample it.
+
+    Use: ``reset(data)`` (after ``mj_forward``), ``set_desired_wrench(a)`` (5-D), then ``step(data, n)``
+    or call ``controller(data)`` once per physics step between ``mj_step1`` and ``mj_step2``.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        mass: np.ndarray | None = None,
+        damping: np.ndarray | None = None,
+        stiffness: np.ndarray | None = None,
+        outer_period: float = 1.0 / 125.0,
+        inner_gains: ImpedanceGains | None = None,
+        frame_rotation: np.ndarray | None = None,
+        discretization: Literal["exact", "euler"] = "exact",
+        max_velocity: tuple[float, float] = (0.25, 1.0),
+        filter_wrench: bool = True,
+        null_stiffness: float = 10.0,
+        handles: PandaHandles | None = None,
+    ) -> None:
+        self.model = model
+        self.handles = handles or PandaHandles.from_model(model)
+        self.mass = self._diag6(SEED003_MASS if mass is None else mass, "mass", positive=True)
+        self.damp = self._diag6(SEED003_DAMPING if damping is None else damping, "damping", positive=True)
+        self.stiff = self._diag6(np.zeros(6) if stiffness is None else stiffness, "stiffness", positive=False)
+        ratio = outer_period / model.opt.timestep
+        if outer_period <= 0 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(
+                f"outer_period {outer_period} must be a positive multiple of the timestep {model.opt.timestep}"
+            )
+        self.outer_period = float(outer_period)
+        self.inner_steps = int(round(ratio))
+        if discretization not in ("exact", "euler"):
+            raise ValueError(f"discretization must be 'exact' or 'euler', got {discretization!r}")
+        if discretization == "euler" and np.any(outer_period * self.damp / self.mass > 2.0):
+            raise ValueError(
+                "explicit Euler (seed 003 eq. 3) is unstable: T K_D / M_d = "
+                f"{outer_period * self.damp / self.mass} exceeds 2; use discretization='exact'"
+            )
+        self.discretization = discretization
+        rot = np.eye(3) if frame_rotation is None else np.asarray(frame_rotation, dtype=np.float64)
+        if rot.shape != (3, 3) or not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6):
+            raise ValueError("frame_rotation must be a (3, 3) rotation matrix")
+        self.frame_rotation = rot
+        self.max_velocity = (float(max_velocity[0]), float(max_velocity[1]))
+        self.filter_wrench = bool(filter_wrench)
+        self.inner = CartesianImpedanceController(
+            model,
+            inner_gains if inner_gains is not None else ImpedanceGains(6000.0, 200.0, 150.0, 12.0),
+            null_stiffness=null_stiffness,
+            handles=self.handles,
+        )
+        self.desired = np.zeros(6)
+        self._vel = np.zeros(6)  # xd_c in task axes
+        self._disp = np.zeros(6)  # x_c - x_0 in task axes (position; integrated rotation vector)
+        self._pos0 = np.zeros(3)
+        self._quat0 = np.array([1.0, 0.0, 0.0, 0.0])
+        self._count = 0
+        self._acc = np.zeros(6)
+        self._nacc = 0
+        self.last_wrench = np.zeros(6)
+        self._ready = False
+
+    @staticmethod
+    def _diag6(x: np.ndarray, name: str, positive: bool) -> np.ndarray:
+        a = np.asarray(x, dtype=np.float64)
+        if a.shape != (6,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} must be a finite (6,) diagonal, got shape {a.shape}")
+        if (positive and np.any(a <= 0)) or np.any(a < 0):
+            raise ValueError(f"{name} entries must be {'> 0' if positive else '>= 0'}: {a}")
+        return a
+
+    # ------------------------------------------------------------------ interface
+    def reset(self, data: mujoco.MjData) -> None:
+        """Start from the current EE pose (``x_c = x_0 = x``, ``xd_c = 0``); call after ``mj_forward``."""
+        self.inner.hold_current_pose(data)
+        assert self.inner.pos_d is not None and self.inner.quat_d is not None
+        self._pos0 = self.inner.pos_d.copy()
+        self._quat0 = self.inner.quat_d.copy()
+        self._vel[:] = 0.0
+        self._disp[:] = 0.0
+        self._count = 0
+        self._acc[:] = 0.0
+        self._nacc = 0
+        self._ready = True
+
+    def set_desired_wrench(self, action: np.ndarray) -> None:
+        """Desired contact wrench ``f_d``: the 5-D action ``[f_x, f_y, f_z, m_x, m_y]`` (seed 003) or 6-D.
+
+        Environment-on-part convention in the task frame's axes (world by default); ``m_z`` = 0 for 5-D.
+        """
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape not in ((5,), (6,)) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be a finite (5,) [fx, fy, fz, mx, my] or (6,) wrench, got {a!r}")
+        self.desired[:] = 0.0
+        self.desired[: a.shape[0]] = a
+
+    @property
+    def commanded_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current command ``x_c``: position [m] (3,), quaternion (w, x, y, z) (4,), world frame."""
+        if self.inner.pos_d is None or self.inner.quat_d is None:
+            raise RuntimeError("call reset(data) first")
+        return self.inner.pos_d.copy(), self.inner.quat_d.copy()
+
+    def _update_command(self, f_e: np.ndarray) -> None:
+        """One outer-loop step of eq. 3 (task axes), then the command pose in world axes."""
+        T = self.outer_period
+        u = (f_e - self.desired) - self.stiff * self._disp
+        u[5] = 0.0  # rotation about the task z is not admitted (5-D action)
+        if self.discretization == "euler":
+            acc = (u - self.damp * self._vel) / self.mass
+            self._vel += acc * T
+            step = self._vel * T
+        else:
+            a = self.damp / self.mass
+            e = np.exp(-a * T)
+            v_inf = u / self.damp
+            step = v_inf * T + (self._vel - v_inf) * (1.0 - e) / a
+            self._vel = e * self._vel + (1.0 - e) * v_inf
+        self._vel[5] = 0.0
+        step[5] = 0.0
+        # speed bounds (safety: a free-space command cannot run away)
+        vmax_p, vmax_r = self.max_velocity
+        for sl, vmax in ((slice(0, 3), vmax_p), (slice(3, 6), vmax_r)):
+            n = float(np.linalg.norm(self._vel[sl]))
+            if n > vmax:
+                self._vel[sl] *= vmax / n
+                step[sl] *= vmax / n
+        self._disp += step
+        rot = self.frame_rotation
+        assert self.inner.pos_d is not None and self.inner.quat_d is not None
+        self.inner.pos_d = self.inner.pos_d + rot @ step[:3]
+        dq = quat_exp_rotvec(rot @ step[3:])  # world-axes increment: q_c <- exp(dr) * q_c
+        q = quat_mul(dq, self.inner.quat_d)
+        self.inner.quat_d = q / np.linalg.norm(q)
+
+    def measured_wrench(self, data: mujoco.MjData) -> np.ndarray:
+        """Contact wrench in the task axes (environment on part, moment about the EE site), (6,)."""
+        w = contact_wrench(self.model, data, self.handles)
+        r = self.frame_rotation
+        return np.concatenate([r.T @ w[:3], r.T @ w[3:]])
+
+    def compute(self, data: mujoco.MjData) -> np.ndarray:
+        """Joint torques for this physics step (7,); runs the outer update every ``inner_steps`` calls."""
+        if not self._ready:
+            self.reset(data)
+        h = self.handles
+        if self.filter_wrench:
+            self._acc[:3] += data.sensordata[h.force_adr : h.force_adr + 3]
+            self._acc[3:] += data.sensordata[h.torque_adr : h.torque_adr + 3]
+            self._nacc += 1
+        self._count += 1
+        if self._count >= self.inner_steps:
+            self._count = 0
+            if self.filter_wrench:
+                raw = self._acc / max(self._nacc, 1)
+                self._acc[:] = 0.0
+                self._nacc = 0
+                w = contact_wrench(self.model, data, h, raw=raw)
+                r = self.frame_rotation
+                f_e = np.concatenate([r.T @ w[:3], r.T @ w[3:]])
+            else:
+                f_e = self.measured_wrench(data)
+            self.last_wrench = f_e
+            self._update_command(f_e)
+        return self.inner.compute(data)
+
+    def __call__(self, data: mujoco.MjData) -> np.ndarray:
+        """Compute and write ``data.ctrl`` at the Panda actuators; returns the torques (7,)."""
+        tau = self.compute(data)
+        data.ctrl[self.handles.actuator_ids] = tau
+        return tau
+
+    def step(self, data: mujoco.MjData, n: int = 1) -> None:
+        """``n`` physics steps (``mj_step1`` -> controller -> ``mj_step2``)."""
+        m = self.model
+        for _ in range(n):
+            mujoco.mj_step1(m, data)
+            self(data)
+            mujoco.mj_step2(m, data)

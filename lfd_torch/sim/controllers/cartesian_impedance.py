@@ -1,0 +1,293 @@
+"""Cartesian impedance controller of seed 000 eq. 10 with a null-space posture term.
+
+``tau = J^T (K [p_d - p; e_o] - D [v; w]) - J^T w_ff + h(q, qd) + N (k_n (q_n - q) - d_n qd)``
+
+* ``J`` (6 x 7): ``mj_jacSite`` of the EE site (world axes, linear rows first).
+* ``e_o``: orientation error ``log(q_d * conj(q))`` in world axes after the shortest-path sign
+  choice (``q_d`` negated when ``q_d . q < 0``). **Log convention**: by default the full-angle
+  rotation vector (``axis * theta``, i.e. 2 x seed 000 eq. 5), so ``K_ori`` is a true rotational
+  stiffness in Nm/rad; ``orientation_log="half"`` uses the paper's half-angle log as written
+  (then ``K_ori`` acts on ``theta / 2``: the effective stiffness is ``K_ori / 2``).
+* ``w_ff`` (6,): feed-forward wrench in the project convention (environment on part, world axes,
+  moment about the EE site, :mod:`lfd_torch.sim.robot.wrench`). ``-J^T w_ff`` makes the robot push
+  with ``-w_ff``: replaying a recorded wrench reproduces the demonstrator's push.
+* ``h``: ``data.qfrc_bias`` (gravity + Coriolis/centrifugal of robot, tool and held part).
+* ``N = I - J^T J^{+T}`` with ``J^+ = J^T (J J^T + lambda^2 I)^{-1}`` (damped pseudo-inverse):
+  a posture spring in the null space of the task.
+
+Gains (seed 000 sec. 3.2): approaching ``K_pos = 6000 N/m``, assembling ``3000 N/m``,
+``K_ori = sqrt(K_pos)``, ``D_pos = 100``, ``D_ori = sqrt(D_pos) = 10``; :class:`ImpedanceGains` holds
+them and :meth:`CartesianImpedanceController.set_gains` switches online (optionally ramped).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from lfd_torch.sim.controllers.base import TorqueController, as_gain_matrix, quat_log_error
+from lfd_torch.sim.robot.handles import PandaHandles
+from lfd_torch.sim.robot.panda import Q_HOME
+
+__all__ = ["ImpedanceGains", "CartesianImpedanceController"]
+
+
+@dataclass(frozen=True)
+class ImpedanceGains:
+    """Diagonal Cartesian impedance ``K = diag(k_pos I3, k_ori I3)``, ``D = diag(d_pos I3, d_ori I3)``.
+
+    :ivar k_pos: translational stiffness [N/m]; k_ori: rotational stiffness [Nm/rad].
+    :ivar d_pos: translational damping [N s/m]; d_ori: rotational damping [Nm s/rad].
+    """
+
+    k_pos: float
+    k_ori: float
+    d_pos: float
+    d_ori: float
+
+    @classmethod
+    def seed000(cls, k_pos: float, d_pos: float = 100.0) -> ImpedanceGains:
+        """Seed 000 sec. 3.2 rule: ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``."""
+        return cls(k_pos, math.sqrt(k_pos), d_pos, math.sqrt(d_pos))
+
+    @classmethod
+    def approaching(cls) -> ImpedanceGains:
+        """Seed 000 approaching phase: K_pos 6000 N/m, K_ori 77.5 Nm/rad, D 100 / 10."""
+        return cls.seed000(6000.0)
+
+    @classmethod
+    def assembling(cls) -> ImpedanceGains:
+        """Seed 000 assembling phase: K_pos 3000 N/m, K_ori 54.8 Nm/rad, D 100 / 10."""
+        return cls.seed000(3000.0)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(K, D)``, each shape (6, 6)."""
+        k = np.diag([self.k_pos] * 3 + [self.k_ori] * 3)
+        d = np.diag([self.d_pos] * 3 + [self.d_ori] * 3)
+        return k, d
+
+
+class CartesianImpedanceController(TorqueController):
+    """Torque-level Cartesian impedance of the EE site (seed 000 eq. 10), 1 kHz, MuJoCo functions only.
+
+    :param model: compiled Panda scene.
+    :param gains: :class:`ImpedanceGains` or ``(K, D)`` with each a scalar, (6,) diagonal or (6, 6).
+        Default :meth:`ImpedanceGains.approaching`.
+    :param null_stiffness: posture stiffness ``k_n`` [Nm/rad], scalar or (7,); 0 disables the term.
+    :param null_damping: posture damping ``d_n`` [Nm s/rad]; default ``2 sqrt(k_n)`` (unit inertia).
+    :param q_null: posture target [rad], shape (7,); default :data:`Q_HOME`.
+    :param orientation_log: ``"full"`` (rotation vector, default) or ``"half"`` (seed 000 eq. 5).
+    :param pinv_damping: ``lambda`` of the damped pseudo-inverse in ``N``.
+    :param gravity_compensation: add ``qfrc_bias``. :param clip_torque: clip to Franka's limits.
+
+    Call :meth:`set_target` (pose, optional feed-forward), then ``controller(data)`` once per physics
+    step (writes ``data.ctrl``) or :meth:`step`. With no target set, the first call holds the pose
+    the robot is in.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        gains: ImpedanceGains | tuple[float | np.ndarray, float | np.ndarray] | None = None,
+        *,
+        null_stiffness: float | np.ndarray = 10.0,
+        null_damping: float | np.ndarray | None = None,
+        q_null: np.ndarray | None = None,
+        orientation_log: Literal["full", "half"] = "full",
+        pinv_damping: float = 1e-2,
+        gravity_compensation: bool = True,
+        clip_torque: bool = True,
+        handles: PandaHandles | None = None,
+    ) -> None:
+        super().__init__(model, gravity_compensation=gravity_compensation, clip_torque=clip_torque, handles=handles)
+        if orientation_log not in ("full", "half"):
+            raise ValueError(f"orientation_log must be 'full' or 'half', got {orientation_log!r}")
+        self.full_angle = orientation_log == "full"
+        self._sid = self.handles.ee_site_id
+        self._jfull = np.zeros((6, model.nv))
+        self._jacp, self._jacr = self._jfull[:3], self._jfull[3:]
+        self._jac_is_full = model.nv == 7 and isinstance(self._dsl, slice) and self._dsl.start == 0
+        self._jac = np.zeros((6, 7))
+        self._quat = np.zeros(4)
+        self._rb = np.zeros(3)
+        self._rw = np.zeros(3)
+        self._y = np.zeros(6)
+        self._neg_tau_max = -self._tau_max
+        self._K = np.zeros((6, 6))
+        self._D = np.zeros((6, 6))
+        self._diag = True
+        self._kd = np.zeros(6)
+        self._dd = np.zeros(6)
+        self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
+        self.set_gains(ImpedanceGains.approaching() if gains is None else gains)
+        kn = np.broadcast_to(np.asarray(null_stiffness, dtype=np.float64), (7,)).copy()
+        if np.any(kn < 0):
+            raise ValueError("null_stiffness must be >= 0")
+        self.null_stiffness = kn
+        self.null_damping = (
+            2.0 * np.sqrt(kn) if null_damping is None
+            else np.broadcast_to(np.asarray(null_damping, dtype=np.float64), (7,)).copy()
+        )
+        self.q_null = Q_HOME.copy() if q_null is None else np.asarray(q_null, dtype=np.float64).copy()
+        if self.q_null.shape != (7,):
+            raise ValueError(f"q_null must have shape (7,), got {self.q_null.shape}")
+        self._use_null = bool(np.any(kn > 0) or np.any(self.null_damping > 0))
+        self._lam2_eye = (pinv_damping**2) * np.eye(6)
+        self.pos_d: np.ndarray | None = None
+        self.quat_d: np.ndarray | None = None
+        self.wrench_ff = np.zeros(6)
+        self._has_ff = False
+        self.last_error = np.zeros(6)
+
+    # ------------------------------------------------------------------ configuration
+    @property
+    def stiffness(self) -> np.ndarray:
+        """Current ``K``, shape (6, 6) (a copy)."""
+        return self._K.copy()
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Current ``D``, shape (6, 6) (a copy)."""
+        return self._D.copy()
+
+    def set_gains(
+        self,
+        gains: ImpedanceGains | tuple[float | np.ndarray, float | np.ndarray],
+        ramp_steps: int = 0,
+    ) -> None:
+        """Switch ``K`` and ``D`` online, without stopping (seed 000 sec. 3.2).
+
+        :param gains: :class:`ImpedanceGains` or ``(K, D)`` (scalar, (6,) or (6, 6) each).
+        :param ramp_steps: blend linearly from the current gains over this many control calls
+            (0 = switch at the next call).
+        """
+        if isinstance(gains, ImpedanceGains):
+            k, d = gains.matrices()
+        else:
+            if len(gains) != 2:
+                raise ValueError("gains must be ImpedanceGains or a pair (K, D)")
+            k, d = as_gain_matrix(gains[0], 6, "K"), as_gain_matrix(gains[1], 6, "D")
+        if ramp_steps < 0:
+            raise ValueError("ramp_steps must be >= 0")
+        if ramp_steps == 0:
+            self._store_gains(k, d)
+            self._ramp = None
+        else:
+            self._ramp = (self._K.copy(), self._D.copy(), k, d, 0, int(ramp_steps))
+
+    def set_target(
+        self,
+        pos: np.ndarray,
+        quat: np.ndarray | None = None,
+        wrench_ff: np.ndarray | None = None,
+    ) -> None:
+        """Desired EE pose and (optionally) the feed-forward wrench.
+
+        :param pos: desired EE-site position [m], world, shape (3,).
+        :param quat: desired orientation (w, x, y, z), shape (4,) (normalised); None keeps the old one.
+        :param wrench_ff: feed-forward ``w_ff`` (6,), project convention (environment on part, world
+            axes, moment about the EE site); None leaves it unchanged, use zeros to clear it.
+        """
+        p = np.asarray(pos, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"pos must be a finite (3,) array, got {p!r}")
+        self.pos_d = p.copy()
+        if quat is not None:
+            q = np.asarray(quat, dtype=np.float64)
+            n = float(np.linalg.norm(q)) if q.shape == (4,) else 0.0
+            if q.shape != (4,) or not math.isfinite(n) or n < 1e-9:
+                raise ValueError(f"quat must be a finite non-zero (4,) array, got {q!r}")
+            self.quat_d = q / n
+        if wrench_ff is not None:
+            self.set_feedforward(wrench_ff)
+
+    def set_feedforward(self, wrench_ff: np.ndarray) -> None:
+        """Feed-forward wrench ``w_ff`` (6,) of eq. 10 (environment-on-part convention)."""
+        w = np.asarray(wrench_ff, dtype=np.float64)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"wrench_ff must be a finite (6,) array, got {w!r}")
+        self.wrench_ff = w.copy()
+        self._has_ff = bool(np.any(w != 0.0))
+
+    def hold_current_pose(self, data: mujoco.MjData) -> None:
+        """Set the target to the EE pose in ``data`` (after ``mj_forward``)."""
+        self.pos_d = data.site_xpos[self._sid].copy()
+        mujoco.mju_mat2Quat(self._quat, data.site_xmat[self._sid])
+        self.quat_d = self._quat.copy()
+
+    # ------------------------------------------------------------------ control law
+    def jacobian(self, data: mujoco.MjData) -> np.ndarray:
+        """EE-site Jacobian at the robot dofs, ``[J_v; J_w]`` shape (6, 7) (internal buffer)."""
+        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self._sid)
+        if self._jac_is_full:
+            return self._jfull
+        self._jac[:3] = self._jacp[:, self._dsl]
+        self._jac[3:] = self._jacr[:, self._dsl]
+        return self._jac
+
+    def orientation_error(self, data: mujoco.MjData) -> np.ndarray:
+        """``e_o`` of eq. 10 in world axes, shape (3,): shortest-path log of ``q_d * conj(q)``.
+
+        Full angle (rotation vector) by default, half of it with ``orientation_log="half"``.
+        """
+        if self.quat_d is None:
+            raise RuntimeError("no target orientation: call set_target or hold_current_pose first")
+        return quat_log_error(self.quat_d, self._site_quat(data), self.full_angle)
+
+    def _site_quat(self, data: mujoco.MjData) -> np.ndarray:
+        mujoco.mju_mat2Quat(self._quat, data.site_xmat[self._sid])
+        return self._quat
+
+    def compute(self, data: mujoco.MjData) -> np.ndarray:
+        """Joint torques of eq. 10 (+ null-space posture), shape (7,); see the module docstring."""
+        if self.pos_d is None or self.quat_d is None:
+            self.hold_current_pose(data)
+        if self._ramp is not None:
+            self._advance_ramp()
+        jac = self.jacobian(data)
+        qd = data.qvel[self._dsl]
+        # e_o: q_d = q * exp(r_body) (mju_subQuat, wrapped to the shortest path), world axes = R r_body
+        mujoco.mju_mat2Quat(self._quat, data.site_xmat[self._sid])
+        mujoco.mju_subQuat(self._rb, self.quat_d, self._quat)
+        err = self.last_error
+        err[:3] = self.pos_d - data.site_xpos[self._sid]
+        mujoco.mju_rotVecQuat(self._rw, self._rb, self._quat)
+        err[3:] = self._rw if self.full_angle else 0.5 * self._rw
+        if self._diag:
+            wrench = self._kd * err - self._dd * (jac @ qd)
+        else:
+            wrench = self._K @ err - self._D @ (jac @ qd)
+        if self._has_ff:
+            wrench -= self.wrench_ff
+        tau = jac.T @ wrench
+        if self._use_null:
+            # N t0 = t0 - J^T (J J^T + lambda^2 I)^-1 J t0   (damped pseudo-inverse projector)
+            t0 = self.null_stiffness * (self.q_null - data.qpos[self._qsl]) - self.null_damping * qd
+            a = jac @ jac.T
+            a += self._lam2_eye
+            mujoco.mju_cholFactor(a, 0.0)
+            mujoco.mju_cholSolve(self._y, a, jac @ t0)
+            tau += t0 - jac.T @ self._y
+        if self.gravity_compensation:
+            tau += data.qfrc_bias[self._dsl]
+        if self.clip_torque:
+            tau = np.minimum(np.maximum(tau, self._neg_tau_max), self._tau_max)
+        self.last_tau = tau
+        return tau
+
+    def _advance_ramp(self) -> None:
+        assert self._ramp is not None
+        k0, d0, k1, d1, i, n = self._ramp
+        i += 1
+        a = i / n
+        self._store_gains((1 - a) * k0 + a * k1, (1 - a) * d0 + a * d1)
+        self._ramp = None if i >= n else (k0, d0, k1, d1, i, n)
+
+    def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
+        self._K, self._D = k, d
+        self._diag = bool(np.count_nonzero(k - np.diag(np.diag(k))) == 0 and np.count_nonzero(d - np.diag(np.diag(d))) == 0)
+        self._kd, self._dd = np.diag(k).copy(), np.diag(d).copy()

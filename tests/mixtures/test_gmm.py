@@ -1,0 +1,164 @@
+"""GMM by EM: parity with scikit-learn, quality, batching, the covariance floor, persistence, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from sklearn.mixture import GaussianMixture
+
+from lfd_torch import GMM
+
+
+def test_em_matches_sklearn_from_same_init(demo_points: torch.Tensor) -> None:
+    x = demo_points.numpy()
+    start = GaussianMixture(5, random_state=1, max_iter=2).fit(x)  # some non-optimal starting point
+    init = dict(weights=start.weights_, means=start.means_, covariances=start.covariances_)
+    sk = GaussianMixture(
+        5, weights_init=init["weights"], means_init=init["means"],
+        precisions_init=np.linalg.inv(init["covariances"]), reg_covar=1e-6, tol=1e-8, max_iter=300,
+    ).fit(x)
+    ours = GMM(5, reg_covar=1e-6, reg_scale="absolute", tol=1e-8, max_iter=300).fit(x, init_params=init)
+    assert int(ours.n_iter_) == sk.n_iter_
+    np.testing.assert_allclose(ours.weights.numpy(), sk.weights_, rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(ours.means.numpy(), sk.means_, rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(ours.covariances.numpy(), sk.covariances_, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(float(ours.score(x)), sk.score(x), rtol=1e-10)
+    np.testing.assert_allclose(ours.log_prob(x).numpy(), sk.score_samples(x), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(float(ours.bic(x)), sk.bic(x), rtol=1e-10)
+    np.testing.assert_allclose(float(ours.aic(x)), sk.aic(x), rtol=1e-10)
+
+
+@pytest.mark.parametrize("k", [3, 8])
+def test_own_init_quality_not_worse_than_sklearn(demo_points: torch.Tensor, k: int) -> None:
+    x = demo_points.numpy()
+    sk_scores = [GaussianMixture(k, random_state=s, tol=1e-4).fit(x).score(x) for s in range(3)]
+    ours = [float(GMM(k, seed=s, tol=1e-4).fit(x).score(x)) for s in range(3)]
+    # Median over seeds: our k-means++ init reaches at least scikit-learn's k-means init (small slack
+    # for the relative covariance floor).
+    assert np.median(ours) >= np.median(sk_scores) - 0.02
+
+
+def test_batched_fit_equals_independent_fits(demos: torch.Tensor) -> None:
+    a, b = demos[:3].reshape(-1, 4), demos[3:6].reshape(-1, 4)
+    init = GMM(4, seed=0, max_iter=3).fit(a)
+    p = {"weights": init.weights, "means": init.means, "covariances": init.covariances}
+    pb = {k: torch.stack([v, v]) for k, v in p.items()}
+    batched = GMM(4, tol=1e-6, max_iter=500).fit(torch.stack([a, b]), init_params=pb)
+    for i, x in enumerate((a, b)):
+        single = GMM(4, tol=1e-6, max_iter=500).fit(x, init_params=p)
+        assert int(batched.n_iter_[i]) == int(single.n_iter_)
+        torch.testing.assert_close(batched.means[i], single.means, rtol=1e-10, atol=1e-12)
+        torch.testing.assert_close(batched.covariances[i], single.covariances, rtol=1e-10, atol=1e-12)
+    assert batched.n_iter_[0] != batched.n_iter_[1]  # stopped independently
+    assert batched[1].means.shape == (4, 4)
+
+
+def test_reproducible_with_seed(demo_points: torch.Tensor) -> None:
+    g1 = GMM(6, seed=3).fit(demo_points)
+    g2 = GMM(6, seed=3).fit(demo_points)
+    torch.testing.assert_close(g1.means, g2.means, rtol=0, atol=0)
+
+
+def test_n_init_keeps_best(demo_points: torch.Tensor) -> None:
+    single = [float(GMM(8, seed=s, n_init=1).fit(demo_points).lower_bound_) for s in range(4)]
+    multi = float(GMM(8, seed=0, n_init=4).fit(demo_points).lower_bound_)
+    assert multi >= min(single) - 1e-9
+
+
+def test_variance_scaled_floor_keeps_submillimetre_structure() -> None:
+    """Two clusters 0.5 mm apart with 0.1 mm scatter (metres): an absolute 1e-6 floor merges them."""
+    g = torch.Generator().manual_seed(0)
+    centres = torch.tensor([[0.5, 0.2, 0.1], [0.5005, 0.2, 0.1]], dtype=torch.float64)
+    x = torch.cat([c + 1e-4 * torch.randn(300, 3, generator=g, dtype=torch.float64) for c in centres])
+    rel = GMM(2, reg_covar=1e-6, seed=0).fit(x)
+    assert torch.allclose(rel.covariances.diagonal(dim1=-2, dim2=-1), torch.full((2, 3), 1e-8, dtype=torch.float64), rtol=0.3)
+    order = rel.means[:, 0].argsort()
+    torch.testing.assert_close(rel.means[order], centres, atol=2e-5, rtol=0)
+    absolute = GMM(2, reg_covar=1e-6, reg_scale="absolute", seed=0).fit(x)
+    assert bool((absolute.covariances.diagonal(dim1=-2, dim2=-1) > 1e-6).all())  # flattened by the floor
+    assert float(rel.score(x)) > float(absolute.score(x)) + 3.0
+
+
+def test_float32_and_numpy_inputs(demo_points: torch.Tensor) -> None:
+    g32 = GMM(4, seed=0).fit(demo_points.float())
+    assert g32.means.dtype == torch.float32
+    assert torch.isfinite(g32.log_prob(demo_points.float())).all()
+    g64 = GMM(4, seed=0).fit(demo_points.numpy())
+    assert g64.means.dtype == torch.float64
+
+
+def test_sample_moments() -> None:
+    gmm = GMM.from_params(
+        torch.tensor([0.3, 0.7], dtype=torch.float64),
+        torch.tensor([[0.0, 0.0], [3.0, 1.0]], dtype=torch.float64),
+        torch.tensor([[[1.0, 0.3], [0.3, 0.5]], [[0.2, 0.0], [0.0, 0.1]]], dtype=torch.float64),
+    )
+    s = gmm.sample(40000, seed=1)
+    assert s.shape == (40000, 2)
+    torch.testing.assert_close(s.mean(0), torch.tensor([2.1, 0.7], dtype=torch.float64), atol=0.03, rtol=0)
+
+
+def test_save_load_roundtrip(tmp_path, demo_points: torch.Tensor) -> None:
+    gmm = GMM(3, seed=0).fit(demo_points)
+    gmm.save(tmp_path / "g.pt")
+    back = GMM.load(tmp_path / "g.pt")
+    torch.testing.assert_close(back.covariances, gmm.covariances, rtol=0, atol=0)
+    assert back.seed == 0 and back.n_components == 3
+    torch.save({"format": "something else"}, tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="not an lfd_torch GMM"):
+        GMM.load(tmp_path / "bad.pt")
+
+
+def test_log_prob_gradients_gradcheck() -> None:
+    w = torch.tensor([0.4, 0.6], dtype=torch.float64)
+    m = torch.tensor([[0.0, 0.1], [1.0, -0.5]], dtype=torch.float64, requires_grad=True)
+    l_raw = torch.tensor([[[1.0, 0.0], [0.2, 0.7]], [[0.5, 0.0], [-0.1, 0.9]]], dtype=torch.float64, requires_grad=True)
+    x = torch.tensor([[0.3, 0.2], [0.9, -0.1], [2.0, 1.0]], dtype=torch.float64, requires_grad=True)
+
+    def f(x, m, l_raw):
+        cov = l_raw @ l_raw.transpose(-1, -2) + 1e-3 * torch.eye(2, dtype=torch.float64)
+        return GMM.from_params(w, m, cov).log_prob(x)
+
+    assert torch.autograd.gradcheck(f, (x, m, l_raw))
+
+
+# ---------------------------------------------------------------- degenerate data and bad input
+def test_duplicated_points_give_valid_model() -> None:
+    x = torch.ones(50, 3, dtype=torch.float64)
+    g = GMM(3, seed=0).fit(x)
+    assert torch.isfinite(g.covariances).all() and torch.isfinite(g.log_prob(x)).all()
+    assert bool((torch.linalg.eigvalsh(g.covariances) > 0).all())
+
+
+def test_collinear_and_badly_scaled_data() -> None:
+    g = torch.Generator().manual_seed(0)
+    t = torch.rand(400, 1, generator=g, dtype=torch.float64)
+    collinear = torch.cat([t, 2 * t, -t], -1)
+    assert torch.isfinite(GMM(4, seed=0).fit(collinear).log_prob(collinear)).all()
+    scaled = torch.cat([t * 1e6, torch.randn(400, 1, generator=g, dtype=torch.float64) * 1e-3], -1)
+    for dtype in (torch.float64, torch.float32):
+        gm = GMM(3, seed=0).fit(scaled.to(dtype))
+        assert torch.isfinite(gm.log_prob(scaled.to(dtype))).all()
+
+
+def test_bad_inputs_have_clear_errors(demo_points: torch.Tensor) -> None:
+    with pytest.raises(ValueError, match="exceeds the number of samples"):
+        GMM(10).fit(demo_points[:5])
+    bad = demo_points.clone()
+    bad[3, 1] = float("nan")
+    with pytest.raises(ValueError, match="NaN or inf"):
+        GMM(2).fit(bad)
+    with pytest.raises(ValueError, match=r"\(N, D\) or \(B, N, D\)"):
+        GMM(2).fit(torch.zeros(5))
+    g = GMM(2, seed=0).fit(demo_points)
+    with pytest.raises(ValueError, match="features"):
+        g.log_prob(torch.zeros(3, 5, dtype=torch.float64))
+    with pytest.raises(ValueError, match="overlap"):
+        g.predict(torch.zeros(3, 1), [0], [0, 1])
+    with pytest.raises(RuntimeError, match="not fitted"):
+        GMM(2).log_prob(demo_points)
+    with pytest.raises(ValueError, match="sum to 1"):
+        GMM.from_params([0.5, 0.6], torch.zeros(2, 2), torch.eye(2).expand(2, 2, 2))
+    with pytest.raises(ValueError, match="positive definite"):
+        GMM.from_params([0.5, 0.5], torch.zeros(2, 2), torch.zeros(2, 2, 2))
