@@ -80,7 +80,8 @@ def _as_demos(
                 raise ValueError(f"demos[{m}] must have shape (T_m, D) with T_m >= 1, got {tuple(d.shape)}")
             if d.shape[1] != first.shape[1]:
                 raise ValueError(
-                    f"all demos must share D = {first.shape[1]} features; demos[{m}] has shape {tuple(d.shape)}"
+                    f"all demos must share D = {first.shape[1]} features; "
+                    f"demos[{m}] has shape {tuple(d.shape)}"
                 )
         if lengths is not None:
             raise ValueError("lengths is only for a padded (M, T, D) tensor; a list carries its own lengths")
@@ -102,7 +103,9 @@ def _as_demos(
     lens_t = torch.as_tensor(np.asarray(lengths.cpu() if isinstance(lengths, torch.Tensor) else lengths))
     lens = [int(v) for v in lens_t.reshape(-1).tolist()]
     if len(lens) != M or any(not 1 <= v <= T for v in lens):
-        raise ValueError(f"lengths must hold {M} integers in [1, {T}] for demos of shape {tuple(X.shape)}, got {lens}")
+        raise ValueError(
+            f"lengths must hold {M} integers in [1, {T}] for demos of shape {tuple(X.shape)}, got {lens}"
+        )
     return X, lens
 
 
@@ -175,9 +178,9 @@ def _dtw_torch(
     kb = torch.empty(M, R, dtype=torch.long, device=dev)
     for c0 in range(0, T, chunk):
         n = min(T, c0 + chunk) - c0
-        C = torch.baddbmm(
-            xn2[:, c0 : c0 + n, None] + rn2, Xc[:, c0 : c0 + n], rT.expand(M, D, R), alpha=-2.0
-        ).clamp_min_(0.0)
+        # ||x - r||^2 = |x|^2 + |r|^2 - 2 x.r as one GEMM over the chunk (data centred on the reference)
+        C = torch.addmm(rn2, Xc[:, c0 : c0 + n].reshape(M * n, D), rT, alpha=-2.0).view(M, n, R)
+        C.add_(xn2[:, c0 : c0 + n, None]).clamp_min_(0.0)
         torch.cumsum(C, dim=-1, out=S[:, :n, 1:])
         for ii in range(n):
             i = c0 + ii

@@ -30,8 +30,11 @@ DEFAULT_ALPHA = math.log(100.0)
 __all__ = ["DEFAULT_ALPHA", "decaying_variable", "phase", "phase_from_decaying", "phase_from_times"]
 
 
-def phase(n: int, *, dtype: torch.dtype | None = None, device: torch.device | str | None = None) -> torch.Tensor:
-    """``n`` equally spaced phase values ``t_k = k / (n - 1)`` in ``[0, 1]`` (``n = 1``: ``[0]``). ``(n,)``."""
+def phase(
+    n: int, *, dtype: torch.dtype | None = None, device: torch.device | str | None = None
+) -> torch.Tensor:
+    """``n`` equally spaced phase values ``t_k = k / (n - 1)`` in ``[0, 1]`` (``n = 1``: ``[0]``), ``(n,)``.
+    """
     if int(n) != n or n < 1:
         raise ValueError(f"n must be a positive integer, got {n!r}")
     if n == 1:
@@ -80,7 +83,9 @@ def decaying_variable(
     return x
 
 
-def phase_from_decaying(x: ArrayLike, *, alpha: float = DEFAULT_ALPHA, normalize: bool = False) -> torch.Tensor:
+def phase_from_decaying(
+    x: ArrayLike, *, alpha: float = DEFAULT_ALPHA, normalize: bool = False
+) -> torch.Tensor:
     """Inverse of :func:`decaying_variable`: ``t = -ln(x) / alpha`` (with the same ``normalize``)."""
     if not alpha > 0:
         raise ValueError(f"alpha must be > 0, got {alpha!r}")

@@ -49,10 +49,15 @@ def resample(
     else:
         L = torch.as_tensor(lengths, device=dev).long()
         if L.shape != batch:
-            raise ValueError(f"lengths must have shape {tuple(batch)} for x of shape {tuple(x.shape)}, got {tuple(L.shape)}")
+            raise ValueError(
+                f"lengths must have shape {tuple(batch)} for x of shape {tuple(x.shape)}, "
+                f"got {tuple(L.shape)}"
+            )
         if L.numel() and bool(((L < 1) | (L > T)).any()):
             raise ValueError(f"lengths must lie in [1, {T}]")
-    grid = torch.linspace(0.0, 1.0, n, device=dev, dtype=dt) if n > 1 else torch.zeros(1, device=dev, dtype=dt)
+    grid = (
+        torch.linspace(0.0, 1.0, n, device=dev, dtype=dt) if n > 1 else torch.zeros(1, device=dev, dtype=dt)
+    )
     if times is None:
         pos = grid * (L.to(dt) - 1.0)[..., None]  # (..., n) fractional indices
         i0 = pos.floor().long().clamp(min=0)
@@ -61,7 +66,9 @@ def resample(
     else:
         t = as_tensor(times, "times", like=x)
         if t.shape != x.shape[:-1]:
-            raise ValueError(f"times must have shape {tuple(x.shape[:-1])} (x without features), got {tuple(t.shape)}")
+            raise ValueError(
+                f"times must have shape {tuple(x.shape[:-1])} (x without features), got {tuple(t.shape)}"
+            )
         check_finite(t, "times")
         last = (L - 1)[..., None]
         t0 = t[..., :1]

@@ -17,8 +17,20 @@ STATS_PATH = "meta/stats.json"
 TASKS_PATH = "meta/tasks.parquet"
 EPISODES_DIR = "meta/episodes"
 V21_CONVERTER = "python -m lerobot.datasets.v30.convert_dataset_v21_to_v30"
-TABULAR_DTYPES = {"float16", "float32", "float64", "int8", "int16", "int32", "int64", "uint8", "uint16",
-                  "uint32", "uint64", "bool"}
+TABULAR_DTYPES = {
+    "float16",
+    "float32",
+    "float64",
+    "int8",
+    "int16",
+    "int32",
+    "int64",
+    "uint8",
+    "uint16",
+    "uint32",
+    "uint64",
+    "bool",
+}
 
 
 def _v21_hint(root: Path) -> str:
@@ -64,7 +76,9 @@ def data_files(root: Path, info: dict[str, Any]) -> list[Path]:
     pattern = template.replace("{chunk_index:03d}", "*").replace("{file_index:03d}", "*")
     files = sorted(root.glob(pattern))
     if not files:
-        raise LeRobotFormatError(f"{root / template}: no data files match the data_path of {root / INFO_PATH}")
+        raise LeRobotFormatError(
+            f"{root / template}: no data files match the data_path of {root / INFO_PATH}"
+        )
     return files
 
 
@@ -110,7 +124,9 @@ def _flat_values(arr: pa.Array, path: Path, key: str) -> tuple[pa.Array, list[in
             return arr, sizes
 
 
-def column_to_numpy(col: pa.ChunkedArray | pa.Array, path: Path, key: str, shape: tuple[int, ...]) -> np.ndarray:
+def column_to_numpy(
+    col: pa.ChunkedArray | pa.Array, path: Path, key: str, shape: tuple[int, ...]
+) -> np.ndarray:
     """A parquet column as a numpy array ``(N, *shape)``; ``(N,)`` for LeRobot's ``(1,)`` scalars.
 
     :raises LeRobotFormatError: for nulls or a shape that disagrees with ``meta/info.json``.
@@ -145,7 +161,8 @@ def check_finite(values: np.ndarray, path: Path, key: str, episode_index: np.nda
     kind = "NaN" if np.isnan(values).any() else "infinite"
     where = f" (episode {int(episode_index[rows[0]])})" if episode_index is not None else ""
     raise LeRobotFormatError(
-        f"{path}: feature {key!r} contains {kind} values in {len(rows)} frame(s), first at row {int(rows[0])}{where}"
+        f"{path}: feature {key!r} contains {kind} values in {len(rows)} frame(s), "
+        f"first at row {int(rows[0])}{where}"
     )
 
 
@@ -154,7 +171,8 @@ def read_columns(
 ) -> tuple[dict[str, np.ndarray], list[tuple[Path, int]]]:
     """Read ``keys`` from every data file and concatenate them.
 
-    :return: ``key -> (N, *shape)`` arrays (``(N,)`` for scalars) in file order, and ``(file, rows)`` per file.
+    :return: ``key -> (N, *shape)`` arrays (``(N,)`` for scalars) in file order, and ``(file, rows)``
+        per file.
     """
     parts: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     files = []
@@ -181,7 +199,8 @@ def read_episodes_meta(root: Path, columns: list[str] | None = None) -> pa.Table
     files = sorted((root / EPISODES_DIR).glob("chunk-*/file-*.parquet"))
     if not files:
         raise LeRobotFormatError(
-            f"{root / EPISODES_DIR}: no episode metadata files (the dataset was not finalized, or is incomplete)"
+            f"{root / EPISODES_DIR}: no episode metadata files (the dataset was not finalized, "
+            "or is incomplete)"
         )
     cols = columns or ["episode_index", "length", "dataset_from_index", "dataset_to_index"]
     tables = [read_table(f, cols, what="episode metadata file") for f in files]

@@ -62,7 +62,9 @@ def _to_tensor(owner: str, name: str, value: Any) -> Tensor:
     if isinstance(value, Tensor):
         return value
     try:
-        return torch.as_tensor(np.asarray(value))
+        if isinstance(value, np.ndarray | np.generic):
+            return torch.as_tensor(np.asarray(value))
+        return torch.as_tensor(value)  # Python lists / scalars: floats become the default dtype
     except Exception as exc:  # noqa: BLE001 - re-raised with the field name
         raise TypeError(f"{owner}.{name}: cannot convert {type(value).__name__} to a tensor ({exc})") from exc
 

@@ -23,7 +23,9 @@ def inspect_lerobot(root: str | Path) -> dict[str, Any]:
     root = Path(root).expanduser()
     info = _arrow.read_info(root)
     tasks = _arrow.read_tasks(root)
-    meta = _arrow.read_episodes_meta(root, ["episode_index", "length", "dataset_from_index", "dataset_to_index"])
+    meta = _arrow.read_episodes_meta(
+        root, ["episode_index", "length", "dataset_from_index", "dataset_to_index"]
+    )
     lengths = meta.column("length").to_numpy()
     stats_path = root / _arrow.STATS_PATH
     stats = json.loads(stats_path.read_text()) if stats_path.is_file() else {}
@@ -34,18 +36,23 @@ def inspect_lerobot(root: str | Path) -> dict[str, Any]:
         "robot_type": info.get("robot_type"),
         "total_episodes": int(info.get("total_episodes", len(lengths))),
         "total_frames": int(info.get("total_frames", int(lengths.sum()))),
-        "features": {k: {"dtype": ft["dtype"], "shape": list(ft["shape"]), "names": ft.get("names")}
-                     for k, ft in info["features"].items()},
+        "features": {
+            k: {"dtype": ft["dtype"], "shape": list(ft["shape"]), "names": ft.get("names")}
+            for k, ft in info["features"].items()
+        },
         "episodes": [
             {"episode_index": int(e), "length": int(n), "from": int(a), "to": int(b)}
             for e, n, a, b in zip(
-                meta.column("episode_index").to_numpy(), lengths,
-                meta.column("dataset_from_index").to_numpy(), meta.column("dataset_to_index").to_numpy(),
+                meta.column("episode_index").to_numpy(),
+                lengths,
+                meta.column("dataset_from_index").to_numpy(),
+                meta.column("dataset_to_index").to_numpy(),
                 strict=True,
             )
         ],
         "lengths": {"min": int(lengths.min()), "max": int(lengths.max()), "mean": float(lengths.mean())}
-        if len(lengths) else {},
+        if len(lengths)
+        else {},
         "tasks": [tasks[i] for i in sorted(tasks)],
         "stats": stats,
         "lfd_torch": read_lfd_meta(root),
@@ -74,7 +81,9 @@ def format_summary(summary: dict[str, Any], *, show_stats: bool = True, show_epi
     if show_episodes:
         lines.append("episodes:")
         for ep in s["episodes"]:
-            lines.append(f"  {ep['episode_index']:>5}  length {ep['length']:>6}  rows [{ep['from']}, {ep['to']})")
+            lines.append(
+                f"  {ep['episode_index']:>5}  length {ep['length']:>6}  rows [{ep['from']}, {ep['to']})"
+            )
     if show_stats and s["stats"]:
         lines.append("stats (mean / std / min / max):")
         for k, st in s["stats"].items():

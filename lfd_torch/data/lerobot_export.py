@@ -51,7 +51,15 @@ from lfd_torch.data.stats import dataset_stats, feature_stats
 __all__ = ["export_lerobot", "write_exact_stats"]
 
 LFD_FORMAT_VERSION = 1
-_RESERVED = {"timestamp", "frame_index", "episode_index", "index", "task_index", "task", *EXPORT_KEYS.values()}
+_RESERVED = {
+    "timestamp",
+    "frame_index",
+    "episode_index",
+    "index",
+    "task_index",
+    "task",
+    *EXPORT_KEYS.values(),
+}
 _NAMES: dict[str, list[str]] = {
     "ee_position": ["x", "y", "z"],
     "ee_quaternion": ["qw", "qx", "qy", "qz"],
@@ -97,15 +105,26 @@ def _columns(ds: DemonstrationSet) -> list[_Column]:
         if names is None and value.ndim == 2:
             prefix = "joint" if name.startswith("joint_") else name
             names = [f"{prefix}_{i}" for i in range(value.shape[1])]
-        cols.append(_Column(EXPORT_KEYS[name], dtype, shape, names,
-                            lambda d, n=name, dt=dtype: _np(getattr(d, n), dt)))
+        cols.append(
+            _Column(
+                EXPORT_KEYS[name], dtype, shape, names, lambda d, n=name, dt=dtype: _np(getattr(d, n), dt)
+            )
+        )
     for name in FRAME_FIELDS:
         if getattr(ref, name) is not None:
-            cols.append(_Column(EXPORT_KEYS[name], "float32", (7,), _NAMES[name],
-                                lambda d, n=name: np.tile(_np(getattr(d, n).to_vector(), "float32"), (len(d), 1))))
+            cols.append(
+                _Column(
+                    EXPORT_KEYS[name],
+                    "float32",
+                    (7,),
+                    _NAMES[name],
+                    lambda d, n=name: np.tile(_np(getattr(d, n).to_vector(), "float32"), (len(d), 1)),
+                )
+            )
     if ref.success is not None:
-        cols.append(_Column(EXPORT_KEYS["success"], "bool", (1,), None,
-                            lambda d: np.full(len(d), bool(d.success))))
+        cols.append(
+            _Column(EXPORT_KEYS["success"], "bool", (1,), None, lambda d: np.full(len(d), bool(d.success)))
+        )
     for key, value in ref.extras.items():
         if key in _RESERVED or "/" in key:
             raise ValueError(f"to_lerobot: extras key {key!r} is reserved or contains '/'; rename it")
@@ -275,7 +294,9 @@ def export_lerobot(
     if dest.exists() and not overwrite:
         raise FileExistsError(f"to_lerobot: {dest} exists; pass overwrite=True to replace it")
     if dest.exists() and not (dest / _arrow.INFO_PATH).is_file():
-        raise FileExistsError(f"to_lerobot: {dest} exists and is not a LeRobot dataset; refusing to replace it")
+        raise FileExistsError(
+            f"to_lerobot: {dest} exists and is not a LeRobot dataset; refusing to replace it"
+        )
     cols = _columns(ds)
     dest.parent.mkdir(parents=True, exist_ok=True)
     scratch = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))

@@ -80,7 +80,8 @@ def resolve_feature_map(
             )
         if declared[s.key]["dtype"] not in _arrow.TABULAR_DTYPES:
             raise LeRobotFormatError(
-                f"{info_path}: feature {s.key!r} has dtype {declared[s.key]['dtype']!r}; only tabular features "
+                f"{info_path}: feature {s.key!r} has dtype {declared[s.key]['dtype']!r}; "
+                "only tabular features "
                 "can be imported (video / image frames need a video decoder through LeRobotDataset)"
             )
     return sources, skipped
@@ -93,7 +94,9 @@ def _select(values: np.ndarray, s: FeatureSource, info_path: Path, shape: tuple[
         raise LeRobotFormatError(f"{info_path}: cannot slice {s.spec!r}: feature {s.key!r} has shape {shape}")
     out = values[:, s.start : s.stop]
     if out.shape[1] == 0:
-        raise LeRobotFormatError(f"{info_path}: slice {s.spec!r} of feature {s.key!r} (shape {shape}) is empty")
+        raise LeRobotFormatError(
+            f"{info_path}: slice {s.spec!r} of feature {s.key!r} (shape {shape}) is empty"
+        )
     return out
 
 
@@ -120,7 +123,8 @@ def _check_target_shape(values: np.ndarray, s: FeatureSource, path: Path) -> Non
         ok = True
     if not ok:
         raise LeRobotFormatError(
-            f"{path}: feature {s.spec!r} has per-frame shape {width or (1,)} but field {s.target!r} needs {want}"
+            f"{path}: feature {s.spec!r} has per-frame shape {width or (1,)} "
+            f"but field {s.target!r} needs {want}"
         )
 
 
@@ -264,7 +268,9 @@ def _build_episode(
             kwargs["ee_quaternion"] = align_hemisphere(q)
     task_index = int(cols["task_index"][lo])
     if task_index not in tasks:
-        raise LeRobotFormatError(f"{root / _arrow.TASKS_PATH}: task_index {task_index} (episode {e}) not found")
+        raise LeRobotFormatError(
+            f"{root / _arrow.TASKS_PATH}: task_index {task_index} (episode {e}) not found"
+        )
     kwargs["task"] = tasks[task_index]
     try:
         return Demonstration(**kwargs, extras=extras)

@@ -19,7 +19,7 @@ from typing import Any, Literal
 import torch
 from torch import Tensor
 
-from lfd_torch.data._quat import quat_conjugate, quat_multiply, slerp
+from lfd_torch.data._quat import align_hemisphere, quat_conjugate, quat_multiply, slerp
 from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet, Pose
 
 __all__ = [
@@ -66,8 +66,7 @@ def resample_quaternions(q: Tensor, length: int) -> Tensor:
     if n == 1 or length == 1:
         return q[:1].expand(length, 4).clone()
     i0, i1, w = _grid(n, length, q.dtype, q.device)
-    out = slerp(q[i0], q[i1], w)
-    return torch.cat([out[:1], out[1:] * torch.sign((out[1:] * out[:-1]).sum(-1, keepdim=True) + 1e-30)])
+    return align_hemisphere(slerp(q[i0], q[i1], w))
 
 
 def resample_demonstration(demo: Demonstration, length: int) -> Demonstration:
@@ -78,14 +77,24 @@ def resample_demonstration(demo: Demonstration, length: int) -> Demonstration:
     ``done`` is True only on the last step if it was on the original last step. Frames, success and task
     are kept.
     """
-    changes: dict[str, Any] = {"timestamps": resample(demo.timestamps, length)}
-    if length > 1:
-        changes["timestamps"] = torch.linspace(
-            float(demo.timestamps[0]), float(demo.timestamps[-1]), length, dtype=torch.float64
-        ).to(demo.timestamps.dtype)
+    if length < 1:
+        raise ValueError(f"resample_demonstration: length must be >= 1, got {length}")
+    ts = demo.timestamps.double()
+    new_ts = (
+        torch.linspace(float(ts[0]), float(ts[-1]), length, dtype=torch.float64) if length > 1 else ts[:1]
+    )
+    changes: dict[str, Any] = {"timestamps": new_ts.to(demo.timestamps.dtype)}
     n = len(demo)
     idx = torch.linspace(0, n - 1, length, dtype=torch.float64).floor().long()
-    for f in ("joint_positions", "joint_velocities", "joint_torques", "ee_position", "wrench", "action", "reward"):
+    for f in (
+        "joint_positions",
+        "joint_velocities",
+        "joint_torques",
+        "ee_position",
+        "wrench",
+        "action",
+        "reward",
+    ):
         v = getattr(demo, f)
         if v is not None:
             changes[f] = resample(v, length)
@@ -98,7 +107,9 @@ def resample_demonstration(demo: Demonstration, length: int) -> Demonstration:
         done = torch.zeros(length, dtype=torch.bool)
         done[-1] = bool(demo.done[-1])
         changes["done"] = done
-    changes["extras"] = {k: resample(v, length) if v.is_floating_point() else v[idx] for k, v in demo.extras.items()}
+    changes["extras"] = {
+        k: resample(v, length) if v.is_floating_point() else v[idx] for k, v in demo.extras.items()
+    }
     return demo.replace(**changes)
 
 
@@ -131,7 +142,9 @@ def demonstration_in_frame(demo: Demonstration, frame: str | Pose) -> Demonstrat
     for f in FRAME_FIELDS:
         p = getattr(demo, f)
         if p is not None:
-            changes[f] = Pose(pose.to_local(p.position), quat_multiply(qf_inv.to(p.quaternion.dtype), p.quaternion))
+            changes[f] = Pose(
+                pose.to_local(p.position), quat_multiply(qf_inv.to(p.quaternion.dtype), p.quaternion)
+            )
     return demo.replace(**changes)
 
 
@@ -204,7 +217,9 @@ def aligned_batch(
                 raise ValueError(f"aligned_batch: episode {i} has no field {f!r}")
             parts.append(v.reshape(length, -1))
         per_field.append(torch.stack(parts))
-    out_dtype = dtype or next((p.dtype for p in per_field if p.is_floating_point()), torch.get_default_dtype())
+    out_dtype = dtype or next(
+        (p.dtype for p in per_field if p.is_floating_point()), torch.get_default_dtype()
+    )
     if time == "normalized":
         t = torch.linspace(0, 1, length, dtype=out_dtype)
     elif time == "seconds":

@@ -97,7 +97,9 @@ def _to_plain_mapping(features: Any) -> dict[Any, Any]:
             raise TypeError(f"features: expected a mapping config, got {type(container).__name__}")
         return container
     if not isinstance(features, Mapping):
-        raise TypeError(f"features: expected a dict or an omegaconf DictConfig, got {type(features).__name__}")
+        raise TypeError(
+            f"features: expected a dict or an omegaconf DictConfig, got {type(features).__name__}"
+        )
     return dict(features)
 
 
@@ -134,8 +136,10 @@ def parse_feature_map(features: Any) -> list[FeatureSource]:
         claimed = {target} if target != "ee_pose" else {"ee_position", "ee_quaternion"}
         for c in claimed:
             if c in seen or (c in ("ee_position", "ee_quaternion") and "ee_pose" in seen):
-                raise ValueError(f"features: field {c!r} is mapped twice ({seen.get(c, seen.get('ee_pose'))!r} "
-                                 f"and {raw_key!r})")
+                raise ValueError(
+                    f"features: field {c!r} is mapped twice ({seen.get(c, seen.get('ee_pose'))!r} "
+                    f"and {raw_key!r})"
+                )
             seen[c] = raw_key
         seen[target] = raw_key
         start = int(m["start"]) if m["start"] else None

@@ -52,8 +52,12 @@ def synthetic_demonstration(
     f64 = torch.float64
     goal_pos = torch.tensor([0.5, 0.0, 0.1], dtype=f64) + 0.02 * torch.randn(3, generator=g, dtype=f64)
     goal_q = torch.tensor([0.0, 1.0, 0.0, 0.0], dtype=f64)  # tool pointing down
-    start_pos = goal_pos + torch.tensor([0.0, 0.0, 0.25], dtype=f64) + 0.08 * torch.randn(3, generator=g, dtype=f64)
-    tilt = _axis_angle_quat(torch.randn(3, generator=g, dtype=f64), 0.3 * torch.rand((), generator=g, dtype=f64))
+    start_pos = (
+        goal_pos + torch.tensor([0.0, 0.0, 0.25], dtype=f64) + 0.08 * torch.randn(3, generator=g, dtype=f64)
+    )
+    tilt = _axis_angle_quat(
+        torch.randn(3, generator=g, dtype=f64), 0.3 * torch.rand((), generator=g, dtype=f64)
+    )
     start_q = quat_multiply(tilt, goal_q)
     above = goal_pos + torch.tensor([0.0, 0.0, 0.03], dtype=f64)
 
@@ -61,13 +65,18 @@ def synthetic_demonstration(
     s1 = _min_jerk(torch.linspace(0, 1, n_switch, dtype=f64))
     s2 = _min_jerk(torch.linspace(0, 1, num_steps - n_switch + 1, dtype=f64))[1:]
     pos = torch.cat([start_pos + s1[:, None] * (above - start_pos), above + s2[:, None] * (goal_pos - above)])
-    quat = torch.cat([slerp(start_q.expand(n_switch, 4), goal_q.expand(n_switch, 4), s1), goal_q.expand(len(s2), 4)])
+    quat = torch.cat(
+        [slerp(start_q.expand(n_switch, 4), goal_q.expand(n_switch, 4), s1), goal_q.expand(len(s2), 4)]
+    )
     quat = align_hemisphere(quat / quat.norm(dim=-1, keepdim=True))
 
     t = torch.arange(num_steps, dtype=f64) / fps
-    vel = torch.gradient(pos, spacing=(t,), dim=0)[0]
-    phase = torch.cat([torch.zeros(n_switch, dtype=torch.long), torch.ones(num_steps - n_switch, dtype=torch.long)])
-    contact = phase.to(f64) * (1 - torch.exp(-torch.arange(num_steps, dtype=f64).sub(n_switch).clamp(min=0) / 5))
+    phase = torch.cat(
+        [torch.zeros(n_switch, dtype=torch.long), torch.ones(num_steps - n_switch, dtype=torch.long)]
+    )
+    contact = phase.to(f64) * (
+        1 - torch.exp(-torch.arange(num_steps, dtype=f64).sub(n_switch).clamp(min=0) / 5)
+    )
     wrench = torch.zeros(num_steps, 6, dtype=f64)
     wrench[:, 2] = 8.0 * contact + 0.2 * torch.randn(num_steps, generator=g, dtype=f64) * contact
     wrench[:, :2] = 0.5 * torch.randn(num_steps, 2, generator=g, dtype=f64) * contact[:, None]

@@ -25,7 +25,9 @@ def as_tensor(x: ArrayLike, name: str, *, like: torch.Tensor | None = None) -> t
         try:
             t = torch.as_tensor(np.asarray(x))
         except (TypeError, ValueError) as err:  # ragged lists etc.
-            raise TypeError(f"{name} must be a tensor or an array of numbers, got {type(x).__name__}") from err
+            raise TypeError(
+                f"{name} must be a tensor or an array of numbers, got {type(x).__name__}"
+            ) from err
     if like is not None:
         t = t.to(device=like.device, dtype=like.dtype)
     elif not t.is_floating_point():
@@ -62,7 +64,9 @@ def check_unit(q: torch.Tensor, name: str, atol: float = UNIT_ATOL) -> None:
         )
 
 
-def check_quat(q: ArrayLike, name: str, *, unit: bool = True, like: torch.Tensor | None = None) -> torch.Tensor:
+def check_quat(
+    q: ArrayLike, name: str, *, unit: bool = True, like: torch.Tensor | None = None
+) -> torch.Tensor:
     """Convert and validate a quaternion tensor of shape (..., 4) in (w, x, y, z) order."""
     t = as_tensor(q, name, like=like)
     check_last_dims(t, name, (4,), "(..., 4) with components (w, x, y, z)")

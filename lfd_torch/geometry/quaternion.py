@@ -283,7 +283,9 @@ def rotvec_to_quat(rotvec: ArrayLike, *, validate: bool = True) -> torch.Tensor:
 
 def _check_form(form: str) -> None:
     if form not in ("world", "frame"):
-        raise ValueError(f"form must be 'world' (log(q * conj(q_a))) or 'frame' (log(conj(q_a) * q)), got {form!r}")
+        raise ValueError(
+            f"form must be 'world' (log(q * conj(q_a))) or 'frame' (log(conj(q_a) * q)), got {form!r}"
+        )
 
 
 def log_map(

@@ -1,0 +1,108 @@
+"""DTW benchmark: lfd_torch.align.dtw (both back ends) vs tslearn.metrics.dtw_path, in one process.
+
+Data: 10 demonstrations x 1000 steps x 7 dims (a smooth 7-D base trajectory, time-warped differently per
+demo, plus noise), aligned to the first one; cost *and* path, as a user needs them for alignment.
+Reports the median of repeats and the ratio tslearn time / ours (> 1 means ours is faster).
+
+    python benchmarks/bench_dtw.py [--repeats 7] [--write]   # --write appends a section to RESULTS.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tslearn.metrics import dtw_path
+
+from lfd_torch.align import dtw
+
+torch.set_num_threads(1)  # small per-row ops; 2 threads on 2 shared cores stall (see DESIGN.md)
+
+
+def make_demos(m: int = 10, n: int = 1000, d: int = 7, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    s = np.linspace(0.0, 1.0, n)
+    freqs = rng.uniform(0.5, 2.0, d)
+    phases = rng.uniform(0, np.pi, d)
+    out = []
+    for _ in range(m):
+        a = rng.uniform(-0.4, 0.4)
+        warp = s + a * s * (1 - s)  # monotone time warp
+        x = np.sin(2 * np.pi * freqs * warp[:, None] + phases) + 0.01 * rng.standard_normal((n, d))
+        out.append(x)
+    return np.stack(out)
+
+
+def timeit(fn, repeats: int) -> float:
+    fn()  # warm-up (numba compilation, allocator)
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--write", action="store_true")
+    args = ap.parse_args()
+
+    X = make_demos()
+    ref = X[0]
+    Xt = torch.from_numpy(X)
+    reft = torch.from_numpy(ref)
+
+    # parity first: same cost and path as tslearn
+    r = dtw(Xt, reft, backend="torch")
+    for m in range(X.shape[0]):
+        p, c = dtw_path(X[m], ref)
+        assert np.array_equal(np.asarray(p), r.paths[m].numpy()), f"path mismatch for demo {m}"
+        assert abs(c - float(r.cost[m])) <= 1e-9 * max(1.0, c), f"cost mismatch for demo {m}"
+
+    rows = []
+    for band in (None, 100):
+        kw = {} if band is None else {"global_constraint": "sakoe_chiba", "sakoe_chiba_radius": band}
+        t_ts = timeit(lambda kw=kw: [dtw_path(x, ref, **kw) for x in X], args.repeats)
+        t_torch = timeit(lambda band=band: dtw(Xt, reft, band=band, backend="torch"), args.repeats)
+        t_auto = timeit(lambda band=band: dtw(Xt, reft, band=band, backend="auto"), args.repeats)
+        rows.append((band, t_ts, t_torch, t_auto))
+
+    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}"
+    lines = [
+        f"## DTW (lfd_torch.align.dtw vs tslearn.metrics.dtw_path) -- {dt.date.today().isoformat()}",
+        "",
+        f"Machine: {machine}; torch {torch.__version__}; 10 demos x 1000 steps x 7 dims, float64, cost + path,",
+        f"median of {args.repeats} repeats after a warm-up. Ratio = tslearn time / ours (> 1: ours faster).",
+        "Parity checked in the same run: identical paths and costs (1e-9) for all 10 demos.",
+        "",
+        "| band | tslearn loop [ms] | ours, torch back end [ms] | ratio | ours, auto (shipped) [ms] | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    for band, t_ts, t_torch, t_auto in rows:
+        lines.append(
+            f"| {band if band is not None else 'none'} | {1e3 * t_ts:.1f} | {1e3 * t_torch:.1f} | "
+            f"{t_ts / t_torch:.2f}x | {1e3 * t_auto:.1f} | {t_ts / t_auto:.2f}x |"
+        )
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.write:
+        path = Path(__file__).with_name("RESULTS.md")
+        prefix = "" if not path.exists() else "\n"
+        if not path.exists():
+            path.write_text("# Benchmark results\n\nEach section is written by one benchmark script.\n")
+            prefix = "\n"
+        with path.open("a") as f:
+            f.write(prefix + text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,635 @@
+"""Shared machinery of the assembly envs: rates, monitoring, failure reasons, frames, info.
+
+Every task env is a :class:`AssemblyEnv`:
+
+* physics at 1 kHz (the scene's ``timestep``); the torque controller runs at every physics step (or
+  every ``physics_rate / controller_rate`` steps with the torque held in between); the policy acts
+  at ``policy_rate`` (one :meth:`step` = ``physics_rate / policy_rate`` physics steps);
+* every physics step is monitored: physics instability (non-finite state, exploding velocities,
+  MuJoCo's bad-``qacc`` warning), excessive contact force / moment on the held part, unexpected
+  collisions (robot touching anything, the part touching an obstacle, or touching the fixture
+  outside the assembly zone). Each is recorded with the physics step, time and geom pair;
+* ``terminated`` on success or a failure (instability, excessive force, and -- with
+  ``abort_on_collision=True`` -- the first unexpected collision); ``truncated`` at the time limit
+  (``failure_reason = "timeout"``). A blow-up never raises: the episode ends and ``info`` says why;
+* ``info`` always carries ``success``, ``failure_reason`` (a :class:`FailureReason` value, ``"none"``
+  while running / on success), ``insertion_depth`` [m], ``collisions`` (list of dicts),
+  ``first_collision`` (dict or None), ``collision_step`` (policy step of the first unexpected
+  collision or None), ``max_force`` [N], ``time`` [s];
+* ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data (as Gymnasium's MuJoCo envs).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
+from lfd_torch.sim.tasks.drivers import Driver, make_driver
+from lfd_torch.sim.tasks.scenes import FIXTURE_BODY, PART_SITE, SceneSpec
+
+__all__ = [
+    "FailureReason",
+    "CollisionEvent",
+    "TaskConfig",
+    "AssemblyEnv",
+    "quat_mul",
+    "quat_conj",
+    "quat_to_mat",
+    "mat_to_quat",
+    "quat_from_axis_angle",
+    "euler_xyz_from_mat",
+    "EE_DOWN",
+]
+
+#: EE orientation pointing straight down with x = world x (w, x, y, z): pi about world x.
+EE_DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+
+
+class FailureReason(str, enum.Enum):
+    """Why an episode failed (``info["failure_reason"]`` holds the string value)."""
+
+    NONE = "none"
+    UNEXPECTED_COLLISION = "unexpected_collision"
+    EXCESSIVE_FORCE = "excessive_force"
+    TIMEOUT = "timeout"
+    PHYSICS_INSTABILITY = "physics_instability"
+
+
+@dataclass
+class CollisionEvent:
+    """One unexpected contact.
+
+    :ivar physics_step: physics step index since reset; :ivar policy_step: env step index (0-based)
+    :ivar time: simulation time [s]; :ivar geom1 / geom2: geom names; :ivar body1 / body2: body names
+    :ivar position: contact point (3,) [m] world; :ivar penetration: penetration depth [m] (>= 0)
+    """
+
+    physics_step: int
+    policy_step: int
+    time: float
+    geom1: str
+    geom2: str
+    body1: str
+    body2: str
+    position: tuple[float, float, float]
+    penetration: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+# geom categories for the collision classifier
+_OTHER, _PART, _ROBOT, _TARGET, _OBSTACLE = 0, 1, 2, 3, 4
+
+
+@dataclass
+class TaskConfig:
+    """Options common to all task envs.
+
+    :param robot: ``"panda"`` (torque-controlled Panda, default) or ``"floating"`` (robot-free
+        carrier; Cartesian actions only, zeros for joint readings).
+    :param policy_rate: env steps per second [Hz].
+    :param controller_rate: torque-controller updates per second [Hz] (<= 1000, divides 1000).
+    :param max_episode_time: episode time limit [s] (truncation).
+    :param force_limit: excessive-force threshold on ``|f|`` [N]; :param torque_limit: on ``|m|`` [Nm].
+    :param abort_on_collision: terminate at the first unexpected collision.
+    :param max_velocity: any ``|qvel|`` above this [m/s or rad/s] counts as a physics blow-up.
+    :param action_mode: task-specific (see each env); :param observation_mode: task-specific.
+    :param randomize_goal: sample the fixture (goal) pose at each reset.
+    :param max_collision_events: how many collision events ``info["collisions"]`` keeps.
+    """
+
+    robot: str = "panda"
+    policy_rate: float = 10.0
+    controller_rate: float = 1000.0
+    max_episode_time: float = 20.0
+    force_limit: float = 70.0
+    torque_limit: float = 4.0
+    abort_on_collision: bool = False
+    max_velocity: float = 50.0
+    action_mode: str = "pose"
+    observation_mode: str = "default"
+    randomize_goal: bool = False
+    max_collision_events: int = 32
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------------- math
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (w, x, y, z) quaternions."""
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, np.asarray(a, float), np.asarray(b, float))
+    return out
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    """Conjugate (inverse of a unit quaternion)."""
+    q = np.asarray(q, float)
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def quat_to_mat(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a (w, x, y, z) quaternion."""
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, np.asarray(q, float))
+    return m.reshape(3, 3)
+
+
+def mat_to_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w >= 0) of a rotation matrix."""
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.asarray(m, float).reshape(9))
+    return -q if q[0] < 0 else q
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Unit quaternion of a rotation by ``angle`` [rad] about ``axis``."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * a])
+
+
+def euler_xyz_from_mat(m: np.ndarray) -> np.ndarray:
+    """Extrinsic x-y-z (roll, pitch, yaw) Euler angles [rad] of ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    This is the convention of seed 002's ``(alpha, beta, gamma)`` in this project (= SciPy
+    ``Rotation.as_euler("xyz")``, lowercase = extrinsic); pitch in [-pi/2, pi/2], roll and yaw in
+    (-pi, pi].
+    """
+    r = np.asarray(m, float)
+    pitch = np.arcsin(np.clip(-r[2, 0], -1.0, 1.0))
+    if abs(r[2, 0]) < 1.0 - 1e-9:
+        roll = np.arctan2(r[2, 1], r[2, 2])
+        yaw = np.arctan2(r[1, 0], r[0, 0])
+    else:  # gimbal lock: put everything into yaw
+        roll = 0.0
+        yaw = np.arctan2(-r[0, 1], r[1, 1])
+    return np.array([roll, pitch, yaw])
+
+
+# ----------------------------------------------------------------------------------------------- env
+class AssemblyEnv(gym.Env):
+    """Base class of the assembly envs (see the module docstring). Subclasses implement the task."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    #: names of the task's action / observation modes (subclasses extend)
+    action_modes: tuple[str, ...] = ("pose", "delta")
+    observation_modes: tuple[str, ...] = ("default",)
+    #: "delta" action scale: max translation [m] / rotation [rad] per env step
+    delta_scale: tuple[float, float] = (0.005, np.radians(3.0))
+
+    def __init__(self, config: TaskConfig | None = None, render_mode: str | None = None, **kwargs: Any) -> None:
+        cfg = config or TaskConfig()
+        for k, v in kwargs.items():
+            if not hasattr(cfg, k):
+                raise TypeError(f"unknown option {k!r} for {type(self).__name__}")
+            setattr(cfg, k, v)
+        self.cfg = cfg
+        if cfg.action_mode not in self.action_modes:
+            raise ValueError(f"action_mode must be one of {self.action_modes}, got {cfg.action_mode!r}")
+        if cfg.observation_mode not in self.observation_modes:
+            raise ValueError(f"observation_mode must be one of {self.observation_modes}, got {cfg.observation_mode!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.spec_scene: SceneSpec = self._make_scene()
+        self.driver: Driver = make_driver(cfg.robot, self.spec_scene, ImpedanceGains.approaching())
+        m = self.driver.model
+        self.physics_rate = 1.0 / m.opt.timestep
+        ratio = self.physics_rate / cfg.policy_rate
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(f"policy_rate {cfg.policy_rate} Hz must divide the physics rate {self.physics_rate} Hz")
+        self.n_substeps = int(round(ratio))
+        cr = self.physics_rate / cfg.controller_rate
+        if abs(cr - round(cr)) > 1e-6 or round(cr) < 1:
+            raise ValueError(f"controller_rate {cfg.controller_rate} Hz must divide {self.physics_rate} Hz")
+        self.controller_every = int(round(cr))
+        self.max_policy_steps = int(round(cfg.max_episode_time * cfg.policy_rate))
+        self._fixture = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, FIXTURE_BODY)
+        self._part_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, PART_SITE)
+        self._fixture_pos0 = m.body_pos[self._fixture].copy()
+        self._fixture_quat0 = m.body_quat[self._fixture].copy()
+        self._geom_cat = self._classify_geoms()
+        self._renderer: mujoco.Renderer | None = None
+        self.action_space = self._make_action_space()
+        self.observation_space = self._make_observation_space()
+        self._reset_bookkeeping()
+
+    # ------------------------------------------------------------------ to implement per task
+    def _make_scene(self) -> SceneSpec:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _sample_goal(self, options: dict[str, Any]) -> tuple[np.ndarray, float]:
+        """Fixture position (3,) and yaw [rad] for this episode."""
+        if "goal" in options:
+            pos, yaw = options["goal"]
+            return np.asarray(pos, float), float(yaw)
+        return self._fixture_pos0.copy(), 0.0
+
+    def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        """Initial EE pose (position (3,), quaternion (4,))."""
+        raise NotImplementedError
+
+    def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:  # pragma: no cover - abstract
+        """Whether the part site (fixture-frame position) is where fixture contact is expected."""
+        raise NotImplementedError
+
+    def _insertion_depth(self) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _is_success(self) -> bool:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _reward(self, success: bool, failure: FailureReason) -> float:
+        """Default dense reward: progress towards the goal, +1 on success, -1 on failure."""
+        p, _ = self.driver.ee_pose()
+        d = float(np.linalg.norm(p - self.goal_pos))
+        r = -d
+        if success:
+            r += 1.0
+        elif failure not in (FailureReason.NONE, FailureReason.TIMEOUT):
+            r -= 1.0
+        return r
+
+    # ------------------------------------------------------------------ spaces
+    def _make_action_space(self) -> gym.spaces.Box:
+        if self.cfg.action_mode == "pose":
+            # [p (3) world, q (4) (w, x, y, z), w_ff (6) project convention, phase (1) in [0, 1]]
+            c = self._fixture_pos0
+            low = np.concatenate([c - 0.6, -np.ones(4), [-60, -60, -60, -5, -5, -5], [0.0]])
+            high = np.concatenate([c + 0.6, np.ones(4), [60, 60, 60, 5, 5, 5], [1.0]])
+            return gym.spaces.Box(low.astype(np.float64), high.astype(np.float64), dtype=np.float64)
+        if self.cfg.action_mode == "delta":
+            return gym.spaces.Box(-np.ones(6), np.ones(6), dtype=np.float64)
+        return self._task_action_space()
+
+    def _task_action_space(self) -> gym.spaces.Box:  # pragma: no cover - overridden where used
+        raise ValueError(self.cfg.action_mode)
+
+    def _make_observation_space(self) -> gym.spaces.Box:
+        n = self._observation_size()
+        return gym.spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
+
+    def _observation_size(self) -> int:
+        return int(self._get_obs_default(probe=True).shape[0]) if self.cfg.observation_mode == "default" else int(
+            self._task_observation(probe=True).shape[0]
+        )
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The MuJoCo model."""
+        return self.driver.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo data."""
+        return self.driver.data
+
+    @property
+    def dt(self) -> float:
+        """Seconds per env step."""
+        return self.n_substeps / self.physics_rate
+
+    # ------------------------------------------------------------------ frames
+    def set_goal(self, pos: np.ndarray, yaw: float) -> None:
+        """Move the fixture (and so the goal) to ``pos`` with ``yaw`` about world z; runs mj_forward."""
+        m = self.model
+        m.body_pos[self._fixture] = pos
+        m.body_quat[self._fixture] = quat_from_axis_angle(np.array([0, 0, 1.0]), yaw)
+        mujoco.mj_forward(m, self.data)
+        self.fixture_pos = np.asarray(pos, float).copy()
+        self.fixture_rot = quat_to_mat(m.body_quat[self._fixture])
+        self.goal_quat = quat_mul(m.body_quat[self._fixture], EE_DOWN)
+        r_goal = quat_to_mat(self.goal_quat)
+        self.goal_pos = self.fixture_pos - r_goal @ self.spec_scene.part_offset
+
+    def fixture_to_ee_pose(self, p_fix: np.ndarray, q_rel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """EE pose (world) that puts the part site at fixture-frame point ``p_fix``.
+
+        :param q_rel: rotation (w, x, y, z) of the part relative to the goal orientation, applied in
+            the fixture frame (None = aligned).
+        """
+        qf = self.model.body_quat[self._fixture]
+        q_goal = quat_mul(qf, EE_DOWN)
+        q = q_goal if q_rel is None else quat_mul(quat_mul(qf, q_rel), EE_DOWN)
+        r = quat_to_mat(q)
+        p_part = self.fixture_pos + self.fixture_rot @ np.asarray(p_fix, float)
+        return p_part - r @ self.spec_scene.part_offset, q
+
+    def part_in_fixture(self) -> np.ndarray:
+        """Part-site position in the fixture frame (3,)."""
+        return self.fixture_rot.T @ (self.data.site_xpos[self._part_site] - self.fixture_pos)
+
+    def part_rotation_in_fixture(self) -> np.ndarray:
+        """Rotation of the part relative to its goal orientation, in the fixture frame (3, 3)."""
+        r_ee = self.data.site_xmat[self.driver.ee_site].reshape(3, 3)
+        r_goal = quat_to_mat(self.goal_quat)
+        return self.fixture_rot.T @ (r_ee @ r_goal.T) @ self.fixture_rot
+
+    # ------------------------------------------------------------------ collisions
+    def _classify_geoms(self) -> np.ndarray:
+        m = self.driver.model
+        cat = np.full(m.ngeom, _OTHER, dtype=np.int8)
+        for g in range(m.ngeom):
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+            if any(name.startswith(p) for p in self.spec_scene.target_prefixes):
+                cat[g] = _TARGET
+            elif any(name.startswith(p) for p in self.spec_scene.obstacle_prefixes):
+                cat[g] = _OBSTACLE
+        cat[self.driver.robot_geoms] = _ROBOT
+        cat[self.driver.part_geoms] = _PART
+        return cat
+
+    def _unexpected_contacts(self) -> list[int]:
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return []
+        geoms = d.contact.geom[:n]
+        c = self._geom_cat[geoms]
+        c1, c2 = c[:, 0], c[:, 1]
+        robot = ((c1 == _ROBOT) & (c2 != _ROBOT)) | ((c2 == _ROBOT) & (c1 != _ROBOT))
+        part = (c1 == _PART) | (c2 == _PART)
+        other = np.where(c1 == _PART, c2, c1)
+        bad = robot | (part & ((other == _OBSTACLE) | (other == _OTHER)))
+        touching_target = part & (other == _TARGET)
+        if touching_target.any() and not self._in_assembly_zone(self.part_in_fixture()):
+            bad |= touching_target
+        if not bad.any():
+            return []
+        return [int(i) for i in np.flatnonzero(bad)]
+
+    def _record_collision(self, i: int) -> CollisionEvent:
+        m, d = self.model, self.data
+        con = d.contact[i]
+        g1, g2 = int(con.geom1), int(con.geom2)
+        b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
+
+        def nm(obj: mujoco.mjtObj, k: int) -> str:
+            return mujoco.mj_id2name(m, obj, k) or f"#{k}"
+
+        return CollisionEvent(
+            physics_step=self._physics_steps,
+            policy_step=self._policy_steps,
+            time=float(d.time),
+            geom1=nm(mujoco.mjtObj.mjOBJ_GEOM, g1),
+            geom2=nm(mujoco.mjtObj.mjOBJ_GEOM, g2),
+            body1=nm(mujoco.mjtObj.mjOBJ_BODY, b1),
+            body2=nm(mujoco.mjtObj.mjOBJ_BODY, b2),
+            position=tuple(float(x) for x in con.pos),
+            penetration=float(max(0.0, -con.dist)),
+        )
+
+    # ------------------------------------------------------------------ monitoring
+    def _reset_bookkeeping(self) -> None:
+        self._physics_steps = 0
+        self._policy_steps = 0
+        self.collisions: list[CollisionEvent] = []
+        self.first_collision: CollisionEvent | None = None
+        self.failure = FailureReason.NONE
+        self.failure_detail = ""
+        self.max_force = 0.0
+        self.max_moment = 0.0
+        self.last_wrench = np.zeros(6)
+        self._prev_depth = 0.0
+        self._done = False
+        self._badqacc0 = 0
+
+    def _monitor(self, _i: int) -> bool:
+        """Called after every physics step; returns True to stop the episode now."""
+        self._physics_steps += 1
+        d = self.data
+        # physics blow-up: non-finite state, exploding speeds or MuJoCo's own bad-qacc reset
+        vmax = float(np.max(np.abs(d.qvel))) if d.qvel.size else 0.0
+        if (
+            not np.isfinite(vmax)
+            or vmax > self.cfg.max_velocity
+            or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > self._badqacc0
+        ):
+            self.failure = FailureReason.PHYSICS_INSTABILITY
+            self.failure_detail = f"max |qvel| = {vmax:.3g} at t = {d.time:.4f} s"
+            return True
+        if d.ncon == 0:
+            return False
+        w = self.driver.wrench()
+        if not np.all(np.isfinite(w)):
+            self.failure = FailureReason.PHYSICS_INSTABILITY
+            self.failure_detail = f"non-finite wrench at t = {d.time:.4f} s"
+            return True
+        f, mo = float(np.linalg.norm(w[:3])), float(np.linalg.norm(w[3:]))
+        self.max_force = max(self.max_force, f)
+        self.max_moment = max(self.max_moment, mo)
+        if f > self.cfg.force_limit or mo > self.cfg.torque_limit:
+            self.failure = FailureReason.EXCESSIVE_FORCE
+            self.failure_detail = f"|f| = {f:.1f} N, |m| = {mo:.2f} Nm at t = {d.time:.4f} s"
+            return True
+        bad = self._unexpected_contacts()
+        if bad:
+            for i in bad:
+                if len(self.collisions) < self.cfg.max_collision_events:
+                    ev = self._record_collision(i)
+                    if self.first_collision is None:
+                        self.first_collision = ev
+                    self.collisions.append(ev)
+                elif self.first_collision is None:  # pragma: no cover - defensive
+                    self.first_collision = self._record_collision(i)
+            if self.cfg.abort_on_collision:
+                self.failure = FailureReason.UNEXPECTED_COLLISION
+                ev = self.first_collision
+                assert ev is not None
+                self.failure_detail = f"{ev.geom1} / {ev.geom2} at t = {ev.time:.4f} s (step {ev.policy_step})"
+                return True
+        return False
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        self._reset_bookkeeping()
+        pos, yaw = self._sample_goal(options)
+        mujoco.mj_resetData(self.model, self.data)
+        self.set_goal(pos, yaw)
+        p0, q0 = self._sample_start(options)
+        ok = self.driver.reset(p0, q0, seed=int(self.np_random.integers(1 << 30)))
+        self._badqacc0 = int(self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        self.initial_pose = (p0.copy(), q0.copy())
+        self.driver.set_gains(ImpedanceGains.approaching())
+        self._target_pos, self._target_quat = p0.copy(), q0.copy()
+        self._reset_task(options)
+        self._prev_depth = self._insertion_depth()
+        info = self._info(False)
+        info["ik_converged"] = ok
+        return self._get_obs(), info
+
+    def _reset_task(self, options: dict[str, Any]) -> None:
+        """Hook for task state after the robot is placed (latches, action state ...)."""
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._done:
+            raise RuntimeError("step() called on a finished episode: call reset()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            self.failure = FailureReason.PHYSICS_INSTABILITY
+            self.failure_detail = "non-finite action"
+            stop = True
+        else:
+            self._apply_action(np.clip(a, self.action_space.low, self.action_space.high))
+            stop = self._run_physics(self.n_substeps)
+        self._policy_steps += 1
+        success = False
+        if self.failure != FailureReason.PHYSICS_INSTABILITY:
+            success = self._is_success() and self.failure == FailureReason.NONE
+        terminated = bool(success or stop)
+        truncated = False
+        if not terminated and self._policy_steps >= self.max_policy_steps:
+            truncated = True
+            self.failure = FailureReason.TIMEOUT
+            self.failure_detail = f"time limit {self.cfg.max_episode_time} s"
+        reward = float(self._reward(success, self.failure))
+        self._done = terminated or truncated
+        obs = self._get_obs()
+        info = self._info(success)
+        self._prev_depth = info["insertion_depth"]
+        return obs, reward, terminated, truncated, info
+
+    def _run_physics(self, n: int) -> bool:
+        """Run ``n`` monitored physics steps; True when the episode must stop (failure)."""
+        drv = self.driver
+        if self.controller_every == 1:
+            stopped = [False]
+
+            def mon(i: int) -> bool:
+                s = self._monitor(i)
+                stopped[0] = s
+                return s
+
+            drv.step(n, monitor=mon)
+            return stopped[0] or self._sanitize()
+        # controller at a lower rate: hold torques between updates
+        done = 0
+        while done < n:
+            k = min(self.controller_every, n - done)
+            drv.step(1, monitor=self._monitor)
+            if self.failure != FailureReason.NONE and self.failure != FailureReason.UNEXPECTED_COLLISION:
+                return self._sanitize() or True
+            for _ in range(k - 1):
+                mujoco.mj_step(self.model, self.data)
+                if self._monitor(0):
+                    return self._sanitize() or True
+            done += k
+        return self._sanitize() or self.failure not in (FailureReason.NONE,)
+
+    def _sanitize(self) -> bool:
+        """After a blow-up, reset the state to something finite so readers never see NaN."""
+        d = self.data
+        if self.failure == FailureReason.PHYSICS_INSTABILITY or not (
+            np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+        ):
+            if self.failure != FailureReason.PHYSICS_INSTABILITY:
+                self.failure = FailureReason.PHYSICS_INSTABILITY
+                self.failure_detail = "non-finite state"
+            bad = ~np.isfinite(d.qpos)
+            d.qpos[bad] = self.model.qpos0[bad]
+            d.qvel[:] = 0.0
+            d.qacc[:] = 0.0
+            d.ctrl[:] = 0.0
+            d.xfrc_applied[:] = 0.0
+            mujoco.mj_forward(self.model, d)
+            return True
+        return False
+
+    # ------------------------------------------------------------------ actions
+    def _apply_action(self, a: np.ndarray) -> None:
+        mode = self.cfg.action_mode
+        if mode == "pose":
+            q = a[3:7]
+            n = np.linalg.norm(q)
+            q = self._target_quat if n < 1e-6 else q / n
+            self._target_pos, self._target_quat = a[:3].copy(), q
+            phase = float(a[13])
+            ka, kb = ImpedanceGains.approaching(), ImpedanceGains.assembling()
+            g = ImpedanceGains(
+                (1 - phase) * ka.k_pos + phase * kb.k_pos,
+                (1 - phase) * ka.k_ori + phase * kb.k_ori,
+                (1 - phase) * ka.d_pos + phase * kb.d_pos,
+                (1 - phase) * ka.d_ori + phase * kb.d_ori,
+            )
+            self.driver.set_gains(g)
+            self.driver.set_target(self._target_pos, q, a[7:13])
+        elif mode == "delta":
+            dp = a[:3] * self.delta_scale[0]
+            dr = a[3:6] * self.delta_scale[1]
+            self._target_pos = self._target_pos + dp
+            ang = float(np.linalg.norm(dr))
+            if ang > 1e-12:
+                self._target_quat = quat_mul(quat_from_axis_angle(dr, ang), self._target_quat)
+            self.driver.set_target(self._target_pos, self._target_quat, np.zeros(6))
+        else:
+            self._apply_task_action(a)
+
+    def _apply_task_action(self, a: np.ndarray) -> None:  # pragma: no cover - overridden where used
+        raise ValueError(self.cfg.action_mode)
+
+    # ------------------------------------------------------------------ observations / info
+    def _get_obs(self) -> np.ndarray:
+        if self.cfg.observation_mode == "default":
+            return self._get_obs_default()
+        return self._task_observation()
+
+    def _get_obs_default(self, probe: bool = False) -> np.ndarray:
+        """``[ee_pos (3), ee_quat (4), ee_twist (6), wrench (6), q (7), qd (7)]`` (33,)."""
+        if probe:
+            return np.zeros(33)
+        p, q = self.driver.ee_pose()
+        return np.concatenate(
+            [p, q, self.driver.ee_velocity(), self.driver.wrench(), self.driver.joint_positions(),
+             self.driver.joint_velocities()]
+        )
+
+    def _task_observation(self, probe: bool = False) -> np.ndarray:  # pragma: no cover - overridden
+        raise ValueError(self.cfg.observation_mode)
+
+    def _info(self, success: bool) -> dict[str, Any]:
+        w = self.driver.wrench()
+        self.last_wrench = w
+        fc = self.first_collision
+        return {
+            "success": bool(success),
+            "is_success": bool(success),
+            "failure_reason": self.failure.value,
+            "failure_detail": self.failure_detail,
+            "insertion_depth": float(self._insertion_depth()),
+            "collisions": [c.as_dict() for c in self.collisions],
+            "first_collision": None if fc is None else fc.as_dict(),
+            "collision_step": None if fc is None else fc.policy_step,
+            "max_force": float(self.max_force),
+            "max_moment": float(self.max_moment),
+            "wrench": w,
+            "time": float(self.data.time),
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, 480, 640)
+        cam = mujoco.MjvCamera()
+        cam.lookat[:] = self.fixture_pos + np.array([0.0, 0.0, 0.05])
+        cam.distance, cam.azimuth, cam.elevation = 0.55, 150.0, -30.0
+        self._renderer.update_scene(self.data, cam)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

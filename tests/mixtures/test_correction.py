@@ -1,0 +1,92 @@
+"""Correction components (seed 001 eq. 6-8) on GMM and TP-GMM."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from lfd_torch import GMM, TPGMM
+from lfd_torch.mixtures import add_correction, add_tp_correction
+
+
+@pytest.fixture(scope="module")
+def policy(demo_points: torch.Tensor) -> GMM:
+    return GMM(5, seed=0).fit(demo_points)
+
+
+def test_eq6_priors(policy: GMM) -> None:
+    alpha = 0.5
+    new = add_correction(policy, 0.4, [0.1, 0.2, 0.3], alpha=alpha)
+    w = policy.weights
+    denom = w.sum() + alpha * w.min()
+    torch.testing.assert_close(new.weights[-1], alpha * w.min() / denom)
+    torch.testing.assert_close(new.weights[:-1], w / denom)
+    torch.testing.assert_close(new.weights.sum(), torch.tensor(1.0, dtype=torch.float64))
+    assert new.n_components == 6 and policy.n_components == 5  # a new model; the old one unchanged
+    with pytest.raises(ValueError, match=r"alpha must lie in \(0, 1\]"):
+        add_correction(policy, 0.4, [0.1, 0.2, 0.3], alpha=0.0)
+
+
+def test_eq7_eq8_mean_and_covariance(policy: GMM) -> None:
+    centres = policy.means[:, 0].sort().values
+    x_t = float(0.5 * (centres[1] + centres[2]) + 0.1 * (centres[2] - centres[1]))
+    d = min(abs(x_t - float(centres[1])), abs(x_t - float(centres[2])))
+    sy = torch.tensor([1e-4, 2e-4, 3e-4], dtype=torch.float64)
+    lit = add_correction(policy, x_t, [0.1, 0.2, 0.3], sigma_y=sy)
+    torch.testing.assert_close(lit.means[-1], torch.tensor([x_t, 0.1, 0.2, 0.3], dtype=torch.float64))
+    expected = torch.diag(torch.cat([torch.tensor([d / 3], dtype=torch.float64), sy]))
+    torch.testing.assert_close(lit.covariances[-1], expected)
+    std = add_correction(policy, x_t, [0.1, 0.2, 0.3], sigma_y=sy, sigma_x_form="std")
+    torch.testing.assert_close(std.covariances[-1][0, 0], torch.tensor((d / 3) ** 2, dtype=torch.float64))
+
+
+def test_one_sided_and_on_centre(policy: GMM) -> None:
+    centres = policy.means[:, 0].sort().values
+    beyond = add_correction(policy, float(centres[-1]) + 0.05, [0.0, 0.0, 0.0])
+    torch.testing.assert_close(beyond.covariances[-1][0, 0], torch.tensor(0.05 / 3, dtype=torch.float64))
+    on = add_correction(policy, float(centres[2]), [0.0, 0.0, 0.0])
+    floor = 1e-3 * float(centres[-1] - centres[0])
+    torch.testing.assert_close(on.covariances[-1][0, 0], torch.tensor(floor / 3, dtype=torch.float64))
+
+
+def test_correction_shifts_gmr_only_near_x_tilde(policy: GMM) -> None:
+    t = torch.linspace(0, 1, 201, dtype=torch.float64)
+    before, _ = policy.predict(t, [0], [1, 2, 3])
+    x_t = 0.5
+    i = 100
+    target = before[i] + torch.tensor([0.05, -0.05, 0.05], dtype=torch.float64)
+    sy = torch.full((3,), 1e-6, dtype=torch.float64)
+    after, _ = add_correction(policy, x_t, target, sigma_y=sy).predict(t, [0], [1, 2, 3])
+    sharp, _ = add_correction(policy, x_t, target, sigma_y=sy, sigma_x_form="std").predict(t, [0], [1, 2, 3])
+    shift = (after - before).norm(dim=-1)
+    gap_before = float((before[i] - target).norm())
+    assert float((after[i] - target).norm()) < 0.8 * gap_before  # moves toward it
+    # the 3-sigma reading gives a narrower, taller time Gaussian: it pulls harder at x~
+    assert float((sharp[i] - target).norm()) < float((after[i] - target).norm())
+    far = (t - x_t).abs() > 0.3
+    assert float(shift[far].max()) < 0.02 * float(shift[i])  # and (almost) nowhere else
+    sharp_shift = (sharp - before).norm(dim=-1)
+    assert float(sharp_shift[far].max()) < 1e-3 * float(sharp_shift[i])
+
+
+def test_tp_correction_projects_into_frames() -> None:
+    g = torch.Generator().manual_seed(0)
+    t = torch.linspace(0, 1, 100, dtype=torch.float64)
+    x = torch.stack([t, t + 0.01 * torch.randn(100, generator=g, dtype=torch.float64), 0.5 * t], -1)
+    a = torch.eye(3, dtype=torch.float64).repeat(2, 1, 1)
+    a[1, 1:, 1:] = torch.tensor([[0.0, -1.0], [1.0, 0.0]], dtype=torch.float64)
+    b = torch.tensor([[0.0, 0.0, 0.0], [0.0, 1.0, 0.5]], dtype=torch.float64)
+    local = torch.linalg.solve(a.unsqueeze(1), (x.unsqueeze(0) - b.unsqueeze(1)).unsqueeze(-1)).squeeze(-1)
+    tp = TPGMM(4, seed=0).fit(local)
+    y = torch.tensor([0.7, 0.1], dtype=torch.float64)
+    new = add_tp_correction(tp, 0.5, y, a, b, sigma_y=torch.tensor([1e-4, 2e-4], dtype=torch.float64))
+    world = torch.tensor([0.5, 0.7, 0.1], dtype=torch.float64)
+    for j in range(2):
+        back = a[j] @ new.means[j, -1] + b[j]
+        torch.testing.assert_close(back, world)
+        cov_w = a[j] @ new.covariances[j, -1] @ a[j].T
+        torch.testing.assert_close(cov_w[1:, 1:], torch.diag(torch.tensor([1e-4, 2e-4], dtype=torch.float64)))
+    torch.testing.assert_close(new.weights.sum(), torch.tensor(1.0, dtype=torch.float64))
+    mean, _ = new.predict(torch.tensor([0.5], dtype=torch.float64), a, b, [0], [1, 2])
+    old, _ = tp.predict(torch.tensor([0.5], dtype=torch.float64), a, b, [0], [1, 2])
+    assert float((mean[0] - y).norm()) < float((old[0] - y).norm())

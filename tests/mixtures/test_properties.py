@@ -1,0 +1,67 @@
+"""Property tests (hypothesis): no NaN leaves a model, valid parameters on arbitrary data, clear errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from lfd_torch import GMM, TPGMM
+
+finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinity=False, width=64)
+
+
+@given(
+    data=arrays(np.float64, st.tuples(st.integers(6, 60), st.integers(1, 4)), elements=finite),
+    k=st.integers(1, 5),
+    scale=st.sampled_from([1e-6, 1.0, 1e6]),
+)
+def test_fit_gives_valid_model(data: np.ndarray, k: int, scale: float) -> None:
+    x = torch.from_numpy(data * scale)
+    k = min(k, x.shape[0])
+    g = GMM(k, seed=0, max_iter=30).fit(x)
+    assert torch.isfinite(g.weights).all() and torch.isfinite(g.means).all()
+    assert torch.isfinite(g.covariances).all()
+    torch.testing.assert_close(g.weights.sum(), torch.tensor(1.0, dtype=torch.float64))
+    assert bool((torch.linalg.eigvalsh(g.covariances) > 0).all())
+    assert torch.isfinite(g.log_prob(x)).all()
+    if x.shape[1] > 1:
+        mean, cov = g.predict(x[:, :1], [0], list(range(1, x.shape[1])))
+        assert torch.isfinite(mean).all() and torch.isfinite(cov).all()
+
+
+@given(
+    data=arrays(np.float64, st.tuples(st.integers(2, 3), st.integers(8, 40), st.integers(2, 3)), elements=finite),
+    k=st.integers(1, 3),
+)
+def test_tpgmm_fit_and_predict_finite(data: np.ndarray, k: int) -> None:
+    x = torch.from_numpy(data)
+    tp = TPGMM(k, seed=0, max_iter=30).fit(x)
+    j, _, d = x.shape
+    a = torch.eye(d, dtype=torch.float64).repeat(j, 1, 1)
+    b = torch.zeros(j, d, dtype=torch.float64)
+    for fusion in ("components", "outputs"):
+        mean, cov = tp.predict(x[0, :5, :1], a, b, [0], list(range(1, d)), fusion=fusion)
+        assert torch.isfinite(mean).all() and torch.isfinite(cov).all()
+
+
+@given(bad=st.sampled_from([float("nan"), float("inf"), -float("inf")]), row=st.integers(0, 9))
+def test_non_finite_input_is_named(bad: float, row: int) -> None:
+    x = torch.randn(10, 2, dtype=torch.float64)
+    x[row, 1] = bad
+    with pytest.raises(ValueError, match="X contains 1 NaN or inf"):
+        GMM(2).fit(x)
+    g = GMM(2, seed=0).fit(torch.randn(10, 2, dtype=torch.float64))
+    with pytest.raises(ValueError, match="x_in contains"):
+        g.predict(x[:, 1:2], [0], [1])
+
+
+@given(shape=st.sampled_from([(3,), (2, 3, 4, 5), (0, 2, 2, 2, 2)]))
+def test_wrong_shapes_are_named(shape: tuple[int, ...]) -> None:
+    with pytest.raises(ValueError, match="must have shape"):
+        GMM(1).fit(torch.zeros(shape))
+    with pytest.raises(ValueError, match="must have shape"):
+        TPGMM(1).fit(torch.zeros(shape[:2]))
