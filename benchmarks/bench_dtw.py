@@ -76,15 +76,18 @@ def main() -> None:
         t_auto = timeit(lambda band=band: dtw(Xt, reft, band=band, backend="auto"), args.repeats)
         rows.append((band, t_ts, t_torch, t_auto))
 
-    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}"
+    cpu = platform.processor() or platform.machine()
+    machine = f"{cpu}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}"
     lines = [
         f"## DTW (lfd_torch.align.dtw vs tslearn.metrics.dtw_path) -- {dt.date.today().isoformat()}",
         "",
-        f"Machine: {machine}; torch {torch.__version__}; 10 demos x 1000 steps x 7 dims, float64, cost + path,",
+        f"Machine: {machine}; torch {torch.__version__}; 10 demos x 1000 steps x 7 dims, float64,",
+        "cost + path,"
         f"median of {args.repeats} repeats after a warm-up. Ratio = tslearn time / ours (> 1: ours faster).",
         "Parity checked in the same run: identical paths and costs (1e-9) for all 10 demos.",
         "",
-        "| band | tslearn loop [ms] | ours, torch back end [ms] | ratio | ours, auto (shipped) [ms] | ratio |",
+        "| band | tslearn loop [ms] | ours, torch back end [ms] | ratio "
+        "| ours, auto (shipped) [ms] | ratio |",
         "|---|---|---|---|---|---|",
     ]
     for band, t_ts, t_torch, t_auto in rows:

@@ -19,7 +19,8 @@ Two back ends compute the same thing:
   cumulative cost, so one row costs a handful of tensor ops and the backtrack is one gather per row.
   Runs on any device, handles different demo lengths in one batch, float64 internally.
   Memory: ``O(M T R)`` (int32 + bool).
-* ``"tslearn"`` -- tslearn's numba-compiled ``dtw_path``, one call per demonstration (CPU only).
+* ``"tslearn"`` -- tslearn's numba-compiled ``dtw_path``, one call per demonstration, the demos run
+  in parallel threads (its kernels release the GIL); CPU only.
 
 ``backend="auto"`` picks tslearn for CPU tensors when it is installed (it was faster on the 2-core
 benchmark machine, see ``benchmarks/RESULTS.md``) and the torch programme otherwise (GPU, or no
@@ -30,7 +31,9 @@ smooth alternative (Cuturi & Blondel 2017).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Literal
 
@@ -151,7 +154,7 @@ def _dtw_torch(
     R = ref.shape[0]
     dev = X.device
     dt = X.dtype if dev.type == "mps" else torch.float64  # exact ties / long rows need float64
-    center = ref.to(dt).mean(0)
+    center = ref[0].to(dt)  # a data point: integer-valued data stays exact (ties resolved like tslearn)
     Xc = X.to(dt) - center
     rc = ref.to(dt) - center
     xn2 = Xc.square().sum(-1)  # (M, T)
@@ -243,7 +246,9 @@ def _has_tslearn() -> bool:
     return True
 
 
-def _dtw_tslearn(X: torch.Tensor, lens: list[int], ref: torch.Tensor, band: int | None) -> list[torch.Tensor]:
+def _dtw_tslearn(
+    X: torch.Tensor, lens: list[int], ref: torch.Tensor, band: int | None, n_jobs: int | None
+) -> list[torch.Tensor]:
     from tslearn.metrics import dtw_path
 
     Xn = X.detach().cpu().to(torch.float64).numpy()
@@ -251,11 +256,20 @@ def _dtw_tslearn(X: torch.Tensor, lens: list[int], ref: torch.Tensor, band: int 
     kw: dict[str, object] = {}
     if band is not None:
         kw = {"global_constraint": "sakoe_chiba", "sakoe_chiba_radius": band}
-    paths = []
-    for m, L in enumerate(lens):
-        p, _ = dtw_path(Xn[m, :L], rn, **kw)
-        paths.append(torch.as_tensor(np.asarray(p, dtype=np.int64), device=X.device))
-    return paths
+
+    def one(m: int) -> np.ndarray:
+        p, _ = dtw_path(Xn[m, : lens[m]], rn, **kw)
+        return np.asarray(p, dtype=np.int64)
+
+    M = len(lens)
+    workers = min(M, n_jobs if n_jobs is not None else (os.cpu_count() or 1))
+    if workers > 1:
+        # tslearn's kernels are numba-compiled with nogil=True: threads run them in parallel
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            raw = list(pool.map(one, range(M)))
+    else:
+        raw = [one(m) for m in range(M)]
+    return [torch.as_tensor(p, device=X.device) for p in raw]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -280,6 +294,7 @@ def dtw(
     band: int | None = None,
     lengths: ArrayLike | None = None,
     backend: Backend = "auto",
+    n_jobs: int | None = None,
 ) -> DTWResult:
     r"""DTW cost and path of each demonstration against ``reference`` (definitions in the module notes).
 
@@ -289,6 +304,7 @@ def dtw(
     :param band: Sakoe-Chiba radius (in samples), ``None`` for the full matrix.
     :param lengths: ``(M,)`` valid lengths of a padded ``(M, T, D)`` tensor.
     :param backend: ``"auto"``, ``"torch"`` or ``"tslearn"``.
+    :param n_jobs: threads for the tslearn back end (demos in parallel; default: all cores).
     :return: :class:`DTWResult`; ``cost`` / ``cost_sq`` are differentiable w.r.t. demos and reference.
     """
     X, lens = _as_demos(demos, lengths)
@@ -304,7 +320,7 @@ def dtw(
     elif backend == "tslearn":
         if not _has_tslearn():
             raise ImportError("backend='tslearn' needs tslearn (pip install tslearn==0.10.0)")
-        paths = _dtw_tslearn(X, lens, ref, band)
+        paths = _dtw_tslearn(X, lens, ref, band, n_jobs)
     else:
         raise ValueError(f"backend must be 'auto', 'torch' or 'tslearn', got {backend!r}")
     cost_sq = _path_cost_sq(X, ref, paths)
@@ -357,6 +373,7 @@ def dtw_align(
     band: int | None = None,
     lengths: ArrayLike | None = None,
     backend: Backend = "auto",
+    n_jobs: int | None = None,
 ) -> tuple[torch.Tensor, DTWResult]:
     """Align demonstrations to ``reference`` by DTW and resample them onto its ``R`` steps.
 
@@ -366,7 +383,7 @@ def dtw_align(
         pose + wrench while aligning on position only.
     :return: ``(aligned (M, R, D'), result)``.
     """
-    res = dtw(demos, reference, band=band, lengths=lengths, backend=backend)
+    res = dtw(demos, reference, band=band, lengths=lengths, backend=backend, n_jobs=n_jobs)
     src = demos if features is None else features
     return warp_to_reference(src, res.paths, res.reference_length, lengths=lengths), res
 

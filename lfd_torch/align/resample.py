@@ -59,7 +59,9 @@ def resample(
         torch.linspace(0.0, 1.0, n, device=dev, dtype=dt) if n > 1 else torch.zeros(1, device=dev, dtype=dt)
     )
     if times is None:
-        pos = grid * (L.to(dt) - 1.0)[..., None]  # (..., n) fractional indices
+        # k (L - 1) / (n - 1): exact integers where the grids coincide (n == L gives x back unchanged)
+        k = torch.arange(n, device=dev, dtype=dt)
+        pos = k * (L.to(dt) - 1.0)[..., None] / max(n - 1, 1)  # (..., n) fractional indices
         i0 = pos.floor().long().clamp(min=0)
         i0 = torch.minimum(i0, (L - 2).clamp(min=0)[..., None])
         frac = (pos - i0.to(dt)).clamp(0.0, 1.0)

@@ -214,6 +214,9 @@ class Demonstration:
     :param task: natural-language task string (LeRobot's ``task``).
     :param extras: other per-step features ``name -> (T, ...)`` tensor (e.g. from an imported dataset);
         exported under their own name.
+
+    Validation runs at construction only: treat an instance as immutable and derive changed copies with
+    :meth:`replace` (which validates again).
     """
 
     timestamps: Tensor
@@ -568,34 +571,53 @@ class DemonstrationSet(Sequence[Demonstration]):
         repo_id: str = "local/lfd_torch",
         *,
         overwrite: bool = False,
-        tolerance_s: float = 1e-4,
+        tolerance_s: float | None = 1e-4,
+        progress: bool = False,
     ) -> Path:
-        """Export as a LeRobot v3.0 dataset with lerobot itself (atomic and lossless for float32).
+        """Export as a LeRobot v3.0 dataset written by lerobot itself (atomic; lossless for float32).
 
-        See :func:`lfd_torch.data.lerobot_io.export_lerobot` for the layout and guarantees.
-
-        :return: the dataset directory.
+        :param root: destination directory (must not exist unless ``overwrite``).
+        :param repo_id: the id to open it with, ``LeRobotDataset(repo_id, root=root)``.
+        :param overwrite: atomically replace an existing dataset at ``root``.
+        :param tolerance_s: require timestamps to step by ``1 / fps`` within this (``None``: no check).
+        :param progress: tqdm bar over episodes.
+        :return: the dataset directory. See :func:`lfd_torch.data.lerobot_export.export_lerobot`.
         """
-        from lfd_torch.data.lerobot_io import export_lerobot
+        from lfd_torch.data.lerobot_export import export_lerobot
 
-        return export_lerobot(self, root, repo_id=repo_id, overwrite=overwrite, tolerance_s=tolerance_s)
+        return export_lerobot(
+            self, root, repo_id=repo_id, overwrite=overwrite, tolerance_s=tolerance_s, progress=progress
+        )
 
     @classmethod
     def from_lerobot(
         cls,
         root: str | Path,
-        features: Mapping[str, str] | DictConfig | None = None,
+        features: Mapping[str, str | None] | DictConfig | None = None,
         *,
         episodes: Sequence[int] | None = None,
-        derive_frames: bool = True,
+        derive_frames: bool | None = None,
+        align_quaternions: bool = True,
     ) -> DemonstrationSet:
-        """Import any LeRobot v3.0 dataset directory (tabular features), offline, by bulk reads.
+        """Import any LeRobot v3.0 dataset directory (tabular features), offline, by bulk pyarrow reads.
 
-        See :func:`lfd_torch.data.lerobot_io.import_lerobot` for the mapping and the errors.
+        :param features: dataset key -> field mapping (dict or omegaconf ``DictConfig``), e.g.
+            ``{"observation.state": "joint_positions"}``; ``None`` for the default mapping.
+        :param episodes: episode indices to load (default all).
+        :param derive_frames: derive absent task frames from first / last poses (``None``: only for
+            datasets not written by lfd_torch).
+        :param align_quaternions: sign-align EE quaternions that flip hemisphere.
+        See :func:`lfd_torch.data.lerobot_import.import_lerobot` for the mapping syntax and the errors.
         """
-        from lfd_torch.data.lerobot_io import import_lerobot
+        from lfd_torch.data.lerobot_import import import_lerobot
 
-        return import_lerobot(root, features=features, episodes=episodes, derive_frames=derive_frames)
+        return import_lerobot(
+            root,
+            features=features,
+            episodes=episodes,
+            derive_frames=derive_frames,
+            align_quaternions=align_quaternions,
+        )
 
 
 def _get_step_field(d: Demonstration, name: str) -> Tensor:

@@ -223,7 +223,7 @@ def write_exact_stats(root: Path) -> None:
         pq.write_table(table, path)
 
 
-def _write_sidecar(root: Path, ds: DemonstrationSet, cols: list[_Column]) -> None:
+def _write_sidecar(root: Path, ds: DemonstrationSet) -> None:
     ref = ds[0]
     fields = {EXPORT_KEYS[f]: f for f in (*ref.present_fields(), *ref.frames())}
     if ref.success is not None:
@@ -324,7 +324,7 @@ def export_lerobot(
             finally:
                 lds.finalize()
         write_exact_stats(tmp)
-        _write_sidecar(tmp, ds, cols)
+        _write_sidecar(tmp, ds)
         _swap_into_place(tmp, dest, scratch)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

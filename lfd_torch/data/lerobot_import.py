@@ -52,7 +52,7 @@ def resolve_feature_map(
     :param features: ``None`` for :data:`~lfd_torch.data.schema.DEFAULT_FEATURE_MAP` plus every other
         tabular feature as an extra, or a user mapping (see :func:`~lfd_torch.data.schema.parse_feature_map`),
         which is taken as the complete list.
-    :return: the sources, and the names of skipped video / image features.
+    :return: the sources, and (default mapping only) the names of skipped video / image features.
     """
     declared = info["features"]
     skipped = [k for k, ft in declared.items() if ft["dtype"] in ("video", "image")]
@@ -71,7 +71,7 @@ def resolve_feature_map(
             elif key not in used and key not in reserved and key not in skipped:
                 skipped.append(key)
         return sources, skipped
-    sources = parse_feature_map(features)
+    sources = parse_feature_map(features)  # explicit: unmapped features (videos included) are left out
     for s in sources:
         if s.key not in declared:
             raise LeRobotFormatError(
@@ -84,7 +84,7 @@ def resolve_feature_map(
                 "only tabular features "
                 "can be imported (video / image frames need a video decoder through LeRobotDataset)"
             )
-    return sources, skipped
+    return sources, []
 
 
 def _select(values: np.ndarray, s: FeatureSource, info_path: Path, shape: tuple[int, ...]) -> np.ndarray:
@@ -208,6 +208,11 @@ def import_lerobot(
     phase_names = None
     if lfd_meta is not None and lfd_meta.get("phase_names"):
         phase_names = tuple(lfd_meta["phase_names"])
+    elif "phase" in per_field:  # one name list for the whole set, from the largest label anywhere
+        s = per_field["phase"][0]
+        labels = _select(cols[s.key], s, info_path, declared[s.key]["shape"])
+        if labels.dtype.kind in "iu" and len(labels):
+            phase_names = tuple(f"phase_{k}" for k in range(int(labels.max()) + 1))
 
     demos: list[Demonstration] = []
     for e in wanted:

@@ -39,7 +39,10 @@ def correction_prior(weights: torch.Tensor, alpha: float) -> tuple[torch.Tensor,
 
 
 def correction_time_variance(
-    centres_x: torch.Tensor, x_tilde: torch.Tensor, form: SigmaXForm = "variance", min_distance: float | None = None
+    centres_x: torch.Tensor,
+    x_tilde: torch.Tensor,
+    form: SigmaXForm = "variance",
+    min_distance: float | None = None,
 ) -> torch.Tensor:
     """Eq. 8's ``sigma_x`` from the original centres' decaying-variable coordinates (K,).
 

@@ -17,8 +17,12 @@ def safe_cholesky(cov: torch.Tensor, name: str = "covariance") -> torch.Tensor:
     if not bool((info > 0).any()):
         return chol
     eye = torch.eye(cov.shape[-1], dtype=cov.dtype, device=cov.device)
-    scale = cov.diagonal(dim1=-2, dim2=-1).abs().mean(-1, keepdim=True).unsqueeze(-1).clamp_min(
-        torch.finfo(cov.dtype).tiny
+    scale = (
+        cov.diagonal(dim1=-2, dim2=-1)
+        .abs()
+        .mean(-1, keepdim=True)
+        .unsqueeze(-1)
+        .clamp_min(torch.finfo(cov.dtype).tiny)
     )
     jitter = 1e-10 if cov.dtype == torch.float64 else 1e-6
     for _ in range(7):
@@ -28,7 +32,9 @@ def safe_cholesky(cov: torch.Tensor, name: str = "covariance") -> torch.Tensor:
         if not bool((info > 0).any()):
             return chol
         jitter *= 10.0
-    raise ValueError(f"{name} is not positive definite even after adding jitter (check for NaN or zero variance)")
+    raise ValueError(
+        f"{name} is not positive definite even after adding jitter (check for NaN or zero variance)"
+    )
 
 
 def log_det_from_cholesky(chol: torch.Tensor) -> torch.Tensor:

@@ -125,7 +125,9 @@ class GMM:
         xb = x if batched else x.unsqueeze(0)
         init = None
         if init_params is not None:
-            w, m, c = (as_float_tensor(init_params[k], k, like=x) for k in ("weights", "means", "covariances"))
+            w, m, c = (
+                as_float_tensor(init_params[k], k, like=x) for k in ("weights", "means", "covariances")
+            )
             if not batched:
                 w, m, c = w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0)
             init = MixtureParams(w, m.unsqueeze(1), c.unsqueeze(1))
@@ -217,7 +219,9 @@ class GMM:
         w, m, c = self._require_fitted()
         if not self._batched:
             raise TypeError("indexing needs a batched GMM (fitted on (B, N, D))")
-        out = GMM(self.n_components, self.reg_covar, self.max_iter, self.tol, self.n_init, self.seed, self.reg_scale)
+        out = GMM(
+            self.n_components, self.reg_covar, self.max_iter, self.tol, self.n_init, self.seed, self.reg_scale
+        )
         out._set(w[i : i + 1], m[i : i + 1], c[i : i + 1], False)
         return out
 
@@ -318,7 +322,13 @@ class GMM:
         log_w = torch.where(w > 0, w.log(), float("-inf"))
         if self._batched:
             mean, cov, h = condition_mixture(
-                log_w[:, None], m[:, None], c[:, None], x if x.ndim == 3 else x.unsqueeze(0), i_dims, o_dims, covariance
+                log_w[:, None],
+                m[:, None],
+                c[:, None],
+                x if x.ndim == 3 else x.unsqueeze(0),
+                i_dims,
+                o_dims,
+                covariance,
             )
         else:
             mean, cov, h = condition_mixture(log_w[0], m[0], c[0], x, i_dims, o_dims, covariance)

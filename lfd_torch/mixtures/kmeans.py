@@ -5,9 +5,7 @@ from __future__ import annotations
 import torch
 
 
-def kmeans_plus_plus(
-    x: torch.Tensor, n_clusters: int, generator: torch.Generator
-) -> torch.Tensor:
+def kmeans_plus_plus(x: torch.Tensor, n_clusters: int, generator: torch.Generator) -> torch.Tensor:
     """k-means++ seeding (Arthur & Vassilvitskii 2007) for B independent problems at once.
 
     :param x: (B, N, F) points; each batch member is seeded independently.

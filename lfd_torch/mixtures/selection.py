@@ -51,7 +51,14 @@ def _sweep(
     if not ks:
         raise ValueError("ks must name at least one number of components")
     res = fit_sweep(
-        x.unsqueeze(0), ks, n_init=n_init, reg_covar=reg_covar, reg_scale=reg_scale, max_iter=max_iter, tol=tol, seed=seed
+        x.unsqueeze(0),
+        ks,
+        n_init=n_init,
+        reg_covar=reg_covar,
+        reg_scale=reg_scale,
+        max_iter=max_iter,
+        tol=tol,
+        seed=seed,
     )
     j, n, d = x.shape
     n_p = torch.tensor([n_free_parameters(k, d, j) for k in ks], dtype=x.dtype, device=x.device)
@@ -82,11 +89,20 @@ def select_gmm(
     x = as_float_tensor(X, "X")
     check_ndim(x, "X", (2,), "(N, D)")
     check_finite(x, "X")
-    ks, bic, aic, ll, i, res = _sweep(x.unsqueeze(0), ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed)
+    ks, bic, aic, ll, i, res = _sweep(
+        x.unsqueeze(0), ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed
+    )
     k = ks[i]
     model = GMM.from_params(
-        res.weights[0, i, :k], res.means[0, i, 0, :k], res.covariances[0, i, 0, :k],
-        reg_covar=reg_covar, max_iter=max_iter, tol=tol, n_init=n_init, seed=seed, reg_scale=reg_scale,
+        res.weights[0, i, :k],
+        res.means[0, i, 0, :k],
+        res.covariances[0, i, 0, :k],
+        reg_covar=reg_covar,
+        max_iter=max_iter,
+        tol=tol,
+        n_init=n_init,
+        seed=seed,
+        reg_scale=reg_scale,
     )
     model.converged_, model.n_iter_, model.lower_bound_ = res.converged[0, i], res.n_iter[0, i], ll[i]
     return SelectionResult(ks, bic, aic, ll, k, model)
@@ -111,8 +127,15 @@ def select_tpgmm(
     ks, bic, aic, ll, i, res = _sweep(x, ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed)
     k = ks[i]
     model = TPGMM.from_params(
-        res.weights[0, i, :k], res.means[0, i, :, :k], res.covariances[0, i, :, :k],
-        reg_covar=reg_covar, max_iter=max_iter, tol=tol, n_init=n_init, seed=seed, reg_scale=reg_scale,
+        res.weights[0, i, :k],
+        res.means[0, i, :, :k],
+        res.covariances[0, i, :, :k],
+        reg_covar=reg_covar,
+        max_iter=max_iter,
+        tol=tol,
+        n_init=n_init,
+        seed=seed,
+        reg_scale=reg_scale,
     )
     model.converged_, model.n_iter_, model.lower_bound_ = res.converged[0, i], res.n_iter[0, i], ll[i]
     return SelectionResult(ks, bic, aic, ll, k, model)

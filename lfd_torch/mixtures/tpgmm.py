@@ -59,8 +59,8 @@ def check_frames(
         )
     if a_t.shape[-2:] != (n_dims, n_dims) or b_t.shape[-1] != n_dims:
         raise ValueError(
-            f"frames must act on D={n_dims} dimensions: A (J, [M,] {n_dims}, {n_dims}), b (J, [M,] {n_dims}); "
-            f"got A {tuple(a_t.shape)}, b {tuple(b_t.shape)}"
+            f"frames must act on D={n_dims} dimensions: A (J, [M,] {n_dims}, {n_dims}), "
+            f"b (J, [M,] {n_dims}); got A {tuple(a_t.shape)}, b {tuple(b_t.shape)}"
         )
     if a_t.ndim == 3:
         a_t = a_t.unsqueeze(1)
@@ -134,7 +134,11 @@ class TPGMM:
         )
         self._set(res.weights[:, 0], res.means[:, 0], res.covariances[:, 0], batched)
         sel = (slice(None), 0) if batched else (0, 0)
-        self.converged_, self.n_iter_, self.lower_bound_ = res.converged[sel], res.n_iter[sel], res.log_likelihood[sel]
+        self.converged_, self.n_iter_, self.lower_bound_ = (
+            res.converged[sel],
+            res.n_iter[sel],
+            res.log_likelihood[sel],
+        )
         if not bool(res.converged.all()):
             warnings.warn(
                 f"TP-GMM EM did not converge in {self.max_iter} iterations; raise max_iter or tol",
@@ -144,7 +148,9 @@ class TPGMM:
         return self
 
     @classmethod
-    def from_params(cls, weights: ArrayLike, means: ArrayLike, covariances: ArrayLike, **kwargs: Any) -> TPGMM:
+    def from_params(
+        cls, weights: ArrayLike, means: ArrayLike, covariances: ArrayLike, **kwargs: Any
+    ) -> TPGMM:
         """Build from weights (K,), means (J, K, D), covariances (J, K, D, D) (or with a leading B)."""
         m = as_float_tensor(means, "means")
         w = as_float_tensor(weights, "weights", like=m)
@@ -199,7 +205,9 @@ class TPGMM:
         w, m, c = self._require_fitted()
         if not self._batched:
             raise TypeError("indexing needs a batched TPGMM (fitted on (B, J, N, D))")
-        out = TPGMM(self.n_components, self.reg_covar, self.max_iter, self.tol, self.n_init, self.seed, self.reg_scale)
+        out = TPGMM(
+            self.n_components, self.reg_covar, self.max_iter, self.tol, self.n_init, self.seed, self.reg_scale
+        )
         out._set(w[i : i + 1], m[i : i + 1], c[i : i + 1], False)
         return out
 
@@ -286,7 +294,9 @@ class TPGMM:
         if alpha.ndim == 1:
             alpha = alpha.unsqueeze(-1)
         if alpha.ndim != 2 or alpha.shape[0] != j or alpha.shape[1] not in (1, m):
-            raise ValueError(f"frame_weights must have shape (J={j},) or (J={j}, M={m}), got {tuple(alpha.shape)}")
+            raise ValueError(
+                f"frame_weights must have shape (J={j},) or (J={j}, M={m}), got {tuple(alpha.shape)}"
+            )
         if bool((alpha <= 0).any()):
             raise ValueError("frame_weights must be positive (they scale precisions)")
         return alpha
@@ -345,12 +355,14 @@ class TPGMM:
         scale = a_t.abs().amax().clamp_min(1.0)
         if bool((a_io.abs() > 1e-9 * scale).any()) or bool((a_oi.abs() > 1e-9 * scale).any()):
             raise ValueError(
-                "fusion='outputs' needs frames that do not mix inputs and outputs (A[in, out] = A[out, in] = 0); "
-                "use fusion='components' for such frames"
+                "fusion='outputs' needs frames that do not mix inputs and outputs "
+                "(A[in, out] = A[out, in] = 0); use fusion='components' for such frames"
             )
         a_ii = a_t.index_select(-2, ii).index_select(-1, ii)
         a_oo = a_t.index_select(-2, oo).index_select(-1, oo)
-        x_local = torch.linalg.solve(a_ii, (x.unsqueeze(0) - b_t.index_select(-1, ii)).unsqueeze(-1)).squeeze(-1)
+        x_local = torch.linalg.solve(a_ii, (x.unsqueeze(0) - b_t.index_select(-1, ii)).unsqueeze(-1)).squeeze(
+            -1
+        )
         mean_j, cov_j, _ = condition_mixture(
             log_w, m.unsqueeze(1), c.unsqueeze(1), x_local, i_dims, o_dims, covariance
         )  # (J, M, Dout), (J, M, Dout, Dout)

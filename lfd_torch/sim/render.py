@@ -24,7 +24,14 @@ from types import TracebackType
 import mujoco
 import numpy as np
 
-__all__ = ["select_backend", "OffscreenRenderer", "render_png", "write_png", "render_rollout", "default_camera"]
+__all__ = [
+    "select_backend",
+    "OffscreenRenderer",
+    "render_png",
+    "write_png",
+    "render_rollout",
+    "default_camera",
+]
 
 _BACKEND: str | None = None
 
@@ -77,7 +84,10 @@ def select_backend(preferred: str | None = None) -> str:
 
 
 def default_camera(
-    lookat: Sequence[float] = (0.45, 0.0, 0.3), distance: float = 1.5, azimuth: float = 140.0, elevation: float = -25.0
+    lookat: Sequence[float] = (0.45, 0.0, 0.3),
+    distance: float = 1.5,
+    azimuth: float = 140.0,
+    elevation: float = -25.0,
 ) -> mujoco.MjvCamera:
     """A free camera looking at the Panda's workspace (lookat [m], distance [m], angles [deg])."""
     cam = mujoco.MjvCamera()
@@ -98,7 +108,9 @@ class OffscreenRenderer:
     :param backend: ``"egl"`` / ``"osmesa"`` / None (see :func:`select_backend`).
     """
 
-    def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480, backend: str | None = None) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, width: int = 640, height: int = 480, backend: str | None = None
+    ) -> None:
         if width <= 0 or height <= 0:
             raise ValueError(f"width and height must be positive, got {width} x {height}")
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
@@ -138,7 +150,9 @@ class OffscreenRenderer:
     def __enter__(self) -> OffscreenRenderer:
         return self
 
-    def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
+    def __exit__(
+        self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()
 
     def __del__(self) -> None:
@@ -157,12 +171,22 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
     raw = b"".join(b"\x00" + img[y].tobytes() for y in range(h))
 
     def chunk(tag: bytes, payload: bytes) -> bytes:
-        return struct.pack(">I", len(payload)) + tag + payload + struct.pack(">I", zlib.crc32(tag + payload) & 0xFFFFFFFF)
+        return (
+            struct.pack(">I", len(payload))
+            + tag
+            + payload
+            + struct.pack(">I", zlib.crc32(tag + payload) & 0xFFFFFFFF)
+        )
 
     header = struct.pack(">IIBBBBB", w, h, 8, 2 if c == 3 else 6, 0, 0, 0)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+    out.write_bytes(
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(raw, 6))
+        + chunk(b"IEND", b"")
+    )
     return out
 
 
@@ -212,7 +236,9 @@ def render_rollout(
         try:
             from PIL import Image
         except ImportError as err:
-            raise ImportError("GIF output needs Pillow (pip install pillow); or pass a path without .gif") from err
+            raise ImportError(
+                "GIF output needs Pillow (pip install pillow); or pass a path without .gif"
+            ) from err
         p.parent.mkdir(parents=True, exist_ok=True)
         imgs = [Image.fromarray(f) for f in frames]
         imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)

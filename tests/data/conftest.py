@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import torch
@@ -65,10 +67,15 @@ def native_root(tmp_path_factory):
         "action": {"dtype": "float32", "shape": (6,), "names": None},
         "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
         "next.done": {"dtype": "bool", "shape": (1,), "names": None},
-        "observation.images.cam": {"dtype": "image", "shape": (8, 8, 3), "names": ["height", "width", "channel"]},
+        "observation.images.cam": {
+            "dtype": "image",
+            "shape": (8, 8, 3),
+            "names": ["height", "width", "channel"],
+        },
     }
     ds = LeRobotDataset.create("local/cube", fps=NATIVE_FPS, features=features, root=root, use_videos=False)
     try:
+        warnings.filterwarnings("ignore", "Converting input from bool", RuntimeWarning)  # lerobot's histogram
         for e, n in enumerate(NATIVE_LENGTHS):
             for t in range(n):
                 ds.add_frame({**native_values(e, t), "task": NATIVE_TASKS[e]})

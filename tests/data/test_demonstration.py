@@ -66,9 +66,17 @@ def test_shape_errors_name_field_and_shape(field, value, message):
         make_demo(5, **{field: value})
 
 
-@pytest.mark.parametrize("field", ["ee_position", "wrench", "joint_positions", "action", "reward", "timestamps"])
+@pytest.mark.parametrize(
+    "field", ["ee_position", "wrench", "joint_positions", "action", "reward", "timestamps"]
+)
 def test_nan_rejected(field):
-    shapes = {"ee_position": (5, 3), "wrench": (5, 6), "joint_positions": (5, 7), "action": (5, 2), "reward": (5,)}
+    shapes = {
+        "ee_position": (5, 3),
+        "wrench": (5, 6),
+        "joint_positions": (5, 7),
+        "action": (5, 2),
+        "reward": (5,),
+    }
     value = torch.arange(5, dtype=torch.float32) / 10 if field == "timestamps" else torch.zeros(shapes[field])
     value = value.clone()
     value.view(-1)[3] = float("nan")
@@ -113,8 +121,13 @@ def test_other_errors():
 
 
 def test_conversions():
-    d = make_demo(3, done=[0, 0, 1], phase=[0, 0, 1], success=torch.tensor(True), goal_pose=torch.tensor(
-        [1.0, 2, 3, 1, 0, 0, 0]))
+    d = make_demo(
+        3,
+        done=[0, 0, 1],
+        phase=[0, 0, 1],
+        success=torch.tensor(True),
+        goal_pose=torch.tensor([1.0, 2, 3, 1, 0, 0, 0]),
+    )
     assert d.done.dtype == torch.bool and d.success is True and d.phase_names == ("phase_0", "phase_1")
     assert torch.equal(d.goal_pose.position, torch.tensor([1.0, 2, 3]))
 
@@ -124,10 +137,14 @@ def test_set_consistency_errors():
     with pytest.raises(ValueError, match="episode 1 lacks wrench where episode 0 has it"):
         DemonstrationSet([a, make_demo(4)], fps=10)
     with pytest.raises(ValueError, match="episode 1 has action of shape"):
-        DemonstrationSet([make_demo(4, action=torch.zeros(4, 2)), make_demo(4, action=torch.zeros(4, 3))], fps=10)
+        DemonstrationSet(
+            [make_demo(4, action=torch.zeros(4, 2)), make_demo(4, action=torch.zeros(4, 3))], fps=10
+        )
     with pytest.raises(ValueError, match="phase_names"):
-        DemonstrationSet([make_demo(4, phase=[0, 0, 1, 1]), make_demo(4, phase=[0, 0, 1, 1], phase_names=("a", "b"))],
-                         fps=10)
+        DemonstrationSet(
+            [make_demo(4, phase=[0, 0, 1, 1]), make_demo(4, phase=[0, 0, 1, 1], phase_names=("a", "b"))],
+            fps=10,
+        )
     with pytest.raises(ValueError, match="goal_pose"):
         DemonstrationSet([make_demo(4, goal_pose=([0, 0, 0], [1, 0, 0, 0])), make_demo(4)], fps=10)
     with pytest.raises(ValueError, match="fps"):

@@ -6,7 +6,9 @@ import pytest
 import torch
 
 
-def make_demos(n_demos: int = 7, n_steps: int = 200, seed: int = 0, dtype: torch.dtype = torch.float64) -> torch.Tensor:
+def make_demos(
+    n_demos: int = 7, n_steps: int = 200, seed: int = 0, dtype: torch.dtype = torch.float64
+) -> torch.Tensor:
     """(n_demos, n_steps, 4) curves [t, x, y, z] with per-demo variation and noise."""
     g = torch.Generator().manual_seed(seed)
     t = torch.linspace(0, 1, n_steps, dtype=dtype)

@@ -15,8 +15,13 @@ def test_em_matches_sklearn_from_same_init(demo_points: torch.Tensor) -> None:
     start = GaussianMixture(5, random_state=1, max_iter=2).fit(x)  # some non-optimal starting point
     init = dict(weights=start.weights_, means=start.means_, covariances=start.covariances_)
     sk = GaussianMixture(
-        5, weights_init=init["weights"], means_init=init["means"],
-        precisions_init=np.linalg.inv(init["covariances"]), reg_covar=1e-6, tol=1e-8, max_iter=300,
+        5,
+        weights_init=init["weights"],
+        means_init=init["means"],
+        precisions_init=np.linalg.inv(init["covariances"]),
+        reg_covar=1e-6,
+        tol=1e-8,
+        max_iter=300,
     ).fit(x)
     ours = GMM(5, reg_covar=1e-6, reg_scale="absolute", tol=1e-8, max_iter=300).fit(x, init_params=init)
     assert int(ours.n_iter_) == sk.n_iter_
@@ -72,7 +77,9 @@ def test_variance_scaled_floor_keeps_submillimetre_structure() -> None:
     centres = torch.tensor([[0.5, 0.2, 0.1], [0.5005, 0.2, 0.1]], dtype=torch.float64)
     x = torch.cat([c + 1e-4 * torch.randn(300, 3, generator=g, dtype=torch.float64) for c in centres])
     rel = GMM(2, reg_covar=1e-6, seed=0).fit(x)
-    assert torch.allclose(rel.covariances.diagonal(dim1=-2, dim2=-1), torch.full((2, 3), 1e-8, dtype=torch.float64), rtol=0.3)
+    assert torch.allclose(
+        rel.covariances.diagonal(dim1=-2, dim2=-1), torch.full((2, 3), 1e-8, dtype=torch.float64), rtol=0.3
+    )
     order = rel.means[:, 0].argsort()
     torch.testing.assert_close(rel.means[order], centres, atol=2e-5, rtol=0)
     absolute = GMM(2, reg_covar=1e-6, reg_scale="absolute", seed=0).fit(x)
@@ -113,7 +120,9 @@ def test_save_load_roundtrip(tmp_path, demo_points: torch.Tensor) -> None:
 def test_log_prob_gradients_gradcheck() -> None:
     w = torch.tensor([0.4, 0.6], dtype=torch.float64)
     m = torch.tensor([[0.0, 0.1], [1.0, -0.5]], dtype=torch.float64, requires_grad=True)
-    l_raw = torch.tensor([[[1.0, 0.0], [0.2, 0.7]], [[0.5, 0.0], [-0.1, 0.9]]], dtype=torch.float64, requires_grad=True)
+    l_raw = torch.tensor(
+        [[[1.0, 0.0], [0.2, 0.7]], [[0.5, 0.0], [-0.1, 0.9]]], dtype=torch.float64, requires_grad=True
+    )
     x = torch.tensor([[0.3, 0.2], [0.9, -0.1], [2.0, 1.0]], dtype=torch.float64, requires_grad=True)
 
     def f(x, m, l_raw):

@@ -17,7 +17,9 @@ def fitted(demo_points: torch.Tensor) -> GMM:
 
 @pytest.mark.parametrize(("in_dims", "out_dims"), [([0], [1, 2, 3]), ([0, 2], [1, 3]), ([3], [0])])
 def test_gmr_matches_gmr_package(fitted: GMM, in_dims: list[int], out_dims: list[int]) -> None:
-    peer = PeerGMM(6, priors=fitted.weights.numpy(), means=fitted.means.numpy(), covariances=fitted.covariances.numpy())
+    peer = PeerGMM(
+        6, priors=fitted.weights.numpy(), means=fitted.means.numpy(), covariances=fitted.covariances.numpy()
+    )
     g = np.random.default_rng(0)
     xq = g.uniform(0, 1, (25, len(in_dims)))
     mean, cov = fitted.predict(torch.from_numpy(xq), in_dims, out_dims)
@@ -35,8 +37,8 @@ def test_gmr_matches_gmr_package(fitted: GMM, in_dims: list[int], out_dims: list
 def test_sum_h2_covariance_form(fitted: GMM) -> None:
     t = torch.linspace(0, 1, 7, dtype=torch.float64)
     _, cov, h = fitted.predict(t, [0], [1, 2], covariance="sum_h2", return_responsibilities=True)
-    w, m, c = fitted.weights, fitted.means, fitted.covariances
-    for i, ti in enumerate(t):  # eq. 5 written out per component
+    c = fitted.covariances
+    for i in range(t.shape[0]):  # eq. 5 written out per component
         ref = torch.zeros(2, 2, dtype=torch.float64)
         for k in range(6):
             s_oo = c[k][1:3, 1:3]

@@ -34,7 +34,9 @@ def test_fit_gives_valid_model(data: np.ndarray, k: int, scale: float) -> None:
 
 
 @given(
-    data=arrays(np.float64, st.tuples(st.integers(2, 3), st.integers(8, 40), st.integers(2, 3)), elements=finite),
+    data=arrays(
+        np.float64, st.tuples(st.integers(2, 3), st.integers(8, 40), st.integers(2, 3)), elements=finite
+    ),
     k=st.integers(1, 3),
 )
 def test_tpgmm_fit_and_predict_finite(data: np.ndarray, k: int) -> None:

@@ -43,7 +43,9 @@ def tp_setup() -> dict:
         xi = torch.cat([t.unsqueeze(-1), pos], -1)
         a = torch.stack([a1, a2])
         b = torch.stack([b1, b2])
-        local = torch.linalg.solve(a.unsqueeze(1), (xi.unsqueeze(0) - b.unsqueeze(1)).unsqueeze(-1)).squeeze(-1)
+        local = torch.linalg.solve(a.unsqueeze(1), (xi.unsqueeze(0) - b.unsqueeze(1)).unsqueeze(-1)).squeeze(
+            -1
+        )
         data.append(local)
         frames_a.append(a)
         frames_b.append(b)
@@ -69,12 +71,17 @@ def reference_tpgmr(tp: TPGMM, t: torch.Tensor, a: torch.Tensor, b: torch.Tensor
             for k in range(k_comp):
                 lam = sum(al[j] * np.linalg.inv(a[j] @ sig[j, k] @ a[j].T) for j in range(j_frames))
                 c = np.linalg.inv(lam)
-                m = c @ sum(al[j] * np.linalg.inv(a[j] @ sig[j, k] @ a[j].T) @ (a[j] @ mu[j, k] + b[j]) for j in range(j_frames))
+                m = c @ sum(
+                    al[j] * np.linalg.inv(a[j] @ sig[j, k] @ a[j].T) @ (a[j] @ mu[j, k] + b[j])
+                    for j in range(j_frames)
+                )
                 fm.append(m)
                 fc.append(c)
             h = np.array([w[k] * gauss(tn, fm[k][0], fc[k][0, 0]) for k in range(k_comp)])
             h /= h.sum()
-            cm = [fm[k][1:] + fc[k][1:, :1] @ np.array([(tn - fm[k][0]) / fc[k][0, 0]]) for k in range(k_comp)]
+            cm = [
+                fm[k][1:] + fc[k][1:, :1] @ np.array([(tn - fm[k][0]) / fc[k][0, 0]]) for k in range(k_comp)
+            ]
             cc = [fc[k][1:, 1:] - np.outer(fc[k][1:, 0], fc[k][0, 1:]) / fc[k][0, 0] for k in range(k_comp)]
             mean = sum(h[k] * cm[k] for k in range(k_comp))
             cov = sum(h[k] * (cc[k] + np.outer(cm[k] - mean, cm[k] - mean)) for k in range(k_comp))
@@ -83,8 +90,14 @@ def reference_tpgmr(tp: TPGMM, t: torch.Tensor, a: torch.Tensor, b: torch.Tensor
             for j in range(j_frames):
                 h = np.array([w[k] * gauss(tn, mu[j, k, 0], sig[j, k, 0, 0]) for k in range(k_comp)])
                 h /= h.sum()
-                cm = [mu[j, k, 1:] + sig[j, k, 1:, 0] * (tn - mu[j, k, 0]) / sig[j, k, 0, 0] for k in range(k_comp)]
-                cc = [sig[j, k, 1:, 1:] - np.outer(sig[j, k, 1:, 0], sig[j, k, 0, 1:]) / sig[j, k, 0, 0] for k in range(k_comp)]
+                cm = [
+                    mu[j, k, 1:] + sig[j, k, 1:, 0] * (tn - mu[j, k, 0]) / sig[j, k, 0, 0]
+                    for k in range(k_comp)
+                ]
+                cc = [
+                    sig[j, k, 1:, 1:] - np.outer(sig[j, k, 1:, 0], sig[j, k, 0, 1:]) / sig[j, k, 0, 0]
+                    for k in range(k_comp)
+                ]
                 mj = sum(h[k] * cm[k] for k in range(k_comp))
                 cj = sum(h[k] * (cc[k] + np.outer(cm[k] - mj, cm[k] - mj)) for k in range(k_comp))
                 r = a[j][1:, 1:]
@@ -154,14 +167,17 @@ def test_tpgmr_gradcheck_wrt_frames(tp_setup: dict) -> None:
     A = torch.stack([a0, a1]).requires_grad_(True)
     B = torch.stack([b0, b1]).requires_grad_(True)
     for fusion in ("components", "outputs"):
+
         def f(A, B, fusion=fusion):
             return tp.predict(t, A, B, [0], [1, 2], fusion=fusion)
+
         if fusion == "outputs":
             # perturbations must keep the block structure; check w.r.t. b and the rotation block only
             def f(R, B):  # noqa: F811
                 A2 = torch.eye(3, dtype=torch.float64).repeat(2, 1, 1)
                 A2 = torch.cat([A2[:, :1], torch.cat([A2[:, 1:, :1], R], -1)], 1)
                 return tp.predict(t, A2, B, [0], [1, 2], fusion="outputs")
+
             assert torch.autograd.gradcheck(f, (A[:, 1:, 1:].detach().clone().requires_grad_(True), B))
         else:
             assert torch.autograd.gradcheck(f, (A, B))

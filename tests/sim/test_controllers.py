@@ -20,6 +20,7 @@ from lfd_torch.sim.robot import (
     Q_HOME,
     PandaHandles,
     contact_wrench,
+    contact_wrench_from_contacts,
     ee_pose,
     load_scene,
     quat_error,
@@ -31,7 +32,9 @@ DOWN = np.array([0.0, 1.0, 0.0, 0.0])
 PEG = '<geom name="peg" type="cylinder" size="0.01 0.03" pos="0 0 0.03" density="7800"/>'
 FLOOR = '<geom name="floor" type="plane" size="2 2 0.1"/>'
 TABLE = FLOOR + '<geom name="table" type="box" pos="0.45 0 0.2" size="0.15 0.15 0.2"/>'  # top at z = 0.4
-WALL = FLOOR + '<geom name="wall" type="box" pos="0.62 0 0.19" size="0.02 0.2 0.19"/>'  # face x = 0.60, top z = 0.38
+WALL = (
+    FLOOR + '<geom name="wall" type="box" pos="0.62 0 0.19" size="0.02 0.2 0.19"/>'
+)  # face x = 0.60, top z = 0.38
 
 
 def _robot_at(world: str, pos: np.ndarray, quat: np.ndarray = DOWN) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -47,7 +50,9 @@ def _push_at_ee(m: mujoco.MjModel, d: mujoco.MjData, force: np.ndarray) -> None:
     """External force applied exactly at the EE site point (into qfrc_applied)."""
     h = PandaHandles.from_model(m)
     d.qfrc_applied[:] = 0.0
-    mujoco.mj_applyFT(m, d, force, np.zeros(3), d.site_xpos[h.ee_site_id], m.body("held_part").id, d.qfrc_applied)
+    mujoco.mj_applyFT(
+        m, d, force, np.zeros(3), d.site_xpos[h.ee_site_id], m.body("held_part").id, d.qfrc_applied
+    )
 
 
 def test_impedance_tracks_pose_sub_mm_with_gravity_compensation() -> None:
@@ -189,15 +194,17 @@ def test_admittance_reaches_desired_force_against_wall() -> None:
     c.step(d, 2500)
     w = np.mean([(c.step(d), contact_wrench(m, d))[1] for _ in range(400)], axis=0)
     assert w[0] == pytest.approx(-10.0, abs=1.0)
+    # the sensor-based reading agrees with the exact contact sum, moments about the EE site included
+    assert np.abs(contact_wrench(m, d) - contact_wrench_from_contacts(m, d)).max() < 0.3
     # in the air, a moment command tilts the part about the commanded axis (x), not others
     m, d = _robot_at(FLOOR, np.array([0.45, 0.0, 0.45]))
     c = AdmittanceController(m)
     c.reset(d)
     c.set_desired_wrench(np.array([0.0, 0.0, 0.0, -0.05, 0.0]))
-    c.step(d, 200)
+    c.step(d, 600)  # omega = 0.05 / 3.3 rad/s -> about 9 mrad
     _, q = ee_pose(m, d)
     r = quat_error(q, DOWN)  # rotation from start to now, world axes
-    assert r[0] > 0.005 and abs(r[1]) < 0.2 * r[0] and abs(r[2]) < 0.2 * r[0]
+    assert r[0] > 0.005 and r[0] < 0.012 and abs(r[1]) < 0.2 * r[0] and abs(r[2]) < 0.2 * r[0]
 
 
 def test_admittance_rejects_unstable_euler_and_bad_input() -> None:

@@ -1,4 +1,4 @@
-"""pytorch-kinematics chain of the Panda vs MuJoCo: FK, Jacobian (<= 1e-6 on 1000 configurations), grads, IK."""
+"""pytorch-kinematics chain of the Panda vs MuJoCo: FK, Jacobian (<= 1e-6, 1000 configurations), grads, IK."""
 
 from __future__ import annotations
 

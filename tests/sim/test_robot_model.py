@@ -50,6 +50,10 @@ def test_structure_and_limits() -> None:
     # Franka's published total arm mass is about 18 kg (links 1-7 + base in Gaz et al.: 17.7 kg)
     assert 15.0 < sum(m.body_mass[m.body(f"panda_link{i}").id] for i in range(8)) < 20.0
     assert h.contiguous_dofs
+    # the held part uses MuJoCo's defaults (not the robot's class) and gets its mass from its density
+    peg = m.geom("peg")
+    assert peg.friction[0] == pytest.approx(1.0)
+    assert m.body("held_part").mass[0] == pytest.approx(7800 * math.pi * 0.01**2 * 0.06, rel=1e-6)
 
 
 def test_home_pose_and_dh_reach() -> None:
@@ -80,10 +84,16 @@ def test_gravity_compensation_holds_still() -> None:
 
 
 def test_handles_with_free_body_first() -> None:
-    xml = build_scene_xml('<body name="box" pos="1 1 0.5"><freejoint/><geom type="box" size="0.02 0.02 0.02"/></body>')
+    xml = build_scene_xml(
+        '<body name="box" pos="1 1 0.5"><freejoint/><geom type="box" size="0.02 0.02 0.02"/></body>'
+    )
     # put the free body before the robot in the tree: build it by hand from the generated XML
-    xml = xml.replace("<worldbody>\n", '<worldbody>\n<body name="box0" pos="1 0 0.5"><freejoint/>'
-                      '<geom type="box" size="0.02 0.02 0.02"/></body>\n', 1)
+    xml = xml.replace(
+        "<worldbody>\n",
+        '<worldbody>\n<body name="box0" pos="1 0 0.5"><freejoint/>'
+        '<geom type="box" size="0.02 0.02 0.02"/></body>\n',
+        1,
+    )
     m = mujoco.MjModel.from_xml_string(xml)
     h = PandaHandles.from_model(m)
     assert h.qpos_adr[0] == 7 and h.dof_adr[0] == 6

@@ -28,6 +28,7 @@ Fixed-force use (a constant ``f_d``, no learning) is seed 003's "pure impedance 
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import mujoco
@@ -38,7 +39,13 @@ from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceCont
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.wrench import contact_wrench
 
-__all__ = ["AdmittanceController", "SEED003_MASS", "SEED003_DAMPING", "SEED003_ACTION_LOW", "SEED003_ACTION_HIGH"]
+__all__ = [
+    "AdmittanceController",
+    "SEED003_MASS",
+    "SEED003_DAMPING",
+    "SEED003_ACTION_LOW",
+    "SEED003_ACTION_HIGH",
+]
 
 #: seed 003 sec. 5.1: M_d = diag(0.67, 0.67, 0.67, 0.017, 0.017, 0.017).
 SEED003_MASS = np.array([0.67, 0.67, 0.67, 0.017, 0.017, 0.017])
@@ -93,7 +100,8 @@ class AdmittanceController:
         ratio = outer_period / model.opt.timestep
         if outer_period <= 0 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
             raise ValueError(
-                f"outer_period {outer_period} must be a positive multiple of the timestep {model.opt.timestep}"
+                f"outer_period {outer_period} must be a positive multiple of the timestep "
+                f"{model.opt.timestep}"
             )
         self.outer_period = float(outer_period)
         self.inner_steps = int(round(ratio))
@@ -126,6 +134,12 @@ class AdmittanceController:
         self._acc = np.zeros(6)
         self._nacc = 0
         self.last_wrench = np.zeros(6)
+        h = self.handles
+        self._ft_idx = np.r_[h.force_adr : h.force_adr + 3, h.torque_adr : h.torque_adr + 3]
+        # force and torque sensors are declared back to back: one contiguous (6,) view of sensordata
+        self._ft_slice = slice(h.force_adr, h.force_adr + 6) if h.torque_adr == h.force_adr + 3 else None
+        self._sd_data: mujoco.MjData | None = None
+        self._sd_view = np.zeros(6)
         self._ready = False
 
     @staticmethod
@@ -189,7 +203,7 @@ class AdmittanceController:
         # speed bounds (safety: a free-space command cannot run away)
         vmax_p, vmax_r = self.max_velocity
         for sl, vmax in ((slice(0, 3), vmax_p), (slice(3, 6), vmax_r)):
-            n = float(np.linalg.norm(self._vel[sl]))
+            n = math.sqrt(float(self._vel[sl] @ self._vel[sl]))
             if n > vmax:
                 self._vel[sl] *= vmax / n
                 step[sl] *= vmax / n
@@ -199,7 +213,7 @@ class AdmittanceController:
         self.inner.pos_d = self.inner.pos_d + rot @ step[:3]
         dq = quat_exp_rotvec(rot @ step[3:])  # world-axes increment: q_c <- exp(dr) * q_c
         q = quat_mul(dq, self.inner.quat_d)
-        self.inner.quat_d = q / np.linalg.norm(q)
+        self.inner.quat_d = q / math.sqrt(float(q @ q))
 
     def measured_wrench(self, data: mujoco.MjData) -> np.ndarray:
         """Contact wrench in the task axes (environment on part, moment about the EE site), (6,)."""
@@ -213,8 +227,12 @@ class AdmittanceController:
             self.reset(data)
         h = self.handles
         if self.filter_wrench:
-            self._acc[:3] += data.sensordata[h.force_adr : h.force_adr + 3]
-            self._acc[3:] += data.sensordata[h.torque_adr : h.torque_adr + 3]
+            if self._ft_slice is None:
+                self._acc += data.sensordata[self._ft_idx]
+            else:
+                if data is not self._sd_data:  # cache a view of this MjData's F/T entries
+                    self._sd_data, self._sd_view = data, data.sensordata[self._ft_slice]
+                self._acc += self._sd_view
             self._nacc += 1
         self._count += 1
         if self._count >= self.inner_steps:
@@ -235,7 +253,11 @@ class AdmittanceController:
     def __call__(self, data: mujoco.MjData) -> np.ndarray:
         """Compute and write ``data.ctrl`` at the Panda actuators; returns the torques (7,)."""
         tau = self.compute(data)
-        data.ctrl[self.handles.actuator_ids] = tau
+        v = self.inner.views(data)
+        if v.ctrl is not None:
+            v.ctrl[:] = tau
+        else:
+            data.ctrl[self.handles.actuator_ids] = tau
         return tau
 
     def step(self, data: mujoco.MjData, n: int = 1) -> None:

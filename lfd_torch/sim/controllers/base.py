@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import TORQUE_LIMITS
 
-__all__ = ["TorqueController", "quat_log_error", "quat_mul", "quat_exp_rotvec", "as_gain_matrix"]
+__all__ = ["DataViews", "TorqueController", "quat_log_error", "quat_mul", "quat_exp_rotvec", "as_gain_matrix"]
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -78,6 +79,19 @@ def as_gain_matrix(gain: float | np.ndarray, dim: int, name: str) -> np.ndarray:
     return g
 
 
+@dataclass
+class DataViews:
+    """Numpy arrays of one ``MjData`` at the Panda's entries (views when the robot's entries are
+    contiguous; ``ctrl`` is None when they are not and must then be written by index)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    bias: np.ndarray
+    ctrl: np.ndarray | None
+    site_xpos: np.ndarray
+    site_xmat: np.ndarray
+
+
 class TorqueController:
     """Base of the joint-torque controllers: caches addresses, compensation and the torque output.
 
@@ -87,8 +101,14 @@ class TorqueController:
     :param clip_torque: clip the output to Franka's torque limits (87 / 12 Nm).
     """
 
-    def __init__(self, model: mujoco.MjModel, *, gravity_compensation: bool = True, clip_torque: bool = True,
-                 handles: PandaHandles | None = None) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        gravity_compensation: bool = True,
+        clip_torque: bool = True,
+        handles: PandaHandles | None = None,
+    ) -> None:
         self.model = model
         self.handles = handles or PandaHandles.from_model(model)
         self.gravity_compensation = bool(gravity_compensation)
@@ -104,8 +124,29 @@ class TorqueController:
             self._asl: slice | np.ndarray = slice(int(h.actuator_ids[0]), int(h.actuator_ids[0]) + 7)
         else:
             self._dsl, self._qsl, self._asl = h.dof_adr, h.qpos_adr, h.actuator_ids
+        self._contiguous = isinstance(self._dsl, slice)
         self._tau_max = TORQUE_LIMITS.copy()
+        self._neg_tau_max = -self._tau_max
         self.last_tau = np.zeros(7)
+        self._vdata: mujoco.MjData | None = None
+        self._v: DataViews | None = None
+
+    def views(self, data: mujoco.MjData) -> DataViews:
+        """Numpy views of ``data`` at the robot's entries (cached per ``MjData`` when contiguous)."""
+        if data is self._vdata and self._v is not None:
+            return self._v
+        sid = self.handles.ee_site_id
+        v = DataViews(
+            qpos=data.qpos[self._qsl],
+            qvel=data.qvel[self._dsl],
+            bias=data.qfrc_bias[self._dsl],
+            ctrl=data.ctrl[self._asl] if self._contiguous else None,
+            site_xpos=data.site_xpos[sid],
+            site_xmat=data.site_xmat[sid],
+        )
+        if self._contiguous:  # real views stay valid for the lifetime of ``data``
+            self._vdata, self._v = data, v
+        return v
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:  # pragma: no cover - abstract
         """Joint torques [Nm], shape (7,), for the current ``data`` state (positions, ``qfrc_bias``)."""
@@ -113,16 +154,20 @@ class TorqueController:
 
     def _finish(self, tau: np.ndarray, data: mujoco.MjData) -> np.ndarray:
         if self.gravity_compensation:
-            tau = tau + data.qfrc_bias[self._dsl]
+            tau = tau + self.views(data).bias
         if self.clip_torque:
-            tau = np.clip(tau, -self._tau_max, self._tau_max)
+            tau = np.minimum(np.maximum(tau, self._neg_tau_max), self._tau_max)
         self.last_tau = tau
         return tau
 
     def __call__(self, data: mujoco.MjData) -> np.ndarray:
         """Compute torques and write them to ``data.ctrl`` at the Panda actuators; returns them (7,)."""
         tau = self.compute(data)
-        data.ctrl[self._asl] = tau
+        v = self.views(data)
+        if v.ctrl is not None:
+            v.ctrl[:] = tau
+        else:
+            data.ctrl[self._asl] = tau
         return tau
 
     def step(self, data: mujoco.MjData, n: int = 1) -> None:

@@ -103,7 +103,9 @@ class CartesianImpedanceController(TorqueController):
         clip_torque: bool = True,
         handles: PandaHandles | None = None,
     ) -> None:
-        super().__init__(model, gravity_compensation=gravity_compensation, clip_torque=clip_torque, handles=handles)
+        super().__init__(
+            model, gravity_compensation=gravity_compensation, clip_torque=clip_torque, handles=handles
+        )
         if orientation_log not in ("full", "half"):
             raise ValueError(f"orientation_log must be 'full' or 'half', got {orientation_log!r}")
         self.full_angle = orientation_log == "full"
@@ -116,7 +118,6 @@ class CartesianImpedanceController(TorqueController):
         self._rb = np.zeros(3)
         self._rw = np.zeros(3)
         self._y = np.zeros(6)
-        self._neg_tau_max = -self._tau_max
         self._K = np.zeros((6, 6))
         self._D = np.zeros((6, 6))
         self._diag = True
@@ -129,7 +130,8 @@ class CartesianImpedanceController(TorqueController):
             raise ValueError("null_stiffness must be >= 0")
         self.null_stiffness = kn
         self.null_damping = (
-            2.0 * np.sqrt(kn) if null_damping is None
+            2.0 * np.sqrt(kn)
+            if null_damping is None
             else np.broadcast_to(np.asarray(null_damping, dtype=np.float64), (7,)).copy()
         )
         self.q_null = Q_HOME.copy() if q_null is None else np.asarray(q_null, dtype=np.float64).copy()
@@ -249,12 +251,13 @@ class CartesianImpedanceController(TorqueController):
         if self._ramp is not None:
             self._advance_ramp()
         jac = self.jacobian(data)
-        qd = data.qvel[self._dsl]
+        v = self.views(data)
+        qd = v.qvel
         # e_o: q_d = q * exp(r_body) (mju_subQuat, wrapped to the shortest path), world axes = R r_body
-        mujoco.mju_mat2Quat(self._quat, data.site_xmat[self._sid])
+        mujoco.mju_mat2Quat(self._quat, v.site_xmat)
         mujoco.mju_subQuat(self._rb, self.quat_d, self._quat)
         err = self.last_error
-        err[:3] = self.pos_d - data.site_xpos[self._sid]
+        err[:3] = self.pos_d - v.site_xpos
         mujoco.mju_rotVecQuat(self._rw, self._rb, self._quat)
         err[3:] = self._rw if self.full_angle else 0.5 * self._rw
         if self._diag:
@@ -263,17 +266,21 @@ class CartesianImpedanceController(TorqueController):
             wrench = self._K @ err - self._D @ (jac @ qd)
         if self._has_ff:
             wrench -= self.wrench_ff
-        tau = jac.T @ wrench
         if self._use_null:
-            # N t0 = t0 - J^T (J J^T + lambda^2 I)^-1 J t0   (damped pseudo-inverse projector)
-            t0 = self.null_stiffness * (self.q_null - data.qpos[self._qsl]) - self.null_damping * qd
+            # N t0 = t0 - J^T (J J^T + lambda^2 I)^-1 J t0   (damped pseudo-inverse projector), fused:
+            # tau = J^T (wrench - y) + t0 with y = (J J^T + lambda^2 I)^-1 J t0
+            t0 = self.null_stiffness * (self.q_null - v.qpos) - self.null_damping * qd
             a = jac @ jac.T
             a += self._lam2_eye
             mujoco.mju_cholFactor(a, 0.0)
             mujoco.mju_cholSolve(self._y, a, jac @ t0)
-            tau += t0 - jac.T @ self._y
+            wrench -= self._y
+            tau = jac.T @ wrench
+            tau += t0
+        else:
+            tau = jac.T @ wrench
         if self.gravity_compensation:
-            tau += data.qfrc_bias[self._dsl]
+            tau += v.bias
         if self.clip_torque:
             tau = np.minimum(np.maximum(tau, self._neg_tau_max), self._tau_max)
         self.last_tau = tau
@@ -289,5 +296,7 @@ class CartesianImpedanceController(TorqueController):
 
     def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
         self._K, self._D = k, d
-        self._diag = bool(np.count_nonzero(k - np.diag(np.diag(k))) == 0 and np.count_nonzero(d - np.diag(np.diag(d))) == 0)
+        self._diag = bool(
+            np.count_nonzero(k - np.diag(np.diag(k))) == 0 and np.count_nonzero(d - np.diag(np.diag(d))) == 0
+        )
         self._kd, self._dd = np.diag(k).copy(), np.diag(d).copy()

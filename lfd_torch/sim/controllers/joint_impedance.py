@@ -43,7 +43,9 @@ class JointImpedanceController(TorqueController):
         clip_torque: bool = True,
         handles: PandaHandles | None = None,
     ) -> None:
-        super().__init__(model, gravity_compensation=gravity_compensation, clip_torque=clip_torque, handles=handles)
+        super().__init__(
+            model, gravity_compensation=gravity_compensation, clip_torque=clip_torque, handles=handles
+        )
         self.set_gains(
             DEFAULT_JOINT_STIFFNESS if stiffness is None else stiffness,
             DEFAULT_JOINT_DAMPING if damping is None else damping,

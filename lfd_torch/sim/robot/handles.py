@@ -140,7 +140,9 @@ def set_joint_state(
         mujoco.mj_forward(model, data)
 
 
-def ee_pose(model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None) -> tuple[np.ndarray, np.ndarray]:
+def ee_pose(
+    model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """End-effector site pose from the last ``mj_forward`` / ``mj_kinematics``.
 
     :returns: position [m] shape (3,), unit quaternion (w, x, y, z) shape (4,) with w >= 0, world frame.
@@ -154,7 +156,9 @@ def ee_pose(model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | 
     return pos, quat
 
 
-def ee_velocity(model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None) -> np.ndarray:
+def ee_velocity(
+    model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None
+) -> np.ndarray:
     """End-effector site twist ``[v; w]`` in world axes [m/s, rad/s], shape (6,) (from ``mj_jacSite``)."""
     h = handles or PandaHandles.from_model(model)
     jac = np.zeros((6, model.nv))

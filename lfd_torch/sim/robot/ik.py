@@ -87,13 +87,21 @@ def solve_ik(
     h = PandaHandles.from_model(model)
     pos = np.asarray(pos, dtype=np.float64)
     quat = np.asarray(quat, dtype=np.float64)
-    if pos.shape != (3,) or quat.shape != (4,) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
+    if (
+        pos.shape != (3,)
+        or quat.shape != (4,)
+        or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)))
+    ):
         raise ValueError(f"pos must be finite (3,) and quat finite (4,), got {pos.shape}, {quat.shape}")
     nq = np.linalg.norm(quat)
     if nq < 1e-9:
         raise ValueError("quat must be non-zero")
     quat = quat / nq
-    q0 = Q_HOME.copy() if q_init is None else np.clip(np.asarray(q_init, dtype=np.float64), JOINT_LOWER, JOINT_UPPER)
+    q0 = (
+        Q_HOME.copy()
+        if q_init is None
+        else np.clip(np.asarray(q_init, dtype=np.float64), JOINT_LOWER, JOINT_UPPER)
+    )
     if q0.shape != (7,):
         raise ValueError(f"q_init must have shape (7,), got {q0.shape}")
     qp = q0.copy() if q_posture is None else np.asarray(q_posture, dtype=np.float64)
@@ -136,8 +144,10 @@ def solve_ik(
         re = float(np.linalg.norm(quat_error(quat, site_quat)))
         ok = pe <= pos_tol and re <= rot_tol
         cand = IKResult(q=q.copy(), success=ok, pos_error=pe, rot_error=re, iterations=total)
-        if best is None or (cand.success and not best.success) or (
-            cand.success == best.success and pe + 0.1 * re < best.pos_error + 0.1 * best.rot_error
+        if (
+            best is None
+            or (cand.success and not best.success)
+            or (cand.success == best.success and pe + 0.1 * re < best.pos_error + 0.1 * best.rot_error)
         ):
             best = cand
         if ok:

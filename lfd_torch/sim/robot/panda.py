@@ -92,14 +92,46 @@ JOINT_ARMATURE = np.array([0.1, 0.1, 0.1, 0.1, 0.05, 0.05, 0.05])
 
 # --- Gaz et al. 2019 (RA-L): mass [kg], com [m], inertia (Ixx, Iyy, Izz, Ixy, Ixz, Iyz) [kg m^2] --------
 LINK_INERTIALS: tuple[tuple[float, tuple[float, float, float], tuple[float, ...]], ...] = (
-    (0.629769, (-0.041018, -0.00014, 0.049974), (0.00315, 0.00388, 0.004285, 8.2904e-07, 0.00015, 8.2299e-06)),
-    (4.970684, (0.003875, 0.002081, -0.04762), (0.70337, 0.70661, 0.0091170, -0.00013900, 0.0067720, 0.019169)),
-    (0.646926, (-0.003141, -0.02872, 0.003495), (0.0079620, 0.028110, 0.025995, -0.0039250, 0.010254, 0.00070400)),
-    (3.228604, (0.027518, 0.039252, -0.066502), (0.037242, 0.036155, 0.010830, -0.0047610, -0.011396, -0.012805)),
-    (3.587895, (-0.05317, 0.104419, 0.027454), (0.025853, 0.019552, 0.028323, 0.0077960, -0.0013320, 0.0086410)),
-    (1.225946, (-0.011953, 0.041065, -0.038437), (0.035549, 0.029474, 0.008627, -0.0021170, -0.0040370, 0.00022900)),
-    (1.666555, (0.060149, -0.014117, -0.010517), (0.0019640, 0.0043540, 0.005433, 0.00010900, -0.0011580, 0.00034100)),
-    (0.735522, (0.010517, -0.004252, 0.061597), (0.012516, 0.010027, 0.004815, -0.00042800, -0.0011960, -0.00074100)),
+    (
+        0.629769,
+        (-0.041018, -0.00014, 0.049974),
+        (0.00315, 0.00388, 0.004285, 8.2904e-07, 0.00015, 8.2299e-06),
+    ),
+    (
+        4.970684,
+        (0.003875, 0.002081, -0.04762),
+        (0.70337, 0.70661, 0.0091170, -0.00013900, 0.0067720, 0.019169),
+    ),
+    (
+        0.646926,
+        (-0.003141, -0.02872, 0.003495),
+        (0.0079620, 0.028110, 0.025995, -0.0039250, 0.010254, 0.00070400),
+    ),
+    (
+        3.228604,
+        (0.027518, 0.039252, -0.066502),
+        (0.037242, 0.036155, 0.010830, -0.0047610, -0.011396, -0.012805),
+    ),
+    (
+        3.587895,
+        (-0.05317, 0.104419, 0.027454),
+        (0.025853, 0.019552, 0.028323, 0.0077960, -0.0013320, 0.0086410),
+    ),
+    (
+        1.225946,
+        (-0.011953, 0.041065, -0.038437),
+        (0.035549, 0.029474, 0.008627, -0.0021170, -0.0040370, 0.00022900),
+    ),
+    (
+        1.666555,
+        (0.060149, -0.014117, -0.010517),
+        (0.0019640, 0.0043540, 0.005433, 0.00010900, -0.0011580, 0.00034100),
+    ),
+    (
+        0.735522,
+        (0.010517, -0.004252, 0.061597),
+        (0.012516, 0.010027, 0.004815, -0.00042800, -0.0011960, -0.00074100),
+    ),
 )
 
 # --- our tool ---------------------------------------------------------------------------------------
@@ -126,19 +158,33 @@ FT_TORQUE_SENSOR = "ft_torque"
 #: Physics defaults: 1 kHz, implicit-in-velocity integration (stable with joint damping), elliptic
 #: friction cones. Tasks pass their own ``option_xml`` to change solver / contact settings.
 DEFAULT_OPTION_XML = (
-    '<option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10" '
-    'gravity="0 0 -9.81"/>'
+    '<option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10" gravity="0 0 -9.81"/>'
 )
 
 # Collision primitives per link in the link's DH frame: (type, attribute string).
 _LINK_GEOMS: tuple[tuple[tuple[str, str], ...], ...] = (
     (("cylinder", 'pos="-0.04 0 0.07" size="0.085 0.07"'),),
     (("capsule", 'fromto="0 0 -0.19 0 0 -0.02" size="0.06"'),),
-    (("capsule", 'fromto="0 0 -0.06 0 0 0.06" size="0.06"'), ("capsule", 'fromto="0 0 0 0 -0.19 0" size="0.06"')),
-    (("capsule", 'fromto="0 0 -0.15 0 0 -0.04" size="0.06"'), ("capsule", 'fromto="0.0825 0 -0.05 0.0825 0 0.05" size="0.055"')),
-    (("capsule", 'fromto="0 0 -0.05 0 0 0.05" size="0.055"'), ("capsule", 'fromto="0 0 0 -0.0825 0.12 0" size="0.055"')),
-    (("capsule", 'fromto="0 0 -0.27 0 0 -0.06" size="0.05"'), ("capsule", 'fromto="0 0.08 -0.16 0 0.08 -0.06" size="0.04"')),
-    (("capsule", 'fromto="0 0 -0.045 0 0 0.03" size="0.05"'), ("capsule", 'fromto="0 0 0 0.088 0 0" size="0.045"')),
+    (
+        ("capsule", 'fromto="0 0 -0.06 0 0 0.06" size="0.06"'),
+        ("capsule", 'fromto="0 0 0 0 -0.19 0" size="0.06"'),
+    ),
+    (
+        ("capsule", 'fromto="0 0 -0.15 0 0 -0.04" size="0.06"'),
+        ("capsule", 'fromto="0.0825 0 -0.05 0.0825 0 0.05" size="0.055"'),
+    ),
+    (
+        ("capsule", 'fromto="0 0 -0.05 0 0 0.05" size="0.055"'),
+        ("capsule", 'fromto="0 0 0 -0.0825 0.12 0" size="0.055"'),
+    ),
+    (
+        ("capsule", 'fromto="0 0 -0.27 0 0 -0.06" size="0.05"'),
+        ("capsule", 'fromto="0 0.08 -0.16 0 0.08 -0.06" size="0.04"'),
+    ),
+    (
+        ("capsule", 'fromto="0 0 -0.045 0 0 0.03" size="0.05"'),
+        ("capsule", 'fromto="0 0 0 0.088 0 0" size="0.045"'),
+    ),
     (("cylinder", 'fromto="0 0 -0.04 0 0 0.095" size="0.045"'),),
 )
 _LINK_RGBA = ("0.95 0.95 0.95 1", "0.3 0.3 0.32 1")
@@ -172,8 +218,11 @@ def _link_body_open(i: int) -> str:
     return "\n".join(lines)
 
 
-def panda_body_xml(held_part_xml: str = "", base_pos: Sequence[float] = (0.0, 0.0, 0.0),
-                   base_quat: Sequence[float] = (1.0, 0.0, 0.0, 0.0)) -> str:
+def panda_body_xml(
+    held_part_xml: str = "",
+    base_pos: Sequence[float] = (0.0, 0.0, 0.0),
+    base_quat: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
+) -> str:
     """MJCF ``<body>`` tree of the Panda + F/T sensor + tool, to be placed inside ``<worldbody>``.
 
     :param held_part_xml: geoms / sites / an ``<inertial>`` (and child bodies without joints) written
@@ -192,7 +241,8 @@ def panda_body_xml(held_part_xml: str = "", base_pos: Sequence[float] = (0.0, 0.
     ]
     for k, (gtype, attrs) in enumerate(_LINK_GEOMS[0]):
         parts.append(
-            f'<geom name="panda_link0_col{k}" class="panda_col" type="{gtype}" {attrs} rgba="{_LINK_RGBA[0]}"/>'
+            f'<geom name="panda_link0_col{k}" class="panda_col" type="{gtype}" {attrs} '
+            f'rgba="{_LINK_RGBA[0]}"/>'
         )
     for i in range(1, 8):
         parts.append(_link_body_open(i))

@@ -34,7 +34,9 @@ from lfd_torch.sim.robot.handles import PandaHandles
 __all__ = ["raw_ft_reading", "contact_wrench", "contact_wrench_from_contacts", "world_to_frame"]
 
 
-def raw_ft_reading(model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None) -> np.ndarray:
+def raw_ft_reading(
+    model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None
+) -> np.ndarray:
     """Raw sensor wrench ``[F; M]`` exerted by the flange on the sensor body, site frame, shape (6,)."""
     h = handles or PandaHandles.from_model(model)
     return np.concatenate(
@@ -61,13 +63,17 @@ def contact_wrench(
         raise ValueError(f"raw F/T reading must have shape (6,), got {r.shape}")
     rot = data.site_xmat[h.ft_site_id].reshape(3, 3)
     p_site = data.site_xpos[h.ft_site_id]
-    p_ee = data.site_xpos[h.ee_site_id]
     weight = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
-    com = data.subtree_com[h.ft_body_id]
-    f = -(rot @ r[:3]) - weight
-    m_site = -(rot @ r[3:]) - np.cross(com - p_site, weight)
-    m_ee = m_site + np.cross(p_site - p_ee, f)
-    return np.concatenate([f, m_ee])
+    out = np.empty(6)
+    f = out[:3]
+    f[:] = -(rot @ r[:3]) - weight
+    t1 = np.empty(3)
+    t2 = np.empty(3)
+    # m_site = -R M - (c - p_site) x (m g);  m_ee = m_site + (p_site - p_ee) x f   (mju_cross: fast)
+    mujoco.mju_cross(t1, data.subtree_com[h.ft_body_id] - p_site, weight)
+    mujoco.mju_cross(t2, p_site - data.site_xpos[h.ee_site_id], f)
+    out[3:] = t2 - t1 - rot @ r[3:]
+    return out
 
 
 def contact_wrench_from_contacts(
@@ -90,6 +96,7 @@ def contact_wrench_from_contacts(
     p_ee = data.site_xpos[h.ee_site_id]
     out = np.zeros(6)
     c6 = np.zeros(6)
+    lever = np.zeros(3)
     for i in range(data.ncon):
         con = data.contact[i]
         if con.efc_address < 0:
@@ -106,7 +113,8 @@ def contact_wrench_from_contacts(
         sign = 1.0 if s2 else -1.0  # force on the subtree
         f = sign * f_world
         out[:3] += f
-        out[3:] += sign * t_world + np.cross(con.pos - p_ee, f)
+        mujoco.mju_cross(lever, con.pos - p_ee, f)
+        out[3:] += sign * t_world + lever
     return out
 
 

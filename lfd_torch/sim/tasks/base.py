@@ -103,6 +103,11 @@ class TaskConfig:
     :param action_mode: task-specific (see each env); :param observation_mode: task-specific.
     :param randomize_goal: sample the fixture (goal) pose at each reset.
     :param max_collision_events: how many collision events ``info["collisions"]`` keeps.
+    :param force_filter_time: time constant [s] of the first-order low-pass on the wrench used for the
+        excessive-force check (a real F/T chain filters too; impacts of stiff contacts last ~1 ms).
+        0 checks the raw per-step wrench. ``max_force`` / ``max_moment`` report the filtered values.
+    :param success_check_every: physics steps between success checks inside an env step (the episode
+        ends as soon as the goal is reached, not only at the end of the env step).
     """
 
     robot: str = "panda"
@@ -117,6 +122,8 @@ class TaskConfig:
     observation_mode: str = "default"
     randomize_goal: bool = False
     max_collision_events: int = 32
+    force_filter_time: float = 0.01
+    success_check_every: int = 10
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -398,6 +405,8 @@ class AssemblyEnv(gym.Env):
         self.max_force = 0.0
         self.max_moment = 0.0
         self.last_wrench = np.zeros(6)
+        self._wf = np.zeros(6)
+        self._reached = False
         self._prev_depth = 0.0
         self._done = False
         self._badqacc0 = 0
@@ -416,14 +425,26 @@ class AssemblyEnv(gym.Env):
             self.failure = FailureReason.PHYSICS_INSTABILITY
             self.failure_detail = f"max |qvel| = {vmax:.3g} at t = {d.time:.4f} s"
             return True
+        if self.cfg.success_check_every > 0 and self._physics_steps % self.cfg.success_check_every == 0:
+            if self._is_success():
+                self._reached = True
+                return True
+        tau = self.cfg.force_filter_time
+        alpha = 1.0 if tau <= 0 else min(1.0, self.model.opt.timestep / tau)
         if d.ncon == 0:
+            if alpha >= 1.0:
+                self._wf[:] = 0.0
+            else:
+                self._wf *= 1.0 - alpha
             return False
         w = self.driver.wrench()
         if not np.all(np.isfinite(w)):
             self.failure = FailureReason.PHYSICS_INSTABILITY
             self.failure_detail = f"non-finite wrench at t = {d.time:.4f} s"
             return True
-        f, mo = float(np.linalg.norm(w[:3])), float(np.linalg.norm(w[3:]))
+        self._wf += alpha * (w - self._wf)
+        wf = self._wf
+        f, mo = float(np.linalg.norm(wf[:3])), float(np.linalg.norm(wf[3:]))
         self.max_force = max(self.max_force, f)
         self.max_moment = max(self.max_moment, mo)
         if f > self.cfg.force_limit or mo > self.cfg.torque_limit:
@@ -456,7 +477,11 @@ class AssemblyEnv(gym.Env):
         pos, yaw = self._sample_goal(options)
         mujoco.mj_resetData(self.model, self.data)
         self.set_goal(pos, yaw)
-        p0, q0 = self._sample_start(options)
+        if "initial_pose" in options:
+            p0, q0 = (np.asarray(x, float).copy() for x in options["initial_pose"])
+            q0 = q0 / np.linalg.norm(q0)
+        else:
+            p0, q0 = self._sample_start(options)
         ok = self.driver.reset(p0, q0, seed=int(self.np_random.integers(1 << 30)))
         self._badqacc0 = int(self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
         self.initial_pose = (p0.copy(), q0.copy())
@@ -487,7 +512,9 @@ class AssemblyEnv(gym.Env):
         self._policy_steps += 1
         success = False
         if self.failure != FailureReason.PHYSICS_INSTABILITY:
-            success = self._is_success() and self.failure == FailureReason.NONE
+            # (a failure is only ever set when the episode stops: collisions without
+            # abort_on_collision are logged in info["collisions"], success is judged geometrically)
+            success = (self._reached or self._is_success()) and self.failure == FailureReason.NONE
         terminated = bool(success or stop)
         truncated = False
         if not terminated and self._policy_steps >= self.max_policy_steps:
@@ -505,26 +532,23 @@ class AssemblyEnv(gym.Env):
         """Run ``n`` monitored physics steps; True when the episode must stop (failure)."""
         drv = self.driver
         if self.controller_every == 1:
-            stopped = [False]
-
-            def mon(i: int) -> bool:
-                s = self._monitor(i)
-                stopped[0] = s
-                return s
-
-            drv.step(n, monitor=mon)
-            return stopped[0] or self._sanitize()
+            drv.step(n, monitor=self._monitor)
+            return self._sanitize() or self.failure != FailureReason.NONE
         # controller at a lower rate: hold torques between updates
         done = 0
         while done < n:
             k = min(self.controller_every, n - done)
-            drv.step(1, monitor=self._monitor)
-            if self.failure != FailureReason.NONE and self.failure != FailureReason.UNEXPECTED_COLLISION:
-                return self._sanitize() or True
+            drv.step(1)
+            if self._monitor(0):
+                break
+            stop = False
             for _ in range(k - 1):
                 mujoco.mj_step(self.model, self.data)
                 if self._monitor(0):
-                    return self._sanitize() or True
+                    stop = True
+                    break
+            if stop:
+                break
             done += k
         return self._sanitize() or self.failure not in (FailureReason.NONE,)
 
@@ -546,6 +570,35 @@ class AssemblyEnv(gym.Env):
             mujoco.mj_forward(self.model, d)
             return True
         return False
+
+    # ------------------------------------------------------------------ snapshots
+    _SNAP_ATTRS = ("_physics_steps", "_policy_steps", "first_collision", "failure", "failure_detail", "max_force",
+                   "max_moment", "_prev_depth", "_done", "_reached", "_target_pos", "_target_quat")
+
+    def snapshot(self) -> dict[str, Any]:
+        """Copy of the full simulation + controller + episode state (for replays, see demonstrators)."""
+        m, d = self.model, self.data
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, d, state, spec)
+        snap: dict[str, Any] = {k: getattr(self, k) for k in self._SNAP_ATTRS}
+        snap["_wf"] = self._wf.copy()
+        snap["collisions"] = list(self.collisions)
+        snap["_state"] = state
+        snap["_control"] = self.driver.control_state()
+        return snap
+
+    def restore(self, snap: dict[str, Any]) -> None:
+        """Return to a :meth:`snapshot` (the episode continues from there)."""
+        m, d = self.model, self.data
+        mujoco.mj_setState(m, d, snap["_state"], mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d)
+        for k in self._SNAP_ATTRS:
+            v = snap[k]
+            setattr(self, k, v.copy() if isinstance(v, np.ndarray) else v)
+        self._wf = snap["_wf"].copy()
+        self.collisions = list(snap["collisions"])
+        self.driver.set_control_state(snap["_control"])
 
     # ------------------------------------------------------------------ actions
     def _apply_action(self, a: np.ndarray) -> None:
@@ -611,6 +664,7 @@ class AssemblyEnv(gym.Env):
             "collisions": [c.as_dict() for c in self.collisions],
             "first_collision": None if fc is None else fc.as_dict(),
             "collision_step": None if fc is None else fc.policy_step,
+            "collided": fc is not None,
             "max_force": float(self.max_force),
             "max_moment": float(self.max_moment),
             "wrench": w,

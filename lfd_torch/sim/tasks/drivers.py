@@ -123,6 +123,7 @@ class PandaDriver(Driver):
         self._qsl = h.qpos_adr
         self._asl = h.actuator_ids
         self.q_init = Q_HOME.copy()
+        self._weight = self.model.body_subtreemass[h.ft_body_id] * self.model.opt.gravity
 
     def reset(self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0) -> bool:
         """Place the EE at a pose by IK (robot at rest) and hold it; returns whether IK converged."""
@@ -191,7 +192,52 @@ class PandaDriver(Driver):
         return jac @ self.data.qvel[self._dsl]
 
     def wrench(self) -> np.ndarray:
-        """F/T reading in the project convention (environment on part, world axes, about ee_site)."""
+        """F/T reading in the project convention (environment on part, world axes, about ee_site).
+
+        Same computation as :func:`lfd_torch.sim.robot.wrench.contact_wrench` (quasi-static weight
+        removal), written with scalar cross products: ~10x faster, it runs at every physics step.
+        """
+        d, h = self.data, self.handles
+        rot = d.site_xmat[h.ft_site_id].reshape(3, 3)
+        raw = d.sensordata
+        f = -(rot @ raw[h.force_adr : h.force_adr + 3]) - self._weight
+        mo = -(rot @ raw[h.torque_adr : h.torque_adr + 3])
+        ps = d.site_xpos[h.ft_site_id]
+        pe = d.site_xpos[h.ee_site_id]
+        c = d.subtree_com[h.ft_body_id]
+        w = self._weight
+        a0, a1, a2 = c[0] - ps[0], c[1] - ps[1], c[2] - ps[2]
+        mo[0] -= a1 * w[2] - a2 * w[1]
+        mo[1] -= a2 * w[0] - a0 * w[2]
+        mo[2] -= a0 * w[1] - a1 * w[0]
+        b0, b1, b2 = ps[0] - pe[0], ps[1] - pe[1], ps[2] - pe[2]
+        mo[0] += b1 * f[2] - b2 * f[1]
+        mo[1] += b2 * f[0] - b0 * f[2]
+        mo[2] += b0 * f[1] - b1 * f[0]
+        return np.concatenate([f, mo])
+
+    def control_state(self) -> dict:
+        """Copy of the controllers' targets and gains (see :meth:`AssemblyEnv.snapshot`)."""
+        c = self.controller
+        st = {"mode": self.mode, "pos_d": None if c.pos_d is None else c.pos_d.copy(),
+              "quat_d": None if c.quat_d is None else c.quat_d.copy(), "wrench_ff": c.wrench_ff.copy(),
+              "K": c.stiffness, "D": c.damping, "q_d": None if self.joint_controller.q_d is None
+              else self.joint_controller.q_d.copy()}
+        return st
+
+    def set_control_state(self, st: dict) -> None:
+        """Restore :meth:`control_state` (Cartesian or joint mode; admittance restarts from the pose)."""
+        c = self.controller
+        c.pos_d = None if st["pos_d"] is None else st["pos_d"].copy()
+        c.quat_d = None if st["quat_d"] is None else st["quat_d"].copy()
+        c.set_feedforward(st["wrench_ff"])
+        c.set_gains((st["K"], st["D"]))
+        if st["q_d"] is not None:
+            self.joint_controller.set_target(st["q_d"])
+        self.active, self.mode = (self.joint_controller, "joint") if st["mode"] == "joint" else (c, "cartesian")
+
+    def wrench_reference(self) -> np.ndarray:
+        """The robot package's own :func:`~lfd_torch.sim.robot.wrench.contact_wrench` (for tests)."""
         return contact_wrench(self.model, self.data, self.handles)
 
     def joint_positions(self) -> np.ndarray:
@@ -259,6 +305,14 @@ class FloatingDriver(Driver):
 
     def set_gains(self, gains: ImpedanceGains, ramp_steps: int = 0) -> None:
         self.gains = gains
+
+    def control_state(self) -> dict:
+        return {"pos_d": self.pos_d.copy(), "quat_d": self.quat_d.copy(), "wrench_ff": self.wrench_ff.copy(),
+                "gains": self.gains}
+
+    def set_control_state(self, st: dict) -> None:
+        self.pos_d, self.quat_d = st["pos_d"].copy(), st["quat_d"].copy()
+        self.wrench_ff, self.gains = st["wrench_ff"].copy(), st["gains"]
 
     def set_joint_target(self, q: np.ndarray) -> None:
         raise ValueError("the floating carrier has no joints: use a Cartesian action mode")

@@ -216,6 +216,8 @@ class PCBSpec:
     :param lip_length: length of the holder lip over the board's +x end.
     :param wall_height: case wall height above the seat.
     :param lead_in: 45 degree chamfer on the inner top edges of the case's long walls.
+    :param stem: length of the suction stem between the tool tip and the board (keeps the tool above
+        the case walls when the board is seated).
     """
 
     length: float = 0.060
@@ -229,12 +231,13 @@ class PCBSpec:
     wall_height: float = 0.014
     lead_in: float = 0.0015
     mass: float = 0.03
+    stem: float = 0.018
 
 
 def _board_boxes(spec: PCBSpec, rgba: str) -> list[str]:
     """Board with two edge notches (+y edge at x=+15 mm, -y edge at x=-20 mm): five boxes."""
     L, W, t, n = spec.length, spec.width, spec.thickness, spec.notch
-    z = t / 2  # EE frame: z down, board top on the tool tip
+    z = spec.stem + t / 2  # EE frame: z down, board below the suction stem
     out = [box("board_core", (L / 2, W / 2 - n, t / 2), (0, 0, z), rgba=rgba, extra='mass="0.02"')]
     for side, xn, tag in ((1.0, 0.015, "p"), (-1.0, -0.020, "n")):
         # EE frame y = -world y at the nominal orientation: the +y (world) edge is at EE y < 0
@@ -317,22 +320,25 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
         '<camera name="case_cam" pos="0 -0.25 0.3" xyaxes="1 0 0 0 0.77 0.64" fovy="45"/>\n'
         + "\n".join(x for x in g if x)
         + "\n</body>\n"
-        # obstacles near the approach path: the structured-light camera's holder (post + arm)
-        '<body name="camera_holder" pos="0.40 0.13 0">\n'
-        '<geom name="obstacle_post" type="box" size="0.015 0.015 0.22" pos="0 0 0.22" rgba="0.15 0.15 0.15 1"/>\n'
-        '<geom name="obstacle_arm" type="box" size="0.015 0.06 0.012" pos="0 -0.045 0.43" rgba="0.15 0.15 0.15 1"/>\n'
-        '<geom name="obstacle_camera" type="box" size="0.03 0.018 0.018" pos="0 -0.1 0.41" '
+        # obstacles near the approach path: the structured-light camera's holder (post + camera)
+        f'<body name="camera_holder" pos="{fx - 0.09} 0.19 0">\n'
+        '<geom name="obstacle_post" type="box" size="0.015 0.015 0.14" pos="0 0 0.14" rgba="0.15 0.15 0.15 1"/>\n'
+        '<geom name="obstacle_camera" type="box" size="0.02 0.03 0.02" pos="0 -0.01 0.30" '
         'rgba="0.1 0.1 0.12 1"/>\n'
         "</body>\n"
-        '<geom name="obstacle_cable_duct" type="box" size="0.1 0.02 0.03" pos="0.45 -0.14 0.03" '
+        f'<geom name="obstacle_cable_duct" type="box" size="0.1 0.02 0.03" pos="{fx - 0.02} -0.15 0.03" '
         'rgba="0.3 0.3 0.35 1"/>\n'
     )
-    held = "\n".join(_board_boxes(spec, "0.1 0.5 0.2 1")) + f'\n<site name="{PART_SITE}" pos="0 0 {t}" size="0.002" group="4"/>'
+    held = "\n".join(_board_boxes(spec, "0.1 0.5 0.2 1")) + (
+        f'\n<geom name="board_stem" type="cylinder" size="0.006 {spec.stem / 2}" pos="0 0 {spec.stem / 2}" '
+        'mass="0.01" rgba="0.3 0.3 0.3 1"/>'
+        f'\n<site name="{PART_SITE}" pos="0 0 {spec.stem + t}" size="0.002" group="4"/>'
+    )
     return SceneSpec(
         worldbody_xml=worldbody,
         held_part_xml=held,
         fixture_pos=np.array([fx, 0.0, fz]),
-        part_offset=np.array([0.0, 0.0, t]),
+        part_offset=np.array([0.0, 0.0, spec.stem + t]),
         target_prefixes=("case_", "holder_"),
         obstacle_prefixes=("obstacle_", "table"),
         params={
@@ -363,6 +369,7 @@ class SnapFitSpec:
     :param latch_stiffness: spring stiffness of each latch's slide joint [N/m].
     :param latch_preload: spring pre-compression at rest [m] (holds the latch on its stop).
     :param latch_travel: latch slide range [m].
+    :param handle: height of the cover's handle between the tool tip and the plate.
     """
 
     length: float = 0.050
@@ -371,12 +378,13 @@ class SnapFitSpec:
     clearance: float = 0.0006
     wall_height: float = 0.010
     lead_in: float = 0.0015
-    latch_overlap: float = 0.001
-    latch_stiffness: float = 2500.0
+    latch_overlap: float = 0.0008
+    latch_stiffness: float = 1500.0
     latch_preload: float = 0.0005
     latch_travel: float = 0.004
     latch_width: float = 0.012
     mass: float = 0.02
+    handle: float = 0.014
 
 
 def _latch_xml(sgn: float, spec: SnapFitSpec, x_face: float) -> str:
@@ -392,7 +400,8 @@ def _latch_xml(sgn: float, spec: SnapFitSpec, x_face: float) -> str:
     parts = [
         f'<body name="latch_{tag}" pos="{sgn * x_face} 0 0" quat="{quat}">',
         f'<joint name="latch_{tag}" type="slide" axis="1 0 0" range="-0.0001 {spec.latch_travel}" '
-        f'stiffness="{spec.latch_stiffness}" springref="{-spec.latch_preload}" damping="3" armature="0.05"/>',
+        f'stiffness="{spec.latch_stiffness}" springref="{-spec.latch_preload}" damping="3" armature="0.05" '
+        'solreflimit="0.004 1" solimplimit="0.95 0.99 0.0005 0.5 2"/>',
         '<inertial pos="0.002 0 0.004" mass="0.005" diaginertia="1e-7 1e-7 1e-7"/>',
         box(f"latch_{tag}_catch", ((p + 0.003) / 2, hw, ha / 2), ((0.003 - p) / 2, 0, zc + ha / 2), rgba=rgba),
         box(f"latch_{tag}_arm", (0.0015, hw, (spec.wall_height + 0.004) / 2),
@@ -468,11 +477,13 @@ def snap_fit_scene(spec: SnapFitSpec = SnapFitSpec(), contact: ContactParams = S
         + "\n".join(latches)
         + "\n</body>\n"
     )
+    hh = spec.handle
     held = (
-        box("cover_plate", (L / 2, W / 2, t / 2), (0, 0, t / 2), rgba="0.3 0.35 0.85 1", extra=f'mass="{spec.mass}"')
+        box("cover_plate", (L / 2, W / 2, t / 2), (0, 0, hh + t / 2), rgba="0.3 0.35 0.85 1",
+            extra=f'mass="{spec.mass}"')
         + "\n"
-        + box("cover_boss", (0.006, 0.006, 0.002), (0, 0, -0.002), rgba="0.3 0.35 0.85 1", extra='mass="0.002"')
-        + f'\n<site name="{PART_SITE}" pos="0 0 {t}" size="0.002" group="4"/>'
+        + box("cover_handle", (0.006, 0.006, hh / 2), (0, 0, hh / 2), rgba="0.3 0.35 0.85 1", extra='mass="0.004"')
+        + f'\n<site name="{PART_SITE}" pos="0 0 {hh + t}" size="0.002" group="4"/>'
     )
     contact_xml = "\n".join(f'<exclude body1="{FIXTURE_BODY}" body2="latch_{tag}"/>' for tag in ("xp", "xn"))
     return SceneSpec(
@@ -480,7 +491,7 @@ def snap_fit_scene(spec: SnapFitSpec = SnapFitSpec(), contact: ContactParams = S
         held_part_xml=held,
         contact_xml=contact_xml,
         fixture_pos=np.array([0.5, 0.0, fz]),
-        part_offset=np.array([0.0, 0.0, t]),
+        part_offset=np.array([0.0, 0.0, hh + t]),
         target_prefixes=("base_", "latch_"),
         obstacle_prefixes=("table",),
         params={

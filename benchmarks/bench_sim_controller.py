@@ -1,0 +1,145 @@
+"""Physics steps per second with the project's controllers in the 1 kHz loop vs raw ``mj_step``.
+
+Same scene and state for every variant; one thread; target ratio >= 0.3. Scenes:
+
+* ``free``    -- the Panda + held peg in free space (no contacts: the cheapest ``mj_step``),
+* ``contact`` -- the peg pressed (25 N) into a 4-box hole with the stiff contact parameters of
+  shared DESIGN.md (solref 0.004, elliptic cone, impratio 10): the situation of the assembly tasks.
+
+Variants: raw ``mj_step`` (constant ``ctrl``), Cartesian impedance (seed 000 eq. 10, with null space),
+admittance (seed 003, 125 Hz outer loop), joint impedance; each as ``mj_step1 -> ctrl -> mj_step2``.
+Also the scaling of independent rollouts over 1 and 2 processes (wall clock).
+
+Timing uses the process CPU time (``time.process_time``), so that other jobs sharing the machine's
+cores inflate neither side of the ratio; best of 3 runs.
+
+Run: ``.venv/bin/python benchmarks/bench_sim_controller.py [--steps 20000]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import platform
+import time
+
+import mujoco
+import numpy as np
+
+from lfd_torch.sim.controllers import (
+    AdmittanceController,
+    CartesianImpedanceController,
+    JointImpedanceController,
+)
+from lfd_torch.sim.robot import load_scene, set_joint_state, solve_ik
+
+DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+PEG = '<geom name="peg" type="cylinder" size="0.0075 0.02" pos="0 0 0.02" mass="0.05" class="part"/>'
+STIFF = (
+    '<default class="part"><geom solref="0.004 1" solimp="0.95 0.99 0.0005 0.5 2" '
+    'friction="0.3 0.005 0.0001" '
+    'condim="3" margin="0"/></default>'
+)
+# hole of radius 7.75 mm (0.25 mm clearance) from 4 boxes, top at z = 0.035
+HOLE = "".join(
+    f'<geom class="part" type="box" pos="{0.45 + dx} {dy} 0.0175" size="{sx} {sy} 0.0175"/>'
+    for dx, dy, sx, sy in [
+        (0.02775, 0.0, 0.02, 0.04775),
+        (-0.02775, 0.0, 0.02, 0.04775),
+        (0.0, 0.02775, 0.00775, 0.02),
+        (0.0, -0.02775, 0.00775, 0.02),
+    ]
+)
+FLOOR = '<geom name="floor" type="plane" size="2 2 0.1" class="part"/>'
+
+
+def make(scene: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """Model + data at the benchmark state of ``scene`` ("free" or "contact")."""
+    m = load_scene(FLOOR + (HOLE if scene == "contact" else ""), PEG, default_xml=STIFF)
+    d = mujoco.MjData(m)
+    z = 0.035 + 0.04 - 0.01 if scene == "contact" else 0.3  # peg 10 mm into the hole
+    res = solve_ik(m, np.array([0.45, 0.0, z]), DOWN)
+    set_joint_state(m, d, res.q)
+    if scene == "contact":  # press down until seated in contact
+        c = AdmittanceController(m)
+        c.reset(d)
+        c.set_desired_wrench(np.array([0.0, 0.0, 25.0, 0.0, 0.0]))
+        c.step(d, 1500)
+    return m, d
+
+
+def bench(scene: str, variant: str, steps: int) -> float:
+    """Steps per second of one variant (best of 3 runs)."""
+    best = 0.0
+    for _ in range(3):
+        m, d = make(scene)
+        if variant == "raw":
+            mujoco.mj_forward(m, d)
+            d.ctrl[:] = d.qfrc_bias[:7]
+            t = time.process_time()
+            for _ in range(steps):
+                mujoco.mj_step(m, d)
+        else:
+            if variant == "impedance":
+                c = CartesianImpedanceController(m)
+                c.hold_current_pose(d)
+            elif variant == "admittance":
+                c = AdmittanceController(m)
+                c.reset(d)
+                c.set_desired_wrench(np.array([0.0, 0.0, 25.0 if scene == "contact" else 0.0, 0.0, 0.0]))
+            else:
+                c = JointImpedanceController(m)
+                c.hold_current(d)
+            t = time.process_time()
+            c.step(d, steps)
+        dt = time.process_time() - t
+        assert np.all(np.isfinite(d.qpos))
+        best = max(best, steps / dt)
+    return best
+
+
+def _worker(args: tuple[str, int]) -> float:
+    scene, steps = args
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    m, d = make(scene)
+    c = CartesianImpedanceController(m)
+    c.hold_current_pose(d)
+    t = time.perf_counter()
+    c.step(d, steps)
+    return time.perf_counter() - t
+
+
+def scaling(scene: str, steps: int, procs: int) -> float:
+    """Aggregate impedance-controlled steps/s of ``procs`` independent rollouts in ``procs`` processes."""
+    with mp.get_context("spawn").Pool(procs) as pool:
+        pool.map(_worker, [(scene, 200)] * procs)  # warm-up (imports)
+        t = time.perf_counter()
+        pool.map(_worker, [(scene, steps)] * procs)
+        return procs * steps / (time.perf_counter() - t)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000)
+    args = ap.parse_args()
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, mujoco {mujoco.__version__}"
+    )
+    print("| scene | raw mj_step [steps/s] | variant | with controller [steps/s] | ratio |")
+    print("|---|---|---|---|---|")
+    for scene in ("free", "contact"):
+        raw = bench(scene, "raw", args.steps)
+        for variant in ("impedance", "admittance", "joint"):
+            r = bench(scene, variant, args.steps)
+            print(f"| {scene} | {raw:,.0f} | {variant} | {r:,.0f} | {r / raw:.2f} |")
+    one = scaling("contact", args.steps, 1)
+    two = scaling("contact", args.steps, 2)
+    print(
+        f"\nimpedance rollouts, contact scene: 1 process {one:,.0f} steps/s, 2 processes {two:,.0f} steps/s "
+        f"(x{two / one:.2f})"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,407 @@
+"""Scripted demonstrators that behave like a kinesthetic teacher (seed 000 sec. 3.1 / 3.3).
+
+A demonstration has two phases:
+
+1. **approaching** -- from a random initial pose to the pre-assembly pose along a curved path (a
+   lifted, laterally bent via point), with non-constant speed (cubic Hermite spline through the
+   waypoints, random segment durations), a *hesitation* (a short slow creep mid-way), a small
+   *overshoot* past the pre-assembly pose and one or two *re-alignments* around it (the "jagged"
+   demonstrations of seed 000 sec. 3.3). The teacher's pre-assembly pose is scattered around the
+   nominal one (about 1 mm, 0.7 deg); the path runs through it with non-zero speed, so no pause marks
+   the switch.
+2. **assembling** -- the task's insertion motion in the fixture frame (piecewise, slow, stopping at
+   each feature), with the compliant gains (seed 000 sec. 3.2: 6000 -> 3000 N/m, switched online).
+
+The teacher's hand corrupts the wrench while teaching (a smooth push of a few newtons on the part,
+seen by the wrist sensor). As in seed 000 sec. 3.1, the assembling phase is then **replayed**: the
+simulation returns to the state at the switch and the robot plays back the demonstrated motion (the
+commanded reference, without the hand) to record a clean wrench. The stored demonstration is the
+teaching pass until the switch and the replay after it; ``extras["wrench_teaching"]`` keeps the
+corrupted wrench of the teaching pass for comparison.
+
+Recorded at ``fps`` (100 Hz): timestamps, joint positions / velocities / torques, EE pose, wrench
+(project convention: environment on part, world axes, moment about the EE site), the 14-d pose
+command (``action``), phase labels (0 approaching, 1 assembling), frames (initial = measured start
+EE pose, goal = EE pose at the goal, switch = EE pose *measured* at the switch) and the success flag.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
+from lfd_torch.sim.tasks.pcb_insertion import PCBInsertionEnv
+from lfd_torch.sim.tasks.peg_in_hole import PegInHoleEnv
+from lfd_torch.sim.tasks.snap_fit import SnapFitEnv
+
+__all__ = [
+    "DemoStyle",
+    "Waypoint",
+    "ScriptedDemonstrator",
+    "make_demo_env",
+    "TASK_NAMES",
+    "PHASE_NAMES",
+]
+
+PHASE_NAMES = ("approaching", "assembling")
+TASK_NAMES = ("pcb_insertion", "peg_in_hole", "snap_fit")
+_TASK_TEXT = {
+    "pcb_insertion": "insert the PCB through the holder into the case and press it onto the pins",
+    "peg_in_hole": "insert the peg into the hole",
+    "snap_fit": "snap the cover onto the base",
+}
+
+
+@dataclass
+class DemoStyle:
+    """How human-like the teacher is (all random draws are uniform in +-range or [lo, hi]).
+
+    :param speed: (lo, hi) mean approach speed [m/s].
+    :param scatter_pos / scatter_rot_deg: std of the teacher's pre-assembly pose around the nominal.
+    :param overshoot: (lo, hi) overshoot past the pre-assembly pose [m].
+    :param realign: (lo, hi) number of re-alignment corrections.
+    :param realign_size: std of a re-alignment correction [m].
+    :param hesitation: (lo, hi) duration of the mid-approach hesitation [s].
+    :param hand_force: (lo, hi) amplitude of the hand's push while teaching [N].
+    :param assembly_speed: (lo, hi) speed of the assembling motion [m/s].
+    """
+
+    speed: tuple[float, float] = (0.10, 0.18)
+    scatter_pos: float = 0.001
+    scatter_rot_deg: float = 0.7
+    overshoot: tuple[float, float] = (0.002, 0.005)
+    realign: tuple[int, int] = (1, 2)
+    realign_size: float = 0.0012
+    hesitation: tuple[float, float] = (0.15, 0.4)
+    hand_force: tuple[float, float] = (2.0, 5.0)
+    assembly_speed: tuple[float, float] = (0.008, 0.015)
+
+
+@dataclass
+class Waypoint:
+    """A pose the reference passes at time ``t`` with velocity ``v`` (None = 0), in world frame."""
+
+    t: float
+    p: np.ndarray
+    q: np.ndarray
+    v: np.ndarray | None = None
+    phase: int = 0
+    ff: np.ndarray | None = None  # feed-forward wrench from here on (project convention)
+
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    if float(np.dot(q0, q1)) < 0:
+        q1 = -q1
+    d = float(np.clip(np.dot(q0, q1), -1.0, 1.0))
+    if d > 0.9995:
+        q = q0 + s * (q1 - q0)
+    else:
+        th = np.arccos(d)
+        q = (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)
+    return q / np.linalg.norm(q)
+
+
+class Reference:
+    """Piecewise cubic-Hermite position + slerp orientation through :class:`Waypoint` s."""
+
+    def __init__(self, wps: list[Waypoint]) -> None:
+        self.wps = wps
+        self.t = np.array([w.t for w in wps])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+        wps = self.wps
+        if t >= self.t[-1]:
+            w = wps[-1]
+            return w.p.copy(), w.q.copy(), w.phase, (np.zeros(6) if w.ff is None else w.ff)
+        i = int(np.searchsorted(self.t, t, side="right")) - 1
+        i = max(0, min(i, len(wps) - 2))
+        a, b = wps[i], wps[i + 1]
+        h = b.t - a.t
+        s = (t - a.t) / h
+        va = np.zeros(3) if a.v is None else a.v
+        vb = np.zeros(3) if b.v is None else b.v
+        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+        p = h00 * a.p + h10 * h * va + h01 * b.p + h11 * h * vb
+        sm = s * s * (3 - 2 * s)
+        q = _slerp(a.q, b.q, sm)
+        ff_a = np.zeros(6) if a.ff is None else a.ff
+        ff_b = np.zeros(6) if b.ff is None else b.ff
+        return p, q, b.phase, ff_a + sm * (ff_b - ff_a)
+
+
+def _small_rotation(rng: np.random.Generator, std_deg: float) -> np.ndarray:
+    v = rng.normal(size=3) * np.radians(std_deg)
+    a = float(np.linalg.norm(v))
+    return np.array([1.0, 0, 0, 0]) if a < 1e-12 else quat_from_axis_angle(v, a)
+
+
+class ScriptedDemonstrator:
+    """Human-like teacher for one of the task envs (see the module docstring).
+
+    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"``.
+    :param env: the env to demonstrate in (Cartesian ``"pose"`` action mode); default
+        :func:`make_demo_env` (``fps`` policy rate).
+    :param style: :class:`DemoStyle`.
+    :param fps: recording rate [Hz] (= the env's policy rate).
+    :param replay: replay the assembling phase for a clean wrench (seed 000 sec. 3.1).
+    """
+
+    def __init__(self, task: str, env: AssemblyEnv | None = None, style: DemoStyle | None = None,
+                 fps: float = 100.0, replay: bool = True) -> None:
+        if task not in TASK_NAMES:
+            raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")
+        self.task = task
+        self.fps = float(fps)
+        self.env = env or make_demo_env(task, fps)
+        if self.env.cfg.action_mode != "pose":
+            raise ValueError("the demonstrator drives the env's 'pose' action mode")
+        if abs(self.env.cfg.policy_rate - self.fps) > 1e-9:
+            raise ValueError(f"env policy_rate {self.env.cfg.policy_rate} must equal fps {self.fps}")
+        self.style = style or DemoStyle()
+        self.replay = replay
+
+    # ------------------------------------------------------------------ task scripts (fixture frame)
+    def _start_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+        """Random initial EE pose for tasks whose env starts close to the hole (None: env samples)."""
+        env = self.env
+        if self.task == "pcb_insertion":
+            return None
+        pre = self._pre_point()
+        rel = np.array([rng.uniform(-0.10, -0.04), rng.uniform(-0.08, 0.08), rng.uniform(0.06, 0.14)])
+        p_fix = pre + rel
+        q_rel = quat_mul(quat_from_axis_angle(np.array([0, 0, 1.0]), np.radians(rng.uniform(-25, 25))),
+                         _small_rotation(rng, 5.0))
+        return env.fixture_to_ee_pose(p_fix, q_rel)
+
+    def _pre_point(self) -> np.ndarray:
+        env = self.env
+        if isinstance(env, PCBInsertionEnv):
+            return env.pre_assembly_point()
+        if isinstance(env, PegInHoleEnv):
+            return np.array([0.0, 0.0, env.peg.chamfer + 0.012])
+        assert isinstance(env, SnapFitEnv)
+        return np.array([0.0, 0.0, env.snap.wall_height + 0.010])
+
+    def _assembly_points(self, rng: np.random.Generator) -> list[tuple[np.ndarray, float, np.ndarray | None]]:
+        """(fixture point of the part site, dwell [s], feed-forward force z [N] or None) per waypoint."""
+        env = self.env
+        if isinstance(env, PCBInsertionEnv):
+            s = env.pcb
+            zs = env.spec_scene.params["slide_height"]
+            x0 = -s.slide
+            return [
+                (np.array([x0, 0.0, s.wall_height + 0.002]), 0.0, None),
+                (np.array([x0, 0.0, zs]), rng.uniform(0.1, 0.25), None),
+                (np.array([0.0, 0.0, zs]), rng.uniform(0.15, 0.3), None),
+                (np.array([0.0, 0.0, -0.0015]), 0.8, np.array([0, 0, 6.0])),
+            ]
+        if isinstance(env, PegInHoleEnv):
+            return [
+                (np.array([0.0, 0.0, env.peg.chamfer + 0.002]), 0.0, None),
+                (np.array([0.0, 0.0, -env.goal_depth - 0.003]), 0.5, None),
+            ]
+        assert isinstance(env, SnapFitEnv)
+        sp = env.snap
+        return [
+            (np.array([0.0, 0.0, sp.wall_height + 0.002]), 0.0, None),
+            (np.array([0.0, 0.0, sp.thickness + sp.latch_overlap + 0.0015]), rng.uniform(0.1, 0.2), None),
+            (np.array([0.0, 0.0, -0.004]), 0.8, np.array([0, 0, 8.0])),
+        ]
+
+    # ------------------------------------------------------------------ reference
+    def plan(self, rng: np.random.Generator) -> tuple[Reference, float]:
+        """The teacher's reference for the current episode and the switch time [s]."""
+        env, st = self.env, self.style
+        p0, q0 = env.initial_pose
+        pre_fix = self._pre_point()
+        p_pre_nom, q_pre_nom = env.fixture_to_ee_pose(pre_fix)
+        # the teacher's pre-assembly pose: scattered around the nominal one
+        p_pre = p_pre_nom + np.clip(rng.normal(size=3) * st.scatter_pos, -2.5 * st.scatter_pos, 2.5 * st.scatter_pos)
+        q_pre = quat_mul(_small_rotation(rng, st.scatter_rot_deg), q_pre_nom)
+        speed = rng.uniform(*st.speed)
+        d = p_pre - p0
+        dist = float(np.linalg.norm(d))
+        u = d / max(dist, 1e-9)
+        side = np.cross(u, np.array([0, 0, 1.0]))
+        side = side / max(np.linalg.norm(side), 1e-9)
+        via = p0 + 0.55 * d + np.array([0, 0, rng.uniform(0.015, 0.045)]) + side * rng.uniform(-0.025, 0.025)
+        q_via = _slerp(q0, q_pre, 0.7)
+        wps = [Waypoint(0.0, p0, q0)]
+        t = 0.0
+        t += max(0.35, 0.55 * dist / speed * rng.uniform(0.8, 1.25))
+        # hesitation: a slow creep around the via point
+        creep = u * rng.uniform(0.002, 0.006)
+        wps.append(Waypoint(t, via, q_via, v=u * speed * 0.6))
+        t += rng.uniform(*st.hesitation)
+        wps.append(Waypoint(t, via + creep, q_via, v=u * speed * 0.15))
+        t += max(0.35, 0.45 * dist / speed * rng.uniform(0.8, 1.25))
+        # overshoot past the pre-assembly pose, then re-align (jagged)
+        over = p_pre + u * rng.uniform(*st.overshoot) + side * rng.normal() * 0.001
+        wps.append(Waypoint(t, over, quat_mul(_small_rotation(rng, 1.0), q_pre)))
+        for _ in range(int(rng.integers(st.realign[0], st.realign[1] + 1))):
+            t += rng.uniform(0.25, 0.5)
+            corr = p_pre + rng.normal(size=3) * st.realign_size
+            wps.append(Waypoint(t, corr, quat_mul(_small_rotation(rng, 0.8), q_pre)))
+        t += rng.uniform(0.25, 0.45)
+        # the switch: reached with a non-zero speed towards the first assembling point (no pause)
+        pts = self._assembly_points(rng)
+        first_p, _ = env.fixture_to_ee_pose(pts[0][0])
+        v_sw = first_p - p_pre
+        dur0 = max(0.3, float(np.linalg.norm(v_sw)) / rng.uniform(0.02, 0.04))
+        wps.append(Waypoint(t, p_pre, q_pre, v=0.6 * v_sw / dur0))
+        t_switch = t
+        # Catmull-Rom-like velocities at the intermediate approach waypoints without a set velocity
+        for k in range(1, len(wps) - 1):
+            if wps[k].v is None:
+                wps[k].v = 0.5 * (wps[k + 1].p - wps[k - 1].p) / (wps[k + 1].t - wps[k - 1].t)
+        # assembling: slow, stop at each feature (the human is careful), compliant gains
+        a_speed = rng.uniform(*st.assembly_speed)
+        prev = p_pre
+        for i, (pf, dwell, ffz) in enumerate(pts):
+            p, q = env.fixture_to_ee_pose(pf)
+            seg = float(np.linalg.norm(p - prev))
+            t += dur0 if i == 0 else max(0.25, seg / a_speed)
+            ff = None
+            if ffz is not None:
+                # the feed-forward: the teacher pushes the part along -z of the fixture; in the project
+                # convention (environment on part) that reads +z
+                ff = np.concatenate([env.fixture_rot @ ffz, np.zeros(3)])
+            wps.append(Waypoint(t, p, q, phase=1, ff=ff))
+            if dwell > 0:
+                t += dwell
+                wps.append(Waypoint(t, p, q, phase=1, ff=ff))
+            prev = p
+        return Reference(wps), t_switch
+
+    # ------------------------------------------------------------------ recording
+    def demonstrate(self, seed: int) -> dict[str, Any]:
+        """Record one demonstration; returns the arrays (see :func:`to_demonstration`)."""
+        env = self.env
+        rng = np.random.default_rng(seed)
+        options: dict[str, Any] = {}
+        sp = None
+        env.reset(seed=seed)  # fixture pose first (goal sampling), then the start
+        sp = self._start_pose(rng)
+        if sp is not None:
+            options["initial_pose"] = sp
+            options["goal"] = (env.fixture_pos.copy(), float(np.arctan2(env.fixture_rot[1, 0], env.fixture_rot[0, 0])))
+            env.reset(seed=seed, options=options)
+        ref, t_switch = self.plan(rng)
+        dt = 1.0 / self.fps
+        n_total = int(np.ceil(ref.duration / dt)) + int(0.3 * self.fps)
+        n_switch = int(round(t_switch / dt))
+        hand_amp = rng.uniform(*self.style.hand_force)
+        hand_f = rng.uniform(0.4, 1.5)
+        hand_ph = rng.uniform(0, 2 * np.pi, size=3)
+        rec = _Recorder(env)
+        rec.record(0, np.concatenate([env.initial_pose[0], env.initial_pose[1], np.zeros(7)]))
+        held = env.driver.part_geoms  # noqa: F841 - (documentation: the hand pushes the held part)
+        body = int(env.model.geom_bodyid[env.driver.part_geoms[0]]) if env.driver.part_geoms.size else 0
+        snap = None
+        info: dict[str, Any] = {}
+        actions: list[np.ndarray] = []
+        for k in range(1, n_total + 1):
+            t = k * dt
+            p, q, phase, ff = ref(t)
+            a = np.concatenate([p, q, ff, [float(phase)]])
+            actions.append(a)
+            if k == n_switch + 1 and self.replay:
+                snap = (env.snapshot(), len(rec.rows))
+            if phase == 1:  # the teacher's hand pushes on the part while assembling
+                w = 2 * np.pi * hand_f * t
+                f = hand_amp * np.array([0.15 * np.sin(w + hand_ph[0]), 0.15 * np.sin(w + hand_ph[1]),
+                                         -0.6 - 0.4 * np.sin(w + hand_ph[2])])
+                env.data.xfrc_applied[body, :3] = f
+            _, _, term, trunc, info = env.step(a)
+            env.data.xfrc_applied[body, :] = 0.0
+            rec.record(phase, a)
+            if term or trunc:
+                break
+        teach_wrench = np.array(rec.wrench)
+        teach_info = info
+        if self.replay and snap is not None:
+            env.restore(snap[0])
+            rec.truncate(snap[1])
+            for a in actions[n_switch:]:
+                _, _, term, trunc, info = env.step(a)
+                rec.record(int(a[13] > 0.5), a)
+                if term or trunc:
+                    break
+        n = len(rec.rows)
+        tw = np.zeros((n, 6))
+        m = min(n, teach_wrench.shape[0])
+        tw[:m] = teach_wrench[:m]
+        out = rec.arrays()
+        out["wrench_teaching"] = tw
+        sw = int(np.argmax(out["phase"] > 0)) if np.any(out["phase"] > 0) else n - 1
+        out["switch_pose"] = (out["ee_position"][sw].copy(), out["ee_quaternion"][sw].copy())
+        out["initial_pose"] = (out["ee_position"][0].copy(), out["ee_quaternion"][0].copy())
+        out["goal_pose"] = (env.goal_pos.copy(), env.goal_quat.copy())
+        out["success"] = bool(info.get("success", False)) and not bool(info.get("collided", False)) and not bool(
+            teach_info.get("collided", False))
+        out["info"] = {k: info[k] for k in ("failure_reason", "insertion_depth", "max_force", "collided")}
+        out["task"] = _TASK_TEXT[self.task]
+        return out
+
+
+class _Recorder:
+    """Row-wise recorder of the env state at the demo rate."""
+
+    def __init__(self, env: AssemblyEnv) -> None:
+        self.env = env
+        self.rows: list[tuple] = []
+        self.wrench: list[np.ndarray] = []
+        self.t0 = float(env.data.time)
+
+    def record(self, phase: int, action: np.ndarray) -> None:
+        env, drv = self.env, self.env.driver
+        p, q = drv.ee_pose()
+        w = drv.wrench()
+        self.rows.append((drv.joint_positions(), drv.joint_velocities(), drv.joint_torques(), p, q, w,
+                          np.asarray(action, float).copy(), int(phase)))
+        self.wrench.append(w)
+        _ = env
+
+    def truncate(self, n: int) -> None:
+        del self.rows[n:]
+
+    def arrays(self) -> dict[str, Any]:
+        cols = list(zip(*self.rows, strict=True))
+        n = len(self.rows)
+        dt = 1.0 / self.env.cfg.policy_rate
+        quat = np.array(cols[4])
+        for i in range(1, n):  # hemisphere-consistent quaternions
+            if float(np.dot(quat[i], quat[i - 1])) < 0:
+                quat[i] = -quat[i]
+        return {
+            "timestamps": np.arange(n) * dt,
+            "joint_positions": np.array(cols[0]),
+            "joint_velocities": np.array(cols[1]),
+            "joint_torques": np.array(cols[2]),
+            "ee_position": np.array(cols[3]),
+            "ee_quaternion": quat,
+            "wrench": np.array(cols[5]),
+            "action": np.array(cols[6]),
+            "phase": np.array(cols[7], dtype=np.int64),
+        }
+
+
+def make_demo_env(task: str, fps: float = 100.0, **kwargs: Any) -> AssemblyEnv:
+    """The task env configured for demonstrations: Panda, ``"pose"`` actions at ``fps``."""
+    cfg = TaskConfig(policy_rate=fps, action_mode="pose", max_episode_time=40.0, **kwargs)
+    ctor: dict[str, Callable[..., AssemblyEnv]] = {
+        "pcb_insertion": lambda: PCBInsertionEnv(config=cfg),
+        "peg_in_hole": lambda: PegInHoleEnv(config=TaskConfig(**{**cfg.__dict__, "observation_mode": "hole_state"})),
+        "snap_fit": lambda: SnapFitEnv(config=TaskConfig(**{**cfg.__dict__, "observation_mode": "multimodal26"})),
+    }
+    if task not in ctor:
+        raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")
+    return ctor[task]()

@@ -1,0 +1,126 @@
+"""PCB-like two-phase insertion (seed 000 sec. 3.1).
+
+The held board (60 x 40 x 1.6 mm, two edge notches) approaches from a random initial pose to the
+pre-assembly pose above a mouse-like bottom case, then is inserted: down between the case's long
+walls (0.5 mm clearance, 1.5 mm lead-in), slid under the holder lip (slot 0.5 mm higher than the
+board) and pressed down so its notches go over two locating pins (0.5 mm clearance) until it is
+seated on four standoffs. The structured-light camera's holder (a post, an arm and the camera) and
+a cable duct stand near the approach path: a trajectory that leaves the demonstrated envelope hits
+them (an unexpected collision, with time and geom pair in ``info``).
+
+* Frames: fixture frame = goal of the board's bottom centre (see :mod:`~lfd_torch.sim.tasks.scenes`);
+  :meth:`PCBInsertionEnv.pre_assembly_pose` and ``goal_pos`` / ``goal_quat`` give the EE poses.
+* Actions: ``"pose"`` (default, 14-d: EE position, quaternion, feed-forward wrench in the project
+  convention, impedance phase 0 = approaching 6000 N/m ... 1 = assembling 3000 N/m) or ``"delta"``.
+* Success: board bottom within 0.3 mm of the seat, centred within the pin clearance, tilt < 1 deg.
+* ``randomize_goal=True`` moves the case +-2 cm in x / y and +-15 deg in yaw at each reset;
+  ``reset(options={"goal": (pos, yaw)})`` sets it; ``options={"initial_pose": (pos, quat)}`` the start.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
+from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
+from lfd_torch.sim.tasks.scenes import PCBSpec, SceneSpec, pcb_insertion_scene
+
+__all__ = ["PCBInsertionEnv"]
+
+
+class PCBInsertionEnv(AssemblyEnv):
+    """Seed 000's PCB assembly task (see the module docstring).
+
+    :param clearance: board-to-case / notch-to-pin / slot clearance [m] (0.5 mm nominal; the paper's
+        tolerance is 0.5 +- 0.1 mm).
+    :param pcb: full :class:`PCBSpec` (overrides ``clearance``).
+    :param pre_assembly_height: height of the board bottom above the case walls at the pre-assembly
+        pose [m].
+    """
+
+    action_modes = ("pose", "delta")
+    observation_modes = ("default",)
+
+    def __init__(
+        self,
+        clearance: float = 0.0005,
+        *,
+        pcb: PCBSpec | None = None,
+        pre_assembly_height: float = 0.012,
+        contact: ContactParams = STIFF_CONTACT,
+        config: TaskConfig | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.pcb = pcb or PCBSpec(clearance=float(clearance))
+        self.contact = contact
+        self.pre_assembly_height = float(pre_assembly_height)
+        cfg = config or TaskConfig(policy_rate=50.0, max_episode_time=30.0, action_mode="pose", force_limit=60.0)
+        super().__init__(cfg, render_mode, **kwargs)
+
+    def _make_scene(self) -> SceneSpec:
+        return pcb_insertion_scene(self.pcb, self.contact)
+
+    # ------------------------------------------------------------------ poses
+    def _sample_goal(self, options: dict[str, Any]) -> tuple[np.ndarray, float]:
+        if "goal" in options or not self.cfg.randomize_goal:
+            return super()._sample_goal(options)
+        rng = self.np_random
+        off = np.array([rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 0.0])
+        return self._fixture_pos0 + off, float(np.radians(rng.uniform(-15.0, 15.0)))
+
+    def pre_assembly_point(self) -> np.ndarray:
+        """Board-bottom position of the pre-assembly pose in the fixture frame (3,)."""
+        return np.array([-self.pcb.slide, 0.0, self.pcb.wall_height + self.pre_assembly_height])
+
+    def pre_assembly_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Nominal pre-assembly EE pose (world): above the case entry, aligned with the goal."""
+        return self.fixture_to_ee_pose(self.pre_assembly_point())
+
+    def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        if "initial_pose" in options:
+            p, q = options["initial_pose"]
+            q = np.asarray(q, float)
+            return np.asarray(p, float), q / np.linalg.norm(q)
+        rng = self.np_random
+        post = self.fixture_pos[:2] + np.array([-0.09, 0.19])
+        for _ in range(100):
+            rel = np.array([rng.uniform(-0.17, -0.07), rng.uniform(-0.13, 0.13), rng.uniform(0.10, 0.22)])
+            p = self.fixture_pos + rel
+            if np.linalg.norm(p[:2] - post) > 0.07:
+                break
+        yaw = np.radians(rng.uniform(-30.0, 30.0))
+        tilt_axis = rng.normal(size=2)
+        tilt = np.radians(rng.uniform(0.0, 12.0))
+        q_rel = quat_mul(
+            quat_from_axis_angle(np.array([0, 0, 1.0]), yaw),
+            quat_from_axis_angle(np.array([tilt_axis[0], tilt_axis[1], 0.0]), tilt),
+        )
+        _, q = self.fixture_to_ee_pose(np.zeros(3), q_rel)
+        return p, q
+
+    # ------------------------------------------------------------------ task geometry
+    def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:
+        s = self.pcb
+        return bool(
+            -s.length / 2 - s.slide - 0.006 < p_fix[0] < s.length / 2 + 0.006
+            and abs(p_fix[1]) < s.width / 2 + 0.006
+            and p_fix[2] < s.wall_height + 0.01
+        )
+
+    def _insertion_depth(self) -> float:
+        """Depth of the board bottom below the case wall tops [m] (= wall height when seated)."""
+        return float(self.pcb.wall_height - self.part_in_fixture()[2])
+
+    def seated(self) -> bool:
+        """Board on its standoffs, over the pins, level."""
+        p = self.part_in_fixture()
+        r = self.part_rotation_in_fixture()
+        tilt = np.degrees(np.arccos(np.clip(r[2, 2], -1, 1)))
+        c = self.pcb.clearance
+        return bool(p[2] < 3e-4 and abs(p[0]) < c / 2 + 2e-4 and abs(p[1]) < c / 2 + 2e-4 and tilt < 1.0)
+
+    def _is_success(self) -> bool:
+        return self.seated()
