@@ -61,8 +61,14 @@ def main() -> None:
     Xt = torch.from_numpy(X)
     reft = torch.from_numpy(ref)
 
-    # parity first: same cost and path as tslearn
+    # first calls in this process: tslearn pays its one-off numba compilation here
+    t0 = time.perf_counter()
+    dtw_path(X[0], ref)
+    t_first_ts = time.perf_counter() - t0
+    t0 = time.perf_counter()
     r = dtw(Xt, reft, backend="torch")
+    t_first_torch = time.perf_counter() - t0
+    # parity: same cost and path as tslearn
     for m in range(X.shape[0]):
         p, c = dtw_path(X[m], ref)
         assert np.array_equal(np.asarray(p), r.paths[m].numpy()), f"path mismatch for demo {m}"
@@ -82,9 +88,12 @@ def main() -> None:
         f"## DTW (lfd_torch.align.dtw vs tslearn.metrics.dtw_path) -- {dt.date.today().isoformat()}",
         "",
         f"Machine: {machine}; torch {torch.__version__}; 10 demos x 1000 steps x 7 dims, float64,",
-        "cost + path,"
-        f"median of {args.repeats} repeats after a warm-up. Ratio = tslearn time / ours (> 1: ours faster).",
-        "Parity checked in the same run: identical paths and costs (1e-9) for all 10 demos.",
+        f"cost + path, median of {args.repeats} repeats after a warm-up; ratio = tslearn time / ours",
+        "(> 1: ours faster). 'auto' is what `dtw()` uses by default on CPU: tslearn's numba kernel, demos in",
+        "parallel threads, plus our input checks and the differentiable path cost. Parity checked in the",
+        "same run: identical paths and costs (1e-9) for all 10 demos.",
+        f"First call in a fresh process: tslearn {t_first_ts:.1f} s (numba compilation, paid once per",
+        f"process by the tslearn / auto back ends), torch back end {t_first_torch:.2f} s (no compilation).",
         "",
         "| band | tslearn loop [ms] | ours, torch back end [ms] | ratio "
         "| ours, auto (shipped) [ms] | ratio |",

@@ -18,13 +18,16 @@ Two back ends compute the same thing:
   (min, +) linear recurrence solved exactly by ``g = S + cummin(u - S_excl)`` with ``S`` the row's
   cumulative cost, so one row costs a handful of tensor ops and the backtrack is one gather per row.
   Runs on any device, handles different demo lengths in one batch, float64 internally.
-  Memory: ``O(M T R)`` (int32 + bool).
+  Memory: ``O(M T R)`` (float64 accumulated costs + int64 run starts, 16 bytes per cell).
 * ``"tslearn"`` -- tslearn's numba-compiled ``dtw_path``, one call per demonstration, the demos run
   in parallel threads (its kernels release the GIL); CPU only.
 
-``backend="auto"`` picks tslearn for CPU tensors when it is installed (it was faster on the 2-core
-benchmark machine, see ``benchmarks/RESULTS.md``) and the torch programme otherwise (GPU, or no
-tslearn). The cost returned by :func:`dtw` is recomputed along the path from the inputs, so it carries
+``backend="auto"`` picks tslearn for CPU tensors when it is installed (on the 2-core benchmark machine
+it was about 2x faster than the torch programme, whose ~10 small tensor ops per row are bound by
+per-op overhead; see ``benchmarks/RESULTS.md``) and the torch programme otherwise (GPU tensors, where
+the per-row ops are batched over all demos, or no tslearn). tslearn compiles its kernel with numba on
+the first call of a process (several seconds); the torch programme has no such start-up cost, so for a
+single small alignment ``backend="torch"`` returns sooner. The cost returned by :func:`dtw` is recomputed along the path from the inputs, so it carries
 gradients w.r.t. the demonstrations and the reference (a sub-gradient of DTW); :func:`soft_dtw` is the
 smooth alternative (Cuturi & Blondel 2017).
 """
@@ -168,52 +171,54 @@ def _dtw_torch(
         diff = torch.arange(R, device=dev)[None, None, :] - torch.arange(T, device=dev)[None, :, None]
         lo_t = torch.tensor(lo, device=dev)[:, None, None]
         hi_t = torch.tensor(hi, device=dev)[:, None, None]
-        invalid = (diff < lo_t) | (diff > hi_t)  # (M, T, R)
+        invalid = ((diff < lo_t) | (diff > hi_t)).transpose(0, 1).contiguous()  # (T, M, R)
 
-    S = torch.zeros(M, chunk, R + 1, dtype=dt, device=dev)  # S[..., 0] = 0: exclusive / inclusive views
-    idx_dtype = torch.int16 if R < 2**15 else torch.int32
-    K = torch.empty(M, T, R, dtype=idx_dtype, device=dev)  # run start of the horizontal segment
-    LE = torch.empty(M, T, R, dtype=torch.uint8, device=dev)  # 1: enter the row diagonally
-    rows = torch.full((2, M, R + 1), inf, dtype=dt, device=dev)
-    rows[0, :, 0] = 0.0  # g(-1, -1) = 0
+    # time-major layouts: every per-row slice below is one contiguous (M, R) block
+    Xt = Xc.transpose(0, 1).contiguous()  # (T, M, D)
+    xn2t = xn2.T.contiguous()  # (T, M)
+    S = torch.zeros(chunk, M, R + 1, dtype=dt, device=dev)  # S[..., 0] = 0: exclusive / inclusive views
+    G = torch.empty(T + 1, M, R + 1, dtype=dt, device=dev)  # accumulated cost, padded: G[i+1, :, j+1]
+    G[0] = inf
+    G[0, :, 0] = 0.0  # g(-1, -1) = 0
+    G[1:, :, 0] = inf  # g(i, -1)
+    K = torch.empty(T, M, R, dtype=torch.long, device=dev)  # start of the row's horizontal run
     u = torch.empty(M, R, dtype=dt, device=dev)
     mv = torch.empty(M, R, dtype=dt, device=dev)
-    kb = torch.empty(M, R, dtype=torch.long, device=dev)
     for c0 in range(0, T, chunk):
         n = min(T, c0 + chunk) - c0
         # ||x - r||^2 = |x|^2 + |r|^2 - 2 x.r as one GEMM over the chunk (data centred on the reference)
-        C = torch.addmm(rn2, Xc[:, c0 : c0 + n].reshape(M * n, D), rT, alpha=-2.0).view(M, n, R)
-        C.add_(xn2[:, c0 : c0 + n, None]).clamp_min_(0.0)
-        torch.cumsum(C, dim=-1, out=S[:, :n, 1:])
+        C = torch.addmm(rn2, Xt[c0 : c0 + n].reshape(n * M, D), rT, alpha=-2.0).view(n, M, R)
+        C.add_(xn2t[c0 : c0 + n, :, None]).clamp_min_(0.0)
+        torch.cumsum(C, dim=-1, out=S[:n, :, 1:])
         for ii in range(n):
             i = c0 + ii
-            prev = rows[i % 2]
-            cur = rows[(i + 1) % 2]
-            a, b = prev[:, :-1], prev[:, 1:]  # g(i-1, j-1), g(i-1, j)
-            torch.minimum(a, b, out=u)
-            torch.le(a, b, out=LE[:, i])
+            prev = G[i]
+            torch.minimum(prev[:, :-1], prev[:, 1:], out=u)  # min(g(i-1, j-1), g(i-1, j))
             if invalid is not None:
-                u.masked_fill_(invalid[:, i], inf)
-            u.sub_(S[:, ii, :-1])
-            torch.cummin(u, dim=-1, out=(mv, kb))
-            K[:, i].copy_(kb)
-            torch.add(mv, S[:, ii, 1:], out=cur[:, 1:])
+                u.masked_fill_(invalid[i], inf)
+            u.sub_(S[ii, :, :-1])
+            torch.cummin(u, dim=-1, out=(mv, K[i]))
+            cur = G[i + 1, :, 1:]
+            torch.add(mv, S[ii, :, 1:], out=cur)
             if invalid is not None:
-                cur[:, 1:].masked_fill_(invalid[:, i], inf)
-            if i == 0:
-                prev[:, 0] = inf  # g(i, -1) = inf from now on
-    lens_t = torch.tensor(lens, device=dev)
-    j = torch.full((M, 1), R - 1, dtype=torch.long, device=dev)
-    ends = torch.empty(M, T, dtype=torch.long, device=dev)
+                cur.masked_fill_(invalid[i], inf)
+    # backtrack: one step per row; the row's run is [k, j], entered diagonally if g(i-1, k-1) <= g(i-1, k)
+    ends = torch.empty(T, M, 1, dtype=torch.long, device=dev)  # end column of each row's run
+    ends[T - 1] = R - 1
+    two = torch.arange(2, device=dev)[None, :]
     varying = any(L != T for L in lens)
-    for i in range(T - 1, -1, -1):
-        if varying:
-            j = torch.where((lens_t == i + 1)[:, None], R - 1, j)
-        ends[:, i] = j[:, 0]
-        k = K[:, i].gather(1, j).long()
-        j = (k - LE[:, i].gather(1, k)).clamp_min_(0)  # clamp: padded rows / after (0, 0)
-    starts = K.gather(2, ends[:, :, None]).squeeze(-1).long()
-    return starts, ends
+    lens_t = torch.tensor(lens, device=dev)[:, None]
+    for i in range(T - 1, 0, -1):
+        j = ends[i]
+        if varying:  # demo m starts its backtrack at row L_m - 1; rows beyond are padding
+            j.copy_(torch.where(lens_t == i + 1, R - 1, j.clamp(min=0)))
+        k = K[i].gather(1, j)
+        v = G[i].gather(1, k + two)  # padded: [g(i-1, k-1), g(i-1, k)]
+        torch.add(k - 1, v[:, :1] > v[:, 1:], out=ends[i - 1])  # k - 1 (diagonal) or k (up)
+    if varying:
+        ends[0] = torch.where(lens_t == 1, R - 1, ends[0].clamp(min=0))
+    starts = K.gather(2, ends).squeeze(-1)
+    return starts.T, ends.squeeze(-1).T
 
 
 def _segments_to_paths(starts: torch.Tensor, ends: torch.Tensor, lens: list[int]) -> list[torch.Tensor]:

@@ -167,16 +167,20 @@ def check_finite(values: np.ndarray, path: Path, key: str, episode_index: np.nda
 
 
 def read_columns(
-    root: Path, info: dict[str, Any], keys: list[str], check_nan: bool = True
+    root: Path,
+    info: dict[str, Any],
+    keys: list[str],
+    check_nan: bool = True,
+    paths: list[Path] | None = None,
 ) -> tuple[dict[str, np.ndarray], list[tuple[Path, int]]]:
-    """Read ``keys`` from every data file and concatenate them.
+    """Read ``keys`` from the data files (``paths``, default all) and concatenate them.
 
     :return: ``key -> (N, *shape)`` arrays (``(N,)`` for scalars) in file order, and ``(file, rows)``
         per file.
     """
     parts: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     files = []
-    for path in data_files(root, info):
+    for path in paths if paths is not None else data_files(root, info):
         table = read_table(path, keys)
         ep = None
         if check_nan and "episode_index" in keys:
@@ -194,8 +198,19 @@ def read_columns(
     return out, files
 
 
-def read_episodes_meta(root: Path, columns: list[str] | None = None) -> pa.Table:
-    """``meta/episodes/**.parquet`` concatenated and sorted by ``episode_index``."""
+def read_table_schema(path: Path) -> pa.Schema:
+    """The schema of a parquet file, naming the file in any error."""
+    try:
+        return pq.read_schema(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise LeRobotFormatError(f"{path}: not a readable parquet file (truncated?): {exc}") from exc
+
+
+def read_episodes_meta(
+    root: Path, columns: list[str] | None = None, optional: list[str] | None = None
+) -> pa.Table:
+    """``meta/episodes/**.parquet`` concatenated and sorted by ``episode_index``; ``optional`` columns
+    are read where the first file has them."""
     files = sorted((root / EPISODES_DIR).glob("chunk-*/file-*.parquet"))
     if not files:
         raise LeRobotFormatError(
@@ -203,7 +218,8 @@ def read_episodes_meta(root: Path, columns: list[str] | None = None) -> pa.Table
             "or is incomplete)"
         )
     cols = columns or ["episode_index", "length", "dataset_from_index", "dataset_to_index"]
-    tables = [read_table(f, cols, what="episode metadata file") for f in files]
+    optional = [c for c in (optional or []) if c in read_table_schema(files[0]).names]
+    tables = [read_table(f, cols + optional, what="episode metadata file") for f in files]
     table = pa.concat_tables(tables) if len(tables) > 1 else tables[0]
     return table.sort_by("episode_index")
 

@@ -4,7 +4,7 @@ Examples::
 
     lfd-data inspect path/to/dataset --episodes
     lfd-data import path/to/dataset --map observation.state=joint_positions --map action=action
-    lfd-data import path/to/dataset --map-file conf/dataset/aloha.yaml
+    lfd-data import path/to/dataset --map-file my_mapping.yaml
     lfd-data export out/peg --synthetic 20 --steps 500 --fps 100
     lfd-data export out/copy --from path/to/dataset --map observation.state=joint_positions
     lfd-data export out/sim --generator my_pkg.demos:make_set --arg num_episodes=10 --arg seed=3

@@ -181,20 +181,27 @@ def import_lerobot(
         if k not in declared:
             raise LeRobotFormatError(f"{info_path}: required feature {k!r} is not declared")
     keys = list(dict.fromkeys([*base, *(s.key for s in sources)]))
-    cols, _files = _arrow.read_columns(root, info, keys)
 
+    ep_meta = _arrow.read_episodes_meta(root, optional=["data/chunk_index", "data/file_index"])
+    meta_eps = ep_meta.column("episode_index").to_numpy()
+    meta_from = ep_meta.column("dataset_from_index").to_numpy()
+    meta_to = ep_meta.column("dataset_to_index").to_numpy()
+    meta_by_ep = {int(e): (int(a), int(b)) for e, a, b in zip(meta_eps, meta_from, meta_to, strict=True)}
+    paths = None
+    if episodes is not None and "data/file_index" in ep_meta.column_names:  # read only the files needed
+        template = info.get("data_path") or "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+        chunk = ep_meta.column("data/chunk_index").to_numpy()
+        file = ep_meta.column("data/file_index").to_numpy()
+        where = {int(e): (int(c), int(f)) for e, c, f in zip(meta_eps, chunk, file, strict=True)}
+        needed = sorted({where[int(e)] for e in episodes if int(e) in where})
+        paths = [root / template.format(chunk_index=c, file_index=f) for c, f in needed] or None
+
+    cols, _files = _arrow.read_columns(root, info, keys, paths=paths)
     order = np.argsort(cols["index"], kind="stable")
     if not np.all(order == np.arange(len(order))):
         cols = {k: v[order] for k, v in cols.items()}
     ep_col = cols["episode_index"]
-
-    ep_meta = _arrow.read_episodes_meta(root)
-    meta_eps = ep_meta.column("episode_index").to_numpy()
-    meta_from = ep_meta.column("dataset_from_index").to_numpy()
-    meta_to = ep_meta.column("dataset_to_index").to_numpy()
     index = cols["index"]
-    first_index = int(index[0]) if len(index) else 0
-    meta_by_ep = {int(e): (int(a), int(b)) for e, a, b in zip(meta_eps, meta_from, meta_to, strict=True)}
 
     wanted = list(meta_by_ep) if episodes is None else [int(e) for e in episodes]
     tasks = _arrow.read_tasks(root)
@@ -218,11 +225,11 @@ def import_lerobot(
     for e in wanted:
         if e not in meta_by_ep:
             raise LeRobotFormatError(f"{root / _arrow.EPISODES_DIR}: episode {e} not in the episode metadata")
-        lo, hi = meta_by_ep[e]
-        lo, hi = lo - first_index, hi - first_index
-        if lo < 0 or hi > len(ep_col) or hi <= lo or not (ep_col[lo] == e and ep_col[hi - 1] == e):
+        start, stop = meta_by_ep[e]
+        lo, hi = (int(i) for i in np.searchsorted(index, [start, stop]))
+        if hi - lo != stop - start or hi <= lo or not (ep_col[lo] == e and ep_col[hi - 1] == e):
             raise LeRobotFormatError(
-                f"{data_path}: episode {e}: meta/episodes says rows [{lo + first_index}, {hi + first_index}) "
+                f"{data_path}: episode {e}: meta/episodes says rows [{start}, {stop}) "
                 f"but the data files disagree (truncated or inconsistent dataset)"
             )
         if hi < len(ep_col) and ep_col[hi] == e or lo > 0 and ep_col[lo - 1] == e:

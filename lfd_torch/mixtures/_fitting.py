@@ -24,7 +24,7 @@ from typing import Literal
 
 import torch
 
-from lfd_torch.mixtures.em import MixtureParams, m_step, run_em
+from lfd_torch.mixtures.em import FlatParams, Layout, init_from_labels, quadratic_features, run_em
 from lfd_torch.mixtures.kmeans import kmeans_labels
 
 RegScale = Literal["variance", "absolute"]
@@ -73,7 +73,7 @@ def fit_sweep(
     max_iter: int,
     tol: float,
     seed: int,
-    init_params: MixtureParams | None = None,
+    init_params: FlatParams | None = None,
 ) -> SweepFit:
     """Fit every K in ``ks`` with ``n_init`` restarts for each of B data sets, in one EM call.
 
@@ -92,58 +92,76 @@ def fit_sweep(
     if n_init < 1:
         raise ValueError(f"n_init must be >= 1, got {n_init}")
     kmax, nk = max(ks), len(ks)
+    out_dtype = x.dtype
+    x = x.to(torch.float64)  # EM in float64 (see em.py); results are cast back to the input dtype
     shift, scale1, safe_var = standardisation(x)
-    scale = scale1.expand_as(shift)
-    xw = (x - shift.unsqueeze(-2)) / scale.unsqueeze(-2)
+    xw = (x - shift.unsqueeze(-2)) / scale1.unsqueeze(-2)
     if reg_scale == "variance":
-        reg = reg_covar * safe_var / scale.square()
+        reg = reg_covar * safe_var / scale1.square()
     elif reg_scale == "absolute":
-        reg = reg_covar / scale.square()
+        reg = (reg_covar / scale1.square()).expand_as(shift)
     else:
         raise ValueError(f"reg_scale must be 'variance' or 'absolute', got {reg_scale!r}")
 
-    p = b * nk * n_init  # problems, ordered (b, k, restart)
-    member = torch.arange(b, device=x.device).repeat_interleave(nk * n_init)
-    k_of = torch.tensor(ks, device=x.device).repeat_interleave(n_init).repeat(b)
-    active = torch.arange(kmax, device=x.device).unsqueeze(0) < k_of.unsqueeze(1)  # (P, Kmax)
-    xp = xw[member]  # (P, J, N, D)
-    regp = reg[member]
-
+    problem_ks = [k for k in ks for _ in range(n_init)]  # problems ordered (k, restart)
+    n_p = len(problem_ks)
+    layout = Layout.from_ks(problem_ks, x.device)
     if init_params is not None:
         if nk != 1 or n_init != 1:
             raise ValueError("init_params needs a single n_components and n_init=1")
-        sc = scale.unsqueeze(2)  # (B, J, 1, D)
-        means0 = (init_params.means - shift.unsqueeze(2)) / sc
-        covs0 = init_params.covariances / (sc.unsqueeze(-1) * sc.unsqueeze(-2))
-        init = MixtureParams(init_params.weights.to(x), means0.to(x), covs0.to(x))
+        w0, m0, c0 = (
+            t.to(torch.float64) for t in (init_params.weights, init_params.means, init_params.covariances)
+        )
+        expected = (b, j, ks[0], d)
+        if tuple(m0.shape) != expected or tuple(c0.shape) != (*expected, d) or tuple(w0.shape) != (b, ks[0]):
+            raise ValueError(
+                f"init_params must have weights {(b, ks[0])}, means {expected}, "
+                f"covariances {(*expected, d)}; got {tuple(w0.shape)}, {tuple(m0.shape)}, {tuple(c0.shape)}"
+            )
+        sc = scale1.unsqueeze(2)  # (B, J, 1, 1)
+        init = FlatParams(w0, (m0 - shift.unsqueeze(2)) / sc, c0 / (sc.unsqueeze(-1) ** 2))
     else:
         gen = torch.Generator().manual_seed(int(seed))
-        feats = xp.permute(0, 2, 1, 3).reshape(p, n, j * d)
-        labels = kmeans_labels(feats, kmax, gen, active=active)
-        resp = torch.nn.functional.one_hot(labels, kmax).to(x.dtype).transpose(1, 2)  # (P, K, N)
-        init = m_step(xp, resp, regp, active)
+        feats = xw.permute(0, 2, 1, 3).reshape(b, n, j * d)
+        feats = feats.repeat_interleave(n_p, dim=0)  # (B P, N, J D)
+        k_of = torch.tensor(problem_ks, device=x.device).repeat(b)
+        active = torch.arange(kmax, device=x.device).unsqueeze(0) < k_of.unsqueeze(1)
+        labels = kmeans_labels(feats, kmax, gen, active=active).view(b, n_p, n)
+        init = init_from_labels(quadratic_features(xw), labels, layout, j, d, reg)
 
-    res = run_em(xp, init, regp, active, max_iter=max_iter, tol=tol)
+    res = run_em(xw, init, layout, reg, max_iter=max_iter, tol=tol)
 
     ll = res.log_likelihood.view(b, nk, n_init)
     best = ll.argmax(-1)  # (B, nK)
-    flat = (torch.arange(b * nk, device=x.device) * n_init + best.reshape(-1)).view(b, nk)
-
-    def pick(t: torch.Tensor) -> torch.Tensor:
-        return t[flat.reshape(-1)].view(b, nk, *t.shape[1:])
-
-    sc = scale[:, None, :, None, :]  # (B, 1, J, 1, D)
-    means = pick(res.params.means) * sc + shift[:, None, :, None, :]
-    covs = pick(res.params.covariances) * (sc.unsqueeze(-1) * sc.unsqueeze(-2))
-    log_scale = scale.log().sum((-1, -2))  # (B,)
+    best_problem = torch.arange(nk, device=x.device) * n_init + best  # (B, nK)
+    offsets = torch.tensor([0] + problem_ks, device=x.device).cumsum(0)[:-1]
+    k_t = torch.tensor(ks, device=x.device)
+    slots = torch.arange(kmax, device=x.device)
+    mask = slots.view(1, 1, -1) < k_t.view(1, -1, 1)  # (1, nK, Kmax)
+    cidx = offsets[best_problem].unsqueeze(-1) + torch.minimum(slots.view(1, 1, -1), (k_t - 1).view(1, -1, 1))
+    flat = cidx.reshape(b, -1)  # (B, nK Kmax)
+    weights = torch.where(mask, res.params.weights.gather(1, flat).view(b, nk, kmax), 0.0)
+    means = res.params.means.gather(2, flat[:, None, :, None].expand(b, j, -1, d)).view(b, j, nk, kmax, d)
+    covs = res.params.covariances.gather(2, flat[:, None, :, None, None].expand(b, j, -1, d, d))
+    covs = covs.view(b, j, nk, kmax, d, d)
+    sc = scale1.view(b, j, 1, 1, 1)
+    means = (means * sc + shift.view(b, j, 1, 1, d)).permute(0, 2, 1, 3, 4)  # (B, nK, J, Kmax, D)
+    covs = (covs * sc.unsqueeze(-1) ** 2).permute(0, 2, 1, 3, 4, 5)
+    eye = torch.eye(d, dtype=x.dtype, device=x.device)
+    m5 = mask.view(1, nk, 1, kmax)
+    means = torch.where(m5.unsqueeze(-1), means, 0.0)
+    covs = torch.where(m5[..., None, None], covs, eye)
+    log_scale = d * scale1.log().sum((-1, -2))  # (B,)
+    ll_best = ll.gather(-1, best.unsqueeze(-1)).squeeze(-1) - log_scale.unsqueeze(-1)
+    pick = best_problem
     return SweepFit(
         ks=ks,
-        weights=pick(res.params.weights),
-        means=means,
-        covariances=0.5 * (covs + covs.transpose(-1, -2)),
-        log_likelihood=ll.gather(-1, best.unsqueeze(-1)).squeeze(-1) - log_scale.unsqueeze(-1),
-        converged=pick(res.converged),
-        n_iter=pick(res.n_iter),
+        weights=weights.to(out_dtype),
+        means=means.to(out_dtype),
+        covariances=(0.5 * (covs + covs.transpose(-1, -2))).to(out_dtype),
+        log_likelihood=ll_best.to(out_dtype),
+        converged=res.converged.gather(1, pick),
+        n_iter=res.n_iter.gather(1, pick),
     )
 
 

@@ -27,7 +27,7 @@ from lfd_torch.mixtures._validation import (
     check_finite,
     check_ndim,
 )
-from lfd_torch.mixtures.em import MixtureParams
+from lfd_torch.mixtures.em import FlatParams
 from lfd_torch.mixtures.gaussian import component_log_prob, safe_cholesky
 from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
 
@@ -130,7 +130,7 @@ class GMM:
             )
             if not batched:
                 w, m, c = w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0)
-            init = MixtureParams(w, m.unsqueeze(1), c.unsqueeze(1))
+            init = FlatParams(w, m.unsqueeze(1), c.unsqueeze(1))
         res = fit_sweep(
             xb.unsqueeze(1),
             [self.n_components],

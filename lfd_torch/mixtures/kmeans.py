@@ -34,7 +34,7 @@ def kmeans_labels(
     n_clusters: int,
     generator: torch.Generator,
     active: torch.Tensor | None = None,
-    n_iter: int = 30,
+    n_iter: int = 10,
 ) -> torch.Tensor:
     """Cluster labels from k-means++ seeding followed by batched Lloyd iterations.
 
@@ -51,15 +51,19 @@ def kmeans_labels(
         active = torch.ones(b, n_clusters, dtype=torch.bool, device=x.device)
     inactive_penalty = torch.where(active, 0.0, float("inf")).to(x.dtype).unsqueeze(1)  # (B, 1, K)
     labels = None
+    x_sq = (x * x).sum(-1, keepdim=True)  # (B, N, 1)
     for _ in range(n_iter):
-        d2 = torch.cdist(x, centres).square() + inactive_penalty  # (B, N, K)
-        new_labels = d2.argmin(-1)
+        d2 = x_sq - 2.0 * x @ centres.transpose(1, 2) + (centres * centres).sum(-1).unsqueeze(1)
+        new_labels = (d2 + inactive_penalty).argmin(-1)
         if labels is not None and bool((new_labels == labels).all()):
             break
         labels = new_labels
-        one_hot = torch.nn.functional.one_hot(labels, n_clusters).to(x.dtype)  # (B, N, K)
-        counts = one_hot.sum(1)  # (B, K)
-        sums = one_hot.transpose(1, 2) @ x  # (B, K, F)
+        counts = torch.zeros(b, n_clusters, dtype=x.dtype, device=x.device).scatter_add_(
+            1, labels, torch.ones_like(labels, dtype=x.dtype)
+        )
+        sums = torch.zeros(b, n_clusters, f, dtype=x.dtype, device=x.device).scatter_add_(
+            1, labels.unsqueeze(-1).expand(b, n, f), x
+        )
         centres = torch.where(counts.unsqueeze(-1) > 0, sums / counts.clamp_min(1).unsqueeze(-1), centres)
     assert labels is not None
     return labels

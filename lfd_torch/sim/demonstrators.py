@@ -20,7 +20,8 @@ teaching pass until the switch and the replay after it; ``extras["wrench_teachin
 corrupted wrench of the teaching pass for comparison.
 
 Recorded at ``fps`` (100 Hz): timestamps, joint positions / velocities / torques, EE pose, wrench
-(project convention: environment on part, world axes, moment about the EE site), the 14-d pose
+(project convention: environment on part, world axes, moment about the EE site; the mean over the
+physics steps of each 10 ms sample), the 14-d pose
 command (``action``), phase labels (0 approaching, 1 assembling), frames (initial = measured start
 EE pose, goal = EE pose at the goal, switch = EE pose *measured* at the switch) and the success flag.
 """
@@ -32,7 +33,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import torch
+from tqdm.auto import tqdm
 
+from lfd_torch.data.demonstration import Demonstration, DemonstrationSet, Pose
 from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
 from lfd_torch.sim.tasks.pcb_insertion import PCBInsertionEnv
 from lfd_torch.sim.tasks.peg_in_hole import PegInHoleEnv
@@ -45,6 +49,8 @@ __all__ = [
     "make_demo_env",
     "TASK_NAMES",
     "PHASE_NAMES",
+    "record_demonstrations",
+    "to_demonstration",
 ]
 
 PHASE_NAMES = ("approaching", "assembling")
@@ -213,7 +219,7 @@ class ScriptedDemonstrator:
         return [
             (np.array([0.0, 0.0, sp.wall_height + 0.002]), 0.0, None),
             (np.array([0.0, 0.0, sp.thickness + sp.latch_overlap + 0.0015]), rng.uniform(0.1, 0.2), None),
-            (np.array([0.0, 0.0, -0.004]), 0.8, np.array([0, 0, 8.0])),
+            (np.array([0.0, 0.0, -0.0025]), 0.8, np.array([0, 0, 5.0])),
         ]
 
     # ------------------------------------------------------------------ reference
@@ -309,10 +315,12 @@ class ScriptedDemonstrator:
         info: dict[str, Any] = {}
         actions: list[np.ndarray] = []
         for k in range(1, n_total + 1):
+            p, q, phase, ff = ref(k * dt)
+            actions.append(np.concatenate([p, q, ff, [float(phase)]]))
+        for k in range(1, n_total + 1):
             t = k * dt
-            p, q, phase, ff = ref(t)
-            a = np.concatenate([p, q, ff, [float(phase)]])
-            actions.append(a)
+            a = actions[k - 1]
+            phase = int(a[13] > 0.5)
             if k == n_switch + 1 and self.replay:
                 snap = (env.snapshot(), len(rec.rows))
             if phase == 1:  # the teacher's hand pushes on the part while assembling
@@ -322,7 +330,7 @@ class ScriptedDemonstrator:
                 env.data.xfrc_applied[body, :3] = f
             _, _, term, trunc, info = env.step(a)
             env.data.xfrc_applied[body, :] = 0.0
-            rec.record(phase, a)
+            rec.record(phase, a, info)
             if term or trunc:
                 break
         teach_wrench = np.array(rec.wrench)
@@ -332,7 +340,7 @@ class ScriptedDemonstrator:
             rec.truncate(snap[1])
             for a in actions[n_switch:]:
                 _, _, term, trunc, info = env.step(a)
-                rec.record(int(a[13] > 0.5), a)
+                rec.record(int(a[13] > 0.5), a, info)
                 if term or trunc:
                     break
         n = len(rec.rows)
@@ -361,10 +369,11 @@ class _Recorder:
         self.wrench: list[np.ndarray] = []
         self.t0 = float(env.data.time)
 
-    def record(self, phase: int, action: np.ndarray) -> None:
+    def record(self, phase: int, action: np.ndarray, info: dict[str, Any] | None = None) -> None:
         env, drv = self.env, self.env.driver
         p, q = drv.ee_pose()
-        w = drv.wrench()
+        # the mean over the physics steps of the last env step (anti-aliased 100 Hz F/T reading)
+        w = drv.wrench() if info is None else np.asarray(info["wrench_mean"], float)
         self.rows.append((drv.joint_positions(), drv.joint_velocities(), drv.joint_torques(), p, q, w,
                           np.asarray(action, float).copy(), int(phase)))
         self.wrench.append(w)
@@ -405,3 +414,59 @@ def make_demo_env(task: str, fps: float = 100.0, **kwargs: Any) -> AssemblyEnv:
     if task not in ctor:
         raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")
     return ctor[task]()
+
+
+def to_demonstration(rec: dict[str, Any]) -> Demonstration:
+    """Convert :meth:`ScriptedDemonstrator.demonstrate` output into a :class:`Demonstration`."""
+    return Demonstration(
+        timestamps=torch.as_tensor(rec["timestamps"]),
+        joint_positions=torch.as_tensor(rec["joint_positions"]),
+        joint_velocities=torch.as_tensor(rec["joint_velocities"]),
+        joint_torques=torch.as_tensor(rec["joint_torques"]),
+        ee_position=torch.as_tensor(rec["ee_position"]),
+        ee_quaternion=torch.as_tensor(rec["ee_quaternion"]),
+        wrench=torch.as_tensor(rec["wrench"]),
+        action=torch.as_tensor(rec["action"]),
+        phase=torch.as_tensor(rec["phase"]),
+        phase_names=PHASE_NAMES,
+        initial_pose=Pose(torch.as_tensor(rec["initial_pose"][0]), torch.as_tensor(rec["initial_pose"][1])),
+        goal_pose=Pose(torch.as_tensor(rec["goal_pose"][0]), torch.as_tensor(rec["goal_pose"][1])),
+        switch_pose=Pose(torch.as_tensor(rec["switch_pose"][0]), torch.as_tensor(rec["switch_pose"][1])),
+        success=bool(rec["success"]),
+        task=rec["task"],
+        extras={"wrench_teaching": torch.as_tensor(rec["wrench_teaching"])},
+    )
+
+
+def record_demonstrations(
+    task: str,
+    n: int,
+    seed: int = 0,
+    *,
+    fps: float = 100.0,
+    style: DemoStyle | None = None,
+    replay: bool = True,
+    progress: bool = True,
+    env_kwargs: dict[str, Any] | None = None,
+) -> DemonstrationSet:
+    """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
+
+    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"``.
+    :param n: number of demonstrations.
+    :param seed: base seed; demonstration ``i`` uses ``seed + i`` (initial pose, style draws).
+    :param fps: recording rate [Hz].
+    :param style: :class:`DemoStyle` (default: the human-like settings).
+    :param replay: replay the assembling phase for a clean wrench (seed 000 sec. 3.1).
+    :param progress: show a tqdm progress bar.
+    :param env_kwargs: extra :class:`TaskConfig` fields for the demo env (e.g. ``randomize_goal``).
+    :returns: a :class:`DemonstrationSet` at ``fps`` with ``robot_type="panda"``; every demonstration
+        carries its ``success`` flag (failed ones are kept, not filtered).
+    """
+    if n < 0:
+        raise ValueError(f"n must be >= 0, got {n}")
+    demo = ScriptedDemonstrator(task, make_demo_env(task, fps, **(env_kwargs or {})), style, fps, replay)
+    demos = []
+    for i in tqdm(range(n), desc=f"demos {task}", disable=not progress, leave=False):
+        demos.append(to_demonstration(demo.demonstrate(seed + i)))
+    demo.env.close()
+    return DemonstrationSet(demos, fps=fps, robot_type="panda")

@@ -110,6 +110,40 @@ class PandaKinematics:
         j = self.chain.jacobian(q.reshape(-1, 7))
         return j.reshape(*batch, 6, 7)
 
+    def _dls(
+        self,
+        pos: torch.Tensor,
+        quat: torch.Tensor,
+        q: torch.Tensor,
+        q_post: torch.Tensor,
+        iters: int,
+        damping: float,
+        posture_gain: float,
+        pos_tol: float,
+        rot_tol: float,
+        max_step: float,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """DLS iterations from ``q`` (B, 7); returns ``(q, pos_error, rot_error)``."""
+        b = q.shape[0]
+        eye6 = torch.eye(6, dtype=self.dtype, device=self.device)
+        eye7 = torch.eye(7, dtype=self.dtype, device=self.device)
+        for _ in range(iters):
+            p, qq = self.forward(q)
+            e = torch.cat([pos - p, quat_error_batch(quat, qq)], dim=-1)
+            done = (e[:, :3].norm(dim=-1) <= pos_tol) & (e[:, 3:].norm(dim=-1) <= rot_tol)
+            if bool(done.all()):
+                break
+            j = self.jacobian(q)
+            jjt = j @ j.transpose(-1, -2) + (damping**2) * eye6
+            jpinv = j.transpose(-1, -2) @ torch.linalg.solve(jjt, eye6.expand(b, 6, 6))
+            dq = (jpinv @ e.unsqueeze(-1)).squeeze(-1)
+            dq = dq + ((eye7 - jpinv @ j) @ (posture_gain * (q_post - q)).unsqueeze(-1)).squeeze(-1)
+            scale = (max_step / dq.abs().amax(dim=-1, keepdim=True).clamp_min(1e-12)).clamp(max=1.0)
+            dq = torch.where(done.unsqueeze(-1), torch.zeros_like(dq), dq * scale)
+            q = torch.minimum(torch.maximum(q + dq, self.lower), self.upper)
+        p, qq = self.forward(q)
+        return q, (pos - p).norm(dim=-1), quat_error_batch(quat, qq).norm(dim=-1)
+
     def inverse_kinematics(
         self,
         pos: torch.Tensor,
@@ -122,10 +156,14 @@ class PandaKinematics:
         pos_tol: float = 1e-5,
         rot_tol: float = 1e-4,
         max_step: float = 0.3,
+        restarts: int = 3,
+        seed: int = 0,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Batched damped-least-squares IK (no gradients through the iterations).
 
-        ``dq = J^T (J J^T + lambda^2 I)^-1 e + (I - J^+ J) k (q_init - q)``, joint limits by clamping.
+        ``dq = J^T (J J^T + lambda^2 I)^-1 e + (I - J^+ J) k (q_init - q)``, joint limits by clamping,
+        ``e = [p_d - p; rotvec(q_d * conj(q))]``. Members that miss the tolerance are restarted from
+        seeded random configurations (``restarts`` times); the best solution per member is returned.
 
         :param pos: target positions (B, 3) [m]. :param quat: target quaternions (B, 4) (w, x, y, z).
         :param q_init: start (B, 7) or (7,); default :data:`Q_HOME`; also the posture target.
@@ -135,29 +173,25 @@ class PandaKinematics:
         quat = torch.as_tensor(quat, dtype=self.dtype, device=self.device)
         if pos.ndim != 2 or pos.shape[-1] != 3 or quat.shape != (pos.shape[0], 4):
             raise ValueError(f"need pos (B, 3) and quat (B, 4), got {tuple(pos.shape)}, {tuple(quat.shape)}")
+        if not (torch.isfinite(pos).all() and torch.isfinite(quat).all()):
+            raise ValueError("IK targets must be finite")
         quat = quat / quat.norm(dim=-1, keepdim=True)
         b = pos.shape[0]
         q0 = self.q_home if q_init is None else self._check_q(q_init)
         q0 = q0.expand(b, 7).clone()
-        q = q0.clone()
-        eye6 = torch.eye(6, dtype=self.dtype, device=self.device)
-        eye7 = torch.eye(7, dtype=self.dtype, device=self.device)
+        gen = torch.Generator(device="cpu").manual_seed(seed)
+        args = (iters, damping, posture_gain, pos_tol, rot_tol, max_step)
         with torch.no_grad():
-            for _ in range(iters):
-                p, qq = self.forward(q)
-                e = torch.cat([pos - p, quat_error_batch(quat, qq)], dim=-1)
-                done = (e[:, :3].norm(dim=-1) <= pos_tol) & (e[:, 3:].norm(dim=-1) <= rot_tol)
-                if bool(done.all()):
+            q, pe, re = self._dls(pos, quat, q0.clone(), q0, *args)
+            for _ in range(restarts):
+                bad = ~((pe <= pos_tol) & (re <= rot_tol))
+                if not bool(bad.any()):
                     break
-                j = self.jacobian(q)
-                jjt = j @ j.transpose(-1, -2) + (damping**2) * eye6
-                jpinv = j.transpose(-1, -2) @ torch.linalg.solve(jjt, eye6.expand(b, 6, 6))
-                dq = (jpinv @ e.unsqueeze(-1)).squeeze(-1)
-                dq = dq + ((eye7 - jpinv @ j) @ (posture_gain * (q0 - q)).unsqueeze(-1)).squeeze(-1)
-                scale = (max_step / dq.abs().amax(dim=-1, keepdim=True).clamp_min(1e-12)).clamp(max=1.0)
-                dq = torch.where(done.unsqueeze(-1), torch.zeros_like(dq), dq * scale)
-                q = torch.minimum(torch.maximum(q + dq, self.lower), self.upper)
-            p, qq = self.forward(q)
-            pe = (pos - p).norm(dim=-1)
-            re = quat_error_batch(quat, qq).norm(dim=-1)
+                idx = bad.nonzero().squeeze(-1)
+                u = torch.rand(idx.numel(), 7, generator=gen, dtype=self.dtype).to(self.device)
+                start = self.lower + 0.05 + u * (self.upper - self.lower - 0.1)
+                q2, pe2, re2 = self._dls(pos[idx], quat[idx], start, q0[idx], *args)
+                better = (pe2 + 0.1 * re2) < (pe[idx] + 0.1 * re[idx])
+                sel = idx[better]
+                q[sel], pe[sel], re[sel] = q2[better], pe2[better], re2[better]
         return q, (pe <= pos_tol) & (re <= rot_tol), pe, re

@@ -79,3 +79,11 @@ def test_generator_and_errors(tmp_path, capsys):
     assert "overwrite=True" in capsys.readouterr().err
     assert main(["inspect", str(tmp_path / "missing")]) == 2
     assert "no such dataset directory" in capsys.readouterr().err
+
+
+def test_module_entry_point():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "lfd_torch.data", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "inspect" in out.stdout and "export" in out.stdout

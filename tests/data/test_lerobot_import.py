@@ -251,3 +251,33 @@ def test_without_sidecar_phase_names_are_set_wide(exported_root, demo_set, tmp_p
     ds = import_lerobot(root)
     assert all(d.phase_names == ("phase_0", "phase_1") for d in ds) and len(only_zero) > 0
     assert ds[1].switch_pose.equals(demo_set[1].switch_pose)  # stored frames are kept, not re-derived
+
+
+def test_dataset_spread_over_several_files(tmp_path):
+    """lerobot starts a new data file when one grows past data_files_size_in_mb; import reads them all."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = tmp_path / "multi"
+    features = {"observation.state": {"dtype": "float32", "shape": (3,), "names": None}}
+    ds = LeRobotDataset.create("local/multi", fps=10, features=features, root=root, use_videos=False)
+    ds.meta.update_chunk_settings(data_files_size_in_mb=1e-6)  # every episode in its own file
+    rng = np.random.default_rng(0)
+    states = [rng.normal(size=(n, 3)).astype(np.float32) for n in (4, 6, 5)]
+    try:
+        for e, x in enumerate(states):
+            for row in x:
+                ds.add_frame({"observation.state": row, "task": f"t{e}"})
+            ds.save_episode()
+    finally:
+        ds.finalize()
+    assert len(list((root / "data").rglob("*.parquet"))) == 3
+    back = _import(root)
+    assert [d.task for d in back] == ["t0", "t1", "t2"]
+    for d, x in zip(back, states, strict=True):
+        assert torch.equal(d.joint_positions, torch.from_numpy(x))
+    # a subset reads only its own files: losing another episode's file does not matter to it
+    sorted((root / "data").rglob("*.parquet"))[2].unlink()
+    sub = _import(root, episodes=[1, 0])
+    assert torch.equal(sub[0].joint_positions, torch.from_numpy(states[1]))
+    with pytest.raises(LeRobotFormatError, match=r"episode 2: meta/episodes says rows \[10, 15\)"):
+        _import(root)

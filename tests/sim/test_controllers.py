@@ -219,6 +219,21 @@ def test_admittance_rejects_unstable_euler_and_bad_input() -> None:
         c.set_desired_wrench(np.zeros(4))
     with pytest.raises(ValueError):
         AdmittanceController(m, mass=-np.ones(6))
+    with pytest.raises(ValueError):
+        c.frame_rotation = 2.0 * np.eye(3)
+
+
+def test_admittance_in_a_task_frame() -> None:
+    """Action axes = a task frame: task z = world -x, so task f_z = +10 presses +x into the wall."""
+    m, d = _robot_at(WALL, np.array([0.58, 0.0, 0.40]))
+    rot = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])  # columns: task axes in world
+    c = AdmittanceController(m, frame_rotation=rot)
+    c.reset(d)
+    c.set_desired_wrench(np.array([0.0, 0.0, 10.0, 0.0, 0.0]))
+    c.step(d, 2500)
+    w = np.mean([(c.step(d), contact_wrench(m, d))[1] for _ in range(400)], axis=0)
+    assert w[0] == pytest.approx(-10.0, abs=1.0)  # world: the wall pushes back along -x
+    assert c.last_wrench[2] == pytest.approx(10.0, abs=1.5)
 
 
 def test_joint_impedance_tracks_offsets() -> None:

@@ -34,7 +34,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from lfd_torch.sim.controllers.base import quat_exp_rotvec, quat_mul
+from lfd_torch.sim.controllers.base import quat_exp_rotvec
 from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceController, ImpedanceGains
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.wrench import contact_wrench
@@ -113,10 +113,7 @@ class AdmittanceController:
                 f"{outer_period * self.damp / self.mass} exceeds 2; use discretization='exact'"
             )
         self.discretization = discretization
-        rot = np.eye(3) if frame_rotation is None else np.asarray(frame_rotation, dtype=np.float64)
-        if rot.shape != (3, 3) or not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6):
-            raise ValueError("frame_rotation must be a (3, 3) rotation matrix")
-        self.frame_rotation = rot
+        self.frame_rotation = np.eye(3) if frame_rotation is None else frame_rotation
         self.max_velocity = (float(max_velocity[0]), float(max_velocity[1]))
         self.filter_wrench = bool(filter_wrench)
         self.inner = CartesianImpedanceController(
@@ -125,6 +122,8 @@ class AdmittanceController:
             null_stiffness=null_stiffness,
             handles=self.handles,
         )
+        self._A, self._B, self._C, self._E = self._coefficients()
+        self._has_stiffness = bool(np.any(self.stiff > 0))
         self.desired = np.zeros(6)
         self._vel = np.zeros(6)  # xd_c in task axes
         self._disp = np.zeros(6)  # x_c - x_0 in task axes (position; integrated rotation vector)
@@ -141,6 +140,40 @@ class AdmittanceController:
         self._sd_data: mujoco.MjData | None = None
         self._sd_view = np.zeros(6)
         self._ready = False
+
+    @property
+    def frame_rotation(self) -> np.ndarray:
+        """World-from-task rotation (3, 3) of the action / admittance axes (a copy)."""
+        return self._rot.copy()
+
+    @frame_rotation.setter
+    def frame_rotation(self, rotation: np.ndarray) -> None:
+        rot = np.asarray(rotation, dtype=np.float64)
+        if (
+            rot.shape != (3, 3)
+            or not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6)
+            or np.linalg.det(rot) < 0
+        ):
+            raise ValueError("frame_rotation must be a (3, 3) rotation matrix")
+        self._rot = rot.copy()
+        self._rot_identity = bool(np.array_equal(rot, np.eye(3)))
+
+    def set_admittance(
+        self,
+        mass: np.ndarray | None = None,
+        damping: np.ndarray | None = None,
+        stiffness: np.ndarray | None = None,
+    ) -> None:
+        """Change ``M_d`` / ``K_D`` / ``K_P`` (diagonals (6,)) online; None keeps the current value."""
+        m = self.mass if mass is None else self._diag6(mass, "mass", positive=True)
+        k = self.damp if damping is None else self._diag6(damping, "damping", positive=True)
+        if self.discretization == "euler" and np.any(self.outer_period * k / m > 2.0):
+            raise ValueError("explicit Euler (seed 003 eq. 3) would be unstable with these M_d, K_D")
+        self.mass, self.damp = m, k
+        if stiffness is not None:
+            self.stiff = self._diag6(stiffness, "stiffness", positive=False)
+        self._A, self._B, self._C, self._E = self._coefficients()
+        self._has_stiffness = bool(np.any(self.stiff > 0))
 
     @staticmethod
     def _diag6(x: np.ndarray, name: str, positive: bool) -> np.ndarray:
@@ -183,43 +216,67 @@ class AdmittanceController:
             raise RuntimeError("call reset(data) first")
         return self.inner.pos_d.copy(), self.inner.quat_d.copy()
 
+    def _coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per-axis ``(A, B, C, E)`` of one outer step: ``xd' = A xd + B u``, ``dx = C xd + E u``.
+
+        ``u = f_e - f_d - K_P (x_c - x_0)``. Exact ZOH: ``A = e^{-aT}``, ``B = (1 - A) / K_D``,
+        ``C = (1 - A) / a``, ``E = T / K_D - C / K_D`` with ``a = K_D / M_d``. Euler (eq. 3):
+        ``A = 1 - T a``, ``B = T / M_d``, ``C = T A``, ``E = T^2 / M_d``. Axis 6 (task z rotation) is 0.
+        """
+        T, m, k = self.outer_period, self.mass, self.damp
+        a = k / m
+        if self.discretization == "euler":
+            A = 1.0 - T * a
+            B = T / m
+            C = T * A
+            E = T * T / m
+        else:
+            A = np.exp(-a * T)
+            B = (1.0 - A) / k
+            C = (1.0 - A) / a
+            E = T / k - C / k
+        out = []
+        for x in (A, B, C, E):
+            x = np.array(x, dtype=np.float64)
+            x[5] = 0.0  # rotation about the task z is not admitted (5-D action)
+            out.append(x)
+        return out[0], out[1], out[2], out[3]
+
     def _update_command(self, f_e: np.ndarray) -> None:
         """One outer-loop step of eq. 3 (task axes), then the command pose in world axes."""
-        T = self.outer_period
-        u = (f_e - self.desired) - self.stiff * self._disp
-        u[5] = 0.0  # rotation about the task z is not admitted (5-D action)
-        if self.discretization == "euler":
-            acc = (u - self.damp * self._vel) / self.mass
-            self._vel += acc * T
-            step = self._vel * T
-        else:
-            a = self.damp / self.mass
-            e = np.exp(-a * T)
-            v_inf = u / self.damp
-            step = v_inf * T + (self._vel - v_inf) * (1.0 - e) / a
-            self._vel = e * self._vel + (1.0 - e) * v_inf
-        self._vel[5] = 0.0
-        step[5] = 0.0
+        u = f_e - self.desired
+        if self._has_stiffness:
+            u -= self.stiff * self._disp
+        vel = self._A * self._vel + self._B * u
+        step = self._C * self._vel + self._E * u
         # speed bounds (safety: a free-space command cannot run away)
         vmax_p, vmax_r = self.max_velocity
-        for sl, vmax in ((slice(0, 3), vmax_p), (slice(3, 6), vmax_r)):
-            n = math.sqrt(float(self._vel[sl] @ self._vel[sl]))
+        for i0, vmax in ((0, vmax_p), (3, vmax_r)):
+            n = math.sqrt(float(vel[i0] ** 2 + vel[i0 + 1] ** 2 + vel[i0 + 2] ** 2))
             if n > vmax:
-                self._vel[sl] *= vmax / n
-                step[sl] *= vmax / n
+                vel[i0 : i0 + 3] *= vmax / n
+                step[i0 : i0 + 3] *= vmax / n
+        self._vel = vel
         self._disp += step
-        rot = self.frame_rotation
         assert self.inner.pos_d is not None and self.inner.quat_d is not None
-        self.inner.pos_d = self.inner.pos_d + rot @ step[:3]
-        dq = quat_exp_rotvec(rot @ step[3:])  # world-axes increment: q_c <- exp(dr) * q_c
-        q = quat_mul(dq, self.inner.quat_d)
-        self.inner.quat_d = q / math.sqrt(float(q @ q))
+        if self._rot_identity:
+            dp, dr = step[:3], step[3:]
+        else:
+            dp, dr = self._rot @ step[:3], self._rot @ step[3:]
+        self.inner.pos_d = self.inner.pos_d + dp
+        q = np.empty(4)
+        mujoco.mju_mulQuat(q, quat_exp_rotvec(dr), self.inner.quat_d)  # world increment: exp(dr) * q_c
+        mujoco.mju_normalize4(q)
+        self.inner.quat_d = q
 
     def measured_wrench(self, data: mujoco.MjData) -> np.ndarray:
         """Contact wrench in the task axes (environment on part, moment about the EE site), (6,)."""
-        w = contact_wrench(self.model, data, self.handles)
-        r = self.frame_rotation
-        return np.concatenate([r.T @ w[:3], r.T @ w[3:]])
+        return self._to_task(contact_wrench(self.model, data, self.handles))
+
+    def _to_task(self, w: np.ndarray) -> np.ndarray:
+        if self._rot_identity:
+            return w
+        return (w.reshape(2, 3) @ self._rot).reshape(6)
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:
         """Joint torques for this physics step (7,); runs the outer update every ``inner_steps`` calls."""
@@ -241,9 +298,7 @@ class AdmittanceController:
                 raw = self._acc / max(self._nacc, 1)
                 self._acc[:] = 0.0
                 self._nacc = 0
-                w = contact_wrench(self.model, data, h, raw=raw)
-                r = self.frame_rotation
-                f_e = np.concatenate([r.T @ w[:3], r.T @ w[3:]])
+                f_e = self._to_task(contact_wrench(self.model, data, h, raw=raw))
             else:
                 f_e = self.measured_wrench(data)
             self.last_wrench = f_e

@@ -118,11 +118,11 @@ class CartesianImpedanceController(TorqueController):
         self._rb = np.zeros(3)
         self._rw = np.zeros(3)
         self._y = np.zeros(6)
+        self._x = np.zeros(12)
+        self._x_p, self._x_r, self._x_v = self._x[:3], self._x[3:6], self._x[6:]
         self._K = np.zeros((6, 6))
         self._D = np.zeros((6, 6))
-        self._diag = True
-        self._kd = np.zeros(6)
-        self._dd = np.zeros(6)
+        self._KD = np.zeros((6, 12))
         self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
         self.set_gains(ImpedanceGains.approaching() if gains is None else gains)
         kn = np.broadcast_to(np.asarray(null_stiffness, dtype=np.float64), (7,)).copy()
@@ -143,7 +143,6 @@ class CartesianImpedanceController(TorqueController):
         self.quat_d: np.ndarray | None = None
         self.wrench_ff = np.zeros(6)
         self._has_ff = False
-        self.last_error = np.zeros(6)
 
     # ------------------------------------------------------------------ configuration
     @property
@@ -250,20 +249,19 @@ class CartesianImpedanceController(TorqueController):
             self.hold_current_pose(data)
         if self._ramp is not None:
             self._advance_ramp()
+        v = self._v if data is self._vdata else self.views(data)
         jac = self.jacobian(data)
-        v = self.views(data)
         qd = v.qvel
+        x = self._x  # [e_p; e_o; v; w]: pose error and EE twist, (12,)
         # e_o: q_d = q * exp(r_body) (mju_subQuat, wrapped to the shortest path), world axes = R r_body
         mujoco.mju_mat2Quat(self._quat, v.site_xmat)
         mujoco.mju_subQuat(self._rb, self.quat_d, self._quat)
-        err = self.last_error
-        err[:3] = self.pos_d - v.site_xpos
-        mujoco.mju_rotVecQuat(self._rw, self._rb, self._quat)
-        err[3:] = self._rw if self.full_angle else 0.5 * self._rw
-        if self._diag:
-            wrench = self._kd * err - self._dd * (jac @ qd)
-        else:
-            wrench = self._K @ err - self._D @ (jac @ qd)
+        mujoco.mju_rotVecQuat(self._x_r, self._rb, self._quat)
+        if not self.full_angle:
+            self._x_r *= 0.5
+        np.subtract(self.pos_d, v.site_xpos, out=self._x_p)
+        np.dot(jac, qd, out=self._x_v)
+        wrench = self._KD @ x  # K e - D [v; w]
         if self._has_ff:
             wrench -= self.wrench_ff
         if self._use_null:
@@ -282,9 +280,15 @@ class CartesianImpedanceController(TorqueController):
         if self.gravity_compensation:
             tau += v.bias
         if self.clip_torque:
-            tau = np.minimum(np.maximum(tau, self._neg_tau_max), self._tau_max)
+            np.maximum(tau, self._neg_tau_max, out=tau)
+            np.minimum(tau, self._tau_max, out=tau)
         self.last_tau = tau
         return tau
+
+    @property
+    def last_error(self) -> np.ndarray:
+        """Pose error ``[p_d - p; e_o]`` (6,) of the last :meth:`compute` (a copy)."""
+        return self._x[:6].copy()
 
     def _advance_ramp(self) -> None:
         assert self._ramp is not None
@@ -296,7 +300,4 @@ class CartesianImpedanceController(TorqueController):
 
     def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
         self._K, self._D = k, d
-        self._diag = bool(
-            np.count_nonzero(k - np.diag(np.diag(k))) == 0 and np.count_nonzero(d - np.diag(np.diag(d))) == 0
-        )
-        self._kd, self._dd = np.diag(k).copy(), np.diag(d).copy()
+        self._KD = np.hstack([k, -d])  # (6, 12): wrench = [K, -D] [e; twist]

@@ -64,15 +64,16 @@ def contact_wrench(
     rot = data.site_xmat[h.ft_site_id].reshape(3, 3)
     p_site = data.site_xpos[h.ft_site_id]
     weight = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
+    rr = r.reshape(2, 3) @ rot.T  # rows: R F, R M (world axes)
     out = np.empty(6)
     f = out[:3]
-    f[:] = -(rot @ r[:3]) - weight
+    np.subtract(-rr[0], weight, out=f)
     t1 = np.empty(3)
     t2 = np.empty(3)
     # m_site = -R M - (c - p_site) x (m g);  m_ee = m_site + (p_site - p_ee) x f   (mju_cross: fast)
     mujoco.mju_cross(t1, data.subtree_com[h.ft_body_id] - p_site, weight)
     mujoco.mju_cross(t2, p_site - data.site_xpos[h.ee_site_id], f)
-    out[3:] = t2 - t1 - rot @ r[3:]
+    out[3:] = t2 - t1 - rr[1]
     return out
 
 

@@ -15,7 +15,9 @@ Every task env is a :class:`AssemblyEnv`:
 * ``info`` always carries ``success``, ``failure_reason`` (a :class:`FailureReason` value, ``"none"``
   while running / on success), ``insertion_depth`` [m], ``collisions`` (list of dicts),
   ``first_collision`` (dict or None), ``collision_step`` (policy step of the first unexpected
-  collision or None), ``max_force`` [N], ``time`` [s];
+  collision or None), ``collided``, ``max_force`` [N] (low-passed, see ``force_filter_time``),
+  ``wrench`` (at the end of the step) and ``wrench_mean`` (mean over the step's physics steps: an
+  anti-aliased reading at the policy rate), ``time`` [s];
 * ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data (as Gymnasium's MuJoCo envs).
 """
 
@@ -406,6 +408,8 @@ class AssemblyEnv(gym.Env):
         self.max_moment = 0.0
         self.last_wrench = np.zeros(6)
         self._wf = np.zeros(6)
+        self._wsum = np.zeros(6)
+        self._wn = 0
         self._reached = False
         self._prev_depth = 0.0
         self._done = False
@@ -431,6 +435,7 @@ class AssemblyEnv(gym.Env):
                 return True
         tau = self.cfg.force_filter_time
         alpha = 1.0 if tau <= 0 else min(1.0, self.model.opt.timestep / tau)
+        self._wn += 1
         if d.ncon == 0:
             if alpha >= 1.0:
                 self._wf[:] = 0.0
@@ -443,6 +448,7 @@ class AssemblyEnv(gym.Env):
             self.failure_detail = f"non-finite wrench at t = {d.time:.4f} s"
             return True
         self._wf += alpha * (w - self._wf)
+        self._wsum += w
         wf = self._wf
         f, mo = float(np.linalg.norm(wf[:3])), float(np.linalg.norm(wf[3:]))
         self.max_force = max(self.max_force, f)
@@ -508,6 +514,8 @@ class AssemblyEnv(gym.Env):
             stop = True
         else:
             self._apply_action(np.clip(a, self.action_space.low, self.action_space.high))
+            self._wsum[:] = 0.0
+            self._wn = 0
             stop = self._run_physics(self.n_substeps)
         self._policy_steps += 1
         success = False
@@ -668,6 +676,7 @@ class AssemblyEnv(gym.Env):
             "max_force": float(self.max_force),
             "max_moment": float(self.max_moment),
             "wrench": w,
+            "wrench_mean": self._wsum / self._wn if self._wn else w,
             "time": float(self.data.time),
         }
 

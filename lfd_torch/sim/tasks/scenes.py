@@ -275,12 +275,18 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
     xc, hx = (x0 + x1) / 2, (x1 - x0) / 2
     yin = W / 2 + c / 2
     hz, zc = (top - floor_z) / 2, (top + floor_z) / 2
-    g.append(box("case_wall_yp", (hx + wall, wall / 2, hz), (xc, yin + wall / 2, zc), rgba=case_rgba))
-    g.append(box("case_wall_yn", (hx + wall, wall / 2, hz), (xc, -yin - wall / 2, zc), rgba=case_rgba))
+    li = spec.lead_in
+    for sgn, tag in ((1.0, "yp"), (-1.0, "yn")):
+        # below the lead-in: full thickness; beside it: only the outer part (the lead-in box fills the
+        # triangle, so no sharp inner corner is left above the chamfer face)
+        lz0, lz1 = floor_z, top - li
+        g.append(box(f"case_wall_{tag}", (hx + wall, wall / 2, (lz1 - lz0) / 2), (xc, sgn * (yin + wall / 2), (lz0 + lz1) / 2),
+                     rgba=case_rgba))
+        g.append(box(f"case_wall_{tag}_top", (hx + wall, (wall - li) / 2, li / 2),
+                     (xc, sgn * (yin + li + (wall - li) / 2), top - li / 2), rgba=case_rgba))
     g.append(box("case_wall_xp", (wall / 2, yin, hz), (x1 + wall / 2, 0, zc), rgba=case_rgba))
     g.append(box("case_wall_xn", (wall / 2, yin, hz), (x0 - wall / 2, 0, zc), rgba=case_rgba))
     # lead-in chamfers on the long walls: boxes rotated 45 deg about x
-    li = spec.lead_in
     th = 0.002
     for sgn, tag in ((1.0, "yp"), (-1.0, "yn")):
         # face from (y = sgn*yin, z = top - li) to (y = sgn*(yin + li), z = top); material outwards/down
@@ -435,19 +441,25 @@ def snap_fit_scene(spec: SnapFitSpec = SnapFitSpec(), contact: ContactParams = S
     xin, yin = L / 2 + c / 2, W / 2 + c / 2
     rgba = "0.85 0.85 0.8 1"
     g = [box("base_floor", (xin + wall, yin + wall, 0.004), (0, 0, -0.004), rgba=rgba)]
-    g.append(box("base_wall_yp", (xin + wall, wall / 2, top / 2), (0, yin + wall / 2, top / 2), rgba=rgba))
-    g.append(box("base_wall_yn", (xin + wall, wall / 2, top / 2), (0, -yin - wall / 2, top / 2), rgba=rgba))
+    li = spec.lead_in
+    lo = top - li  # walls are full thickness below the lead-in, outer part only beside it
+    for sgn, tag in ((1.0, "yp"), (-1.0, "yn")):
+        g.append(box(f"base_wall_{tag}", (xin + wall, wall / 2, lo / 2), (0, sgn * (yin + wall / 2), lo / 2), rgba=rgba))
+        g.append(box(f"base_wall_{tag}_top", (xin + wall, (wall - li) / 2, li / 2),
+                     (0, sgn * (yin + li + (wall - li) / 2), top - li / 2), rgba=rgba))
     hw = spec.latch_width / 2
     for sgn, tag in ((1.0, "xp"), (-1.0, "xn")):
         # the x walls have a window for the latch in the middle
         seg = (yin - hw) / 2
         for k, yc in enumerate((hw + seg, -hw - seg)):
-            g.append(box(f"base_wall_{tag}{k}", (wall / 2, seg, top / 2), (sgn * (xin + wall / 2), yc, top / 2),
+            g.append(box(f"base_wall_{tag}{k}", (wall / 2, seg, lo / 2), (sgn * (xin + wall / 2), yc, lo / 2),
                          rgba=rgba))
+            g.append(box(f"base_wall_{tag}{k}_top", ((wall - li) / 2, seg, li / 2),
+                         (sgn * (xin + li + (wall - li) / 2), yc, top - li / 2), rgba=rgba))
         g.append(box(f"base_wall_{tag}back", (0.0015, hw, top / 2), (sgn * (xin + wall + 0.006), 0, top / 2),
                      rgba=rgba))
     # lead-in chamfers on all four walls (boxes rotated 45 deg)
-    li, th = spec.lead_in, 0.002
+    th = 0.002
     for axis, sgn, tag in (("y", 1.0, "yp"), ("y", -1.0, "yn"), ("x", 1.0, "xp"), ("x", -1.0, "xn")):
         inner = yin if axis == "y" else xin
         u = np.array([sgn, 1.0]) / np.sqrt(2)

@@ -66,7 +66,7 @@ class SnapFitEnv(AssemblyEnv):
         snap: SnapFitSpec | None = None,
         *,
         contact_force: float = 2.0,
-        force_band: tuple[float, float] = (0.0, 60.0),
+        force_band: tuple[float, float] = (0.0, 100.0),
         step_max: int = 20,
         rho: float = 1.0,
         max_joint_offset: float = 0.02,
