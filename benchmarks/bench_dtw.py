@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import tslearn
 from tslearn.metrics import dtw_path
 
 from lfd_torch.align import dtw
@@ -83,37 +84,44 @@ def main() -> None:
         rows.append((band, t_ts, t_torch, t_auto))
 
     cpu = platform.processor() or platform.machine()
-    machine = f"{cpu}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}"
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     lines = [
-        f"## DTW (lfd_torch.align.dtw vs tslearn.metrics.dtw_path) -- {dt.date.today().isoformat()}",
+        "## DTW (`benchmarks/bench_dtw.py`)",
         "",
-        f"Machine: {machine}; torch {torch.__version__}; 10 demos x 1000 steps x 7 dims, float64,",
-        f"cost + path, median of {args.repeats} repeats after a warm-up; ratio = tslearn time / ours",
-        "(> 1: ours faster). 'auto' is what `dtw()` uses by default on CPU: tslearn's numba kernel, demos in",
-        "parallel threads, plus our input checks and the differentiable path cost. Parity checked in the",
-        "same run: identical paths and costs (1e-9) for all 10 demos.",
-        f"First call in a fresh process: tslearn {t_first_ts:.1f} s (numba compilation, paid once per",
-        f"process by the tslearn / auto back ends), torch back end {t_first_torch:.2f} s (no compilation).",
+        f"{dt.date.today().isoformat()}, {cpu}, {os.cpu_count()} cores shared with other jobs (load average "
+        f"{load}), torch {torch.__version__} CPU with {torch.get_num_threads()} thread, tslearn "
+        f"{tslearn.__version__}. 10 demos x 1000 steps x 7 dims (time-warped smooth curves + noise),",
+        f"float64, aligned to demo 0, cost + path. Median of {args.repeats} warm repeats; ratio = tslearn",
+        "time / ours (> 1: ours faster). `auto` is what `lfd_torch.align.dtw` uses by default on CPU:",
+        "tslearn's numba kernel with the demos in parallel threads, plus our input checks and the",
+        "differentiable path cost. Parity checked in the same run: identical paths, costs within 1e-9.",
         "",
-        "| band | tslearn loop [ms] | ours, torch back end [ms] | ratio "
-        "| ours, auto (shipped) [ms] | ratio |",
+        "| band | tslearn loop | ours, `torch` back end | ratio | ours, `auto` (default) | ratio |",
         "|---|---|---|---|---|---|",
     ]
     for band, t_ts, t_torch, t_auto in rows:
         lines.append(
-            f"| {band if band is not None else 'none'} | {1e3 * t_ts:.1f} | {1e3 * t_torch:.1f} | "
-            f"{t_ts / t_torch:.2f}x | {1e3 * t_auto:.1f} | {t_ts / t_auto:.2f}x |"
+            f"| {band if band is not None else 'none'} | {1e3 * t_ts:.1f} ms | {1e3 * t_torch:.1f} ms | "
+            f"{t_ts / t_torch:.2f}x | {1e3 * t_auto:.1f} ms | **{t_ts / t_auto:.2f}x** |"
         )
+    lines += [
+        "",
+        f"First call in a fresh process: tslearn {t_first_ts:.1f} s (numba compilation, paid once per process",
+        f"by the `tslearn` / `auto` back ends); `torch` back end {t_first_torch:.2f} s (nothing to compile).",
+        "The torch back end (batched row-wise DP, ~10 small tensor ops per row of the cost matrix) is bound",
+        "by per-op overhead on CPU, which is why `auto` ships tslearn there; it is the back end for GPU",
+        "tensors and for installs without tslearn.",
+        "",
+        "Reproduce: `.venv/bin/python benchmarks/bench_dtw.py [--write]`.",
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write:
         path = Path(__file__).with_name("RESULTS.md")
-        prefix = "" if not path.exists() else "\n"
         if not path.exists():
-            path.write_text("# Benchmark results\n\nEach section is written by one benchmark script.\n")
-            prefix = "\n"
+            path.write_text("# Benchmark results\n")
         with path.open("a") as f:
-            f.write(prefix + text)
+            f.write("\n" + text)
 
 
 if __name__ == "__main__":

@@ -10,10 +10,11 @@ Variants: raw ``mj_step`` (constant ``ctrl``), Cartesian impedance (seed 000 eq.
 admittance (seed 003, 125 Hz outer loop), joint impedance; each as ``mj_step1 -> ctrl -> mj_step2``.
 Also the scaling of independent rollouts over 1 and 2 processes (wall clock).
 
-Timing uses the process CPU time (``time.process_time``), so that other jobs sharing the machine's
-cores inflate neither side of the ratio; best of 3 runs.
+Timing uses the process CPU time (``time.process_time``); the raw baseline and every controller
+are measured back to back in each of several rounds and the median ratio is reported, so that load
+from other jobs on shared cores affects both sides of each ratio alike.
 
-Run: ``.venv/bin/python benchmarks/bench_sim_controller.py [--steps 20000]``.
+Run: ``.venv/bin/python benchmarks/bench_sim_controller.py [--steps 10000 --rounds 7]``.
 """
 
 from __future__ import annotations
@@ -55,48 +56,64 @@ FLOOR = '<geom name="floor" type="plane" size="2 2 0.1" class="part"/>'
 
 
 def make(scene: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """Model + data at the benchmark state of ``scene`` ("free" or "contact")."""
+    """Model + data at the benchmark state of ``scene`` ("free" or "contact"), ``ctrl`` holding it."""
     m = load_scene(FLOOR + (HOLE if scene == "contact" else ""), PEG, default_xml=STIFF)
     d = mujoco.MjData(m)
     z = 0.035 + 0.04 - 0.01 if scene == "contact" else 0.3  # peg 10 mm into the hole
     res = solve_ik(m, np.array([0.45, 0.0, z]), DOWN)
     set_joint_state(m, d, res.q)
-    if scene == "contact":  # press down until seated in contact
-        c = AdmittanceController(m)
-        c.reset(d)
-        c.set_desired_wrench(np.array([0.0, 0.0, 25.0, 0.0, 0.0]))
-        c.step(d, 1500)
+    c = AdmittanceController(m)
+    c.reset(d)
+    c.set_desired_wrench(np.array([0.0, 0.0, 25.0 if scene == "contact" else 0.0, 0.0, 0.0]))
+    c.step(d, 1500)  # settle: pressed into the hole (contact) or holding in the air (free)
     return m, d
 
 
-def bench(scene: str, variant: str, steps: int) -> float:
-    """Steps per second of one variant (best of 3 runs)."""
-    best = 0.0
-    for _ in range(3):
-        m, d = make(scene)
-        if variant == "raw":
-            mujoco.mj_forward(m, d)
-            d.ctrl[:] = d.qfrc_bias[:7]
-            t = time.process_time()
-            for _ in range(steps):
-                mujoco.mj_step(m, d)
+def run_once(scene: str, variant: str, steps: int) -> float:
+    """Steps per second (process CPU time) of one variant from a fresh benchmark state."""
+    m, d = make(scene)
+    if variant == "raw":  # keep the settled controller's last torques constant (same contact state)
+        t = time.process_time()
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+    else:
+        if variant == "impedance":
+            c = CartesianImpedanceController(m)
+            c.hold_current_pose(d)
+        elif variant == "admittance":
+            c = AdmittanceController(m)
+            c.reset(d)
+            c.set_desired_wrench(np.array([0.0, 0.0, 25.0 if scene == "contact" else 0.0, 0.0, 0.0]))
         else:
-            if variant == "impedance":
-                c = CartesianImpedanceController(m)
-                c.hold_current_pose(d)
-            elif variant == "admittance":
-                c = AdmittanceController(m)
-                c.reset(d)
-                c.set_desired_wrench(np.array([0.0, 0.0, 25.0 if scene == "contact" else 0.0, 0.0, 0.0]))
-            else:
-                c = JointImpedanceController(m)
-                c.hold_current(d)
-            t = time.process_time()
-            c.step(d, steps)
-        dt = time.process_time() - t
-        assert np.all(np.isfinite(d.qpos))
-        best = max(best, steps / dt)
-    return best
+            c = JointImpedanceController(m)
+            c.hold_current(d)
+        t = time.process_time()
+        c.step(d, steps)
+    dt = time.process_time() - t
+    if not np.all(np.isfinite(d.qpos)):
+        raise RuntimeError(f"{variant} on {scene}: simulation diverged")
+    return steps / dt
+
+
+VARIANTS = ("impedance", "admittance", "joint")
+
+
+def bench(scene: str, steps: int, rounds: int) -> dict[str, tuple[float, float]]:
+    """Per variant: (median steps/s, median ratio to raw) over ``rounds`` rounds; within a round the
+    raw baseline and every controller are measured back to back, so load changes hit both sides."""
+    rates: dict[str, list[float]] = {v: [] for v in ("raw", *VARIANTS)}
+    ratios: dict[str, list[float]] = {v: [] for v in VARIANTS}
+    for _ in range(rounds):
+        raw = run_once(scene, "raw", steps)
+        rates["raw"].append(raw)
+        for v in VARIANTS:
+            r = run_once(scene, v, steps)
+            rates[v].append(r)
+            ratios[v].append(r / raw)
+    out = {"raw": (float(np.median(rates["raw"])), 1.0)}
+    for v in VARIANTS:
+        out[v] = (float(np.median(rates[v])), float(np.median(ratios[v])))
+    return out
 
 
 def _worker(args: tuple[str, int]) -> float:
@@ -121,23 +138,24 @@ def scaling(scene: str, steps: int, procs: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--steps", type=int, default=10000, help="physics steps per measurement")
+    ap.add_argument("--rounds", type=int, default=7, help="paired rounds (median reported)")
     args = ap.parse_args()
     print(
-        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, mujoco {mujoco.__version__}"
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, mujoco {mujoco.__version__}, "
+        f"{args.rounds} rounds x {args.steps} steps"
     )
-    print("| scene | raw mj_step [steps/s] | variant | with controller [steps/s] | ratio |")
+    print("| scene | raw mj_step [steps/s] | variant | with controller [steps/s] | ratio (median) |")
     print("|---|---|---|---|---|")
     for scene in ("free", "contact"):
-        raw = bench(scene, "raw", args.steps)
-        for variant in ("impedance", "admittance", "joint"):
-            r = bench(scene, variant, args.steps)
-            print(f"| {scene} | {raw:,.0f} | {variant} | {r:,.0f} | {r / raw:.2f} |")
+        res = bench(scene, args.steps, args.rounds)
+        for v in VARIANTS:
+            print(f"| {scene} | {res['raw'][0]:,.0f} | {v} | {res[v][0]:,.0f} | {res[v][1]:.2f} |")
     one = scaling("contact", args.steps, 1)
     two = scaling("contact", args.steps, 2)
     print(
-        f"\nimpedance rollouts, contact scene: 1 process {one:,.0f} steps/s, 2 processes {two:,.0f} steps/s "
-        f"(x{two / one:.2f})"
+        f"\nimpedance rollouts, contact scene (wall clock): 1 process {one:,.0f} steps/s, "
+        f"2 processes {two:,.0f} steps/s (x{two / one:.2f})"
     )
 
 

@@ -1,7 +1,7 @@
 """Temporal alignment of demonstrations: DTW (batched torch or tslearn), soft-DTW, resampling to N
 points, and the phase / decaying variables used as GMR queries."""
 
-from lfd_torch.align.dtw import DTWResult, dtw, dtw_align, soft_dtw, warp_to_reference
+from lfd_torch.align.dtw import DTWResult, dtw, dtw_align, dtw_medoid, soft_dtw, warp_to_reference
 from lfd_torch.align.phase import (
     DEFAULT_ALPHA,
     decaying_variable,
@@ -17,6 +17,7 @@ __all__ = [
     "decaying_variable",
     "dtw",
     "dtw_align",
+    "dtw_medoid",
     "phase",
     "phase_from_decaying",
     "phase_from_times",

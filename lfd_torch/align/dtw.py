@@ -27,7 +27,9 @@ it was about 2x faster than the torch programme, whose ~10 small tensor ops per 
 per-op overhead; see ``benchmarks/RESULTS.md``) and the torch programme otherwise (GPU tensors, where
 the per-row ops are batched over all demos, or no tslearn). tslearn compiles its kernel with numba on
 the first call of a process (several seconds); the torch programme has no such start-up cost, so for a
-single small alignment ``backend="torch"`` returns sooner. The cost returned by :func:`dtw` is recomputed along the path from the inputs, so it carries
+single small alignment ``backend="torch"`` returns sooner.
+
+The cost returned by :func:`dtw` is recomputed along the path from the inputs, so it carries
 gradients w.r.t. the demonstrations and the reference (a sub-gradient of DTW); :func:`soft_dtw` is the
 smooth alternative (Cuturi & Blondel 2017).
 """
@@ -47,7 +49,7 @@ from lfd_torch.geometry._checks import ArrayLike, as_tensor, check_finite
 
 Backend = Literal["auto", "torch", "tslearn"]
 
-__all__ = ["DTWResult", "dtw", "dtw_align", "soft_dtw", "warp_to_reference"]
+__all__ = ["DTWResult", "dtw", "dtw_align", "dtw_medoid", "soft_dtw", "warp_to_reference"]
 
 
 @dataclass
@@ -124,8 +126,13 @@ def _check_inputs(X: torch.Tensor, lens: list[int], reference: ArrayLike) -> tor
             f"reference has D = {ref.shape[1]} features but the demos have D = {X.shape[2]} "
             f"(demos {tuple(X.shape)}, reference {tuple(ref.shape)})"
         )
-    for m, L in enumerate(lens):
-        check_finite(X[m, :L], f"demos[{m}]")
+    valid = torch.arange(X.shape[1], device=X.device)[None, :] < torch.tensor(lens, device=X.device)[:, None]
+    bad = (~torch.isfinite(X)).any(-1) & valid  # padding beyond a demo's length is not checked
+    if bool(bad.any()):
+        m = int(bad.any(1).nonzero()[0, 0])
+        raise ValueError(
+            f"demos[{m}] contains NaN or inf values ({int(bad[m].sum())} time steps); clean them first"
+        )
     check_finite(ref, "reference")
     return ref
 
@@ -391,6 +398,28 @@ def dtw_align(
     res = dtw(demos, reference, band=band, lengths=lengths, backend=backend, n_jobs=n_jobs)
     src = demos if features is None else features
     return warp_to_reference(src, res.paths, res.reference_length, lengths=lengths), res
+
+
+def dtw_medoid(
+    demos: ArrayLike | Sequence[ArrayLike],
+    *,
+    band: int | None = None,
+    lengths: ArrayLike | None = None,
+    backend: Backend = "auto",
+) -> int:
+    """Index of the demonstration with the least total DTW cost to all others (a reference template).
+
+    Seed 001 aligns all demonstrations to one template before fitting; the medoid is a robust choice
+    (it is never an outlier). ``M`` batched :func:`dtw` calls (one per candidate reference).
+    """
+    X, lens = _as_demos(demos, lengths)
+    totals = torch.stack(
+        [
+            dtw(X, X[m, : lens[m]], band=band, lengths=lens, backend=backend).cost_sq.sum()
+            for m in range(len(lens))
+        ]
+    )
+    return int(totals.argmin())
 
 
 def soft_dtw(

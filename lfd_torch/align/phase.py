@@ -33,8 +33,7 @@ __all__ = ["DEFAULT_ALPHA", "decaying_variable", "phase", "phase_from_decaying",
 def phase(
     n: int, *, dtype: torch.dtype | None = None, device: torch.device | str | None = None
 ) -> torch.Tensor:
-    """``n`` equally spaced phase values ``t_k = k / (n - 1)`` in ``[0, 1]`` (``n = 1``: ``[0]``), ``(n,)``.
-    """
+    """``n`` equally spaced phase values ``t_k = k / (n - 1)`` in ``[0, 1]``, ``(n,)`` (``n = 1``: 0)."""
     if int(n) != n or n < 1:
         raise ValueError(f"n must be a positive integer, got {n!r}")
     if n == 1:

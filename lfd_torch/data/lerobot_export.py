@@ -17,7 +17,8 @@ field — see :data:`lfd_torch.data.schema.EXPORT_KEYS`::
     episode.goal_pose          float32 (7,)   idem
     episode.switch_pose        float32 (7,)   idem
     episode.success            bool    (1,)   repeated on every frame
-    <extras key>               float32 / int64 / bool, the extra's trailing shape
+    <extras key>               float32 / int64 / bool, the extra's trailing shape ((T, 1) and (T,)
+                               extras are both stored as LeRobot (1,) scalars and come back (T,))
 
 plus LeRobot's own ``timestamp`` (our timestamps, float32), ``frame_index``, ``episode_index``, ``index``
 and ``task_index``; the task text goes to ``meta/tasks.parquet``. ``meta/lfd_torch.json`` records the
@@ -182,8 +183,19 @@ def _write_episode(lds: Any, demo: Demonstration, cols: list[_Column]) -> None:
     buf["timestamp"] = list(_np(demo.timestamps, "float32"))
     for c in cols:
         if c.scalar:
-            buf[c.key] = list(data[c.key])
+            buf[c.key] = list(data[c.key].reshape(len(demo)))
     lds.save_episode()
+
+
+def _fit_list_depth(value: np.ndarray, typ: pa.DataType) -> Any:
+    """``value`` as nested lists as deep as the arrow list type ``typ`` (lerobot flattens some)."""
+    depth = 0
+    while pa.types.is_list(typ) or pa.types.is_large_list(typ) or pa.types.is_fixed_size_list(typ):
+        depth += 1
+        typ = typ.value_type
+    if depth == 0:
+        return value.reshape(-1)[0].item()
+    return value.reshape(*value.shape[: depth - 1], -1).tolist() if value.ndim >= depth else value.tolist()
 
 
 def write_exact_stats(root: Path) -> None:
@@ -218,8 +230,9 @@ def write_exact_stats(root: Path) -> None:
             if len(parts) != 3 or parts[0] != "stats" or parts[1] not in keys:
                 continue
             _, key, stat = parts
-            values = [per_ep[int(e)][key][stat].tolist() for e in eps]
-            table = table.set_column(i, name, pa.array(values, type=table.schema.field(i).type))
+            typ = table.schema.field(i).type
+            values = [_fit_list_depth(per_ep[int(e)][key][stat], typ) for e in eps]
+            table = table.set_column(i, name, pa.array(values, type=typ))
         pq.write_table(table, path)
 
 

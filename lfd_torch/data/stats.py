@@ -24,14 +24,15 @@ QUANTILES: dict[str, float] = {"q01": 0.01, "q10": 0.10, "q50": 0.50, "q90": 0.9
 def feature_stats(values: np.ndarray) -> dict[str, np.ndarray]:
     """Statistics of one feature over ``N`` frames.
 
-    :param values: ``(N,)`` for a scalar feature or ``(N, D)`` for a vector one (``N >= 1``).
-    :return: ``{"min", "max", "mean", "std", "count", "q01", ...}``; each ``(1,)`` for a scalar feature,
-        ``(D,)`` for a vector one; ``count`` is ``(1,)``. ``min`` / ``max`` keep the feature's dtype.
+    :param values: ``(N,)`` for a scalar feature or ``(N, *shape)`` for a vector / array one (``N >= 1``).
+    :return: ``{"min", "max", "mean", "std", "count", "q01", ...}``, reduced over the ``N`` frames: each
+        ``(1,)`` for a scalar feature, ``shape`` otherwise; ``count`` is ``(1,)``. ``min`` / ``max`` keep
+        the feature's dtype.
     """
     if values.ndim == 1:
         values = values[:, None]
-    if values.ndim != 2 or values.shape[0] < 1:
-        raise ValueError(f"feature_stats: expected (N,) or (N, D) with N >= 1, got {values.shape}")
+    if values.ndim < 2 or values.shape[0] < 1:
+        raise ValueError(f"feature_stats: expected (N,) or (N, ...) with N >= 1, got {values.shape}")
     x = values.astype(np.float64)
     out: dict[str, np.ndarray] = {
         "min": values.min(axis=0),
@@ -47,5 +48,5 @@ def feature_stats(values: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def dataset_stats(columns: Mapping[str, np.ndarray]) -> dict[str, dict[str, np.ndarray]]:
-    """:func:`feature_stats` for every column ``name -> (N,) or (N, D)`` array."""
+    """:func:`feature_stats` for every column ``name -> (N,) or (N, ...)`` array."""
     return {name: feature_stats(np.asarray(v)) for name, v in columns.items()}

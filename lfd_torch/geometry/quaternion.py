@@ -510,6 +510,8 @@ def quat_mean(
             check_finite(w, "weights")
             if bool((w < 0).any()):
                 raise ValueError("weights must be non-negative")
+            if bool((w.sum(dim=d if w.ndim == q.ndim - 1 else -1) <= 0).any()):
+                raise ValueError("weights must not all be zero (the mean would be undefined)")
         w = w.movedim(d, -1) if w.ndim == q.ndim - 1 else w
         M = (qm * w[..., :, None]).transpose(-1, -2) @ qm
     _, vecs = torch.linalg.eigh(M)  # ascending eigenvalues

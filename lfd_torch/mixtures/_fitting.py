@@ -11,8 +11,10 @@ is added per dimension:
   absolute 1e-6 floor would flatten them.
 * ``reg_scale="absolute"``: ``reg_covar`` in the data's units (scikit-learn's convention).
 
-A dimension with zero variance (constant, e.g. duplicated points) takes the largest variance of its
-frame for its floor (or 1 when all are zero), so the floor stays positive.
+The variance that scales the floor is bounded below by ``1e-8`` times the largest variance of the
+frame (a constant dimension, e.g. duplicated points, takes the largest; all-constant data take 1), so
+every covariance stays numerically positive definite in float64 (condition number <= ~1e14 / reg)
+even when features differ by 1e6 in scale.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ def standardisation(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.
     var = x.var(-2, correction=0) if x.shape[-2] > 1 else torch.zeros_like(shift)
     top = var.amax(-1, keepdim=True)
     fallback = torch.where(top > 0, top, torch.ones_like(top))
-    safe_var = torch.where(var > 1e-24 * fallback, var, fallback.expand_as(var))
+    safe_var = torch.where(var > 0, var.clamp_min(1e-8 * fallback), fallback.expand_as(var))
     scale = var.mean(-1, keepdim=True).sqrt()
     scale = torch.where(scale > 0, scale, torch.ones_like(scale))
     return shift, scale, safe_var

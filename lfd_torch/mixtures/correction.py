@@ -14,6 +14,12 @@ Eq. 8 puts ``d / 3`` in the variance slot, while "a third of the distance" reads
 ``sigma_x_form="variance"`` (default) follows the paper literally (variance ``d / 3``);
 ``"std"`` uses ``d / 3`` as a standard deviation (variance ``(d / 3)^2``). Beyond the first / last
 centre only the existing side counts; ``d`` is floored at ``min_distance`` (x~ on a centre).
+
+The literal form is not dimensionally consistent (a variance set from a distance), so its width
+depends on the unit of x: with x in [0, 1] and centres 0.2 apart, ``d / 3`` as a variance gives a
+standard deviation of ~0.13, wider than the original components, and the correction bends the
+trajectory over +-0.4 around x~ (``tests/mixtures/test_correction.py`` pins this down); the
+``"std"`` reading keeps the effect local to x~.
 """
 
 from __future__ import annotations

@@ -239,7 +239,7 @@ class ScriptedDemonstrator:
         side = np.cross(u, np.array([0, 0, 1.0]))
         side = side / max(np.linalg.norm(side), 1e-9)
         via = p0 + 0.55 * d + np.array([0, 0, rng.uniform(0.015, 0.045)]) + side * rng.uniform(-0.025, 0.025)
-        q_via = _slerp(q0, q_pre, 0.7)
+        q_via = _slerp(q0, q_pre, 0.9)
         wps = [Waypoint(0.0, p0, q0)]
         t = 0.0
         t += max(0.35, 0.55 * dist / speed * rng.uniform(0.8, 1.25))
@@ -250,7 +250,9 @@ class ScriptedDemonstrator:
         wps.append(Waypoint(t, via + creep, q_via, v=u * speed * 0.15))
         t += max(0.35, 0.45 * dist / speed * rng.uniform(0.8, 1.25))
         # overshoot past the pre-assembly pose, then re-align (jagged)
-        over = p_pre + u * rng.uniform(*st.overshoot) + side * rng.normal() * 0.001
+        u_h = np.array([u[0], u[1], 0.0]) / max(float(np.hypot(u[0], u[1])), 1e-9)
+        over = p_pre + u_h * rng.uniform(*st.overshoot) + side * rng.normal() * 0.001 + np.array(
+            [0, 0, abs(rng.normal()) * 0.001])
         wps.append(Waypoint(t, over, quat_mul(_small_rotation(rng, 1.0), q_pre)))
         for _ in range(int(rng.integers(st.realign[0], st.realign[1] + 1))):
             t += rng.uniform(0.25, 0.5)

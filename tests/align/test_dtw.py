@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from tslearn.metrics import dtw_path
 from tslearn.metrics import soft_dtw as tslearn_soft_dtw
 
-from lfd_torch.align import dtw, dtw_align, soft_dtw, warp_to_reference
+from lfd_torch.align import dtw, dtw_align, dtw_medoid, soft_dtw, warp_to_reference
 
 F64 = torch.float64
 
@@ -177,3 +177,12 @@ def test_bad_inputs():
         dtw([torch.zeros(4, 3), torch.zeros(4, 2)], ref)
     with pytest.raises(ValueError, match="gamma"):
         soft_dtw(torch.zeros(1, 4, 3), ref, gamma=0.0)
+
+
+def test_medoid_reference_is_not_the_outlier():
+    t = torch.linspace(0, 1, 60, dtype=F64)
+    curves = [torch.stack((torch.sin(5 * t**p), t**p), -1) for p in (0.8, 1.0, 1.25)]
+    outlier = torch.stack((torch.cos(9 * t), -t), -1)
+    demos = [curves[0], outlier, curves[1], curves[2][:50]]
+    assert dtw_medoid(demos, backend="torch") in (0, 2, 3)
+    assert dtw_medoid(demos, backend="torch") == dtw_medoid(demos, backend="tslearn")

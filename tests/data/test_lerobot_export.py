@@ -278,3 +278,25 @@ def test_round_trip_property(tmp_path_factory, lengths, flags, seed):
     root = tmp_path_factory.mktemp("prop") / "ds"
     back = import_lerobot(export_lerobot(ds, root))
     assert back.equals(ds)
+
+
+def test_extras_of_any_shape(tmp_path):
+    g = torch.Generator().manual_seed(0)
+    base = synthetic_set(2, 6)
+    demos = []
+    for d in base:
+        extras = {
+            "col": torch.rand(6, 1, generator=g),
+            "grid": torch.rand(6, 2, 3, generator=g),
+            "flag": d.done,
+        }
+        demos.append(d.replace(extras=extras))
+    ds = DemonstrationSet(demos, fps=base.fps)
+    back = import_lerobot(export_lerobot(ds, tmp_path / "x"))
+    for a, b in zip(ds, back, strict=True):
+        assert torch.equal(b.extras["grid"], a.extras["grid"])
+        assert torch.equal(b.extras["flag"], a.extras["flag"])
+        assert torch.equal(b.extras["col"], a.extras["col"][:, 0])  # LeRobot stores (1,) features as scalars
+    stats = json.loads((tmp_path / "x/meta/stats.json").read_text())["grid"]
+    grid = torch.cat([d.extras["grid"] for d in ds]).double().numpy()
+    np.testing.assert_allclose(stats["q90"], np.quantile(grid, 0.9, axis=0))

@@ -171,12 +171,12 @@ def test_tangent_forms_world_vs_frame():
         log_map(quat_mul(qa, r), qa, form="frame"),
         log_map(quat_mul(g, quat_mul(qa, r)), quat_mul(g, qa), form="frame"),
         atol=1e-12,
-    )  # noqa: E501
+    )
     assert not torch.allclose(
         log_map(quat_mul(qa, r), qa, form="world"),
         log_map(quat_mul(g, quat_mul(qa, r)), quat_mul(g, qa), form="world"),
         atol=1e-3,
-    )  # noqa: E501
+    )
     # identity auxiliary: both forms coincide with quat_log
     assert torch.allclose(log_map(q, quat_identity(dtype=F64), form="world"), quat_log(q), atol=1e-14)
     assert torch.allclose(log_map(q, quat_identity(dtype=F64), form="frame"), quat_log(q), atol=1e-14)
@@ -239,7 +239,7 @@ def test_gradcheck_matrix_conversions_and_mean():
     c = quat_mul(
         random_quat(1, generator=gen(20), dtype=F64),
         quat_exp(0.2 * torch.randn(6, 3, generator=gen(21), dtype=F64)),
-    )  # noqa: E501
+    )
     c.requires_grad_(True)
     assert torch.autograd.gradcheck(lambda x: quat_mean(x, validate=False), (c,))
 
@@ -282,7 +282,7 @@ def test_chordal_mean_sign_invariance_batching_and_ref():
     q = quat_mul(
         random_quat(3, 1, generator=g, dtype=F64),
         quat_exp(0.3 * torch.randn(3, 10, 3, generator=g, dtype=F64)),
-    )  # noqa: E501
+    )
     m = quat_mean(q)
     assert m.shape == (3, 4)
     flips = torch.where(torch.rand(3, 10, 1, generator=g) < 0.5, -1.0, 1.0).to(F64)
@@ -383,6 +383,8 @@ def test_bad_inputs():
         quat_mean(torch.ones(3, 4))
     with pytest.raises(ValueError, match="non-negative"):
         quat_mean(random_quat(3), torch.tensor([1.0, -1.0, 1.0]))
+    with pytest.raises(ValueError, match="all be zero"):
+        quat_mean(random_quat(3), torch.zeros(3))
     # normalisation is explicit, and then accepted
     q = quat_normalize(torch.tensor([2.0, 0.0, 0.0, 0.0]))
     assert torch.equal(quat_log(q), torch.zeros(3))

@@ -49,24 +49,32 @@ def test_one_sided_and_on_centre(policy: GMM) -> None:
     torch.testing.assert_close(on.covariances[-1][0, 0], torch.tensor(floor / 3, dtype=torch.float64))
 
 
-def test_correction_shifts_gmr_only_near_x_tilde(policy: GMM) -> None:
+def test_correction_shifts_gmr_only_near_x_tilde() -> None:
+    # a known policy: 5 components along time, position linear in time
+    tc = torch.tensor([0.1, 0.3, 0.5, 0.7, 0.9], dtype=torch.float64)
+    means = torch.stack([tc, tc, -tc, 0.5 * tc], -1)
+    cov = torch.diag(torch.tensor([0.005, 1e-4, 1e-4, 1e-4], dtype=torch.float64))
+    cov[0, 1:] = cov[1:, 0] = torch.tensor([1.0, -1.0, 0.5], dtype=torch.float64) * 0.5 * (0.005 * 1e-4) ** 0.5
+    policy = GMM.from_params(torch.full((5,), 0.2, dtype=torch.float64), means, cov.expand(5, 4, 4))
     t = torch.linspace(0, 1, 201, dtype=torch.float64)
     before, _ = policy.predict(t, [0], [1, 2, 3])
-    x_t = 0.5
-    i = 100
+    x_t, i = 0.45, 90
     target = before[i] + torch.tensor([0.05, -0.05, 0.05], dtype=torch.float64)
     sy = torch.full((3,), 1e-6, dtype=torch.float64)
     after, _ = add_correction(policy, x_t, target, sigma_y=sy).predict(t, [0], [1, 2, 3])
     sharp, _ = add_correction(policy, x_t, target, sigma_y=sy, sigma_x_form="std").predict(t, [0], [1, 2, 3])
-    shift = (after - before).norm(dim=-1)
     gap_before = float((before[i] - target).norm())
     assert float((after[i] - target).norm()) < 0.8 * gap_before  # moves toward it
     # the 3-sigma reading gives a narrower, taller time Gaussian: it pulls harder at x~
     assert float((sharp[i] - target).norm()) < float((after[i] - target).norm())
-    far = (t - x_t).abs() > 0.3
-    assert float(shift[far].max()) < 0.02 * float(shift[i])  # and (almost) nowhere else
+    # 3-sigma reading: the shift is local to x~ (nothing beyond 0.1 from it)
     sharp_shift = (sharp - before).norm(dim=-1)
-    assert float(sharp_shift[far].max()) < 1e-3 * float(sharp_shift[i])
+    assert float(sharp_shift[(t - x_t).abs() > 0.1].max()) < 1e-3 * float(sharp_shift[i])
+    # literal eq. 8 with x in [0, 1]: variance d / 3 = 0.0167 (std 0.13) is far wider than the
+    # components (std 0.07), so the correction acts over +-3 std of itself, not at x~ only
+    shift = (after - before).norm(dim=-1)
+    reach = 3 * (0.05 / 3) ** 0.5
+    assert float(shift[(t - x_t).abs() > reach].max()) < 0.1 * float(shift.max())
 
 
 def test_tp_correction_projects_into_frames() -> None:

@@ -276,3 +276,48 @@ def test_impedance_bad_inputs() -> None:
         CartesianImpedanceController(m, orientation_log="quarter")  # type: ignore[arg-type]
     with pytest.raises(ValueError):
         c.set_feedforward(np.full(6, np.nan))
+
+
+@pytest.mark.parametrize("period", [1, 10])
+def test_null_space_posture_moves_elbow_not_ee(period: int) -> None:
+    """The posture term pulls the redundant joint motion toward q_null without disturbing the EE."""
+    m = load_scene(FLOOR, PEG)
+    d = mujoco.MjData(m)
+    pos = np.array([0.45, 0.0, 0.35])
+    q_other = solve_ik(m, pos, DOWN, q_init=Q_HOME + np.array([0.6, 0, -0.6, 0, 0, 0, 0])).q
+    q_post = solve_ik(m, pos, DOWN, q_init=Q_HOME).q
+    set_joint_state(m, d, q_other)
+    c = CartesianImpedanceController(m, null_stiffness=20.0, q_null=q_post, null_space_period=period)
+    c.set_target(pos, DOWN)
+    before = np.linalg.norm(q_other - q_post)
+    c.step(d, 3000)
+    mujoco.mj_forward(m, d)
+    p, q = ee_pose(m, d)
+    assert np.linalg.norm(p - pos) < 1e-3 and np.linalg.norm(quat_error(DOWN, q)) < 2e-3
+    assert np.linalg.norm(d.qpos[:7] - q_post) < 0.5 * before
+
+
+@pytest.mark.slow
+def test_long_random_reaching_with_gain_switches_is_stable() -> None:
+    """20 s of random reaching targets in the workspace with gains switched every target: no blow-up,
+    torques within limits, every target reached to < 1 mm."""
+    m = load_scene(FLOOR, PEG)
+    d = mujoco.MjData(m)
+    set_joint_state(m, d, Q_HOME)
+    c = CartesianImpedanceController(m)
+    rng = np.random.default_rng(7)
+    for k in range(10):
+        pos = np.array([0.45, 0.0, 0.35]) + rng.uniform([-0.15, -0.2, -0.15], [0.15, 0.2, 0.15])
+        ang = rng.uniform(-0.4, 0.4, 3)
+        a = float(np.linalg.norm(ang))
+        dq = np.concatenate([[math.cos(a / 2)], math.sin(a / 2) * ang / a])
+        quat = np.empty(4)
+        mujoco.mju_mulQuat(quat, dq, DOWN)
+        c.set_gains(
+            ImpedanceGains.approaching() if k % 2 == 0 else ImpedanceGains.assembling(), ramp_steps=50
+        )
+        c.set_target(pos, quat)
+        c.step(d, 2000)
+        assert np.all(np.isfinite(d.qpos)) and np.all(np.abs(c.last_tau) <= [87] * 4 + [12] * 3)
+        mujoco.mj_forward(m, d)
+        assert np.linalg.norm(ee_pose(m, d)[0] - pos) < 1e-3

@@ -187,3 +187,30 @@ def test_render_png(tmp_path: object) -> None:
         pytest.skip(str(err))
     assert img.shape == (120, 160, 3) and img.std() > 5
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_render_rollout_png_sequence(tmp_path: object) -> None:
+    from pathlib import Path
+
+    from lfd_torch.sim.render import render_rollout
+
+    m = load_scene('<light pos="0 0 2"/>' + TABLE, PEG)
+    d = mujoco.MjData(m)
+    set_joint_state(m, d, Q_HOME)
+
+    def advance(data: mujoco.MjData) -> None:
+        for _ in range(20):
+            data.ctrl[:] = data.qfrc_bias[:7] + 2.0
+            mujoco.mj_step(m, data)
+
+    out = Path(str(tmp_path)) / "roll"
+    try:
+        frames = render_rollout(m, d, advance, 3, out, width=96, height=72)
+    except RuntimeError as err:  # no headless GL on this machine
+        pytest.skip(str(err))
+    assert len(frames) == 3 and not np.array_equal(frames[0], frames[2])
+    assert sorted(p.name for p in out.parent.glob("roll_*.png")) == [
+        "roll_0000.png",
+        "roll_0001.png",
+        "roll_0002.png",
+    ]

@@ -115,6 +115,8 @@ class AdmittanceController:
         self.discretization = discretization
         self.frame_rotation = np.eye(3) if frame_rotation is None else frame_rotation
         self.max_velocity = (float(max_velocity[0]), float(max_velocity[1]))
+        if not (self.max_velocity[0] > 0 and self.max_velocity[1] > 0):
+            raise ValueError(f"max_velocity must be positive (m/s, rad/s), got {max_velocity}")
         self.filter_wrench = bool(filter_wrench)
         self.inner = CartesianImpedanceController(
             model,

@@ -13,7 +13,8 @@
   with ``-w_ff``: replaying a recorded wrench reproduces the demonstrator's push.
 * ``h``: ``data.qfrc_bias`` (gravity + Coriolis/centrifugal of robot, tool and held part).
 * ``N = I - J^T J^{+T}`` with ``J^+ = J^T (J J^T + lambda^2 I)^{-1}`` (damped pseudo-inverse):
-  a posture spring in the null space of the task.
+  a posture spring in the null space of the task (projector optionally refreshed only every
+  ``null_space_period`` steps).
 
 Gains (seed 000 sec. 3.2): approaching ``K_pos = 6000 N/m``, assembling ``3000 N/m``,
 ``K_ori = sqrt(K_pos)``, ``D_pos = 100``, ``D_ori = sqrt(D_pos) = 10``; :class:`ImpedanceGains` holds
@@ -82,6 +83,9 @@ class CartesianImpedanceController(TorqueController):
     :param q_null: posture target [rad], shape (7,); default :data:`Q_HOME`.
     :param orientation_log: ``"full"`` (rotation vector, default) or ``"half"`` (seed 000 eq. 5).
     :param pinv_damping: ``lambda`` of the damped pseudo-inverse in ``N``.
+    :param null_space_period: recompute the projector ``N`` every this many calls (default 1: exact
+        at every call; 10 saves about 2 us per step, ``J`` moving < 1 % in 10 ms). The posture
+        torque ``k_n (q_n - q) - d_n qd`` is evaluated at every call either way.
     :param gravity_compensation: add ``qfrc_bias``. :param clip_torque: clip to Franka's limits.
 
     Call :meth:`set_target` (pose, optional feed-forward), then ``controller(data)`` once per physics
@@ -99,6 +103,7 @@ class CartesianImpedanceController(TorqueController):
         q_null: np.ndarray | None = None,
         orientation_log: Literal["full", "half"] = "full",
         pinv_damping: float = 1e-2,
+        null_space_period: int = 1,
         gravity_compensation: bool = True,
         clip_torque: bool = True,
         handles: PandaHandles | None = None,
@@ -116,7 +121,6 @@ class CartesianImpedanceController(TorqueController):
         self._jac = np.zeros((6, 7))
         self._quat = np.zeros(4)
         self._rb = np.zeros(3)
-        self._rw = np.zeros(3)
         self._y = np.zeros(6)
         self._x = np.zeros(12)
         self._x_p, self._x_r, self._x_v = self._x[:3], self._x[3:6], self._x[6:]
@@ -139,6 +143,12 @@ class CartesianImpedanceController(TorqueController):
             raise ValueError(f"q_null must have shape (7,), got {self.q_null.shape}")
         self._use_null = bool(np.any(kn > 0) or np.any(self.null_damping > 0))
         self._lam2_eye = (pinv_damping**2) * np.eye(6)
+        if int(null_space_period) < 1:
+            raise ValueError("null_space_period must be >= 1")
+        self.null_space_period = int(null_space_period)
+        self._null_count = 0
+        self._eye7 = np.eye(7)
+        self._null_proj = np.eye(7)
         self.pos_d: np.ndarray | None = None
         self.quat_d: np.ndarray | None = None
         self.wrench_ff = np.zeros(6)
@@ -264,19 +274,25 @@ class CartesianImpedanceController(TorqueController):
         wrench = self._KD @ x  # K e - D [v; w]
         if self._has_ff:
             wrench -= self.wrench_ff
+        tau = jac.T @ wrench
         if self._use_null:
-            # N t0 = t0 - J^T (J J^T + lambda^2 I)^-1 J t0   (damped pseudo-inverse projector), fused:
-            # tau = J^T (wrench - y) + t0 with y = (J J^T + lambda^2 I)^-1 J t0
+            # N = I - J^T (J J^T + lambda^2 I)^-1 J (damped pseudo-inverse projector), refreshed every
+            # ``null_space_period`` calls; the posture torque t0 itself is evaluated at every call.
             t0 = self.null_stiffness * (self.q_null - v.qpos) - self.null_damping * qd
-            a = jac @ jac.T
-            a += self._lam2_eye
-            mujoco.mju_cholFactor(a, 0.0)
-            mujoco.mju_cholSolve(self._y, a, jac @ t0)
-            wrench -= self._y
-            tau = jac.T @ wrench
-            tau += t0
-        else:
-            tau = jac.T @ wrench
+            if self.null_space_period == 1:  # exact every call: N t0 = t0 - J^T (J J^T + l^2 I)^-1 J t0
+                a = jac @ jac.T
+                a += self._lam2_eye
+                mujoco.mju_cholFactor(a, 0.0)
+                mujoco.mju_cholSolve(self._y, a, jac @ t0)
+                tau += t0 - jac.T @ self._y
+            else:
+                self._null_count -= 1
+                if self._null_count <= 0:
+                    self._null_count = self.null_space_period
+                    a = jac @ jac.T
+                    a += self._lam2_eye
+                    self._null_proj = self._eye7 - jac.T @ np.linalg.solve(a, jac)
+                tau += self._null_proj @ t0
         if self.gravity_compensation:
             tau += v.bias
         if self.clip_torque:

@@ -65,7 +65,13 @@ wrench as feed-forward pushes the part the way the demonstration pushed.
 
 Controllers live in :mod:`lfd_torch.sim.controllers` (Cartesian impedance, admittance, joint
 impedance); they write ``data.ctrl`` at the actuator addresses and read ``qfrc_bias`` for gravity /
-Coriolis compensation. Offscreen rendering: :mod:`lfd_torch.sim.render`.
+Coriolis compensation. Call them between ``mj_step1`` and ``mj_step2`` (or use their ``step(data, n)``)
+so that kinematics and ``qfrc_bias`` belong to the current state. Settable online:
+``CartesianImpedanceController.set_gains(gains, ramp_steps)`` / ``set_target(pos, quat, wrench_ff)`` /
+attributes ``q_null``, ``pos_d``, ``quat_d``; ``AdmittanceController.set_desired_wrench(a5)``,
+``frame_rotation`` (validated property), ``set_admittance(mass, damping, stiffness)``;
+``JointImpedanceController.apply_offset(delta)``. Offscreen rendering: :mod:`lfd_torch.sim.render`
+(``render_png(model, data, path, camera=...)``; EGL or OSMesa, headless).
 
 Notes to the owner of ``lfd_torch/sim/__init__.py``: import from ``lfd_torch.sim.robot`` /
 ``lfd_torch.sim.controllers`` / ``lfd_torch.sim.kinematics`` / ``lfd_torch.sim.render`` directly;

@@ -207,6 +207,8 @@ class AssemblyEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
+        if cfg.robot == "floating" and cfg.action_mode in ("joint_delta", "force"):
+            raise ValueError(f"action_mode {cfg.action_mode!r} needs the Panda (robot='panda')")
         self.spec_scene: SceneSpec = self._make_scene()
         self.driver: Driver = make_driver(cfg.robot, self.spec_scene, ImpedanceGains.approaching())
         m = self.driver.model
@@ -483,12 +485,17 @@ class AssemblyEnv(gym.Env):
         pos, yaw = self._sample_goal(options)
         mujoco.mj_resetData(self.model, self.data)
         self.set_goal(pos, yaw)
-        if "initial_pose" in options:
-            p0, q0 = (np.asarray(x, float).copy() for x in options["initial_pose"])
-            q0 = q0 / np.linalg.norm(q0)
-        else:
-            p0, q0 = self._sample_start(options)
-        ok = self.driver.reset(p0, q0, seed=int(self.np_random.integers(1 << 30)))
+        for _attempt in range(50):
+            if "initial_pose" in options:
+                p0, q0 = (np.asarray(x, float).copy() for x in options["initial_pose"])
+                q0 = q0 / np.linalg.norm(q0)
+            else:
+                p0, q0 = self._sample_start(options)
+            ok = self.driver.reset(p0, q0, seed=int(self.np_random.integers(1 << 30)))
+            mujoco.mj_forward(self.model, self.data)
+            # a start whose robot configuration already touches something is drawn again
+            if "initial_pose" in options or not self._unexpected_contacts():
+                break
         self._badqacc0 = int(self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
         self.initial_pose = (p0.copy(), q0.copy())
         self.driver.set_gains(ImpedanceGains.approaching())

@@ -48,7 +48,7 @@ class PCBInsertionEnv(AssemblyEnv):
         clearance: float = 0.0005,
         *,
         pcb: PCBSpec | None = None,
-        pre_assembly_height: float = 0.012,
+        pre_assembly_height: float = 0.015,
         contact: ContactParams = STIFF_CONTACT,
         config: TaskConfig | None = None,
         render_mode: str | None = None,
