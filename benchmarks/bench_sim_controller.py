@@ -72,7 +72,13 @@ def make(scene: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
 def run_once(scene: str, variant: str, steps: int) -> float:
     """Steps per second (process CPU time) of one variant from a fresh benchmark state."""
     m, d = make(scene)
-    if variant == "raw":  # keep the settled controller's last torques constant (same contact state)
+    if variant == "raw":
+        # contact: the settled controller's last torques, held constant, keep pressing in the hole;
+        # free: at rest with the gravity torques as constant ctrl, the arm stays put (no contacts)
+        if scene == "free":
+            d.qvel[:] = 0.0
+            mujoco.mj_forward(m, d)
+            d.ctrl[:] = d.qfrc_bias[:7]
         t = time.process_time()
         for _ in range(steps):
             mujoco.mj_step(m, d)
@@ -90,6 +96,8 @@ def run_once(scene: str, variant: str, steps: int) -> float:
         t = time.process_time()
         c.step(d, steps)
     dt = time.process_time() - t
+    if (d.ncon == 0) != (scene == "free"):  # same contact situation for every variant
+        raise RuntimeError(f"{variant} on {scene}: {d.ncon} contacts at the end, the scene state changed")
     if not np.all(np.isfinite(d.qpos)):
         raise RuntimeError(f"{variant} on {scene}: simulation diverged")
     return steps / dt
@@ -142,7 +150,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=7, help="paired rounds (median reported)")
     args = ap.parse_args()
     print(
-        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, mujoco {mujoco.__version__}, "
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, "
+        f"mujoco {mujoco.__version__}, "
         f"{args.rounds} rounds x {args.steps} steps"
     )
     print("| scene | raw mj_step [steps/s] | variant | with controller [steps/s] | ratio (median) |")

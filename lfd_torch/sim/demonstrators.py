@@ -160,8 +160,14 @@ class ScriptedDemonstrator:
     :param replay: replay the assembling phase for a clean wrench (seed 000 sec. 3.1).
     """
 
-    def __init__(self, task: str, env: AssemblyEnv | None = None, style: DemoStyle | None = None,
-                 fps: float = 100.0, replay: bool = True) -> None:
+    def __init__(
+        self,
+        task: str,
+        env: AssemblyEnv | None = None,
+        style: DemoStyle | None = None,
+        fps: float = 100.0,
+        replay: bool = True,
+    ) -> None:
         if task not in TASK_NAMES:
             raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")
         self.task = task
@@ -183,8 +189,10 @@ class ScriptedDemonstrator:
         pre = self._pre_point()
         rel = np.array([rng.uniform(-0.10, -0.04), rng.uniform(-0.08, 0.08), rng.uniform(0.06, 0.14)])
         p_fix = pre + rel
-        q_rel = quat_mul(quat_from_axis_angle(np.array([0, 0, 1.0]), np.radians(rng.uniform(-25, 25))),
-                         _small_rotation(rng, 5.0))
+        q_rel = quat_mul(
+            quat_from_axis_angle(np.array([0, 0, 1.0]), np.radians(rng.uniform(-25, 25))),
+            _small_rotation(rng, 5.0),
+        )
         return env.fixture_to_ee_pose(p_fix, q_rel)
 
     def _pre_point(self) -> np.ndarray:
@@ -230,7 +238,9 @@ class ScriptedDemonstrator:
         pre_fix = self._pre_point()
         p_pre_nom, q_pre_nom = env.fixture_to_ee_pose(pre_fix)
         # the teacher's pre-assembly pose: scattered around the nominal one
-        p_pre = p_pre_nom + np.clip(rng.normal(size=3) * st.scatter_pos, -2.5 * st.scatter_pos, 2.5 * st.scatter_pos)
+        p_pre = p_pre_nom + np.clip(
+            rng.normal(size=3) * st.scatter_pos, -2.5 * st.scatter_pos, 2.5 * st.scatter_pos
+        )
         q_pre = quat_mul(_small_rotation(rng, st.scatter_rot_deg), q_pre_nom)
         speed = rng.uniform(*st.speed)
         d = p_pre - p0
@@ -251,8 +261,12 @@ class ScriptedDemonstrator:
         t += max(0.35, 0.45 * dist / speed * rng.uniform(0.8, 1.25))
         # overshoot past the pre-assembly pose, then re-align (jagged)
         u_h = np.array([u[0], u[1], 0.0]) / max(float(np.hypot(u[0], u[1])), 1e-9)
-        over = p_pre + u_h * rng.uniform(*st.overshoot) + side * rng.normal() * 0.001 + np.array(
-            [0, 0, abs(rng.normal()) * 0.001])
+        over = (
+            p_pre
+            + u_h * rng.uniform(*st.overshoot)
+            + side * rng.normal() * 0.001
+            + np.array([0, 0, abs(rng.normal()) * 0.001])
+        )
         wps.append(Waypoint(t, over, quat_mul(_small_rotation(rng, 1.0), q_pre)))
         for _ in range(int(rng.integers(st.realign[0], st.realign[1] + 1))):
             t += rng.uniform(0.25, 0.5)
@@ -300,7 +314,10 @@ class ScriptedDemonstrator:
         sp = self._start_pose(rng)
         if sp is not None:
             options["initial_pose"] = sp
-            options["goal"] = (env.fixture_pos.copy(), float(np.arctan2(env.fixture_rot[1, 0], env.fixture_rot[0, 0])))
+            options["goal"] = (
+                env.fixture_pos.copy(),
+                float(np.arctan2(env.fixture_rot[1, 0], env.fixture_rot[0, 0])),
+            )
             env.reset(seed=seed, options=options)
         ref, t_switch = self.plan(rng)
         dt = 1.0 / self.fps
@@ -327,8 +344,13 @@ class ScriptedDemonstrator:
                 snap = (env.snapshot(), len(rec.rows))
             if phase == 1:  # the teacher's hand pushes on the part while assembling
                 w = 2 * np.pi * hand_f * t
-                f = hand_amp * np.array([0.15 * np.sin(w + hand_ph[0]), 0.15 * np.sin(w + hand_ph[1]),
-                                         -0.6 - 0.4 * np.sin(w + hand_ph[2])])
+                f = hand_amp * np.array(
+                    [
+                        0.15 * np.sin(w + hand_ph[0]),
+                        0.15 * np.sin(w + hand_ph[1]),
+                        -0.6 - 0.4 * np.sin(w + hand_ph[2]),
+                    ]
+                )
                 env.data.xfrc_applied[body, :3] = f
             _, _, term, trunc, info = env.step(a)
             env.data.xfrc_applied[body, :] = 0.0
@@ -355,8 +377,11 @@ class ScriptedDemonstrator:
         out["switch_pose"] = (out["ee_position"][sw].copy(), out["ee_quaternion"][sw].copy())
         out["initial_pose"] = (out["ee_position"][0].copy(), out["ee_quaternion"][0].copy())
         out["goal_pose"] = (env.goal_pos.copy(), env.goal_quat.copy())
-        out["success"] = bool(info.get("success", False)) and not bool(info.get("collided", False)) and not bool(
-            teach_info.get("collided", False))
+        out["success"] = (
+            bool(info.get("success", False))
+            and not bool(info.get("collided", False))
+            and not bool(teach_info.get("collided", False))
+        )
         out["info"] = {k: info[k] for k in ("failure_reason", "insertion_depth", "max_force", "collided")}
         out["task"] = _TASK_TEXT[self.task]
         return out
@@ -376,8 +401,18 @@ class _Recorder:
         p, q = drv.ee_pose()
         # the mean over the physics steps of the last env step (anti-aliased 100 Hz F/T reading)
         w = drv.wrench() if info is None else np.asarray(info["wrench_mean"], float)
-        self.rows.append((drv.joint_positions(), drv.joint_velocities(), drv.joint_torques(), p, q, w,
-                          np.asarray(action, float).copy(), int(phase)))
+        self.rows.append(
+            (
+                drv.joint_positions(),
+                drv.joint_velocities(),
+                drv.joint_torques(),
+                p,
+                q,
+                w,
+                np.asarray(action, float).copy(),
+                int(phase),
+            )
+        )
         self.wrench.append(w)
         _ = env
 
@@ -410,8 +445,12 @@ def make_demo_env(task: str, fps: float = 100.0, **kwargs: Any) -> AssemblyEnv:
     cfg = TaskConfig(policy_rate=fps, action_mode="pose", max_episode_time=40.0, **kwargs)
     ctor: dict[str, Callable[..., AssemblyEnv]] = {
         "pcb_insertion": lambda: PCBInsertionEnv(config=cfg),
-        "peg_in_hole": lambda: PegInHoleEnv(config=TaskConfig(**{**cfg.__dict__, "observation_mode": "hole_state"})),
-        "snap_fit": lambda: SnapFitEnv(config=TaskConfig(**{**cfg.__dict__, "observation_mode": "multimodal26"})),
+        "peg_in_hole": lambda: PegInHoleEnv(
+            config=TaskConfig(**{**cfg.__dict__, "observation_mode": "hole_state"})
+        ),
+        "snap_fit": lambda: SnapFitEnv(
+            config=TaskConfig(**{**cfg.__dict__, "observation_mode": "multimodal26"})
+        ),
     }
     if task not in ctor:
         raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")

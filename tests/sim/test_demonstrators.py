@@ -29,11 +29,21 @@ def test_record_demonstrations_returns_a_set_with_all_fields(demo_sets, task):
     for d in ds:
         assert d.success is True
         assert d.phase_names == PHASE_NAMES
-        for name in ("joint_positions", "joint_velocities", "joint_torques", "ee_position", "ee_quaternion",
-                     "wrench", "action", "phase"):
+        for name in (
+            "joint_positions",
+            "joint_velocities",
+            "joint_torques",
+            "ee_position",
+            "ee_quaternion",
+            "wrench",
+            "action",
+            "phase",
+        ):
             assert getattr(d, name) is not None
         assert d.joint_positions.shape[1] == 7 and d.action.shape[1] == 14
-        torch.testing.assert_close(d.timestamps[1] - d.timestamps[0], torch.tensor(0.01, dtype=d.timestamps.dtype))
+        torch.testing.assert_close(
+            d.timestamps[1] - d.timestamps[0], torch.tensor(0.01, dtype=d.timestamps.dtype)
+        )
         # one switch from approaching (0) to assembling (1), never back
         ph = d.phase.numpy()
         assert ph[0] == 0 and ph[-1] == 1 and np.all(np.diff(ph) >= 0)

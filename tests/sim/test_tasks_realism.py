@@ -55,5 +55,7 @@ def test_stiff_contacts_are_closer_to_the_geometric_limit_than_mujoco_defaults()
 def test_geometric_limit_formula():
     # small-angle check: l ~ (c + d a^2 / 2) / a
     a = np.radians(1.0)
-    assert geometric_jam_depth(R, 1e-4, 1.0) == pytest.approx((1e-4 + 2 * R * a * a / 2) / a - R * a, rel=1e-3)
+    assert geometric_jam_depth(R, 1e-4, 1.0) == pytest.approx(
+        (1e-4 + 2 * R * a * a / 2) / a - R * a, rel=1e-3
+    )
     assert geometric_jam_depth(R, 1e-4, 0.0) == float("inf")

@@ -193,7 +193,9 @@ class AssemblyEnv(gym.Env):
     #: "delta" action scale: max translation [m] / rotation [rad] per env step
     delta_scale: tuple[float, float] = (0.005, np.radians(3.0))
 
-    def __init__(self, config: TaskConfig | None = None, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, config: TaskConfig | None = None, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
         cfg = config or TaskConfig()
         for k, v in kwargs.items():
             if not hasattr(cfg, k):
@@ -203,7 +205,9 @@ class AssemblyEnv(gym.Env):
         if cfg.action_mode not in self.action_modes:
             raise ValueError(f"action_mode must be one of {self.action_modes}, got {cfg.action_mode!r}")
         if cfg.observation_mode not in self.observation_modes:
-            raise ValueError(f"observation_mode must be one of {self.observation_modes}, got {cfg.observation_mode!r}")
+            raise ValueError(
+                f"observation_mode must be one of {self.observation_modes}, got {cfg.observation_mode!r}"
+            )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
@@ -215,7 +219,9 @@ class AssemblyEnv(gym.Env):
         self.physics_rate = 1.0 / m.opt.timestep
         ratio = self.physics_rate / cfg.policy_rate
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(f"policy_rate {cfg.policy_rate} Hz must divide the physics rate {self.physics_rate} Hz")
+            raise ValueError(
+                f"policy_rate {cfg.policy_rate} Hz must divide the physics rate {self.physics_rate} Hz"
+            )
         self.n_substeps = int(round(ratio))
         cr = self.physics_rate / cfg.controller_rate
         if abs(cr - round(cr)) > 1e-6 or round(cr) < 1:
@@ -288,8 +294,10 @@ class AssemblyEnv(gym.Env):
         return gym.spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
 
     def _observation_size(self) -> int:
-        return int(self._get_obs_default(probe=True).shape[0]) if self.cfg.observation_mode == "default" else int(
-            self._task_observation(probe=True).shape[0]
+        return (
+            int(self._get_obs_default(probe=True).shape[0])
+            if self.cfg.observation_mode == "default"
+            else int(self._task_observation(probe=True).shape[0])
         )
 
     # ------------------------------------------------------------------ properties
@@ -319,9 +327,17 @@ class AssemblyEnv(gym.Env):
         self.fixture_rot = quat_to_mat(m.body_quat[self._fixture])
         self.goal_quat = quat_mul(m.body_quat[self._fixture], EE_DOWN)
         r_goal = quat_to_mat(self.goal_quat)
-        self.goal_pos = self.fixture_pos - r_goal @ self.spec_scene.part_offset
+        self.goal_pos = (
+            self.fixture_pos + self.fixture_rot @ self._goal_point() - r_goal @ self.spec_scene.part_offset
+        )
 
-    def fixture_to_ee_pose(self, p_fix: np.ndarray, q_rel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def _goal_point(self) -> np.ndarray:
+        """Part-site goal in the fixture frame (3,) (the fixture origin unless a task says otherwise)."""
+        return np.zeros(3)
+
+    def fixture_to_ee_pose(
+        self, p_fix: np.ndarray, q_rel: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """EE pose (world) that puts the part site at fixture-frame point ``p_fix``.
 
         :param q_rel: rotation (w, x, y, z) of the part relative to the goal orientation, applied in
@@ -473,12 +489,16 @@ class AssemblyEnv(gym.Env):
                 self.failure = FailureReason.UNEXPECTED_COLLISION
                 ev = self.first_collision
                 assert ev is not None
-                self.failure_detail = f"{ev.geom1} / {ev.geom2} at t = {ev.time:.4f} s (step {ev.policy_step})"
+                self.failure_detail = (
+                    f"{ev.geom1} / {ev.geom2} at t = {ev.time:.4f} s (step {ev.policy_step})"
+                )
                 return True
         return False
 
     # ------------------------------------------------------------------ gym API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         options = dict(options or {})
         self._reset_bookkeeping()
@@ -587,8 +607,20 @@ class AssemblyEnv(gym.Env):
         return False
 
     # ------------------------------------------------------------------ snapshots
-    _SNAP_ATTRS = ("_physics_steps", "_policy_steps", "first_collision", "failure", "failure_detail", "max_force",
-                   "max_moment", "_prev_depth", "_done", "_reached", "_target_pos", "_target_quat")
+    _SNAP_ATTRS = (
+        "_physics_steps",
+        "_policy_steps",
+        "first_collision",
+        "failure",
+        "failure_detail",
+        "max_force",
+        "max_moment",
+        "_prev_depth",
+        "_done",
+        "_reached",
+        "_target_pos",
+        "_target_quat",
+    )
 
     def snapshot(self) -> dict[str, Any]:
         """Copy of the full simulation + controller + episode state (for replays, see demonstrators)."""
@@ -659,8 +691,14 @@ class AssemblyEnv(gym.Env):
             return np.zeros(33)
         p, q = self.driver.ee_pose()
         return np.concatenate(
-            [p, q, self.driver.ee_velocity(), self.driver.wrench(), self.driver.joint_positions(),
-             self.driver.joint_velocities()]
+            [
+                p,
+                q,
+                self.driver.ee_velocity(),
+                self.driver.wrench(),
+                self.driver.joint_positions(),
+                self.driver.joint_velocities(),
+            ]
         )
 
     def _task_observation(self, probe: bool = False) -> np.ndarray:  # pragma: no cover - overridden

@@ -104,8 +104,9 @@ class PandaDriver(Driver):
         self.data = mujoco.MjData(self.model)
         self.handles = PandaHandles.from_model(self.model)
         self.ee_site = self.handles.ee_site_id
-        self.controller = CartesianImpedanceController(self.model, gains or ImpedanceGains.approaching(),
-                                                       handles=self.handles)
+        self.controller = CartesianImpedanceController(
+            self.model, gains or ImpedanceGains.approaching(), handles=self.handles
+        )
         self._ik_data = mujoco.MjData(self.model)
         held = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "held_part")
         link0 = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "panda_link0")
@@ -125,11 +126,21 @@ class PandaDriver(Driver):
         self.q_init = Q_HOME.copy()
         self._weight = self.model.body_subtreemass[h.ft_body_id] * self.model.opt.gravity
 
-    def reset(self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0) -> bool:
+    def reset(
+        self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0
+    ) -> bool:
         """Place the EE at a pose by IK (robot at rest) and hold it; returns whether IK converged."""
         mujoco.mj_resetData(self.model, self.data)
-        res = solve_ik(self.model, pos, quat, self.q_init if q_init is None else q_init, data=self._ik_data,
-                       seed=seed, pos_tol=2e-5, rot_tol=2e-4)
+        res = solve_ik(
+            self.model,
+            pos,
+            quat,
+            self.q_init if q_init is None else q_init,
+            data=self._ik_data,
+            seed=seed,
+            pos_tol=2e-5,
+            rot_tol=2e-4,
+        )
         set_joint_state(self.model, self.data, res.q, handles=self.handles)
         self.controller.set_target(np.asarray(pos, float), np.asarray(quat, float), np.zeros(6))
         self.controller.q_null = res.q.copy()
@@ -137,7 +148,9 @@ class PandaDriver(Driver):
         self.active, self.mode = self.controller, "cartesian"
         return bool(res.success)
 
-    def set_target(self, pos: np.ndarray, quat: np.ndarray | None = None, wrench_ff: np.ndarray | None = None) -> None:
+    def set_target(
+        self, pos: np.ndarray, quat: np.ndarray | None = None, wrench_ff: np.ndarray | None = None
+    ) -> None:
         """Cartesian impedance target (EE site, world) and feed-forward wrench (project convention)."""
         self.active, self.mode = self.controller, "cartesian"
         self.controller.set_target(pos, quat, wrench_ff)
@@ -167,7 +180,9 @@ class PandaDriver(Driver):
             part) and the axes of ``frame_rotation`` (world-from-task, default world).
         """
         if self.admittance is None:
-            self.admittance = AdmittanceController(self.model, frame_rotation=frame_rotation, handles=self.handles)
+            self.admittance = AdmittanceController(
+                self.model, frame_rotation=frame_rotation, handles=self.handles
+            )
         elif frame_rotation is not None:
             self.admittance.frame_rotation = np.asarray(frame_rotation, float)
         if self.mode != "admittance":
@@ -219,10 +234,15 @@ class PandaDriver(Driver):
     def control_state(self) -> dict:
         """Copy of the controllers' targets and gains (see :meth:`AssemblyEnv.snapshot`)."""
         c = self.controller
-        st = {"mode": self.mode, "pos_d": None if c.pos_d is None else c.pos_d.copy(),
-              "quat_d": None if c.quat_d is None else c.quat_d.copy(), "wrench_ff": c.wrench_ff.copy(),
-              "K": c.stiffness, "D": c.damping, "q_d": None if self.joint_controller.q_d is None
-              else self.joint_controller.q_d.copy()}
+        st = {
+            "mode": self.mode,
+            "pos_d": None if c.pos_d is None else c.pos_d.copy(),
+            "quat_d": None if c.quat_d is None else c.quat_d.copy(),
+            "wrench_ff": c.wrench_ff.copy(),
+            "K": c.stiffness,
+            "D": c.damping,
+            "q_d": None if self.joint_controller.q_d is None else self.joint_controller.q_d.copy(),
+        }
         return st
 
     def set_control_state(self, st: dict) -> None:
@@ -234,7 +254,9 @@ class PandaDriver(Driver):
         c.set_gains((st["K"], st["D"]))
         if st["q_d"] is not None:
             self.joint_controller.set_target(st["q_d"])
-        self.active, self.mode = (self.joint_controller, "joint") if st["mode"] == "joint" else (c, "cartesian")
+        self.active, self.mode = (
+            (self.joint_controller, "joint") if st["mode"] == "joint" else (c, "cartesian")
+        )
 
     def wrench_reference(self) -> np.ndarray:
         """The robot package's own :func:`~lfd_torch.sim.robot.wrench.contact_wrench` (for tests)."""
@@ -261,12 +283,23 @@ class FloatingDriver(Driver):
         stand in for the arm's reflected inertia and keep the stiff impedance stable at 1 kHz).
     """
 
-    def __init__(self, spec: SceneSpec, gains: ImpedanceGains | None = None, *, carrier_mass: float = 1.5,
-                 carrier_inertia: float = 0.02) -> None:
+    def __init__(
+        self,
+        spec: SceneSpec,
+        gains: ImpedanceGains | None = None,
+        *,
+        carrier_mass: float = 1.5,
+        carrier_inertia: float = 0.02,
+    ) -> None:
         super().__init__()
         self.spec = spec
-        xml = floating_scene_xml(spec, spec.fixture_pos + np.array([0, 0, 0.2]), np.array([0.0, 1.0, 0.0, 0.0]),
-                                 carrier_mass=carrier_mass, carrier_inertia=carrier_inertia)
+        xml = floating_scene_xml(
+            spec,
+            spec.fixture_pos + np.array([0, 0, 0.2]),
+            np.array([0.0, 1.0, 0.0, 0.0]),
+            carrier_mass=carrier_mass,
+            carrier_inertia=carrier_inertia,
+        )
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "held_part")
@@ -285,7 +318,9 @@ class FloatingDriver(Driver):
         self.wrench_ff = np.zeros(6)
         self._c6 = np.zeros(6)
 
-    def reset(self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0) -> bool:
+    def reset(
+        self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0
+    ) -> bool:
         """Place the carrier (its origin is the EE site) at a pose, at rest."""
         mujoco.mj_resetData(self.model, self.data)
         q = np.asarray(quat, float)
@@ -295,7 +330,9 @@ class FloatingDriver(Driver):
         self.set_target(pos, quat, np.zeros(6))
         return True
 
-    def set_target(self, pos: np.ndarray, quat: np.ndarray | None = None, wrench_ff: np.ndarray | None = None) -> None:
+    def set_target(
+        self, pos: np.ndarray, quat: np.ndarray | None = None, wrench_ff: np.ndarray | None = None
+    ) -> None:
         self.pos_d = np.asarray(pos, float).copy()
         if quat is not None:
             q = np.asarray(quat, float)
@@ -307,8 +344,12 @@ class FloatingDriver(Driver):
         self.gains = gains
 
     def control_state(self) -> dict:
-        return {"pos_d": self.pos_d.copy(), "quat_d": self.quat_d.copy(), "wrench_ff": self.wrench_ff.copy(),
-                "gains": self.gains}
+        return {
+            "pos_d": self.pos_d.copy(),
+            "quat_d": self.quat_d.copy(),
+            "wrench_ff": self.wrench_ff.copy(),
+            "gains": self.gains,
+        }
 
     def set_control_state(self, st: dict) -> None:
         self.pos_d, self.quat_d = st["pos_d"].copy(), st["quat_d"].copy()
@@ -382,4 +423,3 @@ def make_driver(robot: str, spec: SceneSpec, gains: ImpedanceGains | None = None
     if robot == "floating":
         return FloatingDriver(spec, gains)
     raise ValueError(f"robot must be 'panda' or 'floating', got {robot!r}")
-

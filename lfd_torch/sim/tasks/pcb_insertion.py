@@ -57,7 +57,9 @@ class PCBInsertionEnv(AssemblyEnv):
         self.pcb = pcb or PCBSpec(clearance=float(clearance))
         self.contact = contact
         self.pre_assembly_height = float(pre_assembly_height)
-        cfg = config or TaskConfig(policy_rate=50.0, max_episode_time=30.0, action_mode="pose", force_limit=60.0)
+        cfg = config or TaskConfig(
+            policy_rate=50.0, max_episode_time=30.0, action_mode="pose", force_limit=60.0
+        )
         super().__init__(cfg, render_mode, **kwargs)
 
     def _make_scene(self) -> SceneSpec:

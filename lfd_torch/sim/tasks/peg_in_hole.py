@@ -86,8 +86,9 @@ class PegInHoleEnv(AssemblyEnv):
         self.start_height = float(start_height)
         self.lateral_error = float(lateral_error)
         self.angular_error_deg = float(angular_error_deg)
-        cfg = config or TaskConfig(policy_rate=2.0, max_episode_time=30.0, action_mode="force",
-                                   observation_mode="hole_state")
+        cfg = config or TaskConfig(
+            policy_rate=2.0, max_episode_time=30.0, action_mode="force", observation_mode="hole_state"
+        )
         super().__init__(cfg, render_mode, **kwargs)
         self.n_max = self.max_policy_steps
 
@@ -108,8 +109,11 @@ class PegInHoleEnv(AssemblyEnv):
             lateral = tuple(err.get("lateral", (0.0, 0.0)))
             angle = float(err.get("angle_deg", 0.0))
             axis_deg = float(err.get("axis_deg", 0.0))
-        self.initial_error = {"lateral": (float(lateral[0]), float(lateral[1])), "angle_deg": float(angle),
-                              "axis_deg": float(axis_deg)}
+        self.initial_error = {
+            "lateral": (float(lateral[0]), float(lateral[1])),
+            "angle_deg": float(angle),
+            "axis_deg": float(axis_deg),
+        }
         ax = np.radians(axis_deg)
         q_rel = quat_from_axis_angle(np.array([np.cos(ax), np.sin(ax), 0.0]), np.radians(angle))
         tip = np.array([lateral[0], lateral[1], self.peg.chamfer + self.start_height])
@@ -128,6 +132,9 @@ class PegInHoleEnv(AssemblyEnv):
     def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:
         return bool(np.hypot(p_fix[0], p_fix[1]) < self.peg.radius + 0.004 and p_fix[2] < 0.03)
 
+    def _goal_point(self) -> np.ndarray:
+        return np.array([0.0, 0.0, -self.goal_depth])
+
     def _insertion_depth(self) -> float:
         return float(-self.part_in_fixture()[2])
 
@@ -136,8 +143,9 @@ class PegInHoleEnv(AssemblyEnv):
 
     # ------------------------------------------------------------------ actions / observations
     def _task_action_space(self) -> gym.spaces.Box:
-        return gym.spaces.Box(SEED003_ACTION_LOW.astype(np.float64), SEED003_ACTION_HIGH.astype(np.float64),
-                              dtype=np.float64)
+        return gym.spaces.Box(
+            SEED003_ACTION_LOW.astype(np.float64), SEED003_ACTION_HIGH.astype(np.float64), dtype=np.float64
+        )
 
     def _apply_task_action(self, a: np.ndarray) -> None:
         self.driver.set_desired_wrench(a, self.fixture_rot)

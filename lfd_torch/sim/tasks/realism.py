@@ -98,7 +98,12 @@ def push_peg(
         drv.set_target(np.array([pos[0], pos[1], pz - force / k_pos]), q, np.zeros(6))
         drv.step(10)
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return {"depth": float("nan"), "max_penetration": float("nan"), "lateral": float("nan"), "unstable": 1.0}
+            return {
+                "depth": float("nan"),
+                "max_penetration": float("nan"),
+                "lateral": float("nan"),
+                "unstable": 1.0,
+            }
         if d.ncon:
             max_pen = max(max_pen, float(-min(c.dist for c in d.contact[: d.ncon])))
     tip = d.site_xpos[site]
@@ -136,8 +141,11 @@ def fixed_force_baseline(
         for _ in range(trials):
             r = 1e-4 * np.sqrt(rng.uniform())
             phi = rng.uniform(0, 2 * np.pi)
-            err = {"lateral": (r * np.cos(phi), r * np.sin(phi)), "angle_deg": float(ang),
-                   "axis_deg": float(rng.uniform(0, 360))}
+            err = {
+                "lateral": (r * np.cos(phi), r * np.sin(phi)),
+                "angle_deg": float(ang),
+                "axis_deg": float(rng.uniform(0, 360)),
+            }
             env.reset(seed=int(rng.integers(1 << 30)), options={"initial_error": err})
             info: dict = {}
             while True:
@@ -147,7 +155,10 @@ def fixed_force_baseline(
             succ.append(bool(info["success"]))
             depth.append(float(info["insertion_depth"]))
             times.append(float(info["time"]))
-        out[float(ang)] = {"success_rate": float(np.mean(succ)), "mean_depth": float(np.mean(depth)),
-                           "mean_time": float(np.mean(times))}
+        out[float(ang)] = {
+            "success_rate": float(np.mean(succ)),
+            "mean_depth": float(np.mean(depth)),
+            "mean_time": float(np.mean(times)),
+        }
     env.close()
     return out

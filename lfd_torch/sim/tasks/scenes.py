@@ -35,7 +35,6 @@ from lfd_torch.sim.tasks.contact import (
     cylinder,
     fmt,
     mjcf_header,
-    rect_frame,
     ring_of_boxes,
 )
 
@@ -245,12 +244,22 @@ def _board_boxes(spec: PCBSpec, rgba: str) -> list[str]:
         xa0, xa1 = -L / 2, xn - n / 2
         xb0, xb1 = xn + n / 2, L / 2
         out.append(
-            box(f"board_edge{tag}a", ((xa1 - xa0) / 2, n / 2, t / 2), ((xa0 + xa1) / 2, y, z), rgba=rgba,
-                extra='mass="0.0025"')
+            box(
+                f"board_edge{tag}a",
+                ((xa1 - xa0) / 2, n / 2, t / 2),
+                ((xa0 + xa1) / 2, y, z),
+                rgba=rgba,
+                extra='mass="0.0025"',
+            )
         )
         out.append(
-            box(f"board_edge{tag}b", ((xb1 - xb0) / 2, n / 2, t / 2), ((xb0 + xb1) / 2, y, z), rgba=rgba,
-                extra='mass="0.0025"')
+            box(
+                f"board_edge{tag}b",
+                ((xb1 - xb0) / 2, n / 2, t / 2),
+                ((xb0 + xb1) / 2, y, z),
+                rgba=rgba,
+                extra='mass="0.0025"',
+            )
         )
     return out
 
@@ -269,8 +278,14 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
     top = spec.wall_height
     g: list[str] = []
     case_rgba = "0.25 0.28 0.33 1"
-    g.append(box("case_floor", (L / 2 + s / 2 + wall + c, W / 2 + wall + c, 0.002), (-s / 2, 0, floor_z - 0.002),
-                 rgba=case_rgba))
+    g.append(
+        box(
+            "case_floor",
+            (L / 2 + s / 2 + wall + c, W / 2 + wall + c, 0.002),
+            (-s / 2, 0, floor_z - 0.002),
+            rgba=case_rgba,
+        )
+    )
     x0, x1 = -L / 2 - s - 0.002, L / 2 + c / 2  # pocket extent in x (2 mm spare at -x)
     xc, hx = (x0 + x1) / 2, (x1 - x0) / 2
     yin = W / 2 + c / 2
@@ -280,10 +295,22 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
         # below the lead-in: full thickness; beside it: only the outer part (the lead-in box fills the
         # triangle, so no sharp inner corner is left above the chamfer face)
         lz0, lz1 = floor_z, top - li
-        g.append(box(f"case_wall_{tag}", (hx + wall, wall / 2, (lz1 - lz0) / 2), (xc, sgn * (yin + wall / 2), (lz0 + lz1) / 2),
-                     rgba=case_rgba))
-        g.append(box(f"case_wall_{tag}_top", (hx + wall, (wall - li) / 2, li / 2),
-                     (xc, sgn * (yin + li + (wall - li) / 2), top - li / 2), rgba=case_rgba))
+        g.append(
+            box(
+                f"case_wall_{tag}",
+                (hx + wall, wall / 2, (lz1 - lz0) / 2),
+                (xc, sgn * (yin + wall / 2), (lz0 + lz1) / 2),
+                rgba=case_rgba,
+            )
+        )
+        g.append(
+            box(
+                f"case_wall_{tag}_top",
+                (hx + wall, (wall - li) / 2, li / 2),
+                (xc, sgn * (yin + li + (wall - li) / 2), top - li / 2),
+                rgba=case_rgba,
+            )
+        )
     g.append(box("case_wall_xp", (wall / 2, yin, hz), (x1 + wall / 2, 0, zc), rgba=case_rgba))
     g.append(box("case_wall_xn", (wall / 2, yin, hz), (x0 - wall / 2, 0, zc), rgba=case_rgba))
     # lead-in chamfers on the long walls: boxes rotated 45 deg about x
@@ -297,28 +324,57 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
         mid = start + u * flen / 2 + nvec * th / 2
         ang = -sgn * np.pi / 4
         q = (np.cos(ang / 2), np.sin(ang / 2), 0.0, 0.0)
-        g.append(box(f"case_leadin_{tag}", (hx, flen / 2, th / 2), (xc, mid[0], mid[1]), np.array(q),
-                     rgba="0.3 0.33 0.38 1"))
+        g.append(
+            box(
+                f"case_leadin_{tag}",
+                (hx, flen / 2, th / 2),
+                (xc, mid[0], mid[1]),
+                np.array(q),
+                rgba="0.3 0.33 0.38 1",
+            )
+        )
     # standoffs (the seat)
     for i, (sx, sy) in enumerate(((-0.025, -0.014), (-0.025, 0.014), (0.02, -0.014), (0.02, 0.014))):
-        g.append(box(f"case_standoff{i}", (0.002, 0.002, -floor_z / 2), (sx, sy, floor_z / 2),
-                     rgba="0.6 0.5 0.2 1"))
+        g.append(
+            box(
+                f"case_standoff{i}", (0.002, 0.002, -floor_z / 2), (sx, sy, floor_z / 2), rgba="0.6 0.5 0.2 1"
+            )
+        )
     # locating pins in the board's edge notches (+y edge at x = +15 mm, -y edge at x = -20 mm)
     n = spec.notch
     hp = spec.pin_height
     for sgn, xn, tag in ((1.0, 0.015, "p"), (-1.0, -0.020, "n")):
         py = sgn * (yin - (n - c / 2) / 2)
-        g.append(box(f"case_pin{tag}", ((n - c) / 2, (n - c / 2) / 2, (hp - floor_z) / 2),
-                     (xn, py, (hp + floor_z) / 2), rgba="0.85 0.75 0.3 1"))
+        g.append(
+            box(
+                f"case_pin{tag}",
+                ((n - c) / 2, (n - c / 2) / 2, (hp - floor_z) / 2),
+                (xn, py, (hp + floor_z) / 2),
+                rgba="0.85 0.75 0.3 1",
+            )
+        )
     # holder lip over the +x end: slot of height thickness + clearance above the pin tops
     lip_bottom = hp + t + c
     lip_top = lip_bottom + 0.003
     lx0 = L / 2 - spec.lip_length
-    g.append(box("holder_lip", ((x1 + wall - lx0) / 2, yin + wall, (lip_top - lip_bottom) / 2),
-                 ((x1 + wall + lx0) / 2, 0, (lip_top + lip_bottom) / 2), rgba="0.2 0.45 0.7 1"))
-    g.append(box("holder_block", ((wall) / 2 + 0.002, yin + wall, (lip_top - top) / 2 if lip_top > top else 0.0005),
-                 (x1 + wall / 2, 0, top + 0.0005), rgba="0.2 0.45 0.7 1")
-             if lip_top > top else "")
+    g.append(
+        box(
+            "holder_lip",
+            ((x1 + wall - lx0) / 2, yin + wall, (lip_top - lip_bottom) / 2),
+            ((x1 + wall + lx0) / 2, 0, (lip_top + lip_bottom) / 2),
+            rgba="0.2 0.45 0.7 1",
+        )
+    )
+    g.append(
+        box(
+            "holder_block",
+            ((wall) / 2 + 0.002, yin + wall, (lip_top - top) / 2 if lip_top > top else 0.0005),
+            (x1 + wall / 2, 0, top + 0.0005),
+            rgba="0.2 0.45 0.7 1",
+        )
+        if lip_top > top
+        else ""
+    )
     fx, fz = 0.48, -floor_z + 0.004
     worldbody = _TABLE + (
         f'<body name="{FIXTURE_BODY}" pos="{fx} 0 {fz}">\n'
@@ -409,9 +465,15 @@ def _latch_xml(sgn: float, spec: SnapFitSpec, x_face: float) -> str:
         f'stiffness="{spec.latch_stiffness}" springref="{-spec.latch_preload}" damping="3" armature="0.05" '
         'solreflimit="0.004 1" solimplimit="0.95 0.99 0.0005 0.5 2"/>',
         '<inertial pos="0.002 0 0.004" mass="0.005" diaginertia="1e-7 1e-7 1e-7"/>',
-        box(f"latch_{tag}_catch", ((p + 0.003) / 2, hw, ha / 2), ((0.003 - p) / 2, 0, zc + ha / 2), rgba=rgba),
-        box(f"latch_{tag}_arm", (0.0015, hw, (spec.wall_height + 0.004) / 2),
-            (0.0035, 0, (spec.wall_height + 0.004) / 2 - 0.002), rgba=rgba),
+        box(
+            f"latch_{tag}_catch", ((p + 0.003) / 2, hw, ha / 2), ((0.003 - p) / 2, 0, zc + ha / 2), rgba=rgba
+        ),
+        box(
+            f"latch_{tag}_arm",
+            (0.0015, hw, (spec.wall_height + 0.004) / 2),
+            (0.0035, 0, (spec.wall_height + 0.004) / 2 - 0.002),
+            rgba=rgba,
+        ),
     ]
     # ramp: 45 deg face from (-p, zc+ha) to (0, zc+ha+p); material outwards (+x) and down
     th = 0.0015
@@ -444,20 +506,51 @@ def snap_fit_scene(spec: SnapFitSpec = SnapFitSpec(), contact: ContactParams = S
     li = spec.lead_in
     lo = top - li  # walls are full thickness below the lead-in, outer part only beside it
     for sgn, tag in ((1.0, "yp"), (-1.0, "yn")):
-        g.append(box(f"base_wall_{tag}", (xin + wall, wall / 2, lo / 2), (0, sgn * (yin + wall / 2), lo / 2), rgba=rgba))
-        g.append(box(f"base_wall_{tag}_top", (xin + wall, (wall - li) / 2, li / 2),
-                     (0, sgn * (yin + li + (wall - li) / 2), top - li / 2), rgba=rgba))
+        g.append(
+            box(
+                f"base_wall_{tag}",
+                (xin + wall, wall / 2, lo / 2),
+                (0, sgn * (yin + wall / 2), lo / 2),
+                rgba=rgba,
+            )
+        )
+        g.append(
+            box(
+                f"base_wall_{tag}_top",
+                (xin + wall, (wall - li) / 2, li / 2),
+                (0, sgn * (yin + li + (wall - li) / 2), top - li / 2),
+                rgba=rgba,
+            )
+        )
     hw = spec.latch_width / 2
     for sgn, tag in ((1.0, "xp"), (-1.0, "xn")):
         # the x walls have a window for the latch in the middle
         seg = (yin - hw) / 2
         for k, yc in enumerate((hw + seg, -hw - seg)):
-            g.append(box(f"base_wall_{tag}{k}", (wall / 2, seg, lo / 2), (sgn * (xin + wall / 2), yc, lo / 2),
-                         rgba=rgba))
-            g.append(box(f"base_wall_{tag}{k}_top", ((wall - li) / 2, seg, li / 2),
-                         (sgn * (xin + li + (wall - li) / 2), yc, top - li / 2), rgba=rgba))
-        g.append(box(f"base_wall_{tag}back", (0.0015, hw, top / 2), (sgn * (xin + wall + 0.006), 0, top / 2),
-                     rgba=rgba))
+            g.append(
+                box(
+                    f"base_wall_{tag}{k}",
+                    (wall / 2, seg, lo / 2),
+                    (sgn * (xin + wall / 2), yc, lo / 2),
+                    rgba=rgba,
+                )
+            )
+            g.append(
+                box(
+                    f"base_wall_{tag}{k}_top",
+                    ((wall - li) / 2, seg, li / 2),
+                    (sgn * (xin + li + (wall - li) / 2), yc, top - li / 2),
+                    rgba=rgba,
+                )
+            )
+        g.append(
+            box(
+                f"base_wall_{tag}back",
+                (0.0015, hw, top / 2),
+                (sgn * (xin + wall + 0.006), 0, top / 2),
+                rgba=rgba,
+            )
+        )
     # lead-in chamfers on all four walls (boxes rotated 45 deg)
     th = 0.002
     for axis, sgn, tag in (("y", 1.0, "yp"), ("y", -1.0, "yn"), ("x", 1.0, "xp"), ("x", -1.0, "xn")):
@@ -475,7 +568,9 @@ def snap_fit_scene(spec: SnapFitSpec = SnapFitSpec(), contact: ContactParams = S
             ang = sgn * np.pi / 4
             q = np.array([np.cos(ang / 2), 0.0, np.sin(ang / 2), 0.0])
             for k, yc in enumerate((hw + seg, -hw - seg)):
-                g.append(box(f"base_leadin_{tag}{k}", (th / 2, seg, flen / 2), (mid[0], yc, mid[1]), q, rgba=rgba))
+                g.append(
+                    box(f"base_leadin_{tag}{k}", (th / 2, seg, flen / 2), (mid[0], yc, mid[1]), q, rgba=rgba)
+                )
     latches = [_latch_xml(1.0, spec, xin), _latch_xml(-1.0, spec, xin)]
     fz = 0.008
     worldbody = _TABLE + (
@@ -491,10 +586,21 @@ def snap_fit_scene(spec: SnapFitSpec = SnapFitSpec(), contact: ContactParams = S
     )
     hh = spec.handle
     held = (
-        box("cover_plate", (L / 2, W / 2, t / 2), (0, 0, hh + t / 2), rgba="0.3 0.35 0.85 1",
-            extra=f'mass="{spec.mass}"')
+        box(
+            "cover_plate",
+            (L / 2, W / 2, t / 2),
+            (0, 0, hh + t / 2),
+            rgba="0.3 0.35 0.85 1",
+            extra=f'mass="{spec.mass}"',
+        )
         + "\n"
-        + box("cover_handle", (0.006, 0.006, hh / 2), (0, 0, hh / 2), rgba="0.3 0.35 0.85 1", extra='mass="0.004"')
+        + box(
+            "cover_handle",
+            (0.006, 0.006, hh / 2),
+            (0, 0, hh / 2),
+            rgba="0.3 0.35 0.85 1",
+            extra='mass="0.004"',
+        )
         + f'\n<site name="{PART_SITE}" pos="0 0 {hh + t}" size="0.002" group="4"/>'
     )
     contact_xml = "\n".join(f'<exclude body1="{FIXTURE_BODY}" body2="latch_{tag}"/>' for tag in ("xp", "xn"))

@@ -85,13 +85,20 @@ class SnapFitEnv(AssemblyEnv):
         self.max_joint_offset = float(max_joint_offset)
         self.start_offset = start_offset
         self.start_height = float(start_height)
-        cfg = config or TaskConfig(policy_rate=2.0, max_episode_time=step_max / 2.0, action_mode="joint_delta",
-                                   observation_mode="multimodal26", force_limit=self.force_band[1])
+        cfg = config or TaskConfig(
+            policy_rate=2.0,
+            max_episode_time=step_max / 2.0,
+            action_mode="joint_delta",
+            observation_mode="multimodal26",
+            force_limit=self.force_band[1],
+        )
         super().__init__(cfg, render_mode, **kwargs)
         self.step_max = self.max_policy_steps
         m = self.model
-        self._latch_q = [int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"latch_{t}")])
-                         for t in ("xp", "xn")]
+        self._latch_q = [
+            int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"latch_{t}")])
+            for t in ("xp", "xn")
+        ]
         self._cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "base_cam")
 
     def _make_scene(self) -> SceneSpec:
@@ -127,8 +134,11 @@ class SnapFitEnv(AssemblyEnv):
     # ------------------------------------------------------------------ task geometry
     def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:
         s = self.snap
-        return bool(abs(p_fix[0]) < s.length / 2 + 0.008 and abs(p_fix[1]) < s.width / 2 + 0.008
-                    and p_fix[2] < s.wall_height + 0.02)
+        return bool(
+            abs(p_fix[0]) < s.length / 2 + 0.008
+            and abs(p_fix[1]) < s.width / 2 + 0.008
+            and p_fix[2] < s.wall_height + 0.02
+        )
 
     def _insertion_depth(self) -> float:
         """Depth of the cover bottom below the wall tops [m] (= wall height when seated)."""
@@ -162,8 +172,9 @@ class SnapFitEnv(AssemblyEnv):
         """Seed 002 eq. 1 (26,): q (7), tau (7), EE position (3), Euler xyz (3), wrench (6)."""
         p = self.data.site_xpos[self.driver.ee_site]
         e = euler_xyz_from_mat(self.data.site_xmat[self.driver.ee_site].reshape(3, 3))
-        return np.concatenate([self.driver.joint_positions(), self.driver.joint_torques(), p, e,
-                               self.driver.wrench()])
+        return np.concatenate(
+            [self.driver.joint_positions(), self.driver.joint_torques(), p, e, self.driver.wrench()]
+        )
 
     def _task_observation(self, probe: bool = False) -> np.ndarray:
         return np.zeros(26) if probe else self.multimodal_state()
