@@ -6,8 +6,9 @@ Same scene and state for every variant; one thread; target ratio >= 0.3. Scenes:
 * ``contact`` -- the peg pressed (25 N) into a 4-box hole with the stiff contact parameters of
   shared DESIGN.md (solref 0.004, elliptic cone, impratio 10): the situation of the assembly tasks.
 
-Variants: raw ``mj_step`` (constant ``ctrl``), Cartesian impedance (seed 000 eq. 10, with null space),
-admittance (seed 003, 125 Hz outer loop), joint impedance; each as ``mj_step1 -> ctrl -> mj_step2``.
+Variants: raw ``mj_step`` (constant ``ctrl``), Cartesian impedance (seed 000 eq. 10, with null space;
+``impedance_np10`` refreshes the null-space projector every 10 steps), admittance (seed 003, 125 Hz
+outer loop), joint impedance; each as ``mj_step1 -> ctrl -> mj_step2``.
 Also the scaling of independent rollouts over 1 and 2 processes (wall clock).
 
 Timing uses the process CPU time (``time.process_time``); the raw baseline and every controller
@@ -83,8 +84,8 @@ def run_once(scene: str, variant: str, steps: int) -> float:
         for _ in range(steps):
             mujoco.mj_step(m, d)
     else:
-        if variant == "impedance":
-            c = CartesianImpedanceController(m)
+        if variant.startswith("impedance"):
+            c = CartesianImpedanceController(m, null_space_period=10 if variant.endswith("p10") else 1)
             c.hold_current_pose(d)
         elif variant == "admittance":
             c = AdmittanceController(m)
@@ -103,7 +104,7 @@ def run_once(scene: str, variant: str, steps: int) -> float:
     return steps / dt
 
 
-VARIANTS = ("impedance", "admittance", "joint")
+VARIANTS = ("impedance", "impedance_np10", "admittance", "joint")
 
 
 def bench(scene: str, steps: int, rounds: int) -> dict[str, tuple[float, float]]:

@@ -112,12 +112,23 @@ def problem_normalise(lp: torch.Tensor, problem: torch.Tensor, n_p: int) -> tupl
     """
     b, n, c = lp.shape
     index = problem.unsqueeze(1).expand(b, n, c)
-    peak = torch.full((b, n, n_p), float("-inf"), dtype=lp.dtype, device=lp.device)
-    peak = peak.scatter_reduce(2, index, lp, reduce="amax", include_self=True)
+    tiny = torch.finfo(lp.dtype).tiny
+    # Fast path: one shift per point (the best component over all problems). A problem whose
+    # components all lie > ~700 nats below it would underflow; then use per-problem shifts.
+    peak = lp.amax(-1, keepdim=True)
     peak = torch.where(torch.isfinite(peak), peak, 0.0)
-    e = (lp - peak.gather(2, index)).exp()
+    e = (lp - peak).exp()
     total = torch.zeros(b, n, n_p, dtype=lp.dtype, device=lp.device).scatter_add_(2, index, e)
-    resp = e / total.gather(2, index).clamp_min(torch.finfo(lp.dtype).tiny)
+    present = torch.zeros(b, 1, n_p, dtype=torch.bool, device=lp.device).scatter_(
+        2, problem.unsqueeze(1), torch.isfinite(lp).any(1, keepdim=True)
+    )
+    if bool(((total < 1e-280) & present).any()):
+        peak = torch.full((b, n, n_p), float("-inf"), dtype=lp.dtype, device=lp.device)
+        peak = peak.scatter_reduce(2, index, lp, reduce="amax", include_self=True)
+        peak = torch.where(torch.isfinite(peak), peak, 0.0)
+        e = (lp - peak.gather(2, index)).exp()
+        total = torch.zeros(b, n, n_p, dtype=lp.dtype, device=lp.device).scatter_add_(2, index, e)
+    resp = e / total.gather(2, index).clamp_min(tiny)
     return total.log() + peak, resp
 
 

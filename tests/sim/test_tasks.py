@@ -74,7 +74,10 @@ def test_seeded_resets_are_reproducible(cls):
 
 
 def test_importing_sim_does_not_import_lerobot():
-    code = "import sys, lfd_torch.sim; print(any(m == 'lerobot' or m.startswith('lerobot.') for m in sys.modules))"
+    code = (
+        "import sys, lfd_torch.sim; "
+        "print(any(m == 'lerobot' or m.startswith('lerobot.') for m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 
@@ -242,10 +245,11 @@ def test_euler_xyz_round_trip():
 def test_snap_fit_press_latches_and_rewards_eq5():
     env = SnapFitEnv(action_mode="pose", policy_rate=20.0, max_episode_time=10.0)
     env.reset(seed=0, options={"initial_offset": (0.001, -0.001, 2.0)})
-    info, r, term, k = {}, 0.0, False, 0
+    info, r, term, n = {}, 0.0, False, 0
     contact_seen = False
     zs = np.concatenate([np.linspace(0.016, -0.0025, 80), np.full(60, -0.0025)])
-    for k, z in enumerate(zs):
+    for z in zs:
+        n += 1
         p, q = env.fixture_to_ee_pose(np.array([0.0, 0.0, z]))
         _, r, term, trunc, info = env.step(_pose_action(env, p, q))
         contact_seen |= info["in_contact"]
@@ -253,7 +257,7 @@ def test_snap_fit_press_latches_and_rewards_eq5():
             break
     assert info["success"] and term and contact_seen
     assert np.all(info["latch_positions"] < 3e-4)
-    assert r == pytest.approx(1.0 - (k + 1) / env.step_max)
+    assert r == pytest.approx(1.0 - n / env.step_max)
 
 
 def test_snap_fit_failure_reward_eq6_is_negative():
@@ -317,3 +321,32 @@ def test_floating_robot_variant_runs():
     with pytest.raises(ValueError):
         PegInHoleEnv(action_mode="nope")
     assert TaskConfig().robot == "panda"
+
+
+def _fixed_force_episode(angle_deg: float, max_time: float) -> dict:
+    env = PegInHoleEnv(max_episode_time=max_time)
+    env.reset(seed=0, options={"initial_error": {"lateral": (0.0, 0.0), "angle_deg": angle_deg, "axis_deg": 30.0}})
+    info: dict = {}
+    while True:
+        *_, term, trunc, info = env.step(np.array([0.0, 0.0, 25.0, 0.0, 0.0]))
+        if term or trunc:
+            return info
+
+
+def test_fixed_force_baseline_succeeds_at_small_and_jams_at_large_angular_error():
+    small = _fixed_force_episode(1.0, 5.0)
+    assert small["success"]
+    large = _fixed_force_episode(7.0, 3.0)
+    assert not large["success"] and large["failure_reason"] == "timeout"
+    assert 0.0 < large["insertion_depth"] < 0.01  # jammed near the entry
+
+
+def test_render_rgb_array():
+    env = PegInHoleEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    try:
+        img = env.render()
+    except Exception as exc:  # noqa: BLE001 - no OpenGL context on this machine
+        pytest.skip(f"offscreen rendering unavailable: {exc}")
+    assert img.shape == (480, 640, 3) and img.dtype == np.uint8 and img.std() > 1.0
+    env.close()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lfd_torch.sim.tasks.contact import DEFAULT_CONTACT
+from lfd_torch.sim.tasks.contact import DEFAULT_CONTACT, STIFF_CONTACT
 from lfd_torch.sim.tasks.realism import geometric_jam_depth, push_peg
 from lfd_torch.sim.tasks.scenes import PEG_STEEL_15
 
@@ -59,3 +59,31 @@ def test_geometric_limit_formula():
         (1e-4 + 2 * R * a * a / 2) / a - R * a, rel=1e-3
     )
     assert geometric_jam_depth(R, 1e-4, 0.0) == float("inf")
+
+
+def _press_cover(contact):
+    from lfd_torch.sim.tasks import SnapFitEnv
+
+    env = SnapFitEnv(contact=contact, action_mode="pose", policy_rate=20.0, max_episode_time=10.0)
+    env.reset(seed=0, options={"initial_offset": (0.0, 0.0, 0.0)})
+    travel, info = 0.0, {}
+    for z in np.concatenate([np.linspace(0.016, -0.0025, 80), np.full(60, -0.0025)]):
+        p, q = env.fixture_to_ee_pose(np.array([0.0, 0.0, z]))
+        *_, term, trunc, info = env.step(np.concatenate([p, q, np.zeros(6), [1.0]]))
+        travel = max(travel, float(env.latch_positions().max()))
+        if term or trunc:
+            break
+    return env, info, travel
+
+
+def test_latches_deflect_fully_with_stiff_contacts_not_with_defaults():
+    from lfd_torch.sim.tasks import SnapFitSpec
+
+    spec = SnapFitSpec()
+    need = spec.latch_overlap + spec.clearance / 2  # tooth protrusion the cover edge must push away
+    env, info, travel = _press_cover(STIFF_CONTACT)
+    assert info["success"] and travel > 0.9 * need
+    env_d, info_d, travel_d = _press_cover(DEFAULT_CONTACT)
+    # MuJoCo's soft defaults let the light latch be partly pushed through: less travel, lower snap force
+    assert travel_d < travel - 1e-4
+    assert info_d["max_force"] < 0.5 * info["max_force"]

@@ -71,6 +71,8 @@ class AdmittanceController:
     :param discretization: ``"exact"`` (default) or ``"euler"`` (eq. 3 literally).
     :param max_velocity: bound on the commanded translational / angular speed [m/s, rad/s].
     :param filter_wrench: average the F/T reading over the outer period (True) or sample it.
+    :param null_stiffness: posture stiffness of the inner impedance [Nm/rad].
+    :param null_space_period: inner impedance's null-space projector refresh period (steps).
 
     Use: ``reset(data)`` (after ``mj_forward``), ``set_desired_wrench(a)`` (5-D), then ``step(data, n)``
     or call ``controller(data)`` once per physics step between ``mj_step1`` and ``mj_step2``.
@@ -90,6 +92,7 @@ class AdmittanceController:
         max_velocity: tuple[float, float] = (0.25, 1.0),
         filter_wrench: bool = True,
         null_stiffness: float = 10.0,
+        null_space_period: int = 1,
         handles: PandaHandles | None = None,
     ) -> None:
         self.model = model
@@ -122,6 +125,7 @@ class AdmittanceController:
             model,
             inner_gains if inner_gains is not None else ImpedanceGains(6000.0, 200.0, 150.0, 12.0),
             null_stiffness=null_stiffness,
+            null_space_period=null_space_period,
             handles=self.handles,
         )
         self._A, self._B, self._C, self._E = self._coefficients()

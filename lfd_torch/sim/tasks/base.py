@@ -53,7 +53,7 @@ __all__ = [
 EE_DOWN = np.array([0.0, 1.0, 0.0, 0.0])
 
 
-class FailureReason(str, enum.Enum):
+class FailureReason(enum.StrEnum):
     """Why an episode failed (``info["failure_reason"]`` holds the string value)."""
 
     NONE = "none"

@@ -129,7 +129,7 @@ class PegSpec:
     """
 
     radius: float = 0.0075
-    clearance: float = 0.0002
+    clearance: float = 0.0001
     length: float = 0.06
     density: float = 7850.0
     friction: float = 0.25
@@ -139,10 +139,13 @@ class PegSpec:
     material: str = "steel"
 
 
-#: Seed 003's first task: 15 mm steel peg (our clearance, see the task docs).
+#: Seed 003's first task: 15 mm steel peg, 0.1 mm diametral clearance (the tightest the stiff contacts
+#: simulate faithfully, see :mod:`lfd_torch.sim.tasks.realism`; seed 003's parts had 0.02 mm).
 PEG_STEEL_15 = PegSpec()
-#: Seed 003's transfer task: 30 mm aluminium peg.
-PEG_ALU_30 = PegSpec(radius=0.015, density=2700.0, friction=0.4, material="aluminium", n_segments=48)
+#: Seed 003's transfer task: 30 mm aluminium peg (0.15 mm clearance, higher friction, lighter).
+PEG_ALU_30 = PegSpec(
+    radius=0.015, clearance=0.00015, density=2700.0, friction=0.4, material="aluminium", n_segments=48
+)
 
 
 def peg_in_hole_scene(peg: PegSpec = PEG_STEEL_15, contact: ContactParams = STIFF_CONTACT) -> SceneSpec:
@@ -384,7 +387,8 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
         + "\n</body>\n"
         # obstacles near the approach path: the structured-light camera's holder (post + camera)
         f'<body name="camera_holder" pos="{fx - 0.09} 0.19 0">\n'
-        '<geom name="obstacle_post" type="box" size="0.015 0.015 0.14" pos="0 0 0.14" rgba="0.15 0.15 0.15 1"/>\n'
+        '<geom name="obstacle_post" type="box" size="0.015 0.015 0.14" pos="0 0 0.14" '
+        'rgba="0.15 0.15 0.15 1"/>\n'
         '<geom name="obstacle_camera" type="box" size="0.02 0.03 0.02" pos="0 -0.01 0.30" '
         'rgba="0.1 0.1 0.12 1"/>\n'
         "</body>\n"
@@ -652,7 +656,7 @@ def floating_scene_xml(
 {spec.worldbody_xml}
 <body name="held_part" pos="{fmt(*pos)}" quat="{fmt(*quat)}">
 <freejoint name="carrier"/>
-<inertial pos="0 0 0" mass="{carrier_mass}" diaginertia="{carrier_inertia} {carrier_inertia} {carrier_inertia}"/>
+<inertial pos="0 0 0" mass="{carrier_mass}" diaginertia="{fmt(*([carrier_inertia] * 3))}"/>
 <site name="ee_site" pos="0 0 0" size="0.004" group="4"/>
 {spec.held_part_xml}
 </body>
