@@ -41,14 +41,17 @@ def make_demos(m: int = 10, n: int = 1000, d: int = 7, seed: int = 0) -> np.ndar
     return np.stack(out)
 
 
-def timeit(fn, repeats: int) -> float:
-    fn()  # warm-up (numba compilation, allocator)
-    ts = []
+def timeit_interleaved(fns: dict, repeats: int) -> dict:
+    """Median time of each function; one call of each per round, so load changes hit all alike."""
+    for fn in fns.values():
+        fn()  # warm-up (numba compilation, allocator)
+    times: dict = {k: [] for k in fns}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
 def main() -> None:
@@ -78,20 +81,26 @@ def main() -> None:
     rows = []
     for band in (None, 100):
         kw = {} if band is None else {"global_constraint": "sakoe_chiba", "sakoe_chiba_radius": band}
-        t_ts = timeit(lambda kw=kw: [dtw_path(x, ref, **kw) for x in X], args.repeats)
-        t_torch = timeit(lambda band=band: dtw(Xt, reft, band=band, backend="torch"), args.repeats)
-        t_auto = timeit(lambda band=band: dtw(Xt, reft, band=band, backend="auto"), args.repeats)
-        rows.append((band, t_ts, t_torch, t_auto))
+        t = timeit_interleaved(
+            {
+                "tslearn": lambda kw=kw: [dtw_path(x, ref, **kw) for x in X],
+                "torch": lambda band=band: dtw(Xt, reft, band=band, backend="torch"),
+                "auto": lambda band=band: dtw(Xt, reft, band=band, backend="auto"),
+            },
+            args.repeats,
+        )
+        rows.append((band, t["tslearn"], t["torch"], t["auto"]))
 
     cpu = platform.processor() or platform.machine()
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     lines = [
         "## DTW (`benchmarks/bench_dtw.py`)",
         "",
-        f"{dt.date.today().isoformat()}, {cpu}, {os.cpu_count()} cores shared with other jobs (load average "
-        f"{load}), torch {torch.__version__} CPU with {torch.get_num_threads()} thread, tslearn "
+        f"{dt.date.today().isoformat()}, {cpu}, {os.cpu_count()} cores shared with other jobs (load average",
+        f"{load}), torch {torch.__version__} CPU with {torch.get_num_threads()} thread, tslearn",
         f"{tslearn.__version__}. 10 demos x 1000 steps x 7 dims (time-warped smooth curves + noise),",
-        f"float64, aligned to demo 0, cost + path. Median of {args.repeats} warm repeats; ratio = tslearn",
+        f"float64, aligned to demo 0, cost + path. Median of {args.repeats} warm rounds (variants interleaved"
+        "within each round); ratio = tslearn",
         "time / ours (> 1: ours faster). `auto` is what `lfd_torch.align.dtw` uses by default on CPU:",
         "tslearn's numba kernel with the demos in parallel threads, plus our input checks and the",
         "differentiable path cost. Parity checked in the same run: identical paths, costs within 1e-9.",
@@ -106,8 +115,9 @@ def main() -> None:
         )
     lines += [
         "",
-        f"First call in a fresh process: tslearn {t_first_ts:.1f} s (numba compilation, paid once per process",
-        f"by the `tslearn` / `auto` back ends); `torch` back end {t_first_torch:.2f} s (nothing to compile).",
+        f"First call in a fresh process: tslearn {t_first_ts:.1f} s (numba compilation, paid once per",
+        f"process by the `tslearn` / `auto` back ends); `torch` back end {t_first_torch:.2f} s (nothing to",
+        "compile).",
         "The torch back end (batched row-wise DP, ~10 small tensor ops per row of the cost matrix) is bound",
         "by per-op overhead on CPU, which is why `auto` ships tslearn there; it is the back end for GPU",
         "tensors and for installs without tslearn.",

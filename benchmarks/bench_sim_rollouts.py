@@ -58,15 +58,27 @@ def _policy_rollout(args: tuple[str, int]) -> tuple[int, float]:
     return steps, time.process_time() - t0
 
 
-def steps_per_second(task: str, n_steps: int = 3000) -> dict[str, float]:
-    """Env physics steps/s (controller + monitoring in the loop) vs raw mj_step on the same scene."""
-    from lfd_torch.sim.demonstrators import make_demo_env
+def steps_per_second(task: str, n_steps: int = 5000, contact: bool = False) -> dict[str, float]:
+    """Env physics steps/s (controller + monitoring in the loop) vs raw mj_step on the same scene.
 
-    env = make_demo_env(task, 100.0)
-    env.reset(seed=0)
-    p, q = env.driver.ee_pose()
-    a = np.concatenate([p, q, np.zeros(6), [0.0]])
-    env.step(a)
+    ``contact=False``: the Panda holds the part in free space (demo env, Cartesian impedance);
+    ``contact=True`` (peg only): the peg jammed at 7 deg under the 25 N fixed-force admittance.
+    """
+    from lfd_torch.sim.demonstrators import make_demo_env
+    from lfd_torch.sim.tasks import PegInHoleEnv
+
+    if contact:
+        env = PegInHoleEnv(max_episode_time=1000.0)
+        env.reset(seed=0, options={"initial_error": {"angle_deg": 7.0}})
+        a = np.array([0.0, 0.0, 25.0, 0.0, 0.0])
+        for _ in range(4):  # reach the jam
+            env.step(a)
+    else:
+        env = make_demo_env(task, 100.0)
+        env.reset(seed=0)
+        p, q = env.driver.ee_pose()
+        a = np.concatenate([p, q, np.zeros(6), [0.0]])
+        env.step(a)
     t0 = time.process_time()
     n = 0
     while n < n_steps:
@@ -80,7 +92,7 @@ def steps_per_second(task: str, n_steps: int = 3000) -> dict[str, float]:
     for _ in range(n_steps):
         mujoco.mj_step(m, d)
     t_raw = time.process_time() - t0
-    return {"env": n / t_env, "raw": n_steps / t_raw}
+    return {"env": n / t_env, "raw": n_steps / t_raw, "ncon": float(d.ncon)}
 
 
 def parallel(task: str, episodes: int, workers: int) -> tuple[float, int]:
@@ -108,11 +120,15 @@ def main() -> None:
         f"{time.strftime('%Y-%m-%d')}, {platform.machine()}, {os.cpu_count()} cores, load average "
         f"{os.getloadavg()[0]:.1f} at start, mujoco {mujoco.__version__}, one thread per process.\n"
     )
-    print("| task | env physics steps/s (controller + monitor) | raw `mj_step`/s | ratio |")
+    print("| task / scene | env physics steps/s (controller + monitor) | raw `mj_step`/s | ratio |")
     print("|---|---|---|---|")
-    for t in args.tasks:
-        s = steps_per_second(t)
-        print(f"| {t} | {s['env']:.0f} | {s['raw']:.0f} | {s['env'] / s['raw']:.2f} |", flush=True)
+    cases = [(t, False) for t in args.tasks] + (
+        [("peg_in_hole", True)] if "peg_in_hole" in args.tasks else []
+    )
+    for t, c in cases:
+        s = steps_per_second(t, contact=c)
+        label = f"{t}, {'jammed in the hole (admittance)' if c else 'free space (impedance)'}"
+        print(f"| {label} | {s['env']:.0f} | {s['raw']:.0f} | {s['env'] / s['raw']:.2f} |", flush=True)
     print(
         f"\nParallel rollouts, {args.episodes} episodes per task (peg: fixed-force baseline, 0-6 deg; "
         "pcb / snap: scripted demonstrator incl. replay), wall time:\n"

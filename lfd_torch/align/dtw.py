@@ -18,7 +18,8 @@ Two back ends compute the same thing:
   (min, +) linear recurrence solved exactly by ``g = S + cummin(u - S_excl)`` with ``S`` the row's
   cumulative cost, so one row costs a handful of tensor ops and the backtrack is one gather per row.
   Runs on any device, handles different demo lengths in one batch, float64 internally.
-  Memory: ``O(M T R)`` (float64 accumulated costs + int64 run starts, 16 bytes per cell).
+  With a band only the band's columns are computed. Memory: ``O(M T R)`` float64 accumulated costs
+  plus ``O(M T W)`` int64 run starts (``W`` the band width).
 * ``"tslearn"`` -- tslearn's numba-compiled ``dtw_path``, one call per demonstration, the demos run
   in parallel threads (its kernels release the GIL); CPU only.
 
@@ -172,15 +173,24 @@ def _dtw_torch(
     rT = rc.T.contiguous()  # (D, R)
     inf = float("inf")
 
-    invalid: torch.Tensor | None = None
-    if band is not None:
+    # Columns computed per row: the union over demos of their Sakoe-Chiba windows (all of them without a
+    # band). Demos whose own window is narrower than the union (unequal lengths) are masked inside it.
+    if band is None:
+        c_lo = [0] * T
+        c_hi = [R - 1] * T
+        invalid: torch.Tensor | None = None
+    else:
         lo, hi = _band_offsets(lens, R, band)
-        diff = torch.arange(R, device=dev)[None, None, :] - torch.arange(T, device=dev)[None, :, None]
-        lo_t = torch.tensor(lo, device=dev)[:, None, None]
-        hi_t = torch.tensor(hi, device=dev)[:, None, None]
-        invalid = ((diff < lo_t) | (diff > hi_t)).transpose(0, 1).contiguous()  # (T, M, R)
+        c_lo = [max(0, i + min(lo)) for i in range(T)]
+        c_hi = [min(R - 1, i + max(hi)) for i in range(T)]
+        invalid = None
+        if len(set(lo)) > 1 or len(set(hi)) > 1:
+            diff = torch.arange(R, device=dev)[None, None, :] - torch.arange(T, device=dev)[None, :, None]
+            lo_t = torch.tensor(lo, device=dev)[:, None, None]
+            hi_t = torch.tensor(hi, device=dev)[:, None, None]
+            invalid = ((diff < lo_t) | (diff > hi_t)).transpose(0, 1).contiguous()  # (T, M, R)
 
-    # time-major layouts: every per-row slice below is one contiguous (M, R) block
+    # time-major layouts: every per-row slice below is a contiguous block over (M, columns)
     Xt = Xc.transpose(0, 1).contiguous()  # (T, M, D)
     xn2t = xn2.T.contiguous()  # (T, M)
     S = torch.zeros(chunk, M, R + 1, dtype=dt, device=dev)  # S[..., 0] = 0: exclusive / inclusive views
@@ -188,9 +198,7 @@ def _dtw_torch(
     G[0] = inf
     G[0, :, 0] = 0.0  # g(-1, -1) = 0
     G[1:, :, 0] = inf  # g(i, -1)
-    K = torch.empty(T, M, R, dtype=torch.long, device=dev)  # start of the row's horizontal run
-    u = torch.empty(M, R, dtype=dt, device=dev)
-    mv = torch.empty(M, R, dtype=dt, device=dev)
+    Ks: list[torch.Tensor] = []  # per row: start column (relative to c_lo) of the horizontal run
     for c0 in range(0, T, chunk):
         n = min(T, c0 + chunk) - c0
         # ||x - r||^2 = |x|^2 + |r|^2 - 2 x.r as one GEMM over the chunk (data centred on the reference)
@@ -199,33 +207,43 @@ def _dtw_torch(
         torch.cumsum(C, dim=-1, out=S[:n, :, 1:])
         for ii in range(n):
             i = c0 + ii
+            a, b = c_lo[i], c_hi[i] + 1  # real columns [a, b)
             prev = G[i]
-            torch.minimum(prev[:, :-1], prev[:, 1:], out=u)  # min(g(i-1, j-1), g(i-1, j))
+            u = torch.minimum(prev[:, a:b], prev[:, a + 1 : b + 1])  # min(g(i-1, j-1), g(i-1, j))
             if invalid is not None:
-                u.masked_fill_(invalid[i], inf)
-            u.sub_(S[ii, :, :-1])
-            torch.cummin(u, dim=-1, out=(mv, K[i]))
-            cur = G[i + 1, :, 1:]
-            torch.add(mv, S[ii, :, 1:], out=cur)
+                u.masked_fill_(invalid[i, :, a:b], inf)
+            u.sub_(S[ii, :, a:b])
+            mv, k_rel = torch.cummin(u, dim=-1)
+            Ks.append(k_rel)
+            cur = G[i + 1]
+            torch.add(mv, S[ii, :, a + 1 : b + 1], out=cur[:, a + 1 : b + 1])
             if invalid is not None:
-                cur.masked_fill_(invalid[i], inf)
+                cur[:, a + 1 : b + 1].masked_fill_(invalid[i, :, a:b], inf)
+            # the next row and the backtrack read one cell beyond each end of this window
+            if a > 0:
+                cur[:, a] = inf
+            if b < R:
+                cur[:, b + 1] = inf
     # backtrack: one step per row; the row's run is [k, j], entered diagonally if g(i-1, k-1) <= g(i-1, k)
     ends = torch.empty(T, M, 1, dtype=torch.long, device=dev)  # end column of each row's run
+    starts = torch.empty(T, M, 1, dtype=torch.long, device=dev)
     ends[T - 1] = R - 1
     two = torch.arange(2, device=dev)[None, :]
     varying = any(L != T for L in lens)
     lens_t = torch.tensor(lens, device=dev)[:, None]
-    for i in range(T - 1, 0, -1):
+    for i in range(T - 1, -1, -1):
         j = ends[i]
+        a, b = c_lo[i], c_hi[i]
         if varying:  # demo m starts its backtrack at row L_m - 1; rows beyond are padding
-            j.copy_(torch.where(lens_t == i + 1, R - 1, j.clamp(min=0)))
-        k = K[i].gather(1, j)
-        v = G[i].gather(1, k + two)  # padded: [g(i-1, k-1), g(i-1, k)]
-        torch.add(k - 1, v[:, :1] > v[:, 1:], out=ends[i - 1])  # k - 1 (diagonal) or k (up)
-    if varying:
-        ends[0] = torch.where(lens_t == 1, R - 1, ends[0].clamp(min=0))
-    starts = K.gather(2, ends).squeeze(-1)
-    return starts.T, ends.squeeze(-1).T
+            j.copy_(torch.where(lens_t == i + 1, R - 1, j.clamp(a, b)))
+        k = starts[i]
+        torch.gather(Ks[i], 1, j - a if a else j, out=k)
+        if a:
+            k.add_(a)
+        if i > 0:
+            v = G[i].gather(1, k + two)  # padded: [g(i-1, k-1), g(i-1, k)]
+            torch.add(k - 1, v[:, :1] > v[:, 1:], out=ends[i - 1])  # k - 1 (diagonal) or k (up)
+    return starts.squeeze(-1).T, ends.squeeze(-1).T
 
 
 def _segments_to_paths(starts: torch.Tensor, ends: torch.Tensor, lens: list[int]) -> list[torch.Tensor]:

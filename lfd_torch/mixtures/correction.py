@@ -24,6 +24,7 @@ trajectory over +-0.4 around x~ (``tests/mixtures/test_correction.py`` pins this
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Literal
 
 import torch
@@ -84,6 +85,42 @@ def _default_sigma_y(gmm: GMM, x_tilde: torch.Tensor, x_dim: int, y_dims: list[i
     return cov[y_dims][:, y_dims].diagonal()
 
 
+def _correction_gaussian(
+    like: torch.Tensor,
+    centres_x: torch.Tensor,
+    x_tilde: float | torch.Tensor,
+    y_tilde: ArrayLike,
+    sigma_y: ArrayLike | None,
+    default_sigma_y: Callable[[torch.Tensor], torch.Tensor],
+    x_dim: int,
+    sigma_x_form: SigmaXForm,
+    min_distance: float | None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Eq. 7-8 in world coordinates: mean (D,) and diagonal covariance (D, D) of the new component."""
+    d = like.shape[-1]
+    y_dims = [i for i in range(d) if i != x_dim]
+    xt = as_float_tensor(x_tilde, "x_tilde", like=like).reshape(())
+    yt = as_float_tensor(y_tilde, "y_tilde", like=like).reshape(-1)
+    check_finite(xt, "x_tilde")
+    check_finite(yt, "y_tilde")
+    if yt.shape[0] != d - 1:
+        raise ValueError(f"y_tilde must have shape ({d - 1},), got {tuple(yt.shape)}")
+    if sigma_y is None:
+        sy = default_sigma_y(xt)
+    else:
+        sy = as_float_tensor(sigma_y, "sigma_y", like=like).reshape(-1)
+        if sy.shape[0] != d - 1 or bool((sy <= 0).any()):
+            raise ValueError(f"sigma_y must be ({d - 1},) positive variances, got {sy.tolist()}")
+    sx = correction_time_variance(centres_x, xt, sigma_x_form, min_distance)
+    mu = torch.empty(d, dtype=like.dtype, device=like.device)
+    mu[x_dim] = xt
+    mu[y_dims] = yt
+    diag = torch.empty(d, dtype=like.dtype, device=like.device)
+    diag[x_dim] = sx
+    diag[y_dims] = sy
+    return mu, torch.diag(diag)
+
+
 def add_correction(
     gmm: GMM,
     x_tilde: float | torch.Tensor,
@@ -110,38 +147,25 @@ def add_correction(
     d = m.shape[-1]
     x_dim = x_dim % d
     y_dims = [i for i in range(d) if i != x_dim]
-    xt = as_float_tensor(x_tilde, "x_tilde", like=m).reshape(())
-    yt = as_float_tensor(y_tilde, "y_tilde", like=m).reshape(-1)
-    check_finite(xt, "x_tilde")
-    check_finite(yt, "y_tilde")
-    if yt.shape[0] != d - 1:
-        raise ValueError(f"y_tilde must have shape ({d - 1},), got {tuple(yt.shape)}")
-    if sigma_y is None:
-        sy = _default_sigma_y(gmm, xt, x_dim, y_dims)
-    else:
-        sy = as_float_tensor(sigma_y, "sigma_y", like=m).reshape(-1)
-        if sy.shape[0] != d - 1 or bool((sy <= 0).any()):
-            raise ValueError(f"sigma_y must be ({d - 1},) positive variances, got {sy.tolist()}")
+    mu, cov = _correction_gaussian(
+        m,
+        m[:, x_dim],
+        x_tilde,
+        y_tilde,
+        sigma_y,
+        lambda xt: _default_sigma_y(gmm, xt, x_dim, y_dims),
+        x_dim,
+        sigma_x_form,
+        min_distance,
+    )
     w_old, w_new = correction_prior(w, alpha)
-    sx = correction_time_variance(m[:, x_dim], xt, sigma_x_form, min_distance)
-    mu = torch.empty(d, dtype=m.dtype, device=m.device)
-    mu[x_dim] = xt
-    mu[y_dims] = yt
-    diag = torch.empty(d, dtype=m.dtype, device=m.device)
-    diag[x_dim] = sx
-    diag[y_dims] = sy
-    out = GMM.from_params(
+    config = gmm.fit_config()
+    return GMM.from_params(
         torch.cat([w_old, w_new.reshape(1)]),
         torch.cat([m, mu.unsqueeze(0)]),
-        torch.cat([c, torch.diag(diag).unsqueeze(0)]),
-        reg_covar=gmm.reg_covar,
-        max_iter=gmm.max_iter,
-        tol=gmm.tol,
-        n_init=gmm.n_init,
-        seed=gmm.seed,
-        reg_scale=gmm.reg_scale,
+        torch.cat([c, cov.unsqueeze(0)]),
+        **config,
     )
-    return out
 
 
 def add_tp_correction(
@@ -162,7 +186,8 @@ def add_tp_correction(
     The world-frame component ``N([x~, y~], blockdiag(sigma_x, Sigma_y))`` is mapped into frame j as
     ``N(A_j^-1 (mu - b_j), A_j^-1 Sigma A_j^-T)`` with the frames ``A`` (J, D, D), ``b`` (J, D) of the
     execution where the correction happened. ``sigma_x`` uses the frames' x-centres (x is assumed not
-    transformed by the frames, as for time); ``Sigma_y`` defaults to the frame-1 default mapped to world.
+    transformed by the frames, as for time); ``Sigma_y`` defaults to the output variances of the
+    most responsible component at x~ of the model fused for these frames.
     """
     w, m, c = tp.weights, tp.means, tp.covariances
     if w.ndim != 1:
@@ -172,40 +197,23 @@ def add_tp_correction(
     y_dims = [i for i in range(d) if i != x_dim]
     a_t, b_t = check_frames(A, b, j, d, m)
     a_t, b_t = a_t[:, 0], b_t[:, 0]
-    xt = as_float_tensor(x_tilde, "x_tilde", like=m).reshape(())
-    yt = as_float_tensor(y_tilde, "y_tilde", like=m).reshape(-1)
-    check_finite(yt, "y_tilde")
-    if yt.shape[0] != d - 1:
-        raise ValueError(f"y_tilde must have shape ({d - 1},), got {tuple(yt.shape)}")
-    if sigma_y is None:
-        # Default: world-frame output variances of the component most responsible at x~ in the fused model.
+
+    def tp_default(xt: torch.Tensor) -> torch.Tensor:
+        # world-frame output variances of the component most responsible at x~ in the fused model
         _, fm, fc = tp.fuse(a_t, b_t)
-        fused = GMM.from_params(w, fm[0], fc[0])
-        sy = _default_sigma_y(fused, xt, x_dim, y_dims)
-    else:
-        sy = as_float_tensor(sigma_y, "sigma_y", like=m).reshape(-1)
-        if sy.shape[0] != d - 1 or bool((sy <= 0).any()):
-            raise ValueError(f"sigma_y must be ({d - 1},) positive variances, got {sy.tolist()}")
+        return _default_sigma_y(GMM.from_params(w, fm[0], fc[0]), xt, x_dim, y_dims)
+
+    mu, cov_w = _correction_gaussian(
+        m, m[0, :, x_dim], x_tilde, y_tilde, sigma_y, tp_default, x_dim, sigma_x_form, min_distance
+    )
     w_old, w_new = correction_prior(w, alpha)
-    sx = correction_time_variance(m[0, :, x_dim], xt, sigma_x_form, min_distance)
-    mu = torch.empty(d, dtype=m.dtype, device=m.device)
-    mu[x_dim] = xt
-    mu[y_dims] = yt
-    diag = torch.empty(d, dtype=m.dtype, device=m.device)
-    diag[x_dim] = sx
-    diag[y_dims] = sy
-    cov_w = torch.diag(diag)
     mu_j = torch.linalg.solve(a_t, (mu - b_t).unsqueeze(-1)).squeeze(-1)  # (J, D)
     half = torch.linalg.solve(a_t, cov_w.expand(j, d, d))  # A^-1 Sigma
     cov_j = torch.linalg.solve(a_t, half.transpose(-1, -2)).transpose(-1, -2)  # A^-1 Sigma A^-T
+    config = tp.fit_config()
     return TPGMM.from_params(
         torch.cat([w_old, w_new.reshape(1)]),
         torch.cat([m, mu_j.unsqueeze(1)], dim=1),
         torch.cat([c, (0.5 * (cov_j + cov_j.transpose(-1, -2))).unsqueeze(1)], dim=1),
-        reg_covar=tp.reg_covar,
-        max_iter=tp.max_iter,
-        tol=tp.tol,
-        n_init=tp.n_init,
-        seed=tp.seed,
-        reg_scale=tp.reg_scale,
+        **config,
     )

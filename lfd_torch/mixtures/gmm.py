@@ -6,20 +6,12 @@
 
 from __future__ import annotations
 
-import math
-import warnings
 from collections.abc import Sequence
-from os import PathLike
 from typing import Any
 
 import torch
 
-from lfd_torch.mixtures._fitting import (
-    RegScale,
-    fit_sweep,
-    information_criteria,
-    n_free_parameters,
-)
+from lfd_torch.mixtures._fitting import fit_sweep, information_criteria, n_free_parameters
 from lfd_torch.mixtures._validation import (
     ArrayLike,
     as_float_tensor,
@@ -27,11 +19,10 @@ from lfd_torch.mixtures._validation import (
     check_finite,
     check_ndim,
 )
+from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.em import FlatParams
 from lfd_torch.mixtures.gaussian import component_log_prob, safe_cholesky
 from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
-
-_FORMAT = "lfd_torch.GMM/1"
 
 
 def validate_mixture_params(
@@ -65,7 +56,7 @@ def validate_mixture_params(
         raise ValueError(f"covariance at index {bad} is not positive definite")
 
 
-class GMM:
+class GMM(MixtureModel):
     """Full-covariance Gaussian mixture fitted by EM in the log domain (seed 001 eq. 1-3).
 
     :param n_components: K.
@@ -80,35 +71,11 @@ class GMM:
 
     After ``fit``: ``weights`` (K,), ``means`` (K, D), ``covariances`` (K, D, D), with a leading B when
     fitted on a batch (B, N, D); ``converged_``, ``n_iter_`` and ``lower_bound_`` per model.
-    All computation stays in torch on the data's device and dtype; numpy input is converted.
+    Everything stays in torch on the data's device; EM itself runs in float64 (see ``em.py``) and the
+    fitted parameters come back in the data's dtype. numpy input is converted.
     """
 
-    def __init__(
-        self,
-        n_components: int = 1,
-        reg_covar: float = 1e-6,
-        max_iter: int = 100,
-        tol: float = 1e-3,
-        n_init: int = 1,
-        seed: int = 0,
-        reg_scale: RegScale = "variance",
-    ) -> None:
-        if int(n_components) < 1:
-            raise ValueError(f"n_components must be >= 1, got {n_components}")
-        self.n_components = int(n_components)
-        self.reg_covar = float(reg_covar)
-        self.max_iter = int(max_iter)
-        self.tol = float(tol)
-        self.n_init = int(n_init)
-        self.seed = int(seed)
-        self.reg_scale: RegScale = reg_scale
-        self._weights: torch.Tensor | None = None
-        self._means: torch.Tensor | None = None
-        self._covs: torch.Tensor | None = None
-        self._batched = False
-        self.converged_: torch.Tensor | None = None
-        self.n_iter_: torch.Tensor | None = None
-        self.lower_bound_: torch.Tensor | None = None
+    FORMAT = "lfd_torch.GMM/1"
 
     # ------------------------------------------------------------------ construction
     def fit(self, X: ArrayLike, init_params: dict[str, ArrayLike] | None = None) -> GMM:
@@ -142,18 +109,7 @@ class GMM:
             seed=self.seed,
             init_params=init,
         )
-        self._set(res.weights[:, 0], res.means[:, 0, 0], res.covariances[:, 0, 0], batched)
-        self.converged_ = res.converged[:, 0] if batched else res.converged[0, 0]
-        self.n_iter_ = res.n_iter[:, 0] if batched else res.n_iter[0, 0]
-        self.lower_bound_ = res.log_likelihood[:, 0] if batched else res.log_likelihood[0, 0]
-        if not bool(res.converged.all()):
-            warnings.warn(
-                f"EM did not converge in {self.max_iter} iterations for "
-                f"{int((~res.converged).sum())} of {res.converged.numel()} model(s); "
-                "raise max_iter or tol",
-                RuntimeWarning,
-                stacklevel=2,
-            )
+        self._set_from_sweep(res, batched, frames=False)
         return self
 
     @classmethod
@@ -178,53 +134,6 @@ class GMM:
             gmm._set(w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0), False)
         return gmm
 
-    def _set(self, w: torch.Tensor, m: torch.Tensor, c: torch.Tensor, batched: bool) -> None:
-        self._weights, self._means, self._covs, self._batched = w, m, c, batched
-
-    def _require_fitted(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        if self._weights is None or self._means is None or self._covs is None:
-            raise RuntimeError("this GMM is not fitted yet; call fit(X) or build it with GMM.from_params")
-        return self._weights, self._means, self._covs
-
-    # ------------------------------------------------------------------ parameters
-    @property
-    def weights(self) -> torch.Tensor:
-        """(K,) or (B, K) mixing weights."""
-        w = self._require_fitted()[0]
-        return w if self._batched else w[0]
-
-    @property
-    def means(self) -> torch.Tensor:
-        """(K, D) or (B, K, D)."""
-        m = self._require_fitted()[1]
-        return m if self._batched else m[0]
-
-    @property
-    def covariances(self) -> torch.Tensor:
-        """(K, D, D) or (B, K, D, D)."""
-        c = self._require_fitted()[2]
-        return c if self._batched else c[0]
-
-    @property
-    def n_features(self) -> int:
-        return self._require_fitted()[1].shape[-1]
-
-    @property
-    def batch_size(self) -> int | None:
-        """B for a batched model, None otherwise."""
-        return self._require_fitted()[0].shape[0] if self._batched else None
-
-    def __getitem__(self, i: int) -> GMM:
-        """The i-th model of a batched GMM as an unbatched one."""
-        w, m, c = self._require_fitted()
-        if not self._batched:
-            raise TypeError("indexing needs a batched GMM (fitted on (B, N, D))")
-        out = GMM(
-            self.n_components, self.reg_covar, self.max_iter, self.tol, self.n_init, self.seed, self.reg_scale
-        )
-        out._set(w[i : i + 1], m[i : i + 1], c[i : i + 1], False)
-        return out
-
     def n_parameters(self) -> int:
         """Free parameters: ``K - 1 + K (D + D (D + 1) / 2)``."""
         return n_free_parameters(self.n_components, self.n_features)
@@ -246,7 +155,7 @@ class GMM:
         w, m, c = self._require_fitted()
         x = self._as_batched_points(X)
         chol = safe_cholesky(c, "component covariance")
-        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        log_w = self._log_weights(w)
         lp = torch.logsumexp(component_log_prob(x, m, chol) + log_w.unsqueeze(-1), dim=-2)
         return lp if self._batched else lp[0]
 
@@ -269,7 +178,7 @@ class GMM:
         w, m, c = self._require_fitted()
         x = self._as_batched_points(X)
         chol = safe_cholesky(c, "component covariance")
-        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        log_w = self._log_weights(w)
         r = torch.softmax(component_log_prob(x, m, chol) + log_w.unsqueeze(-1), dim=-2).transpose(-1, -2)
         return r if self._batched else r[0]
 
@@ -319,7 +228,7 @@ class GMM:
             raise ValueError(f"x_in has {x.shape[-1]} columns but in_dims names {len(i_dims)}")
         if x.ndim == 3 and not self._batched:
             raise ValueError("x_in is batched (B, M, Din) but the model is not")
-        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        log_w = self._log_weights(w)
         if self._batched:
             mean, cov, h = condition_mixture(
                 log_w[:, None],
@@ -335,49 +244,3 @@ class GMM:
         if return_responsibilities:
             return mean, cov, h
         return mean, cov
-
-    # ------------------------------------------------------------------ persistence
-    def state_dict(self) -> dict[str, Any]:
-        """Tensors and configuration (plain types only)."""
-        w, m, c = self._require_fitted()
-        return {
-            "format": _FORMAT,
-            "batched": self._batched,
-            "config": {
-                "n_components": self.n_components,
-                "reg_covar": self.reg_covar,
-                "max_iter": self.max_iter,
-                "tol": self.tol,
-                "n_init": self.n_init,
-                "seed": self.seed,
-                "reg_scale": self.reg_scale,
-            },
-            "weights": w.detach().cpu(),
-            "means": m.detach().cpu(),
-            "covariances": c.detach().cpu(),
-        }
-
-    def save(self, path: str | PathLike[str]) -> None:
-        """Write the model with ``torch.save`` (tensors + plain config; loads with ``weights_only``)."""
-        torch.save(self.state_dict(), path)
-
-    @classmethod
-    def load(cls, path: str | PathLike[str], map_location: str | torch.device | None = None) -> GMM:
-        """Load a model saved by :meth:`save` without arbitrary unpickling (``weights_only=True``)."""
-        state = torch.load(path, map_location=map_location, weights_only=True)
-        if not isinstance(state, dict) or state.get("format") != _FORMAT:
-            raise ValueError(f"{path} is not an lfd_torch GMM file (format {_FORMAT})")
-        gmm = cls(**state["config"])
-        validate_mixture_params(state["weights"], state["means"], state["covariances"])
-        gmm._set(state["weights"], state["means"], state["covariances"], bool(state["batched"]))
-        return gmm
-
-    def __repr__(self) -> str:
-        fitted = self._weights is not None
-        shape = f", batch={self.batch_size}" if fitted and self._batched else ""
-        dims = f", D={self.n_features}" if fitted else ""
-        return f"GMM(n_components={self.n_components}{dims}{shape}, fitted={fitted})"
-
-
-def _log2pi(d: int) -> float:
-    return d * math.log(2.0 * math.pi)

@@ -34,7 +34,8 @@ class SelectionResult:
     model: GMM | TPGMM
 
 
-def _sweep(
+def _select(
+    model_cls: type[GMM] | type[TPGMM],
     x: torch.Tensor,
     ks: Sequence[int],
     criterion: Criterion,
@@ -44,29 +45,29 @@ def _sweep(
     max_iter: int,
     tol: float,
     seed: int,
-) -> tuple[list[int], torch.Tensor, torch.Tensor, torch.Tensor, int, object]:
+) -> SelectionResult:
+    """Sweep on ``x`` (J, N, D) and build the chosen model of ``model_cls``."""
     if criterion not in ("bic", "aic"):
         raise ValueError(f"criterion must be 'bic' or 'aic', got {criterion!r}")
     ks = sorted({int(k) for k in ks})
     if not ks:
         raise ValueError("ks must name at least one number of components")
-    res = fit_sweep(
-        x.unsqueeze(0),
-        ks,
-        n_init=n_init,
-        reg_covar=reg_covar,
-        reg_scale=reg_scale,
-        max_iter=max_iter,
-        tol=tol,
-        seed=seed,
+    config = dict(
+        reg_covar=reg_covar, max_iter=max_iter, tol=tol, n_init=n_init, seed=seed, reg_scale=reg_scale
     )
+    res = fit_sweep(x.unsqueeze(0), ks, **config)
     j, n, d = x.shape
     n_p = torch.tensor([n_free_parameters(k, d, j) for k in ks], dtype=x.dtype, device=x.device)
     ll = res.log_likelihood[0]
     bic, aic = information_criteria(ll, n, n_p)
-    scores = bic if criterion == "bic" else aic
-    i = int(scores.argmin())
-    return ks, bic, aic, ll, i, res
+    i = int((bic if criterion == "bic" else aic).argmin())
+    k = ks[i]
+    means, covs = res.means[0, i, :, :k], res.covariances[0, i, :, :k]
+    if model_cls is GMM:
+        means, covs = means[0], covs[0]
+    model = model_cls.from_params(res.weights[0, i, :k], means, covs, **config)
+    model.converged_, model.n_iter_, model.lower_bound_ = res.converged[0, i], res.n_iter[0, i], ll[i]
+    return SelectionResult(ks, bic, aic, ll, k, model)
 
 
 def select_gmm(
@@ -89,23 +90,7 @@ def select_gmm(
     x = as_float_tensor(X, "X")
     check_ndim(x, "X", (2,), "(N, D)")
     check_finite(x, "X")
-    ks, bic, aic, ll, i, res = _sweep(
-        x.unsqueeze(0), ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed
-    )
-    k = ks[i]
-    model = GMM.from_params(
-        res.weights[0, i, :k],
-        res.means[0, i, 0, :k],
-        res.covariances[0, i, 0, :k],
-        reg_covar=reg_covar,
-        max_iter=max_iter,
-        tol=tol,
-        n_init=n_init,
-        seed=seed,
-        reg_scale=reg_scale,
-    )
-    model.converged_, model.n_iter_, model.lower_bound_ = res.converged[0, i], res.n_iter[0, i], ll[i]
-    return SelectionResult(ks, bic, aic, ll, k, model)
+    return _select(GMM, x.unsqueeze(0), ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed)
 
 
 def select_tpgmm(
@@ -124,18 +109,4 @@ def select_tpgmm(
     x = as_float_tensor(X_frames, "X_frames")
     check_ndim(x, "X_frames", (3,), "(J, N, D)")
     check_finite(x, "X_frames")
-    ks, bic, aic, ll, i, res = _sweep(x, ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed)
-    k = ks[i]
-    model = TPGMM.from_params(
-        res.weights[0, i, :k],
-        res.means[0, i, :, :k],
-        res.covariances[0, i, :, :k],
-        reg_covar=reg_covar,
-        max_iter=max_iter,
-        tol=tol,
-        n_init=n_init,
-        seed=seed,
-        reg_scale=reg_scale,
-    )
-    model.converged_, model.n_iter_, model.lower_bound_ = res.converged[0, i], res.n_iter[0, i], ll[i]
-    return SelectionResult(ks, bic, aic, ll, k, model)
+    return _select(TPGMM, x, ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed)

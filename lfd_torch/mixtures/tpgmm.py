@@ -20,21 +20,19 @@ Frame weights all one reproduce plain TP-GMR.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
-from os import PathLike
 from typing import Any, Literal
 
 import torch
 
-from lfd_torch.mixtures._fitting import RegScale, fit_sweep, information_criteria, n_free_parameters
+from lfd_torch.mixtures._fitting import fit_sweep, information_criteria, n_free_parameters
 from lfd_torch.mixtures._validation import ArrayLike, as_float_tensor, check_dims, check_finite, check_ndim
+from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.gaussian import component_log_prob, product_of_gaussians, safe_cholesky
 from lfd_torch.mixtures.gmm import GMM, validate_mixture_params
 from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
 
 Fusion = Literal["components", "outputs"]
-_FORMAT = "lfd_torch.TPGMM/1"
 
 
 def check_frames(
@@ -72,7 +70,7 @@ def check_frames(
     return a_t, b_t
 
 
-class TPGMM:
+class TPGMM(MixtureModel):
     """Task-parameterised Gaussian mixture (seed 000 eq. 1-4, seed 004 sec. 4).
 
     Same parameters as :class:`GMM`; ``fit`` takes the data seen from J frames, (J, N, D) (or a batch
@@ -84,32 +82,7 @@ class TPGMM:
     ``K - 1 + K J (D + D (D + 1) / 2)``.
     """
 
-    def __init__(
-        self,
-        n_components: int = 1,
-        reg_covar: float = 1e-6,
-        max_iter: int = 100,
-        tol: float = 1e-3,
-        n_init: int = 1,
-        seed: int = 0,
-        reg_scale: RegScale = "variance",
-    ) -> None:
-        if int(n_components) < 1:
-            raise ValueError(f"n_components must be >= 1, got {n_components}")
-        self.n_components = int(n_components)
-        self.reg_covar = float(reg_covar)
-        self.max_iter = int(max_iter)
-        self.tol = float(tol)
-        self.n_init = int(n_init)
-        self.seed = int(seed)
-        self.reg_scale: RegScale = reg_scale
-        self._weights: torch.Tensor | None = None
-        self._means: torch.Tensor | None = None
-        self._covs: torch.Tensor | None = None
-        self._batched = False
-        self.converged_: torch.Tensor | None = None
-        self.n_iter_: torch.Tensor | None = None
-        self.lower_bound_: torch.Tensor | None = None
+    FORMAT = "lfd_torch.TPGMM/1"
 
     # ------------------------------------------------------------------ construction
     def fit(self, X_frames: ArrayLike) -> TPGMM:
@@ -132,19 +105,7 @@ class TPGMM:
             tol=self.tol,
             seed=self.seed,
         )
-        self._set(res.weights[:, 0], res.means[:, 0], res.covariances[:, 0], batched)
-        sel = (slice(None), 0) if batched else (0, 0)
-        self.converged_, self.n_iter_, self.lower_bound_ = (
-            res.converged[sel],
-            res.n_iter[sel],
-            res.log_likelihood[sel],
-        )
-        if not bool(res.converged.all()):
-            warnings.warn(
-                f"TP-GMM EM did not converge in {self.max_iter} iterations; raise max_iter or tol",
-                RuntimeWarning,
-                stacklevel=2,
-            )
+        self._set_from_sweep(res, batched, frames=True)
         return self
 
     @classmethod
@@ -165,51 +126,9 @@ class TPGMM:
             tp._set(w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0), False)
         return tp
 
-    def _set(self, w: torch.Tensor, m: torch.Tensor, c: torch.Tensor, batched: bool) -> None:
-        self._weights, self._means, self._covs, self._batched = w, m, c, batched
-
-    def _require_fitted(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        if self._weights is None or self._means is None or self._covs is None:
-            raise RuntimeError("this TPGMM is not fitted yet; call fit(X_frames) or TPGMM.from_params")
-        return self._weights, self._means, self._covs
-
-    # ------------------------------------------------------------------ parameters
-    @property
-    def weights(self) -> torch.Tensor:
-        """(K,) or (B, K)."""
-        w = self._require_fitted()[0]
-        return w if self._batched else w[0]
-
-    @property
-    def means(self) -> torch.Tensor:
-        """(J, K, D) or (B, J, K, D)."""
-        m = self._require_fitted()[1]
-        return m if self._batched else m[0]
-
-    @property
-    def covariances(self) -> torch.Tensor:
-        """(J, K, D, D) or (B, J, K, D, D)."""
-        c = self._require_fitted()[2]
-        return c if self._batched else c[0]
-
     @property
     def n_frames(self) -> int:
         return self._require_fitted()[1].shape[1]
-
-    @property
-    def n_features(self) -> int:
-        return self._require_fitted()[1].shape[-1]
-
-    def __getitem__(self, i: int) -> TPGMM:
-        """The i-th model of a batched TP-GMM."""
-        w, m, c = self._require_fitted()
-        if not self._batched:
-            raise TypeError("indexing needs a batched TPGMM (fitted on (B, J, N, D))")
-        out = TPGMM(
-            self.n_components, self.reg_covar, self.max_iter, self.tol, self.n_init, self.seed, self.reg_scale
-        )
-        out._set(w[i : i + 1], m[i : i + 1], c[i : i + 1], False)
-        return out
 
     def frame_gmm(self, j: int) -> GMM:
         """Frame j's mixture ``{pi_k, mu_k^(j), Sigma_k^(j)}`` as a :class:`GMM` (unbatched models)."""
@@ -237,7 +156,7 @@ class TPGMM:
         w, m, c = self._require_fitted()
         x = self._points(X_frames)
         chol = safe_cholesky(c, "component covariance")
-        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        log_w = self._log_weights(w)
         lp = torch.logsumexp(component_log_prob(x, m, chol).sum(1) + log_w.unsqueeze(-1), dim=-2)
         return lp if self._batched else lp[0]
 
@@ -341,7 +260,7 @@ class TPGMM:
         n_q = x.shape[0]
         a_t, b_t = check_frames(A, b, j, d, m, n_queries=n_q)
         alpha = None if frame_weights is None else self._frame_weights(frame_weights, j, n_q, m)
-        log_w = torch.where(w > 0, w.log(), float("-inf"))
+        log_w = self._log_weights(w)
         if fusion == "components":
             _, fm, fc = self.fuse(a_t, b_t, alpha)
             mean, cov, _ = condition_mixture(log_w, fm, fc, x, i_dims, o_dims, covariance)
@@ -371,41 +290,6 @@ class TPGMM:
         if alpha is not None:
             alpha = alpha.expand(j, mean_w.shape[1])
         return product_of_gaussians(mean_w, cov_w, alpha)
-
-    # ------------------------------------------------------------------ persistence
-    def state_dict(self) -> dict[str, Any]:
-        w, m, c = self._require_fitted()
-        return {
-            "format": _FORMAT,
-            "batched": self._batched,
-            "config": {
-                "n_components": self.n_components,
-                "reg_covar": self.reg_covar,
-                "max_iter": self.max_iter,
-                "tol": self.tol,
-                "n_init": self.n_init,
-                "seed": self.seed,
-                "reg_scale": self.reg_scale,
-            },
-            "weights": w.detach().cpu(),
-            "means": m.detach().cpu(),
-            "covariances": c.detach().cpu(),
-        }
-
-    def save(self, path: str | PathLike[str]) -> None:
-        """Write with ``torch.save`` (tensors + plain config)."""
-        torch.save(self.state_dict(), path)
-
-    @classmethod
-    def load(cls, path: str | PathLike[str], map_location: str | torch.device | None = None) -> TPGMM:
-        """Load with ``weights_only=True`` (no arbitrary unpickling)."""
-        state = torch.load(path, map_location=map_location, weights_only=True)
-        if not isinstance(state, dict) or state.get("format") != _FORMAT:
-            raise ValueError(f"{path} is not an lfd_torch TPGMM file (format {_FORMAT})")
-        tp = cls(**state["config"])
-        validate_mixture_params(state["weights"].unsqueeze(-2), state["means"], state["covariances"])
-        tp._set(state["weights"], state["means"], state["covariances"], bool(state["batched"]))
-        return tp
 
     def __repr__(self) -> str:
         fitted = self._weights is not None

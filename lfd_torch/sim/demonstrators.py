@@ -28,7 +28,6 @@ EE pose, goal = EE pose at the goal, switch = EE pose *measured* at the switch) 
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -309,7 +308,6 @@ class ScriptedDemonstrator:
         env = self.env
         rng = np.random.default_rng(seed)
         options: dict[str, Any] = {}
-        sp = None
         env.reset(seed=seed)  # fixture pose first (goal sampling), then the start
         sp = self._start_pose(rng)
         if sp is not None:
@@ -328,7 +326,6 @@ class ScriptedDemonstrator:
         hand_ph = rng.uniform(0, 2 * np.pi, size=3)
         rec = _Recorder(env)
         rec.record(0, np.concatenate([env.initial_pose[0], env.initial_pose[1], np.zeros(7)]))
-        held = env.driver.part_geoms  # noqa: F841 - (documentation: the hand pushes the held part)
         body = int(env.model.geom_bodyid[env.driver.part_geoms[0]]) if env.driver.part_geoms.size else 0
         snap = None
         info: dict[str, Any] = {}
@@ -397,7 +394,7 @@ class _Recorder:
         self.t0 = float(env.data.time)
 
     def record(self, phase: int, action: np.ndarray, info: dict[str, Any] | None = None) -> None:
-        env, drv = self.env, self.env.driver
+        drv = self.env.driver
         p, q = drv.ee_pose()
         # the mean over the physics steps of the last env step (anti-aliased 100 Hz F/T reading)
         w = drv.wrench() if info is None else np.asarray(info["wrench_mean"], float)
@@ -414,7 +411,6 @@ class _Recorder:
             )
         )
         self.wrench.append(w)
-        _ = env
 
     def truncate(self, n: int) -> None:
         del self.rows[n:]
@@ -440,21 +436,25 @@ class _Recorder:
         }
 
 
-def make_demo_env(task: str, fps: float = 100.0, **kwargs: Any) -> AssemblyEnv:
-    """The task env configured for demonstrations: Panda, ``"pose"`` actions at ``fps``."""
-    cfg = TaskConfig(policy_rate=fps, action_mode="pose", max_episode_time=40.0, **kwargs)
-    ctor: dict[str, Callable[..., AssemblyEnv]] = {
-        "pcb_insertion": lambda: PCBInsertionEnv(config=cfg),
-        "peg_in_hole": lambda: PegInHoleEnv(
-            config=TaskConfig(**{**cfg.__dict__, "observation_mode": "hole_state"})
-        ),
-        "snap_fit": lambda: SnapFitEnv(
-            config=TaskConfig(**{**cfg.__dict__, "observation_mode": "multimodal26"})
-        ),
+def make_demo_env(
+    task: str, fps: float = 100.0, task_kwargs: dict[str, Any] | None = None, **config: Any
+) -> AssemblyEnv:
+    """The task env configured for demonstrations: Panda, ``"pose"`` actions at ``fps``.
+
+    :param task_kwargs: keyword arguments of the env class (e.g. ``clearance`` or ``peg``).
+    :param config: :class:`TaskConfig` fields (e.g. ``randomize_goal=True``).
+    """
+    classes: dict[str, type[AssemblyEnv]] = {
+        "pcb_insertion": PCBInsertionEnv,
+        "peg_in_hole": PegInHoleEnv,
+        "snap_fit": SnapFitEnv,
     }
-    if task not in ctor:
+    if task not in classes:
         raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")
-    return ctor[task]()
+    obs = {"pcb_insertion": "default", "peg_in_hole": "hole_state", "snap_fit": "multimodal26"}[task]
+    fields = {"policy_rate": fps, "action_mode": "pose", "max_episode_time": 40.0, "observation_mode": obs}
+    fields.update(config)
+    return classes[task](config=TaskConfig(**fields), **(task_kwargs or {}))
 
 
 def to_demonstration(rec: dict[str, Any]) -> Demonstration:
@@ -489,6 +489,7 @@ def record_demonstrations(
     replay: bool = True,
     progress: bool = True,
     env_kwargs: dict[str, Any] | None = None,
+    task_kwargs: dict[str, Any] | None = None,
 ) -> DemonstrationSet:
     """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
 
@@ -500,12 +501,15 @@ def record_demonstrations(
     :param replay: replay the assembling phase for a clean wrench (seed 000 sec. 3.1).
     :param progress: show a tqdm progress bar.
     :param env_kwargs: extra :class:`TaskConfig` fields for the demo env (e.g. ``randomize_goal``).
+    :param task_kwargs: env constructor arguments (e.g. ``{"clearance": 0.0004}`` for the PCB task,
+        ``{"peg": "alu30"}`` for the transfer peg).
     :returns: a :class:`DemonstrationSet` at ``fps`` with ``robot_type="panda"``; every demonstration
         carries its ``success`` flag (failed ones are kept, not filtered).
     """
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")
-    demo = ScriptedDemonstrator(task, make_demo_env(task, fps, **(env_kwargs or {})), style, fps, replay)
+    env = make_demo_env(task, fps, task_kwargs, **(env_kwargs or {}))
+    demo = ScriptedDemonstrator(task, env, style, fps, replay)
     demos = []
     for i in tqdm(range(n), desc=f"demos {task}", disable=not progress, leave=False):
         demos.append(to_demonstration(demo.demonstrate(seed + i)))

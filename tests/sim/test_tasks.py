@@ -325,7 +325,9 @@ def test_floating_robot_variant_runs():
 
 def _fixed_force_episode(angle_deg: float, max_time: float) -> dict:
     env = PegInHoleEnv(max_episode_time=max_time)
-    env.reset(seed=0, options={"initial_error": {"lateral": (0.0, 0.0), "angle_deg": angle_deg, "axis_deg": 30.0}})
+    env.reset(
+        seed=0, options={"initial_error": {"lateral": (0.0, 0.0), "angle_deg": angle_deg, "axis_deg": 30.0}}
+    )
     info: dict = {}
     while True:
         *_, term, trunc, info = env.step(np.array([0.0, 0.0, 25.0, 0.0, 0.0]))

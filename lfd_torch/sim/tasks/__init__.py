@@ -4,10 +4,32 @@
 * :class:`PegInHoleEnv` -- seed 003's peg-in-hole (``lfd_torch/PegInHole-v0``);
 * :class:`SnapFitEnv` -- seed 002's snap-fit with spring-loaded latches (``lfd_torch/SnapFit-v0``).
 
-Shared behaviour (rates, monitoring, failure reasons, ``info`` keys) is documented in
+Shared behaviour (rates, monitoring, failure reasons, ``info`` keys, snapshots) is documented in
 :mod:`lfd_torch.sim.tasks.base`; geometry and frames in :mod:`lfd_torch.sim.tasks.scenes`; contact
-parameters in :mod:`lfd_torch.sim.tasks.contact`; contact-realism measurements (clearance study, tilt
-jamming against the geometric limit, fixed-force baseline) in :mod:`lfd_torch.sim.tasks.realism`.
+parameters in :mod:`lfd_torch.sim.tasks.contact`; what moves the part (the Panda or a robot-free
+carrier) in :mod:`lfd_torch.sim.tasks.drivers`; contact-realism probes and measurements in
+:mod:`lfd_torch.sim.tasks.realism`.
+
+Measured on this machine (2026-12-14, mujoco 3.3.7, stiff contacts ``solref (0.004, 1)``,
+``solimp (0.95, 0.99, 0.0005, 0.5, 2)``, elliptic cone, ``impratio`` 10, 1 kHz):
+
+* **Tightest faithful clearance: 0.1 mm** (diametral) for the 15 mm peg. A held tilt jams 0.5-1 mm
+  deeper than the rigid-body limit at every clearance (contact compliance, ~10-20 um
+  interpenetration under the wedging forces): 15-25 % of the jam depth at 0.1-0.2 mm, 35-60 % at
+  0.05 mm. The peg task uses 0.1 mm (steel, 15 mm) and 0.15 mm (aluminium, 30 mm); the PCB task
+  the paper's 0.5 mm. Table in :mod:`~lfd_torch.sim.tasks.realism`.
+* **Fixed-force baseline** (seed 003's "pure impedance control": ``f_d = [0, 0, 25 N, 0, 0]``
+  through the admittance controller, lateral error within +-0.1 mm, random tilt axis, 5 episodes
+  per angle, 20 s limit): success 100 % at 0, 1, 2 deg, 80 % at 3 deg, 0 % at 3.5, 4, 4.5, 5, 6, 7,
+  8 deg (jammed 1-2 mm below the bore entry). **Jam threshold ~3-3.5 deg** (seed 003's real peg: 4
+  deg), inside seed 003's +-4 deg training range and the 0-8 deg test range. With 0.2 mm clearance
+  the threshold moved to 4.5-5 deg (100 % up to 4.5 deg, 0 % from 5 deg).
+* Offsets beyond clearance + chamfer leave the peg on the rim; nominal insertions reach the floor.
+* Snap-fit: with the stiff contacts the latches travel the full tooth protrusion (1.1 mm) and the
+  snap needs ~30 N; with MuJoCo's defaults the cover is pushed ~0.2 mm *through* the teeth at a
+  third of the force.
+* Demonstrations (``record_demonstrations``, 20 per task, one process, CPU time): PCB 10.9 s,
+  peg-in-hole 14.7 s, snap-fit 11.0 s; 20/20 successful each.
 """
 
 from lfd_torch.sim.tasks.base import (
@@ -22,6 +44,7 @@ from lfd_torch.sim.tasks.contact import DEFAULT_CONTACT, STIFF_CONTACT, ContactP
 from lfd_torch.sim.tasks.drivers import FloatingDriver, PandaDriver, make_driver
 from lfd_torch.sim.tasks.pcb_insertion import PCBInsertionEnv
 from lfd_torch.sim.tasks.peg_in_hole import PEGS, PegInHoleEnv
+from lfd_torch.sim.tasks.realism import fixed_force_baseline, geometric_jam_depth, push_peg
 from lfd_torch.sim.tasks.scenes import (
     PEG_ALU_30,
     PEG_STEEL_15,
@@ -57,6 +80,9 @@ __all__ = [
     "SnapFitSpec",
     "TaskConfig",
     "euler_xyz_from_mat",
+    "fixed_force_baseline",
+    "geometric_jam_depth",
+    "push_peg",
     "make_driver",
     "pcb_insertion_scene",
     "peg_in_hole_scene",

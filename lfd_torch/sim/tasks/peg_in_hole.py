@@ -18,17 +18,22 @@
   insertion depth of the tip ``p_z`` [m] and its change over the last step); ``"default"`` (33-d).
 * Reward: seed 003 eq. 8-9, ``-1/N_max + delta p_z / H + r_end`` with ``r_end = +1`` on success
   (``p_z > H`` = goal depth), ``-1`` on excessive force (70 N / 4 Nm), else 0.
-* Success: tip depth >= ``goal_depth`` (default 30 mm of the 35 mm bore).
+* Success: tip depth >= ``goal_depth`` (default 30 mm of the 35 mm bore). Goal frame (``goal_pos`` /
+  ``goal_quat``): the EE pose with the tip at that depth.
+* Fixed-force baseline (``f_d = [0, 0, 25, 0, 0]``, measured, see :mod:`lfd_torch.sim.tasks`):
+  succeeds up to 2-3 deg initial angular error and jams from 3.5 deg on (15 mm steel peg, 0.1 mm).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from lfd_torch.sim.controllers.admittance import SEED003_ACTION_HIGH, SEED003_ACTION_LOW
+from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 from lfd_torch.sim.tasks.base import (
     EE_DOWN,
     AssemblyEnv,
@@ -77,8 +82,6 @@ class PegInHoleEnv(AssemblyEnv):
     ) -> None:
         spec = PEGS[peg] if isinstance(peg, str) else peg
         if clearance is not None:
-            from dataclasses import replace
-
             spec = replace(spec, clearance=float(clearance))
         self.peg = spec
         self.contact = contact
@@ -120,13 +123,8 @@ class PegInHoleEnv(AssemblyEnv):
         return self.fixture_to_ee_pose(tip, q_rel)
 
     def _reset_task(self, options: dict[str, Any]) -> None:
-        self.driver.set_gains(self.driver_gains_assembling())
-
-    @staticmethod
-    def driver_gains_assembling():  # noqa: ANN205 - ImpedanceGains
-        from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
-
-        return ImpedanceGains.assembling()
+        # the inner impedance of the "pose"/"delta" modes starts compliant (seed 000 assembling gains)
+        self.driver.set_gains(ImpedanceGains.assembling())
 
     # ------------------------------------------------------------------ task geometry
     def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:

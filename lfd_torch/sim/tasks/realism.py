@@ -44,7 +44,7 @@ from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
 from lfd_torch.sim.tasks.drivers import FloatingDriver
 from lfd_torch.sim.tasks.scenes import PART_SITE, PEG_STEEL_15, PegSpec, peg_in_hole_scene
 
-__all__ = ["geometric_jam_depth", "push_peg"]
+__all__ = ["geometric_jam_depth", "push_peg", "fixed_force_baseline"]
 
 
 def geometric_jam_depth(radius: float, clearance: float, tilt_deg: float) -> float:
