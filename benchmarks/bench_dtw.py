@@ -14,6 +14,7 @@ import datetime as dt
 import os
 import platform
 import statistics
+import textwrap
 import time
 from pathlib import Path
 
@@ -93,17 +94,22 @@ def main() -> None:
 
     cpu = platform.processor() or platform.machine()
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
-    lines = [
-        "## DTW (`benchmarks/bench_dtw.py`)",
-        "",
-        f"{dt.date.today().isoformat()}, {cpu}, {os.cpu_count()} cores shared with other jobs (load average",
-        f"{load}), torch {torch.__version__} CPU with {torch.get_num_threads()} thread, tslearn",
-        f"{tslearn.__version__}. 10 demos x 1000 steps x 7 dims (time-warped smooth curves + noise),",
-        f"float64, aligned to demo 0, cost + path. Median of {args.repeats} warm rounds (variants interleaved"
-        "within each round); ratio = tslearn",
-        "time / ours (> 1: ours faster). `auto` is what `lfd_torch.align.dtw` uses by default on CPU:",
-        "tslearn's numba kernel with the demos in parallel threads, plus our input checks and the",
-        "differentiable path cost. Parity checked in the same run: identical paths, costs within 1e-9.",
+
+    def para(txt: str) -> list[str]:
+        return textwrap.wrap(" ".join(txt.split()), width=104)
+
+    lines = ["## DTW (`benchmarks/bench_dtw.py`)", ""]
+    lines += para(
+        f"""{dt.date.today().isoformat()}, {cpu}, {os.cpu_count()} cores shared with other jobs (load
+        average {load}), torch {torch.__version__} CPU with {torch.get_num_threads()} thread, tslearn
+        {tslearn.__version__}. 10 demos x 1000 steps x 7 dims (time-warped smooth curves + noise),
+        float64, aligned to demo 0, cost + path. Median of {args.repeats} warm rounds (the three variants
+        interleaved in each round); ratio = tslearn time / ours (> 1: ours faster). `auto` is what
+        `lfd_torch.align.dtw` uses by default on CPU: tslearn's numba kernel with the demos in parallel
+        threads (its kernels release the GIL), plus our input checks and the differentiable path cost.
+        Parity checked in the same run: identical paths, costs within 1e-9."""
+    )
+    lines += [
         "",
         "| band | tslearn loop | ours, `torch` back end | ratio | ours, `auto` (default) | ratio |",
         "|---|---|---|---|---|---|",
@@ -113,17 +119,16 @@ def main() -> None:
             f"| {band if band is not None else 'none'} | {1e3 * t_ts:.1f} ms | {1e3 * t_torch:.1f} ms | "
             f"{t_ts / t_torch:.2f}x | {1e3 * t_auto:.1f} ms | **{t_ts / t_auto:.2f}x** |"
         )
-    lines += [
-        "",
-        f"First call in a fresh process: tslearn {t_first_ts:.1f} s (numba compilation, paid once per",
-        f"process by the `tslearn` / `auto` back ends); `torch` back end {t_first_torch:.2f} s (nothing to",
-        "compile).",
-        "The torch back end (batched row-wise DP, ~10 small tensor ops per row of the cost matrix) is bound",
-        "by per-op overhead on CPU, which is why `auto` ships tslearn there; it is the back end for GPU",
-        "tensors and for installs without tslearn.",
-        "",
-        "Reproduce: `.venv/bin/python benchmarks/bench_dtw.py [--write]`.",
-    ]
+    lines.append("")
+    lines += para(
+        f"""First call in a fresh process: tslearn {t_first_ts:.1f} s (numba compilation, paid once per
+        process by the `tslearn` / `auto` back ends); `torch` back end {t_first_torch:.2f} s (nothing to
+        compile). The torch back end (batched row-wise DP solved with cumsum + cummin, ~10 small tensor
+        ops per row of the cost matrix; an anti-diagonal wavefront version was 3x slower still) is bound
+        by per-op overhead on CPU, which is why `auto` ships tslearn there; it is the back end for GPU
+        tensors and for installs without tslearn."""
+    )
+    lines += ["", "Reproduce: `.venv/bin/python benchmarks/bench_dtw.py [--write]`."]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write:

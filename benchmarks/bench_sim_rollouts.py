@@ -112,6 +112,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--episodes", type=int, default=16)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--tasks", nargs="+", default=["pcb_insertion", "peg_in_hole", "snap_fit"])
     args = ap.parse_args()
     _one_thread()
@@ -131,16 +132,15 @@ def main() -> None:
         print(f"| {label} | {s['env']:.0f} | {s['raw']:.0f} | {s['env'] / s['raw']:.2f} |", flush=True)
     print(
         f"\nParallel rollouts, {args.episodes} episodes per task (peg: fixed-force baseline, 0-6 deg; "
-        "pcb / snap: scripted demonstrator incl. replay), wall time:\n"
+        f"pcb / snap: scripted demonstrator incl. replay), best of {args.repeats} wall times:\n"
     )
-    print("| task | " + " | ".join(f"{w} proc" for w in args.workers) + " | speed-up |")
-    print("|---|" + "---|" * len(args.workers) + "---|")
+    print("| task | " + " | ".join(f"{w} proc" for w in args.workers) + " | speed-up | load avg |")
+    print("|---|" + "---|" * len(args.workers) + "---|---|")
     for t in args.tasks:
-        times = [parallel(t, args.episodes, w)[0] for w in args.workers]
-        print(
-            f"| {t} | " + " | ".join(f"{x:.1f} s" for x in times) + f" | {times[0] / times[-1]:.2f}x |",
-            flush=True,
-        )
+        # best of `repeats` wall times: the machine is shared, the minimum is the least disturbed run
+        times = [min(parallel(t, args.episodes, w)[0] for _ in range(args.repeats)) for w in args.workers]
+        cells = " | ".join(f"{x:.1f} s" for x in times)
+        print(f"| {t} | {cells} | {times[0] / times[-1]:.2f}x | {os.getloadavg()[0]:.1f} |", flush=True)
     print(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}.")
 
 

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from lfd_torch.data._quat import align_hemisphere, quat_to_matrix
+from lfd_torch.geometry.quaternion import quat_make_continuous, quat_to_matrix
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
@@ -93,7 +93,7 @@ def align_quaternion_signs(q: Tensor) -> Tensor:
     :param q: ``(T, 4)`` unit quaternions ``(w, x, y, z)``.
     :return: ``(T, 4)``, the same rotations, ``q[0]`` kept.
     """
-    return align_hemisphere(q)
+    return quat_make_continuous(q)
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,7 +140,7 @@ class Pose:
 
     def rotation_matrix(self) -> Tensor:
         """``(3, 3)`` rotation matrix ``R(q)``."""
-        return quat_to_matrix(self.quaternion)
+        return quat_to_matrix(self.quaternion, validate=False)
 
     def to_local(self, points: Tensor) -> Tensor:
         """Express world points in this frame: ``p' = R^T (p - t)``.

@@ -18,7 +18,6 @@ import numpy as np
 import torch
 
 from lfd_torch.data import _arrow
-from lfd_torch.data._quat import align_hemisphere
 from lfd_torch.data.demonstration import FRAME_FIELDS, STEP_FIELDS, Demonstration, DemonstrationSet, Pose
 from lfd_torch.data.schema import (
     DEFAULT_FEATURE_MAP,
@@ -27,6 +26,7 @@ from lfd_torch.data.schema import (
     LeRobotFormatError,
     parse_feature_map,
 )
+from lfd_torch.geometry.quaternion import quat_make_continuous
 
 __all__ = ["import_lerobot", "read_lfd_meta", "resolve_feature_map"]
 
@@ -277,7 +277,7 @@ def _build_episode(
     if align_quaternions and "ee_quaternion" in kwargs:
         q = kwargs["ee_quaternion"]
         if q.shape[0] > 1 and bool(((q[1:] * q[:-1]).sum(-1) < 0).any()):
-            kwargs["ee_quaternion"] = align_hemisphere(q)
+            kwargs["ee_quaternion"] = quat_make_continuous(q)
     task_index = int(cols["task_index"][lo])
     if task_index not in tasks:
         raise LeRobotFormatError(

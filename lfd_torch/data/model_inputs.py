@@ -19,8 +19,8 @@ from typing import Any, Literal
 import torch
 from torch import Tensor
 
-from lfd_torch.data._quat import align_hemisphere, quat_conjugate, quat_multiply, slerp
 from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet, Pose
+from lfd_torch.geometry.quaternion import quat_conj, quat_make_continuous, quat_mul, quat_slerp
 
 __all__ = [
     "AlignedBatch",
@@ -66,7 +66,7 @@ def resample_quaternions(q: Tensor, length: int) -> Tensor:
     if n == 1 or length == 1:
         return q[:1].expand(length, 4).clone()
     i0, i1, w = _grid(n, length, q.dtype, q.device)
-    return align_hemisphere(slerp(q[i0], q[i1], w))
+    return quat_make_continuous(quat_slerp(q[i0], q[i1], w))
 
 
 def resample_demonstration(demo: Demonstration, length: int) -> Demonstration:
@@ -130,12 +130,12 @@ def demonstration_in_frame(demo: Demonstration, frame: str | Pose) -> Demonstrat
     """
     pose = _pose(demo, frame)
     r = pose.rotation_matrix()
-    qf_inv = quat_conjugate(pose.quaternion)
+    qf_inv = quat_conj(pose.quaternion)
     changes: dict[str, Any] = {}
     if demo.ee_position is not None:
         changes["ee_position"] = pose.to_local(demo.ee_position)
     if demo.ee_quaternion is not None:
-        changes["ee_quaternion"] = quat_multiply(qf_inv.to(demo.ee_quaternion.dtype), demo.ee_quaternion)
+        changes["ee_quaternion"] = quat_mul(qf_inv.to(demo.ee_quaternion.dtype), demo.ee_quaternion)
     if demo.wrench is not None:
         rw = r.to(demo.wrench.dtype)
         changes["wrench"] = torch.cat([demo.wrench[:, :3] @ rw, demo.wrench[:, 3:] @ rw], dim=-1)
@@ -143,7 +143,7 @@ def demonstration_in_frame(demo: Demonstration, frame: str | Pose) -> Demonstrat
         p = getattr(demo, f)
         if p is not None:
             changes[f] = Pose(
-                pose.to_local(p.position), quat_multiply(qf_inv.to(p.quaternion.dtype), p.quaternion)
+                pose.to_local(p.position), quat_mul(qf_inv.to(p.quaternion.dtype), p.quaternion)
             )
     return demo.replace(**changes)
 

@@ -12,8 +12,8 @@ import math
 import torch
 from torch import Tensor
 
-from lfd_torch.data._quat import align_hemisphere, quat_multiply, slerp
 from lfd_torch.data.demonstration import Demonstration, DemonstrationSet, Pose
+from lfd_torch.geometry.quaternion import quat_make_continuous, quat_mul, quat_slerp
 
 __all__ = ["synthetic_demonstration", "synthetic_set"]
 
@@ -58,7 +58,7 @@ def synthetic_demonstration(
     tilt = _axis_angle_quat(
         torch.randn(3, generator=g, dtype=f64), 0.3 * torch.rand((), generator=g, dtype=f64)
     )
-    start_q = quat_multiply(tilt, goal_q)
+    start_q = quat_mul(tilt, goal_q)
     above = goal_pos + torch.tensor([0.0, 0.0, 0.03], dtype=f64)
 
     n_switch = max(2, int(round(0.6 * num_steps)))
@@ -66,9 +66,9 @@ def synthetic_demonstration(
     s2 = _min_jerk(torch.linspace(0, 1, num_steps - n_switch + 1, dtype=f64))[1:]
     pos = torch.cat([start_pos + s1[:, None] * (above - start_pos), above + s2[:, None] * (goal_pos - above)])
     quat = torch.cat(
-        [slerp(start_q.expand(n_switch, 4), goal_q.expand(n_switch, 4), s1), goal_q.expand(len(s2), 4)]
+        [quat_slerp(start_q.expand(n_switch, 4), goal_q.expand(n_switch, 4), s1), goal_q.expand(len(s2), 4)]
     )
-    quat = align_hemisphere(quat / quat.norm(dim=-1, keepdim=True))
+    quat = quat_make_continuous(quat / quat.norm(dim=-1, keepdim=True))
 
     t = torch.arange(num_steps, dtype=f64) / fps
     phase = torch.cat(

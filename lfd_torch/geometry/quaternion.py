@@ -353,6 +353,33 @@ def quat_angle(p: ArrayLike, q: ArrayLike, *, validate: bool = True) -> torch.Te
 # --------------------------------------------------------------------------------------------------
 
 
+def quat_slerp(q0: ArrayLike, q1: ArrayLike, w: ArrayLike) -> torch.Tensor:
+    """Spherical linear interpolation between broadcastable ``(..., 4)`` unit quaternions.
+
+    Takes the short arc (``q1`` is sign-flipped where ``q0 . q1 < 0``) and falls back to normalised
+    linear interpolation where the two are nearly equal (``sin theta < 1e-6``).
+
+    :param w: ``(...)`` interpolation weights in ``[0, 1]``; ``0`` gives ``q0``, ``1`` gives ``+-q1``.
+    :return: ``(..., 4)`` unit quaternions.
+    """
+    q0 = as_tensor(q0, "q0")
+    q1 = as_tensor(q1, "q1", like=q0)
+    w = as_tensor(w, "w", like=q0).unsqueeze(-1)
+    check_last_dims(q0, "q0", (4,), "(..., 4) with components (w, x, y, z)")
+    check_last_dims(q1, "q1", (4,), "(..., 4) with components (w, x, y, z)")
+    dot = (q0 * q1).sum(-1, keepdim=True)
+    q1 = torch.where(dot < 0, -q1, q1)
+    dot = dot.abs().clamp(max=1.0)
+    theta = torch.acos(dot)
+    sin_theta = torch.sin(theta)
+    near = sin_theta < 1e-6
+    safe_sin = torch.where(near, torch.ones_like(sin_theta), sin_theta)
+    a = torch.where(near, 1 - w, torch.sin((1 - w) * theta) / safe_sin)
+    b = torch.where(near, w, torch.sin(w * theta) / safe_sin)
+    out = a * q0 + b * q1
+    return out / out.norm(dim=-1, keepdim=True)
+
+
 def quat_to_matrix(q: ArrayLike, *, validate: bool = True) -> torch.Tensor:
     """Rotation matrix of a unit quaternion, ``(..., 4) -> (..., 3, 3)`` (active: ``v' = R v``)."""
     q = check_quat(q, "q") if validate else as_tensor(q, "q")

@@ -36,12 +36,13 @@ import torch
 from lfd_torch.geometry.quaternion import TangentForm, exp_map, log_map, quat_mean
 from lfd_torch.mixtures._fitting import RegScale
 from lfd_torch.mixtures._validation import ArrayLike, as_float_tensor, check_finite, check_ndim
+from lfd_torch.mixtures.base import load_state, save_state
 from lfd_torch.mixtures.gmm import GMM
 from lfd_torch.mixtures.gmr import CovarianceForm
 
 __all__ = ["TangentGMM", "TangentPrediction"]
 
-_FORMAT = "lfd_torch.TangentGMM.v1"
+_FORMAT = "lfd_torch.TangentGMM/1"
 
 
 class TangentPrediction(NamedTuple):
@@ -210,19 +211,14 @@ class TangentGMM:
         }
 
     def save(self, path: str | PathLike[str]) -> None:
-        torch.save(self.state_dict(), path)
+        """Write with ``torch.save`` (tensors + plain config; loads with ``weights_only=True``)."""
+        save_state(self.state_dict(), path)
 
     @classmethod
     def load(cls, path: str | PathLike[str], map_location: str | torch.device | None = None) -> TangentGMM:
-        state = torch.load(path, map_location=map_location, weights_only=True)
-        if not isinstance(state, dict) or state.get("format") != _FORMAT:
-            raise ValueError(f"{path} is not an lfd_torch TangentGMM file (format {_FORMAT})")
-        g = state["gmm"]
-        config = {k: v for k, v in g["config"].items() if k != "n_components"}
-        w, m, c = g["weights"], g["means"], g["covariances"]
-        if not g["batched"]:  # GMM.state_dict keeps a leading batch of 1
-            w, m, c = w[0], m[0], c[0]
-        gmm = GMM.from_params(w, m, c, **config)
+        """Load a model written by :meth:`save` without arbitrary unpickling."""
+        state = load_state(path, _FORMAT, map_location)
+        gmm = GMM.from_state_dict(state["gmm"])
         return cls.from_gmm(gmm, state["q_a"], n_inputs=int(state["n_inputs"]), form=state["form"])
 
     def __repr__(self) -> str:

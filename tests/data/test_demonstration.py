@@ -12,7 +12,7 @@ import torch
 from hypothesis import given
 
 from lfd_torch.data import Demonstration, DemonstrationSet, Pose, align_quaternion_signs, synthetic_set
-from lfd_torch.data._quat import quat_to_matrix
+from lfd_torch.geometry import quat_to_matrix
 
 from .conftest import make_demo
 

@@ -20,7 +20,7 @@ from lfd_torch.data import (
     synthetic_set,
     task_frame_params,
 )
-from lfd_torch.data._quat import quat_multiply, quat_to_matrix
+from lfd_torch.geometry import quat_mul, quat_to_matrix
 
 
 @given(st.integers(1, 40), st.integers(1, 60))
@@ -117,6 +117,6 @@ def test_pose_quaternion_composition_matches_matrices():
     q1 = torch.tensor([0.9, 0.1, -0.3, 0.2])
     q2 = torch.tensor([0.2, 0.7, 0.1, -0.4])
     q1, q2 = q1 / q1.norm(), q2 / q2.norm()
-    torch.testing.assert_close(quat_to_matrix(quat_multiply(q1, q2)), quat_to_matrix(q1) @ quat_to_matrix(q2))
+    torch.testing.assert_close(quat_to_matrix(quat_mul(q1, q2)), quat_to_matrix(q1) @ quat_to_matrix(q2))
     p = Pose(torch.zeros(3), q1)
     torch.testing.assert_close(p.to_world(torch.eye(3)), quat_to_matrix(q1).T)

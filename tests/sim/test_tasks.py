@@ -352,3 +352,16 @@ def test_render_rgb_array():
         pytest.skip(f"offscreen rendering unavailable: {exc}")
     assert img.shape == (480, 640, 3) and img.dtype == np.uint8 and img.std() > 1.0
     env.close()
+
+
+def test_transfer_peg_is_larger_lighter_and_inserts():
+    env = PegInHoleEnv("alu30")
+    assert env.peg.radius == pytest.approx(0.015) and env.peg.material == "aluminium"
+    assert env.spec_scene.params["mass"] < 0.2
+    env.reset(seed=0, options={"initial_error": {"lateral": (0.0, 0.0), "angle_deg": 0.0}})
+    info: dict = {}
+    for _ in range(10):
+        *_, term, trunc, info = env.step(np.array([0.0, 0.0, 25.0, 0.0, 0.0]))
+        if term or trunc:
+            break
+    assert info["success"]

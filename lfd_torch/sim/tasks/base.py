@@ -24,6 +24,8 @@ Every task env is a :class:`AssemblyEnv`:
 from __future__ import annotations
 
 import enum
+import logging
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -48,6 +50,9 @@ __all__ = [
     "euler_xyz_from_mat",
     "EE_DOWN",
 ]
+
+logger = logging.getLogger(__name__)
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 #: EE orientation pointing straight down with x = world x (w, x, y, z): pi about world x.
 EE_DOWN = np.array([0.0, 1.0, 0.0, 0.0])
@@ -104,7 +109,8 @@ class TaskConfig:
     :param max_velocity: any ``|qvel|`` above this [m/s or rad/s] counts as a physics blow-up.
     :param action_mode: task-specific (see each env); :param observation_mode: task-specific.
     :param randomize_goal: sample the fixture (goal) pose at each reset.
-    :param max_collision_events: how many collision events ``info["collisions"]`` keeps.
+    :param max_collision_events: how many collision events ``info["collisions"]`` keeps (an event is
+        logged when a geom pair starts touching, not at every step of a sustained contact).
     :param force_filter_time: time constant [s] of the first-order low-pass on the wrench used for the
         excessive-force check (a real F/T chain filters too; impacts of stiff contacts last ~1 ms).
         0 checks the raw per-step wrench. ``max_force`` / ``max_moment`` report the filtered values.
@@ -426,6 +432,10 @@ class AssemblyEnv(gym.Env):
         self.max_moment = 0.0
         self.last_wrench = np.zeros(6)
         self._wf = np.zeros(6)
+        self._wf_active = False
+        tau = self.cfg.force_filter_time
+        self._alpha = 1.0 if tau <= 0 else min(1.0, self.driver.model.opt.timestep / tau)
+        self._active_pairs: set[tuple[int, int]] = set()
         self._wsum = np.zeros(6)
         self._wn = 0
         self._reached = False
@@ -436,36 +446,37 @@ class AssemblyEnv(gym.Env):
     def _monitor(self, _i: int) -> bool:
         """Called after every physics step; returns True to stop the episode now."""
         self._physics_steps += 1
-        d = self.data
+        d = self.driver.data
         # physics blow-up: non-finite state, exploding speeds or MuJoCo's own bad-qacc reset
-        vmax = float(np.max(np.abs(d.qvel))) if d.qvel.size else 0.0
+        qv = d.qvel
+        vmax = max(float(qv.max()), -float(qv.min())) if qv.size else 0.0
         if (
-            not np.isfinite(vmax)
+            not math.isfinite(vmax)
             or vmax > self.cfg.max_velocity
-            or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > self._badqacc0
+            or d.warning[_BADQACC].number > self._badqacc0
         ):
             self.failure = FailureReason.PHYSICS_INSTABILITY
             self.failure_detail = f"max |qvel| = {vmax:.3g} at t = {d.time:.4f} s"
             return True
-        if self.cfg.success_check_every > 0 and self._physics_steps % self.cfg.success_check_every == 0:
-            if self._is_success():
-                self._reached = True
-                return True
-        tau = self.cfg.force_filter_time
-        alpha = 1.0 if tau <= 0 else min(1.0, self.model.opt.timestep / tau)
+        every = self.cfg.success_check_every
+        if every > 0 and self._physics_steps % every == 0 and self._is_success():
+            self._reached = True
+            return True
         self._wn += 1
         if d.ncon == 0:
-            if alpha >= 1.0:
-                self._wf[:] = 0.0
-            else:
-                self._wf *= 1.0 - alpha
+            if self._wf_active:
+                self._wf *= 1.0 - self._alpha
+                if float(np.abs(self._wf).max()) < 1e-6:
+                    self._wf[:] = 0.0
+                    self._wf_active = False
             return False
         w = self.driver.wrench()
         if not np.all(np.isfinite(w)):
             self.failure = FailureReason.PHYSICS_INSTABILITY
             self.failure_detail = f"non-finite wrench at t = {d.time:.4f} s"
             return True
-        self._wf += alpha * (w - self._wf)
+        self._wf += self._alpha * (w - self._wf)
+        self._wf_active = True
         self._wsum += w
         wf = self._wf
         f, mo = float(np.linalg.norm(wf[:3])), float(np.linalg.norm(wf[3:]))
@@ -476,23 +487,28 @@ class AssemblyEnv(gym.Env):
             self.failure_detail = f"|f| = {f:.1f} N, |m| = {mo:.2f} Nm at t = {d.time:.4f} s"
             return True
         bad = self._unexpected_contacts()
-        if bad:
-            for i in bad:
+        if not bad:
+            self._active_pairs = set()
+            return False
+        geoms = self.data.contact.geom
+        pairs = {(int(geoms[i, 0]), int(geoms[i, 1])): i for i in bad}
+        if pairs.keys() - self._active_pairs:
+            # an event when a pair starts touching (not at every step of a sustained contact)
+            for pair, i in pairs.items():
+                if pair in self._active_pairs:
+                    continue
+                ev = self._record_collision(i)
+                if self.first_collision is None:
+                    self.first_collision = ev
                 if len(self.collisions) < self.cfg.max_collision_events:
-                    ev = self._record_collision(i)
-                    if self.first_collision is None:
-                        self.first_collision = ev
                     self.collisions.append(ev)
-                elif self.first_collision is None:  # pragma: no cover - defensive
-                    self.first_collision = self._record_collision(i)
-            if self.cfg.abort_on_collision:
-                self.failure = FailureReason.UNEXPECTED_COLLISION
-                ev = self.first_collision
-                assert ev is not None
-                self.failure_detail = (
-                    f"{ev.geom1} / {ev.geom2} at t = {ev.time:.4f} s (step {ev.policy_step})"
-                )
-                return True
+        self._active_pairs = set(pairs)
+        if self.cfg.abort_on_collision:
+            self.failure = FailureReason.UNEXPECTED_COLLISION
+            ev = self.first_collision
+            assert ev is not None
+            self.failure_detail = f"{ev.geom1} / {ev.geom2} at t = {ev.time:.4f} s (step {ev.policy_step})"
+            return True
         return False
 
     # ------------------------------------------------------------------ gym API
@@ -558,6 +574,10 @@ class AssemblyEnv(gym.Env):
             self.failure_detail = f"time limit {self.cfg.max_episode_time} s"
         reward = float(self._reward(success, self.failure))
         self._done = terminated or truncated
+        if terminated and not success:
+            logger.warning(
+                "%s: episode failed (%s): %s", type(self).__name__, self.failure.value, self.failure_detail
+            )
         obs = self._get_obs()
         info = self._info(success)
         self._prev_depth = info["insertion_depth"]
@@ -630,7 +650,9 @@ class AssemblyEnv(gym.Env):
         mujoco.mj_getState(m, d, state, spec)
         snap: dict[str, Any] = {k: getattr(self, k) for k in self._SNAP_ATTRS}
         snap["_wf"] = self._wf.copy()
+        snap["_wf_active"] = self._wf_active
         snap["collisions"] = list(self.collisions)
+        snap["_active_pairs"] = set(self._active_pairs)
         snap["_state"] = state
         snap["_control"] = self.driver.control_state()
         return snap
@@ -644,7 +666,9 @@ class AssemblyEnv(gym.Env):
             v = snap[k]
             setattr(self, k, v.copy() if isinstance(v, np.ndarray) else v)
         self._wf = snap["_wf"].copy()
+        self._wf_active = snap["_wf_active"]
         self.collisions = list(snap["collisions"])
+        self._active_pairs = set(snap["_active_pairs"])
         self.driver.set_control_state(snap["_control"])
 
     # ------------------------------------------------------------------ actions

@@ -1,0 +1,15 @@
+# @package _global_
+# Quick variant of two_phase_vs_tpgmm: all four methods, one demonstration set (9 demos), 3 episodes
+# per condition; under 5 minutes on 2 cores, ends with the comparison table and plots.
+defaults:
+  - override /eval: quick
+  - override /launcher: joblib
+
+name: two_phase_vs_tpgmm_quick
+
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      method: two_phase,tpgmm_k8,tpgmm_k13,tpgmm_bic
+      seed: 0

@@ -1,0 +1,1 @@
+output_root: outputs      # relative to the working directory

@@ -1,0 +1,180 @@
+"""Structured configs of the experiments: dataclasses registered in Hydra's ConfigStore.
+
+The root YAML (``lfd_torch/conf/config.yaml``) lists ``experiment_schema`` first in its defaults, so
+every composed config is merged into :class:`ExperimentConfig`: an unknown key (a typo) or a value of
+the wrong type is an error at composition time, before anything runs.
+
+Method-specific hyper-parameters live in ``method.params`` (a free-form mapping passed as keyword
+arguments to :func:`lfd_torch.policies.make_policy`, which rejects unknown names); everything else is
+typed here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+__all__ = [
+    "CONDITIONS",
+    "EnvConfig",
+    "DatasetConfig",
+    "MethodConfig",
+    "EvalConfig",
+    "RuntimeConfig",
+    "PathsConfig",
+    "ExperimentConfig",
+    "register_configs",
+]
+
+#: the evaluation conditions of seed 000's experiment (Table 1: retrieval, Table 2: novel initial poses)
+CONDITIONS = ("retrieval", "novel_initial", "novel_goal")
+
+
+@dataclass
+class EnvConfig:
+    """The simulated task the policies are rolled out in (Gymnasium id + env options).
+
+    :ivar task: task name of :func:`lfd_torch.sim.record_demonstrations` (``"pcb_insertion"``).
+    :ivar env_id: registered Gymnasium id.
+    :ivar robot: ``"panda"`` (torque-controlled Panda, Cartesian impedance) or ``"floating"``.
+    :ivar policy_rate: command rate [Hz]: one ``Policy.act`` per env step (physics at 1 kHz).
+    :ivar max_episode_time: simulated time limit of an episode [s] (failure reason ``timeout``).
+    :ivar force_limit: excessive-force threshold [N] (episode aborts, ``excessive_force``).
+    :ivar abort_on_collision: end the episode at the first unexpected collision (else it is logged
+        and the episode counts as failed).
+    :ivar settle_time: after the policy reports ``done``, keep its last command this long [s] and judge
+        success then (the part may still be sliding onto the pins).
+    :ivar task_kwargs: env constructor arguments (e.g. ``{"clearance": 0.0005}``).
+    """
+
+    task: str = "pcb_insertion"
+    env_id: str = "lfd_torch/PCBInsertion-v0"
+    robot: str = "panda"
+    policy_rate: float = 100.0
+    max_episode_time: float = 30.0
+    force_limit: float = 60.0
+    abort_on_collision: bool = False
+    settle_time: float = 0.5
+    task_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class DatasetConfig:
+    """Where the demonstrations come from.
+
+    :ivar source: ``"demonstrator"`` (record with the scripted teacher in sim) or ``"lerobot"`` (read
+        an existing LeRobot v3.0 dataset from ``path``).
+    :ivar n_demos: demonstrations per set (seed 000: 9).
+    :ivar fps: recording rate [Hz].
+    :ivar seed_stride: demonstration set of run seed ``s`` uses demonstrator seeds
+        ``s * seed_stride + i`` (disjoint sets for different seeds).
+    :ivar randomize_goal: record the demonstrations with the case moved at each reset.
+    :ivar path: dataset directory for ``source="lerobot"``.
+    :ivar repo_id: LeRobot repo id written into the exported dataset.
+    :ivar require_success: drop failed demonstrations before fitting.
+    """
+
+    source: str = "demonstrator"
+    n_demos: int = 9
+    fps: float = 100.0
+    seed_stride: int = 1000
+    randomize_goal: bool = False
+    path: str | None = None
+    repo_id: str = "local/pcb_insertion"
+    require_success: bool = True
+
+
+@dataclass
+class MethodConfig:
+    """A policy: ``lfd_torch.policies.make_policy(name, **params)``.
+
+    :ivar name: method name written into the results (``two_phase``, ``tpgmm_k8``, ``tpgmm_k13``,
+        ``tpgmm_bic``).
+    :ivar params: keyword arguments of the factory.
+    :ivar target: optional import path (``"package.module:Class"`` or ``"package.module.Class"``) of a
+        :class:`~lfd_torch.policies.Policy` class or factory called with ``**params`` instead of
+        ``make_policy`` (for methods outside the package).
+    """
+
+    name: str = MISSING
+    params: dict[str, Any] = field(default_factory=dict)
+    target: str | None = None
+
+
+@dataclass
+class EvalConfig:
+    """Conditions and their episode distributions (documented in ``lfd_torch.eval.conditions``).
+
+    :ivar conditions: which of :data:`CONDITIONS` to roll out, in order.
+    :ivar n_retrieval: retrieval episodes (the first ``n`` demonstrations' frames; None: all).
+    :ivar n_novel_initial: novel initial poses (seed 000 used 4; >= 50 for the full experiment).
+    :ivar n_novel_goal: novel goal poses.
+    :ivar goal_offset_xy: novel goals move the case uniformly in +-this [m] in x and y.
+    :ivar goal_yaw_deg: ... and rotate it uniformly in +-this [deg] about z.
+    :ivar novel_seed: base seed of the novel poses (independent of the demonstrations' seeds; the
+        same poses for every method of a run seed).
+    :ivar progress: tqdm progress bars over episodes.
+    :ivar plots: write the plots into the run directory.
+    :ivar plot_episodes: how many generated trajectories per condition the plots draw.
+    """
+
+    conditions: list[str] = field(default_factory=lambda: list(CONDITIONS))
+    n_retrieval: int | None = None
+    n_novel_initial: int = 50
+    n_novel_goal: int = 50
+    goal_offset_xy: float = 0.02
+    goal_yaw_deg: float = 15.0
+    novel_seed: int = 100_000
+    progress: bool = True
+    plots: bool = True
+    plot_episodes: int = 9
+
+
+@dataclass
+class RuntimeConfig:
+    """Per-job process settings, applied inside every job (also in reused joblib workers).
+
+    :ivar torch_threads: ``torch.set_num_threads`` (1 per job when jobs run in parallel).
+    :ivar deterministic: ``torch.use_deterministic_algorithms``.
+    :ivar resume: skip a run whose ``results.json`` is complete for the same config, and skip the
+        episodes an interrupted run already recorded.
+    """
+
+    torch_threads: int = 1
+    deterministic: bool = False
+    resume: bool = True
+
+
+@dataclass
+class PathsConfig:
+    """Output locations (``output_root`` relative to the working directory unless absolute)."""
+
+    output_root: str = "outputs"
+
+
+@dataclass
+class ExperimentConfig:
+    """The root config of ``experiments/run.py``.
+
+    :ivar name: experiment name (the sweep directory is ``<output_root>/<name>/multirun``).
+    :ivar seed: run seed: selects the demonstration set and seeds torch / numpy in the job.
+    """
+
+    name: str = "default"
+    seed: int = 0
+    env: EnvConfig = field(default_factory=EnvConfig)
+    dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    method: MethodConfig = field(default_factory=MethodConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
+    paths: PathsConfig = field(default_factory=PathsConfig)
+    tags: list[str] = field(default_factory=list)
+
+
+def register_configs() -> None:
+    """Store the schema as ``experiment_schema`` (idempotent); called on import of ``lfd_torch.eval``."""
+    cs = ConfigStore.instance()
+    cs.store(name="experiment_schema", node=ExperimentConfig)

@@ -1,0 +1,288 @@
+"""One experiment run: demonstrations -> LeRobot dataset on disk -> fit -> roll out -> results + plots.
+
+:func:`run_experiment` is what ``experiments/run.py`` calls inside every Hydra job (single run or one
+job of a multirun). A run is one (method, seed) over the configured conditions:
+
+1. per-job process settings: torch threads, seeds of ``random`` / numpy / torch (also inside reused
+   joblib workers);
+2. resume: a ``results.json`` that is complete for the same config hash ends the job at once;
+   episodes already logged in ``episodes.partial.jsonl`` by an interrupted run are not rolled out again;
+3. ``cfg.dataset.n_demos`` demonstrations from the scripted teacher
+   (:func:`lfd_torch.sim.record_demonstrations`, seeds ``seed * seed_stride + i``), written as a
+   LeRobot v3.0 dataset to ``<run dir>/dataset`` and read back (the policy only sees the read-back set);
+4. ``make_policy(method.name, **method.params).fit(demos)``;
+5. every condition's episodes (:mod:`lfd_torch.eval.conditions`) through
+   :func:`~lfd_torch.eval.rollout.run_episode` with a tqdm bar;
+6. ``results.json`` (:mod:`lfd_torch.eval.results`), plots, and the run's table printed.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import logging
+import random
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tqdm.auto import tqdm
+
+from lfd_torch.data import DemonstrationSet
+from lfd_torch.eval.compare import summarize, to_markdown
+from lfd_torch.eval.conditions import make_episode_specs
+from lfd_torch.eval.results import EpisodeRecord, PartialEpisodes, RunResults, config_hash, provenance
+from lfd_torch.eval.rollout import EpisodeTrace, run_episode
+from lfd_torch.policies.base import Policy
+
+__all__ = ["run_experiment", "build_policy", "setup_job", "load_demonstrations", "make_env"]
+
+log = logging.getLogger(__name__)
+
+
+def setup_job(seed: int, torch_threads: int, deterministic: bool = False) -> None:
+    """Seed ``random``, numpy and torch and set torch's threads (call at the start of every job)."""
+    torch.set_num_threads(int(torch_threads))
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    torch.manual_seed(seed)
+    if deterministic:
+        torch.use_deterministic_algorithms(True)
+
+
+def build_policy(method: DictConfig | dict) -> Policy:
+    """``make_policy(name, **params)``, or ``target(**params)`` when ``method.target`` is set."""
+    m = OmegaConf.to_container(method, resolve=True) if isinstance(method, DictConfig) else dict(method)
+    params = dict(m.get("params") or {})
+    target = m.get("target")
+    if target:
+        from hydra.utils import get_object
+
+        obj = get_object(str(target).replace(":", "."))
+        policy = obj(**params)
+    else:
+        from lfd_torch import policies
+
+        make_policy = getattr(policies, "make_policy", None)
+        if make_policy is None:
+            raise RuntimeError("lfd_torch.policies.make_policy is not available in this installation")
+        policy = make_policy(m["name"], **params)
+    if not isinstance(policy, Policy):
+        raise TypeError(f"{type(policy).__name__} is not a lfd_torch.policies.Policy")
+    return policy
+
+
+def load_demonstrations(cfg: DictConfig, run_dir: Path) -> tuple[DemonstrationSet, dict[str, Any], dict[str, float]]:
+    """Record (or reuse) the demonstration set, write it as a LeRobot dataset and read it back."""
+    timing: dict[str, float] = {}
+    ds_cfg = cfg.dataset
+    if ds_cfg.source == "lerobot":
+        if not ds_cfg.path:
+            raise ValueError("dataset.source=lerobot needs dataset.path")
+        t0 = time.perf_counter()
+        demos = DemonstrationSet.from_lerobot(ds_cfg.path)
+        timing["lerobot_io_s"] = time.perf_counter() - t0
+        root = Path(ds_cfg.path)
+    elif ds_cfg.source == "demonstrator":
+        root = run_dir / "dataset"
+        demos = None
+        if (root / "meta" / "info.json").exists() and cfg.runtime.resume:
+            try:  # an interrupted run's dataset (written atomically) is reused
+                t0 = time.perf_counter()
+                demos = DemonstrationSet.from_lerobot(root)
+                timing["lerobot_io_s"] = time.perf_counter() - t0
+                if len(demos) != ds_cfg.n_demos:
+                    demos = None
+            except Exception:  # noqa: BLE001 - anything unreadable is recorded again
+                demos = None
+        if demos is None:
+            from lfd_torch.sim import record_demonstrations
+
+            t0 = time.perf_counter()
+            recorded = record_demonstrations(
+                cfg.env.task,
+                int(ds_cfg.n_demos),
+                seed=int(cfg.seed) * int(ds_cfg.seed_stride),
+                fps=float(ds_cfg.fps),
+                progress=bool(cfg.eval.progress),
+                env_kwargs={"randomize_goal": bool(ds_cfg.randomize_goal)},
+                task_kwargs=dict(cfg.env.task_kwargs),
+            )
+            timing["record_s"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            recorded.to_lerobot(root, repo_id=ds_cfg.repo_id, overwrite=True)
+            demos = DemonstrationSet.from_lerobot(root)
+            timing["lerobot_io_s"] = time.perf_counter() - t0
+    else:
+        raise ValueError(f"dataset.source must be 'demonstrator' or 'lerobot', got {ds_cfg.source!r}")
+    n_all = len(demos)
+    ok = [d for d in demos if d.success is not False]
+    if ds_cfg.require_success and len(ok) < n_all:
+        demos = DemonstrationSet(ok, fps=demos.fps, robot_type=demos.robot_type)
+    info = {"path": str(root), "n_demos": n_all, "n_successful": len(ok), "n_used": len(demos)}
+    return demos, info, timing
+
+
+def make_env(cfg: DictConfig) -> Any:
+    """The rollout env (unwrapped): the task's Gymnasium id with the config's options, fixed goal."""
+    import gymnasium as gym
+
+    import lfd_torch.sim  # noqa: F401 - registers the ids
+
+    e = cfg.env
+    env = gym.make(
+        e.env_id,
+        robot=e.robot,
+        policy_rate=float(e.policy_rate),
+        max_episode_time=float(e.max_episode_time),
+        force_limit=float(e.force_limit),
+        abort_on_collision=bool(e.abort_on_collision),
+        action_mode="pose",
+        randomize_goal=False,
+        **dict(e.task_kwargs),
+    )
+    return env.unwrapped
+
+
+def _plots(policy: Policy, demos: DemonstrationSet, traces: dict[str, list[EpisodeTrace]], cfg, out: Path) -> list[str]:
+    from lfd_torch.eval.plots import plot_ellipsoids, plot_trajectories
+
+    notes = []
+    demo_pos = [d.ee_position for d in demos]
+    goal = demos[0].goal_pose.position if len(demos) and demos[0].goal_pose is not None else None
+    n = int(cfg.eval.plot_episodes)
+    for cond, tr in traces.items():
+        tr = [t for t in tr if t.plan is not None][:n]
+        if not tr:
+            continue
+        ok = sum(t.record.success for t in tr)
+        plot_trajectories(
+            demo_pos,
+            [t.plan.positions for t in tr],
+            out / f"trajectories_{cond}.png",
+            executed=[t.executed for t in tr],
+            goal=goal,
+            title=f"{cfg.method.name}, seed {cfg.seed}, {cond}: {ok}/{len(tr)} plotted episodes succeeded",
+        )
+    views_fn = getattr(policy, "component_views", None)
+    if callable(views_fn):
+        views = views_fn()
+        plot_ellipsoids(views, out / "gaussians.png", title=f"{cfg.method.name}, seed {cfg.seed}")
+    else:
+        notes.append("gaussians.png skipped: the policy has no component_views() hook")
+    return notes
+
+
+def run_experiment(
+    cfg: DictConfig,
+    output_dir: str | Path,
+    *,
+    policy_factory: Callable[[DictConfig], Policy] | None = None,
+) -> RunResults:
+    """Run one (method, seed) of an experiment into ``output_dir`` (see the module docstring).
+
+    :param cfg: the composed config (:class:`~lfd_torch.eval.config.ExperimentConfig` schema).
+    :param output_dir: the run directory (Hydra's ``runtime.output_dir``).
+    :param policy_factory: builds the policy from ``cfg.method`` (default :func:`build_policy`).
+    :returns: the run's results (also written to ``output_dir/results.json``).
+    """
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    setup_job(int(cfg.seed), int(cfg.runtime.torch_threads), bool(cfg.runtime.deterministic))
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(resolved, dict)
+    chash = config_hash(resolved)
+    results_path = out / "results.json"
+    if cfg.runtime.resume and results_path.exists():
+        from lfd_torch.eval.results import load_results
+
+        try:
+            old = load_results(results_path)
+        except (ValueError, OSError):
+            old = {}
+        if old.get("complete") and old.get("config_hash") == chash:
+            log.info("complete results for this config exist, skipping: %s", results_path)
+            eps = [EpisodeRecord.from_dict(e) for e in old["episodes"]]
+            return RunResults(
+                experiment=old["experiment"], method=old["method"], seed=old["seed"], config=old["config"],
+                config_hash=chash, provenance=old["provenance"], complete=True, timing=old.get("timing", {}),
+                dataset=old.get("dataset", {}), conditions=old.get("conditions", {}), episodes=eps,
+                extensions={**old.get("extensions", {}), "skipped_as_complete": True},
+            )
+    OmegaConf.save(cfg, out / "resolved_config.yaml", resolve=True)
+    res = RunResults(
+        experiment=str(cfg.name), method=str(cfg.method.name), seed=int(cfg.seed), config=resolved,
+        config_hash=chash, provenance=provenance(),
+    )
+    partial = PartialEpisodes(out / "episodes.partial.jsonl", chash)
+    done = partial.load() if cfg.runtime.resume else {}
+    if not cfg.runtime.resume and partial.path.exists():
+        partial.path.unlink()
+
+    demos, res.dataset, timing = load_demonstrations(cfg, out)
+    res.timing.update(timing)
+    t0 = time.perf_counter()
+    policy = (policy_factory or (lambda c: build_policy(c.method)))(cfg)
+    policy.fit(demos)
+    res.timing["fit_s"] = time.perf_counter() - t0
+
+    env = make_env(cfg)
+    t0 = time.perf_counter()
+    traces: dict[str, list[EpisodeTrace]] = {}
+    ev = cfg.eval
+    try:
+        for cond in ev.conditions:
+            specs = make_episode_specs(
+                cond, env=env, demos=demos, run_seed=int(cfg.seed), n_retrieval=ev.n_retrieval,
+                n_novel_initial=int(ev.n_novel_initial), n_novel_goal=int(ev.n_novel_goal),
+                goal_offset_xy=float(ev.goal_offset_xy), goal_yaw_deg=float(ev.goal_yaw_deg),
+                novel_seed=int(ev.novel_seed),
+            )
+            traces[cond] = []
+            n_ok = 0
+            bar = tqdm(specs, desc=f"{cfg.method.name} s{cfg.seed} {cond}", disable=not ev.progress, leave=False)
+            for spec in bar:
+                key = (cond, spec.episode)
+                if key in done:
+                    rec = done[key]
+                    # re-roll only what is needed for the plots
+                    if len(traces[cond]) < int(ev.plot_episodes) and ev.plots:
+                        traces[cond].append(
+                            run_episode(env, policy, spec, method=str(cfg.method.name), seed=int(cfg.seed),
+                                        settle_time=float(cfg.env.settle_time))
+                        )
+                else:
+                    tr = run_episode(
+                        env, policy, spec, method=str(cfg.method.name), seed=int(cfg.seed),
+                        settle_time=float(cfg.env.settle_time),
+                    )
+                    rec = tr.record
+                    partial.append(rec)
+                    if len(traces[cond]) < int(ev.plot_episodes):
+                        traces[cond].append(tr)
+                res.episodes.append(rec)
+                n_ok += rec.success
+                bar.set_postfix(success=f"{n_ok}/{spec.episode + 1}")
+            res.conditions[cond] = {"n_episodes": len(specs), "complete": True}
+            res.write(results_path)  # partial results are visible while the run goes on
+    finally:
+        env.close()
+    res.timing["rollout_s"] = time.perf_counter() - t0
+    if ev.plots:
+        t0 = time.perf_counter()
+        notes = _plots(policy, demos, traces, cfg, out)
+        res.timing["plots_s"] = time.perf_counter() - t0
+        if notes:
+            res.extensions["notes"] = notes
+    res.timing["total_s"] = time.perf_counter() - t_start
+    res.provenance["finished_at"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    res.complete = True
+    res.write(results_path)
+    table = to_markdown(summarize([{**e.as_dict(), "_complete": True} for e in res.episodes]))
+    (out / "table.md").write_text(table)
+    log.info("run finished in %.1f s -> %s\n%s", res.timing["total_s"], results_path, table)
+    return res

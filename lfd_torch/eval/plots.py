@@ -1,0 +1,143 @@
+"""Plots of a run (seed 000 Figs. 8, 9, 12): Gaussians as ellipsoids over the demonstrations, and
+demonstrated vs generated (and executed) position trajectories.
+
+Ellipsoids need the policy's Gaussians. A policy that has them implements the optional hook
+
+    policy.component_views() -> list[ComponentView]
+
+one view per (model, frame) pair, e.g. the approaching policy in the initial and the pre-assembly
+frame (Fig. 8 a-b). Each ellipsoid has semi-axes along the covariance's eigenvectors with lengths
+the square roots of its eigenvalues (Fig. 8's convention). Without the hook the ellipsoid figure is
+skipped and the run's results say so.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+__all__ = ["ComponentView", "plot_ellipsoids", "plot_trajectories", "ellipsoid_surface"]
+
+
+@dataclass
+class ComponentView:
+    """Gaussians of one model seen in one frame, with the demonstrations in that frame.
+
+    :ivar title: e.g. ``"approaching / initial frame"``.
+    :ivar means: (K, 3) position means in the frame. :ivar covariances: (K, 3, 3).
+    :ivar demos: position trajectories (T_i, 3) of the demonstrations in the frame.
+    """
+
+    title: str
+    means: Any
+    covariances: Any
+    demos: Sequence[Any]
+
+
+def _np(x: Any) -> np.ndarray:
+    if isinstance(x, torch.Tensor):
+        return x.detach().cpu().double().numpy()
+    return np.asarray(x, dtype=np.float64)
+
+
+def ellipsoid_surface(mean: Any, cov: Any, n: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Surface (x, y, z), each (n, n), of the 1-sigma ellipsoid of ``N(mean, cov)`` (3-D)."""
+    mean, cov = _np(mean), _np(cov)
+    vals, vecs = np.linalg.eigh(0.5 * (cov + cov.T))
+    radii = np.sqrt(np.clip(vals, 0.0, None))
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, n), np.linspace(0, np.pi, n))
+    sphere = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
+    pts = sphere @ (vecs * radii).T + mean
+    return pts[..., 0], pts[..., 1], pts[..., 2]
+
+
+def plot_ellipsoids(views: Sequence[ComponentView], path: str | Path, title: str = "") -> Path:
+    """One 3-D panel per view: demonstrations grey, Gaussians as coloured ellipsoids (Fig. 8)."""
+    n = max(1, len(views))
+    cols = min(n, 2)
+    rows = (n + cols - 1) // cols
+    fig = plt.figure(figsize=(5.5 * cols, 4.5 * rows))
+    for i, view in enumerate(views):
+        ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
+        for d in view.demos:
+            d = _np(d)
+            ax.plot(d[:, 0], d[:, 1], d[:, 2], color="0.6", lw=0.8)
+        means, covs = _np(view.means), _np(view.covariances)
+        colors = plt.cm.tab20(np.linspace(0, 1, max(len(means), 1)))
+        for k in range(len(means)):
+            x, y, z = ellipsoid_surface(means[k], covs[k])
+            ax.plot_surface(x, y, z, color=colors[k], alpha=0.35, linewidth=0)
+            ax.scatter(*means[k], color=colors[k], s=8)
+        ax.set_title(view.title, fontsize=9)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_trajectories(
+    demos: Sequence[Any],
+    generated: Sequence[Any],
+    path: str | Path,
+    *,
+    executed: Sequence[Any] = (),
+    goal: Any | None = None,
+    title: str = "",
+    zoom_radius: float = 0.04,
+) -> Path:
+    """Demonstrated (grey) vs generated (coloured, solid) and executed (dashed) positions (Figs. 9, 12).
+
+    Left: the whole task in 3-D, ``*`` start and ``o`` end of every generated trajectory. Right: x-z
+    view around ``goal`` (the assembling phase), ``zoom_radius`` [m] around it.
+    """
+    fig = plt.figure(figsize=(12, 5))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2)
+    for d in demos:
+        d = _np(d)
+        ax.plot(d[:, 0], d[:, 1], d[:, 2], color="0.65", lw=0.8)
+        ax2.plot(d[:, 0], d[:, 2], color="0.65", lw=0.8)
+    colors = plt.cm.tab10(np.arange(max(len(generated), 1)) % 10)
+    for i, g in enumerate(generated):
+        g = _np(g)
+        ax.plot(g[:, 0], g[:, 1], g[:, 2], color=colors[i], lw=1.3)
+        ax.scatter(*g[0], marker="*", color=colors[i], s=40)
+        ax.scatter(*g[-1], marker="o", facecolors="none", edgecolors=colors[i], s=30)
+        ax2.plot(g[:, 0], g[:, 2], color=colors[i], lw=1.3)
+    for i, e in enumerate(executed):
+        e = _np(e)
+        ax.plot(e[:, 0], e[:, 1], e[:, 2], color=colors[i % len(colors)], lw=0.8, ls="--")
+        ax2.plot(e[:, 0], e[:, 2], color=colors[i % len(colors)], lw=0.8, ls="--")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("whole task (grey: demonstrations, solid: generated, dashed: executed)", fontsize=8)
+    if goal is not None:
+        gx = _np(goal)
+        ax2.set_xlim(gx[0] - 2 * zoom_radius, gx[0] + zoom_radius)
+        ax2.set_ylim(gx[2] - 0.5 * zoom_radius, gx[2] + zoom_radius)
+    ax2.set_xlabel("x [m]")
+    ax2.set_ylabel("z [m]")
+    ax2.set_title("around the goal (assembling phase), x-z", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

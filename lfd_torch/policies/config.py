@@ -1,0 +1,294 @@
+"""Dataclass configurations of the LfD policies (Hydra structured configs mirror these one to one).
+
+Only plain types (``int``, ``float``, ``bool``, ``str``, ``Optional``, ``list``) and nested dataclasses,
+so ``hydra.core.config_store.ConfigStore.store(node=TwoPhaseConfig)`` type-checks a YAML override
+before anything runs. :func:`build_config` turns a (nested) mapping into the dataclass and rejects
+unknown keys, so ``make_policy("two_phase", tracking={"threshold": 1e-4})`` fails loudly on a typo.
+
+Units: metres, seconds, newtons, newton-metres, N/m for stiffness.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+__all__ = [
+    "ModelSelectionConfig",
+    "SegmentationConfig",
+    "AlignmentConfig",
+    "TrackingConfig",
+    "WrenchBandConfig",
+    "TwoPhaseConfig",
+    "TPGMMBaselineConfig",
+    "TPGMMK8Config",
+    "TPGMMK13Config",
+    "TPGMMBICConfig",
+    "build_config",
+]
+
+
+@dataclass
+class ModelSelectionConfig:
+    """Number of Gaussians K of one mixture: fixed (``k``) or by BIC over ``ks`` (``k=None``).
+
+    :ivar k: fixed K, or None to select by BIC (seed 000 sec. 3.3).
+    :ivar ks: candidates of the BIC sweep.
+    :ivar n_init: k-means++ restarts per candidate.
+    :ivar reg_covar: covariance floor relative to each dimension's variance (``reg_scale="variance"``).
+    :ivar max_iter: EM iterations at most.  :ivar seed: seed of the k-means++ initialisation.
+    """
+
+    k: int | None = None
+    ks: list[int] = field(default_factory=lambda: list(range(1, 13)))
+    n_init: int = 3
+    reg_covar: float = 1e-4
+    max_iter: int = 200
+    seed: int = 0
+
+
+@dataclass
+class SegmentationConfig:
+    """Phase separation (seed 000 sec. 3.1).
+
+    :ivar source: ``"labels"`` (the demonstrator's phase labels and measured switch pose) or ``"auto"``
+        (:func:`lfd_torch.align.segmentation.segment_two_phases` on velocity / acceleration).
+    :ivar smooth_s, min_fraction: passed to the automatic segmentation.
+    :ivar features: which features the automatic segmentation uses.
+    """
+
+    source: str = "labels"
+    smooth_s: float = 0.05
+    min_fraction: float = 0.1
+    features: list[str] = field(default_factory=lambda: ["speed", "acceleration"])
+
+
+@dataclass
+class AlignmentConfig:
+    """Per-phase temporal alignment (seed 000 sec. 3.1) and resampling.
+
+    :ivar dtw: align each phase's demos by DTW to the medoid demo before resampling.
+    :ivar band: Sakoe-Chiba radius as a fraction of the longest segment (None = full matrix).
+    :ivar backend: DTW back end (``"torch"``, ``"tslearn"``, ``"auto"``).
+    """
+
+    dtw: bool = True
+    band: float | None = None
+    backend: str = "torch"
+
+
+@dataclass
+class TrackingConfig:
+    """Point-by-point tracking of the plan (seed 000 sec. 3.2).
+
+    :ivar threshold: advance to the next point once ``||p_plan - p_measured|| < threshold`` [m]
+        (0.2 mm in the paper).
+    :ivar timeout_s: ... or once the point has been commanded this long [s] (contact cannot deadlock
+        the tracker; the paper has no timeout).
+    :ivar d_pos: translational damping [N s/m]; ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``
+        (seed 000 sec. 3.2).
+    """
+
+    threshold: float = 2e-4
+    timeout_s: float = 0.1
+    d_pos: float = 100.0
+
+
+@dataclass
+class WrenchBandConfig:
+    """Wrench feed-forward and safety band (seed 000 sec. 2.2.3, eq. 8).
+
+    The band is ``|v_i^T (w_measured - w_hat)| <= beta sqrt(lambda_i)`` for every eigenpair
+    ``(lambda_i, v_i)`` of the predicted wrench covariance plus the noise floor
+    ``diag(force_noise^2 I3, torque_noise^2 I3)``; see :func:`lfd_torch.policies.wrench.wrench_band`.
+
+    :ivar enabled: check the band (stop with ``stop_reason="wrench_band"`` when left).
+    :ivar beta: band width in standard deviations (the paper: beta > 1).
+    :ivar force_noise: noise floor std of the force [N].  :ivar torque_noise: of the moment [N m].
+    :ivar blocks: ``"force_torque"`` (eigenbasis of the force and of the moment block separately, so
+        no eigenvector mixes N with N m; default) or ``"full"`` (the 6x6 covariance as the issue writes).
+    :ivar covariance: GMR covariance form, ``"exact"`` (mixture covariance, includes the spread of the
+        component means; default) or ``"sum_h2"`` (the paper's eq. 8 ``sum_k h_k^2 Sigma_k``).
+    :ivar start: when the band (and the feed-forward) becomes active: ``"phase"`` (plan points of the
+        assembling phase, the two-phase method) or ``"contact"`` (from the first measured ``|f| >
+        contact_force``, the baselines).
+    :ivar contact_force: contact detection threshold [N].
+    :ivar patience: consecutive violating commands before stopping (1 = stop at the first).
+    :ivar feedforward: send the predicted wrench as the controller's feed-forward term while active.
+    :ivar ff_scale: scale of the feed-forward term.
+    :ivar query_period_s: re-query the wrench GMR at the measured position at most this often [s]
+        (0 = every command).
+    """
+
+    enabled: bool = True
+    beta: float = 3.0
+    force_noise: float = 1.0
+    torque_noise: float = 0.1
+    blocks: str = "force_torque"
+    covariance: str = "exact"
+    start: str = "phase"
+    contact_force: float = 1.0
+    patience: int = 1
+    feedforward: bool = True
+    ff_scale: float = 1.0
+    query_period_s: float = 0.0
+
+
+@dataclass
+class TwoPhaseConfig:
+    """The two-phase framework of seed 000 (approaching + assembling policies, switch strategy).
+
+    :ivar n_approach: points of the generated approaching trajectory (phase grid ``t in [0, 1]``).
+    :ivar n_assembly: points of the generated assembling trajectory.
+    :ivar approach: K of the approaching TP-GMM (BIC by default; the paper got 8).
+    :ivar assembly: K of the assembling TP-GMM (BIC by default; the paper got 5).
+    :ivar orientation: K of the two tangent-space orientation GMMs.
+    :ivar wrench: K of the wrench GMM.
+    :ivar frame_weights: alpha-TP-GMR for the approaching policy (seed 000 eq. 4); the assembling
+        policy always uses alpha = 1.
+    :ivar frame_weight_norm: ``"fro"`` or ``"spectral"`` (see ``frame_weights_from_demos``).
+    :ivar fusion: TP-GMR fusion order, ``"outputs"`` (seed 000 eq. 3) or ``"components"``.
+    :ivar pre_frame_training: pre-assembly frame of each demo when fitting: ``"measured"`` (its own
+        measured switch pose) or ``"composed"`` (the eq. 9 average composed with its goal).
+    :ivar pre_frame_method: ``"relative"`` (average ``T_goal^-1 T_pre`` over demos; right when goals
+        vary) or ``"absolute"`` (the paper's eq. 9: average the absolute poses, then ``A_pre / b_pre``).
+    :ivar bridge_points: points interpolated between the cutting points; None = ``n~_ass`` (the index
+        of the assembling cutting point, seed 000 sec. 2.2.1).
+    :ivar orientation_mode: ``"plan"`` (orientation precomputed along the plan, as the paper's
+        experiment) or ``"online"`` (re-queried from the measured position, eq. 7).
+    :ivar requery_period_s: online orientation re-query period [s] (0 = every command).
+    :ivar k_pos_approaching / k_pos_assembling: stiffness per phase [N/m] (seed 000 sec. 3.2).
+    """
+
+    n_approach: int = 100
+    n_assembly: int = 100
+    segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
+    alignment: AlignmentConfig = field(default_factory=AlignmentConfig)
+    approach: ModelSelectionConfig = field(default_factory=ModelSelectionConfig)
+    assembly: ModelSelectionConfig = field(default_factory=ModelSelectionConfig)
+    orientation: ModelSelectionConfig = field(
+        default_factory=lambda: ModelSelectionConfig(ks=list(range(1, 9)))
+    )
+    wrench: ModelSelectionConfig = field(default_factory=lambda: ModelSelectionConfig(ks=list(range(1, 9))))
+    frame_weights: bool = True
+    frame_weight_norm: str = "fro"
+    fusion: str = "outputs"
+    pre_frame_training: str = "measured"
+    pre_frame_method: str = "relative"
+    bridge_points: int | None = None
+    orientation_mode: str = "plan"
+    requery_period_s: float = 0.0
+    k_pos_approaching: float = 6000.0
+    k_pos_assembling: float = 3000.0
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    band: WrenchBandConfig = field(default_factory=WrenchBandConfig)
+
+
+@dataclass
+class TPGMMBaselineConfig:
+    """A single alpha-TP-GMR policy over the whole task (seed 000 sec. 3.3 baselines).
+
+    Frames: initial and goal; orientation and wrench GMMs in the goal frame, fitted on the whole task
+    (a baseline has no phase separation); the wrench band from the first contact.
+
+    :ivar k: fixed K (8 or 13 in the paper) or None for BIC over ``ks``.
+    :ivar n_points: points of the generated trajectory (default ``n_approach + n_assembly`` of the
+        two-phase method, so path lengths compare at the same resolution).
+    :ivar k_pos: the one stiffness used throughout [N/m]. Default 3000 (the compliant, assembling
+        set): the baselines cannot switch gains (no pre-assembly pose), and the stiff set would make
+        every contact of the insertion harder on them.
+    """
+
+    k: int | None = 8
+    ks: list[int] = field(default_factory=lambda: list(range(1, 16)))
+    n_init: int = 3
+    reg_covar: float = 1e-4
+    max_iter: int = 200
+    seed: int = 0
+    n_points: int = 200
+    segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
+    alignment: AlignmentConfig = field(default_factory=AlignmentConfig)
+    orientation: ModelSelectionConfig = field(
+        default_factory=lambda: ModelSelectionConfig(ks=list(range(1, 9)))
+    )
+    wrench: ModelSelectionConfig = field(default_factory=lambda: ModelSelectionConfig(ks=list(range(1, 9))))
+    frame_weights: bool = True
+    frame_weight_norm: str = "fro"
+    fusion: str = "outputs"
+    orientation_mode: str = "plan"
+    requery_period_s: float = 0.0
+    k_pos: float = 3000.0
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    band: WrenchBandConfig = field(default_factory=lambda: WrenchBandConfig(start="contact"))
+
+
+@dataclass
+class TPGMMK8Config(TPGMMBaselineConfig):
+    """``tpgmm_k8``: K = 8 (the paper's under-fitting baseline)."""
+
+    k: int | None = 8
+
+
+@dataclass
+class TPGMMK13Config(TPGMMBaselineConfig):
+    """``tpgmm_k13``: K = 13 (= 8 + 5, the paper's redundant-motion baseline)."""
+
+    k: int | None = 13
+
+
+@dataclass
+class TPGMMBICConfig(TPGMMBaselineConfig):
+    """``tpgmm_bic``: K by BIC over ``ks``."""
+
+    k: int | None = None
+
+
+C = TypeVar("C")
+
+
+def build_config(cls: type[C], values: Any = None, **overrides: Any) -> C:
+    """Build config dataclass ``cls`` from a mapping / dataclass / None plus keyword overrides.
+
+    Nested dataclass fields accept mappings (merged over their defaults) or instances. OmegaConf
+    ``DictConfig`` objects work (they are mappings). Unknown keys raise ``TypeError`` naming them.
+    """
+    if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
+        raise TypeError(f"{cls!r} is not a config dataclass")
+    base: dict[str, Any] = {}
+    if values is None:
+        pass
+    elif dataclasses.is_dataclass(values) and not isinstance(values, type):
+        base = {f.name: getattr(values, f.name) for f in dataclasses.fields(values)}
+    elif isinstance(values, Mapping):
+        base = dict(values)
+    else:
+        raise TypeError(f"config values must be a mapping or a dataclass, got {type(values).__name__}")
+    base.update(overrides)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(base) - set(fields))
+    if unknown:
+        raise TypeError(f"unknown option(s) {unknown} for {cls.__name__}; known: {sorted(fields)}")
+    kwargs: dict[str, Any] = {}
+    hints = {f.name: f.type for f in dataclasses.fields(cls)}
+    for name, value in base.items():
+        sub = _nested_dataclass(cls, name, hints[name])
+        if sub is not None and not (dataclasses.is_dataclass(value) and not isinstance(value, type)):
+            value = build_config(sub, value)
+        elif sub is not None:
+            value = build_config(sub, value)
+        elif isinstance(value, (list, tuple)) or type(value).__name__ == "ListConfig":
+            value = list(value)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def _nested_dataclass(cls: type, name: str, annotation: Any) -> type | None:
+    """The dataclass type of field ``name`` of ``cls`` if it is one (annotations are strings here)."""
+    default = next(f for f in dataclasses.fields(cls) if f.name == name)
+    if default.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+        probe = default.default_factory()  # type: ignore[misc]
+        if dataclasses.is_dataclass(probe):
+            return type(probe)
+    return None
