@@ -102,6 +102,8 @@ def make_episode_specs(
 
     :param env: the (unwrapped) task env, used to invert goal poses and for the nominal case pose.
     """
+    if not hasattr(env, "fixture_pos"):
+        env.reset(seed=0)  # the env's frames exist after a first reset
     if condition == "retrieval":
         n = len(demos) if n_retrieval is None else min(int(n_retrieval), len(demos))
         specs = []

@@ -9,7 +9,8 @@ from typing import Any, ClassVar, TypeVar
 
 import torch
 
-from lfd_torch.mixtures._fitting import RegScale, SweepFit
+from lfd_torch.mixtures._fitting import RegScale, SweepFit, information_criteria, n_free_parameters
+from lfd_torch.mixtures.gaussian import component_log_prob, safe_cholesky
 
 M = TypeVar("M", bound="MixtureModel")
 
@@ -153,6 +154,49 @@ class MixtureModel:
     @staticmethod
     def _log_weights(w: torch.Tensor) -> torch.Tensor:
         return torch.where(w > 0, w.log(), float("-inf"))
+
+    # ------------------------------------------------------------------ densities
+    def _frame_params(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Parameters in the frame layout: weights (B, K), means (B, J, K, D), covariances (B, J, K, D, D)."""
+        raise NotImplementedError
+
+    def _frame_points(self, X: Any) -> torch.Tensor:
+        """Validated points in the frame layout (B, J, N, D)."""
+        raise NotImplementedError
+
+    def _weighted_log_prob(self, X: Any) -> torch.Tensor:
+        """``log pi_k + sum_j log N(X[j, n]; mu_k^(j), Sigma_k^(j))``: (B, K, N)."""
+        w, m, c = self._frame_params()
+        x = self._frame_points(X)
+        chol = safe_cholesky(c, "component covariance")
+        return component_log_prob(x, m, chol).sum(1) + self._log_weights(w).unsqueeze(-1)
+
+    def log_prob(self, X: Any) -> torch.Tensor:
+        """log-likelihood per point (joint over frames for a TP-GMM): (N,), or (B, N). Differentiable."""
+        return self._unbatch(torch.logsumexp(self._weighted_log_prob(X), dim=-2))
+
+    def responsibilities(self, X: Any) -> torch.Tensor:
+        """Posterior p(k | x): (N, K), or (B, N, K)."""
+        return self._unbatch(torch.softmax(self._weighted_log_prob(X), dim=-2).transpose(-1, -2))
+
+    def score(self, X: Any) -> torch.Tensor:
+        """Mean log-likelihood per point: scalar, or (B,) for a batched model."""
+        return self.log_prob(X).mean(-1)
+
+    def n_parameters(self) -> int:
+        """Free parameters ``K - 1 + K J (D + D (D + 1) / 2)`` (J = 1 for a GMM)."""
+        _, m, _ = self._frame_params()
+        return n_free_parameters(self.n_components, m.shape[-1], m.shape[1])
+
+    def bic(self, X: Any) -> torch.Tensor:
+        """Bayesian information criterion ``-2 N score + n_p log N`` (lower is better)."""
+        n = self._frame_points(X).shape[-2]
+        return information_criteria(self.score(X), n, self.n_parameters())[0]
+
+    def aic(self, X: Any) -> torch.Tensor:
+        """Akaike information criterion ``-2 N score + 2 n_p`` (lower is better)."""
+        n = self._frame_points(X).shape[-2]
+        return information_criteria(self.score(X), n, self.n_parameters())[1]
 
     # ------------------------------------------------------------------ persistence
     def state_dict(self) -> dict[str, Any]:

@@ -11,7 +11,7 @@ from typing import Any
 
 import torch
 
-from lfd_torch.mixtures._fitting import fit_sweep, information_criteria, n_free_parameters
+from lfd_torch.mixtures._fitting import fit_sweep
 from lfd_torch.mixtures._validation import (
     ArrayLike,
     as_float_tensor,
@@ -21,7 +21,7 @@ from lfd_torch.mixtures._validation import (
 )
 from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.em import FlatParams
-from lfd_torch.mixtures.gaussian import component_log_prob, safe_cholesky
+from lfd_torch.mixtures.gaussian import safe_cholesky
 from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
 
 
@@ -134,12 +134,13 @@ class GMM(MixtureModel):
             gmm._set(w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0), False)
         return gmm
 
-    def n_parameters(self) -> int:
-        """Free parameters: ``K - 1 + K (D + D (D + 1) / 2)``."""
-        return n_free_parameters(self.n_components, self.n_features)
-
     # ------------------------------------------------------------------ densities
-    def _as_batched_points(self, X: ArrayLike, name: str = "X") -> torch.Tensor:
+    def _frame_params(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        w, m, c = self._require_fitted()
+        return w, m.unsqueeze(1), c.unsqueeze(1)
+
+    def _frame_points(self, X: ArrayLike, name: str = "X") -> torch.Tensor:
+        """Points (N, D) or (B, N, D) checked against the model, as (B, 1, N, D)."""
         w, m, _ = self._require_fitted()
         x = as_float_tensor(X, name, like=m)
         check_ndim(x, name, (2, 3), f"(N, {m.shape[-1]}) or (B, N, {m.shape[-1]})")
@@ -148,39 +149,7 @@ class GMM(MixtureModel):
             raise ValueError(f"{name} has {x.shape[-1]} features, the model has {m.shape[-1]}")
         if x.ndim == 3 and not self._batched:
             raise ValueError(f"{name} is batched {tuple(x.shape)} but the model is not; pass (N, D)")
-        return x if x.ndim == 3 else x.unsqueeze(0)
-
-    def log_prob(self, X: ArrayLike) -> torch.Tensor:
-        """log p(x) per point: (N,) for (N, D), or (B, N) for a batched model. Differentiable."""
-        w, m, c = self._require_fitted()
-        x = self._as_batched_points(X)
-        chol = safe_cholesky(c, "component covariance")
-        log_w = self._log_weights(w)
-        lp = torch.logsumexp(component_log_prob(x, m, chol) + log_w.unsqueeze(-1), dim=-2)
-        return lp if self._batched else lp[0]
-
-    def score(self, X: ArrayLike) -> torch.Tensor:
-        """Mean log-likelihood per point: scalar, or (B,) for a batched model."""
-        return self.log_prob(X).mean(-1)
-
-    def bic(self, X: ArrayLike) -> torch.Tensor:
-        """Bayesian information criterion ``-2 N score + n_p log N`` (lower is better)."""
-        n = self._as_batched_points(X).shape[-2]
-        return information_criteria(self.score(X), n, self.n_parameters())[0]
-
-    def aic(self, X: ArrayLike) -> torch.Tensor:
-        """Akaike information criterion ``-2 N score + 2 n_p`` (lower is better)."""
-        n = self._as_batched_points(X).shape[-2]
-        return information_criteria(self.score(X), n, self.n_parameters())[1]
-
-    def responsibilities(self, X: ArrayLike) -> torch.Tensor:
-        """Posterior p(k | x): (N, K), or (B, N, K)."""
-        w, m, c = self._require_fitted()
-        x = self._as_batched_points(X)
-        chol = safe_cholesky(c, "component covariance")
-        log_w = self._log_weights(w)
-        r = torch.softmax(component_log_prob(x, m, chol) + log_w.unsqueeze(-1), dim=-2).transpose(-1, -2)
-        return r if self._batched else r[0]
+        return (x if x.ndim == 3 else x.unsqueeze(0)).unsqueeze(1)
 
     def sample(self, n: int, seed: int | None = None) -> torch.Tensor:
         """Draw n points: (n, D), or (B, n, D) for a batched model."""

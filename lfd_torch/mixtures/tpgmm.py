@@ -25,10 +25,10 @@ from typing import Any, Literal
 
 import torch
 
-from lfd_torch.mixtures._fitting import fit_sweep, information_criteria, n_free_parameters
+from lfd_torch.mixtures._fitting import fit_sweep
 from lfd_torch.mixtures._validation import ArrayLike, as_float_tensor, check_dims, check_finite, check_ndim
 from lfd_torch.mixtures.base import MixtureModel
-from lfd_torch.mixtures.gaussian import component_log_prob, product_of_gaussians, safe_cholesky
+from lfd_torch.mixtures.gaussian import product_of_gaussians
 from lfd_torch.mixtures.gmm import GMM, validate_mixture_params
 from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
 
@@ -134,12 +134,12 @@ class TPGMM(MixtureModel):
         """Frame j's mixture ``{pi_k, mu_k^(j), Sigma_k^(j)}`` as a :class:`GMM` (unbatched models)."""
         return GMM.from_params(self.weights, self.means[..., j, :, :], self.covariances[..., j, :, :, :])
 
-    def n_parameters(self) -> int:
-        """``K - 1 + K J (D + D (D + 1) / 2)``."""
-        return n_free_parameters(self.n_components, self.n_features, self.n_frames)
-
     # ------------------------------------------------------------------ densities
-    def _points(self, X_frames: ArrayLike) -> torch.Tensor:
+    def _frame_params(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        return self._require_fitted()
+
+    def _frame_points(self, X_frames: ArrayLike) -> torch.Tensor:
+        """Points seen from the frames (J, N, D) or (B, J, N, D), checked, as (B, J, N, D)."""
         w, m, _ = self._require_fitted()
         x = as_float_tensor(X_frames, "X_frames", like=m)
         j, d = m.shape[1], m.shape[-1]
@@ -150,29 +150,6 @@ class TPGMM(MixtureModel):
         if x.ndim == 4 and not self._batched:
             raise ValueError("X_frames is batched but the model is not")
         return x if x.ndim == 4 else x.unsqueeze(0)
-
-    def log_prob(self, X_frames: ArrayLike) -> torch.Tensor:
-        """Joint-over-frames log-likelihood per point: (N,) or (B, N). Differentiable."""
-        w, m, c = self._require_fitted()
-        x = self._points(X_frames)
-        chol = safe_cholesky(c, "component covariance")
-        log_w = self._log_weights(w)
-        lp = torch.logsumexp(component_log_prob(x, m, chol).sum(1) + log_w.unsqueeze(-1), dim=-2)
-        return lp if self._batched else lp[0]
-
-    def score(self, X_frames: ArrayLike) -> torch.Tensor:
-        """Mean joint log-likelihood per point."""
-        return self.log_prob(X_frames).mean(-1)
-
-    def bic(self, X_frames: ArrayLike) -> torch.Tensor:
-        """``-2 N score + n_p log N`` with the joint likelihood and the count in :meth:`n_parameters`."""
-        n = self._points(X_frames).shape[-2]
-        return information_criteria(self.score(X_frames), n, self.n_parameters())[0]
-
-    def aic(self, X_frames: ArrayLike) -> torch.Tensor:
-        """``-2 N score + 2 n_p``."""
-        n = self._points(X_frames).shape[-2]
-        return information_criteria(self.score(X_frames), n, self.n_parameters())[1]
 
     # ------------------------------------------------------------------ reproduction
     def _unbatched(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

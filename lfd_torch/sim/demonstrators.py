@@ -452,7 +452,13 @@ def make_demo_env(
     if task not in classes:
         raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")
     obs = {"pcb_insertion": "default", "peg_in_hole": "hole_state", "snap_fit": "multimodal26"}[task]
-    fields = {"policy_rate": fps, "action_mode": "pose", "max_episode_time": 40.0, "observation_mode": obs}
+    fields = {
+        "policy_rate": fps,
+        "action_mode": "pose",
+        "max_episode_time": 40.0,
+        "observation_mode": obs,
+        "terminate_on_success": False,  # record the final press / hold after the goal is reached
+    }
     fields.update(config)
     return classes[task](config=TaskConfig(**fields), **(task_kwargs or {}))
 

@@ -111,6 +111,9 @@ class TaskConfig:
     :param randomize_goal: sample the fixture (goal) pose at each reset.
     :param max_collision_events: how many collision events ``info["collisions"]`` keeps (an event is
         logged when a geom pair starts touching, not at every step of a sustained contact).
+    :param terminate_on_success: end the episode (``terminated``) when the goal is reached; False
+        keeps it running (``info["success"]`` then tells whether the goal holds at each step) --
+        used by the demonstrators to record the final press / hold.
     :param force_filter_time: time constant [s] of the first-order low-pass on the wrench used for the
         excessive-force check (a real F/T chain filters too; impacts of stiff contacts last ~1 ms).
         0 checks the raw per-step wrench. ``max_force`` / ``max_moment`` report the filtered values.
@@ -130,6 +133,7 @@ class TaskConfig:
     observation_mode: str = "default"
     randomize_goal: bool = False
     max_collision_events: int = 32
+    terminate_on_success: bool = True
     force_filter_time: float = 0.01
     success_check_every: int = 10
     extra: dict[str, Any] = field(default_factory=dict)
@@ -459,7 +463,12 @@ class AssemblyEnv(gym.Env):
             self.failure_detail = f"max |qvel| = {vmax:.3g} at t = {d.time:.4f} s"
             return True
         every = self.cfg.success_check_every
-        if every > 0 and self._physics_steps % every == 0 and self._is_success():
+        if (
+            every > 0
+            and self.cfg.terminate_on_success
+            and self._physics_steps % every == 0
+            and self._is_success()
+        ):
             self._reached = True
             return True
         self._wn += 1
@@ -566,7 +575,7 @@ class AssemblyEnv(gym.Env):
             # (a failure is only ever set when the episode stops: collisions without
             # abort_on_collision are logged in info["collisions"], success is judged geometrically)
             success = (self._reached or self._is_success()) and self.failure == FailureReason.NONE
-        terminated = bool(success or stop)
+        terminated = bool((success and self.cfg.terminate_on_success) or stop)
         truncated = False
         if not terminated and self._policy_steps >= self.max_policy_steps:
             truncated = True

@@ -146,6 +146,9 @@ class PandaDriver(Driver):
         self.controller.q_null = res.q.copy()
         self.joint_controller.set_target(res.q)
         self.active, self.mode = self.controller, "cartesian"
+        # hold torques in place before the first step, so the t = 0 readings (F/T) are consistent
+        self.controller(self.data)
+        mujoco.mj_forward(self.model, self.data)
         return bool(res.success)
 
     def set_target(

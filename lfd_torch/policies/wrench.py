@@ -1,0 +1,159 @@
+r"""Wrench policy: GMR of the wrench given the position in the goal frame (seed 000 eq. 8), and its band.
+
+**Model.** Each demo's position and wrench are expressed in its goal frame: ``x = R^T (p - o)``,
+``w' = [R^T f, R^T m]``; a GMM on ``[x, w']`` (K fixed or by BIC) gives by GMR ``w'_hat(x)`` and its
+covariance, rotated back to the world, ``w_hat = blockdiag(R, R) w'_hat`` (so a rotated goal rotates
+the expected contact wrench with it). Queried at the *measured* position it is the controller's
+feed-forward term and the centre of the safety band.
+
+**Band.** Seed 000 stops "once any one dimension of the external wrench exceeds
+``[w_hat - beta |lambda|, w_hat + beta |lambda|]``", which compares forces with variances and mixes N with
+N m. We implement it as a per-axis test in the eigenbasis of the predicted covariance:
+
+``|v_i^T (w_measured - w_hat)| <= beta sqrt(lambda_i)`` for all ``i``,
+
+with ``(lambda_i, v_i)`` the eigenpairs of ``Sigma_hat + diag(sigma_f^2 I3, sigma_m^2 I3)`` (the noise
+floor keeps the band open where the demos agree exactly, e.g. zero wrench in free space).
+``blocks="force_torque"`` (default) decomposes the force and the moment blocks separately (cross
+covariances dropped) so that no eigenvector mixes units; ``blocks="full"`` uses the 6x6 matrix.
+The covariance is GMR's ``"exact"`` mixture covariance by default (it includes the spread between
+components, wide where the demos disagree about *when* contact starts) or the paper's ``"sum_h2"``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from lfd_torch.data import Pose
+from lfd_torch.geometry import quat_to_matrix
+from lfd_torch.mixtures import GMM, select_gmm
+from lfd_torch.policies.config import ModelSelectionConfig
+from lfd_torch.policies.frames import to_f64_pose
+
+__all__ = ["WrenchModel", "BandCheck", "wrench_band"]
+
+
+def _block_rotation(r: Tensor) -> Tensor:
+    out = r.new_zeros(6, 6)
+    out[:3, :3] = r
+    out[3:, 3:] = r
+    return out
+
+
+class WrenchModel:
+    """GMR of the wrench given the goal-frame position (module docstring).
+
+    After :meth:`fit`: ``gmm`` (a :class:`~lfd_torch.mixtures.GMM` on 9 dimensions).
+    """
+
+    def __init__(self, selection: ModelSelectionConfig) -> None:
+        self.selection_config = selection
+        self.gmm: GMM | None = None
+
+    def fit(self, positions: Tensor, wrench: Tensor, goals: Sequence[Pose]) -> WrenchModel:
+        """:param positions: ``(M, N, 3)``; :param wrench: ``(M, N, 6)``; :param goals: ``M`` goal poses."""
+        m = positions.shape[0]
+        if len(goals) != m or wrench.shape[:2] != positions.shape[:2] or wrench.shape[-1] != 6:
+            raise ValueError("need one goal per demo, positions (M, N, 3) and wrench (M, N, 6)")
+        rows = []
+        for i, g in enumerate(goals):
+            g = to_f64_pose(g)
+            r = quat_to_matrix(g.quaternion)
+            w = wrench[i].to(torch.float64)
+            rows.append(torch.cat([g.to_local(positions[i]), w[:, :3] @ r, w[:, 3:] @ r], dim=-1))
+        data = torch.cat(rows)
+        sel = self.selection_config
+        common = dict(n_init=sel.n_init, reg_covar=sel.reg_covar, max_iter=sel.max_iter, seed=sel.seed)
+        if sel.k is None:
+            res = select_gmm(data, ks=[k for k in sel.ks if k <= data.shape[0]], **common)  # type: ignore[arg-type]
+            gmm = res.model
+            assert isinstance(gmm, GMM)
+        else:
+            gmm = GMM(n_components=int(sel.k), **common).fit(data)  # type: ignore[arg-type]
+        self.gmm = gmm
+        self._cache: tuple[Tensor, ...] | None = None
+        return self
+
+    def _model(self) -> GMM:
+        if self.gmm is None:
+            raise RuntimeError("WrenchModel is not fitted: call fit() first")
+        return self.gmm
+
+    @property
+    def n_components(self) -> int:
+        return self._model().n_components
+
+    def predict(self, positions: Tensor, goal: Pose, covariance: str = "exact") -> tuple[Tensor, Tensor]:
+        """Wrench GMR at world ``positions (T, 3)`` (eq. 8).
+
+        :return: mean ``(T, 6)`` and covariance ``(T, 6, 6)``, world axes (module convention).
+        """
+        g = to_f64_pose(goal)
+        r = quat_to_matrix(g.quaternion)
+        x = (positions.to(torch.float64).reshape(-1, 3) - g.position) @ r
+        mean, cov = self._model().predict(x, in_dims=[0, 1, 2], out_dims=list(range(3, 9)), covariance=covariance)  # type: ignore[arg-type, misc]
+        big = _block_rotation(r)
+        return mean @ big.T, big @ cov @ big.T
+
+
+@dataclass
+class BandCheck:
+    """Result of :func:`wrench_band` for ``(...)`` queries.
+
+    :ivar inside: ``(...)`` bool, every axis within the band.
+    :ivar ratio: ``(..., 6)`` ``|v_i^T d| / (beta sqrt(lambda_i))`` (> 1 = outside on that axis).
+    :ivar eigenvalues: ``(..., 6)`` the floored covariance's eigenvalues (force block first for
+        ``"force_torque"``).
+    """
+
+    inside: Tensor
+    ratio: Tensor
+    eigenvalues: Tensor
+
+    @property
+    def max_ratio(self) -> Tensor:
+        return self.ratio.amax(-1)
+
+
+def wrench_band(
+    measured: Tensor,
+    predicted: Tensor,
+    covariance: Tensor,
+    beta: float = 3.0,
+    force_noise: float = 1.0,
+    torque_noise: float = 0.1,
+    blocks: str = "force_torque",
+) -> BandCheck:
+    """The eigenbasis band test of the module docstring.
+
+    :param measured: ``(..., 6)`` measured wrench.  :param predicted: ``(..., 6)`` GMR mean.
+    :param covariance: ``(..., 6, 6)`` GMR covariance.
+    :param beta: width in standard deviations (> 0).
+    :param force_noise / torque_noise: noise floor std [N] / [N m] (>= 0; both 0 needs a PD covariance).
+    :param blocks: ``"force_torque"`` or ``"full"``.
+    """
+    if not beta > 0:
+        raise ValueError(f"beta must be > 0, got {beta}")
+    if force_noise < 0 or torque_noise < 0:
+        raise ValueError("noise floors must be >= 0")
+    d = (measured.to(torch.float64) - predicted.to(torch.float64)).unsqueeze(-1)
+    c = covariance.to(torch.float64)
+    floor = torch.tensor([force_noise**2] * 3 + [torque_noise**2] * 3, dtype=torch.float64)
+    c = c + torch.diag_embed(floor.expand(c.shape[:-1]))
+    if blocks == "force_torque":
+        lf, vf = torch.linalg.eigh(c[..., :3, :3])
+        lt, vt = torch.linalg.eigh(c[..., 3:, 3:])
+        proj = torch.cat([(vf.transpose(-1, -2) @ d[..., :3, :]), (vt.transpose(-1, -2) @ d[..., 3:, :])], -2)
+        lam = torch.cat([lf, lt], dim=-1)
+    elif blocks == "full":
+        lam, v = torch.linalg.eigh(c)
+        proj = v.transpose(-1, -2) @ d
+    else:
+        raise ValueError(f"blocks must be 'force_torque' or 'full', got {blocks!r}")
+    lam = lam.clamp_min(torch.finfo(torch.float64).tiny)
+    ratio = proj.squeeze(-1).abs() / (beta * lam.sqrt())
+    return BandCheck((ratio <= 1.0).all(-1), ratio, lam)
