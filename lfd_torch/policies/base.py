@@ -65,6 +65,11 @@ class Command:
     :ivar waypoint: index of the plan point being tracked.
     :ivar done: the plan is finished (last point reached or timed out).
     :ivar stop_reason: set when the policy stops the motion (e.g. ``"wrench_band"``).
+    :ivar gains: ``{"k_pos", "k_ori", "d_pos", "d_ori"}`` when the policy sets all four (the LfD
+        policies always do, by the seed 000 sec. 3.2 rule).
+    :ivar info: diagnostics for logs and results (added for the LfD policies; empty by default), e.g.
+        ``band_active``, ``band_ratio`` (largest ``|v_i^T (w - w_hat)| / (beta sqrt(lambda_i))``, > 1 =
+        outside the wrench band), ``n_timeouts`` (plan points advanced by the tracker's timeout).
     """
 
     position: Tensor
@@ -76,6 +81,7 @@ class Command:
     done: bool = False
     stop_reason: str | None = None
     gains: dict[str, float] | None = None
+    info: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass

@@ -1,0 +1,208 @@
+r"""Point-by-point execution of a plan (seed 000 sec. 3.2), shared by every LfD policy.
+
+:class:`PointTracker` is the bare state machine: the ``n``-th reference is commanded until the position
+error ``||p_hat_n - p||`` is under ``threshold`` (0.2 mm in the paper) -- then the next point, and any
+later points already within the threshold, become current -- or until the point has been commanded for
+``timeout_s`` (then exactly one point is advanced, so a blocked contact cannot deadlock the tracker).
+The plan is done when its last point is reached or times out.
+
+:class:`TrackingPolicy` is the :class:`~lfd_torch.policies.base.Policy` base that executes a
+:class:`~lfd_torch.policies.base.Plan` with it: per-phase stiffness (``Command.k_pos`` and
+``Command.gains`` with ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``), orientation from the plan or
+re-queried online from the measured position (eq. 7), and, while the wrench policy is active, the
+feed-forward wrench and the safety band (eq. 8; :func:`lfd_torch.policies.wrench.wrench_band`), with
+``stop_reason="wrench_band"`` when the band is left. Query cost: one 1-point GMR per command for the
+wrench (when active) and for online orientation (when enabled), throttled by the configs' periods.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from lfd_torch.data import Pose
+from lfd_torch.policies.base import Command, Observation, Plan, Policy
+from lfd_torch.policies.config import TrackingConfig, WrenchBandConfig
+from lfd_torch.policies.wrench import WrenchModel, wrench_band
+
+__all__ = ["PointTracker", "TrackingPolicy", "seed000_gains"]
+
+
+def seed000_gains(k_pos: float, d_pos: float = 100.0) -> dict[str, float]:
+    """Seed 000 sec. 3.2 gains: ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``."""
+    return {"k_pos": float(k_pos), "k_ori": math.sqrt(k_pos), "d_pos": float(d_pos), "d_ori": math.sqrt(d_pos)}
+
+
+@dataclass
+class PointTracker:
+    """Advance / timeout logic over ``positions (T, 3)`` (module docstring).
+
+    :ivar index: the current point.  :ivar since: time the current point became current [s].
+    :ivar done: the last point was reached or timed out.
+    :ivar n_timeouts: points advanced by timeout so far.
+    """
+
+    positions: Tensor
+    threshold: float = 2e-4
+    timeout_s: float = 0.1
+    index: int = 0
+    since: float | None = None
+    done: bool = False
+    n_timeouts: int = 0
+
+    def __post_init__(self) -> None:
+        if self.positions.ndim != 2 or self.positions.shape[-1] != 3 or self.positions.shape[0] < 1:
+            raise ValueError(f"positions must be (T >= 1, 3), got {tuple(self.positions.shape)}")
+        if not self.threshold > 0 or not self.timeout_s > 0:
+            raise ValueError("threshold and timeout_s must be > 0")
+        self.positions = self.positions.to(torch.float64)
+
+    def update(self, time: float, position: Tensor) -> int:
+        """Advance for the measured ``position (3,)`` at ``time`` [s]; returns the current index."""
+        if self.since is None:
+            self.since = float(time)
+        if self.done:
+            return self.index
+        p = position.to(torch.float64)
+        last = self.positions.shape[0] - 1
+        while True:
+            err = float((self.positions[self.index] - p).norm())
+            reached = err < self.threshold
+            timed_out = (float(time) - self.since) >= self.timeout_s
+            if not (reached or timed_out):
+                break
+            if timed_out and not reached:
+                self.n_timeouts += 1
+            if self.index == last:
+                self.done = True
+                break
+            self.index += 1
+            self.since = float(time)
+            if not reached:
+                break
+        return self.index
+
+
+class TrackingPolicy(Policy):
+    """Executes a plan point by point (module docstring); subclasses implement ``fit`` / ``plan``.
+
+    Subclasses set ``tracking``, ``band``, ``orientation_mode``, ``requery_period_s``, ``wrench_model``
+    and implement :meth:`_k_pos` and :meth:`_online_orientation`; plans carry ``extras["goal_pose"]``.
+    """
+
+    tracking: TrackingConfig
+    band: WrenchBandConfig
+    orientation_mode: str = "plan"
+    requery_period_s: float = 0.0
+    wrench_model: WrenchModel | None = None
+    #: phase names during which the band is active when ``band.start == "phase"``
+    band_phases: tuple[str, ...] = ("assembling",)
+
+    def _k_pos(self, phase_name: str) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _online_orientation(self, plan: Plan, index: int, position: Tensor) -> Tensor:  # pragma: no cover
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ execution
+    def reset(self, plan: Plan) -> None:
+        if plan.positions.ndim != 2 or plan.positions.shape[0] < 1:
+            raise ValueError("reset needs a plan with at least one point")
+        if self.orientation_mode not in ("plan", "online"):
+            raise ValueError(f"orientation_mode must be 'plan' or 'online', got {self.orientation_mode!r}")
+        if self.band.start not in ("phase", "contact"):
+            raise ValueError(f"band.start must be 'phase' or 'contact', got {self.band.start!r}")
+        self._plan = plan
+        self._tracker = PointTracker(plan.positions, self.tracking.threshold, self.tracking.timeout_s)
+        self._stopped: str | None = None
+        self._stop_position: Tensor | None = None
+        self._stop_quaternion: Tensor | None = None
+        self._contact = False
+        self._violations = 0
+        self._q_online: Tensor | None = None
+        self._q_time = -math.inf
+        self._w_cache: tuple[Tensor, Tensor] | None = None
+        self._w_time = -math.inf
+        self._goal: Pose | None = plan.extras.get("goal_pose")
+        self.last_band: dict[str, float] = {}
+
+    @property
+    def tracker(self) -> PointTracker:
+        if not hasattr(self, "_tracker"):
+            raise RuntimeError("call reset(plan) before act()")
+        return self._tracker
+
+    def _wrench_query(self, time: float, position: Tensor) -> tuple[Tensor, Tensor]:
+        assert self.wrench_model is not None and self._goal is not None
+        if self._w_cache is None or time - self._w_time >= self.band.query_period_s:
+            mean, cov = self.wrench_model.predict(position.reshape(1, 3), self._goal, self.band.covariance)
+            self._w_cache = (mean[0], cov[0])
+            self._w_time = time
+        return self._w_cache
+
+    def act(self, observation: Observation) -> Command:
+        tr = self.tracker
+        plan = self._plan
+        t = float(observation.time)
+        p = observation.ee_position.to(torch.float64).reshape(3)
+        zeros = torch.zeros(6, dtype=torch.float64)
+        if self._stopped is not None:
+            assert self._stop_position is not None and self._stop_quaternion is not None
+            i = tr.index
+            name = plan.phase_names[int(plan.phase[i])]
+            k = self._k_pos(name)
+            return Command(
+                self._stop_position, self._stop_quaternion, k, zeros, name, i, tr.done, self._stopped,
+                seed000_gains(k, self.tracking.d_pos), dict(self.last_band),
+            )
+        i = tr.update(t, p)
+        name = plan.phase_names[int(plan.phase[i])]
+        k = self._k_pos(name)
+        if self.orientation_mode == "online":
+            if self._q_online is None or t - self._q_time >= self.requery_period_s:
+                self._q_online = self._online_orientation(plan, i, p)
+                self._q_time = t
+            q = self._q_online
+        else:
+            q = plan.quaternions[i].to(torch.float64)
+        w_meas = observation.wrench.to(torch.float64).reshape(6)
+        if not self._contact and float(w_meas[:3].norm()) > self.band.contact_force:
+            self._contact = True
+        active = self.wrench_model is not None and self._goal is not None and (
+            name in self.band_phases if self.band.start == "phase" else self._contact
+        )
+        ff = zeros
+        info: dict[str, float] = {"band_active": float(active), "n_timeouts": float(tr.n_timeouts)}
+        stop: str | None = None
+        if active:
+            w_hat, w_cov = self._wrench_query(t, p)
+            if self.band.feedforward:
+                ff = self.band.ff_scale * w_hat
+            if self.band.enabled:
+                chk = wrench_band(
+                    w_meas, w_hat, w_cov, self.band.beta, self.band.force_noise, self.band.torque_noise,
+                    self.band.blocks,
+                )
+                info["band_ratio"] = float(chk.max_ratio)
+                if bool(chk.inside):
+                    self._violations = 0
+                else:
+                    self._violations += 1
+                    if self._violations >= max(1, self.band.patience):
+                        stop = "wrench_band"
+        self.last_band = info
+        if stop is not None:
+            self._stopped = stop
+            self._stop_position = p.clone()
+            self._stop_quaternion = observation.ee_quaternion.to(torch.float64).reshape(4).clone()
+            return Command(
+                self._stop_position, self._stop_quaternion, k, zeros, name, i, tr.done, stop,
+                seed000_gains(k, self.tracking.d_pos), info,
+            )
+        return Command(
+            plan.positions[i].to(torch.float64), q, k, ff, name, i, tr.done, None,
+            seed000_gains(k, self.tracking.d_pos), info,
+        )
