@@ -15,6 +15,7 @@ velocity / acceleration features:
    log var_d[s:T]`` over ``s`` in ``[min_fraction T, (1 - min_fraction) T]``, computed for all ``s`` at
    once from cumulative sums. Ties and the direction are fixed by requiring the first segment to be the
    faster one (mean log-speed); if the best split violates that, the best admissible one is used.
+   Leading and trailing samples at rest (``|v| < still_speed``) are excluded from the search.
 
 ``s`` is the index of the first assembling step (labels ``0`` before, ``1`` from ``s`` on), the same
 convention as the demonstrator's labels (its ``switch_pose`` is the measured pose at that index).
@@ -156,11 +157,15 @@ def segment_two_phases(
     eps_a: float = 1e-2,
     min_fraction: float = 0.1,
     features: Sequence[str] = ("speed", "acceleration"),
+    still_speed: float = 2e-3,
 ) -> SegmentationResult:
     """Single change point between a fast approaching and a slow assembling phase (module docstring).
 
     :param positions: ``(T, 3)``; :param times: ``(T,)`` [s].
-    :param min_fraction: each phase has at least this fraction of the steps.
+    :param min_fraction: each phase has at least this fraction of the (moving) steps.
+    :param still_speed: leading / trailing samples slower than this [m/s] (the robot at rest before the
+        motion, a final press or dwell) are left out of the change-point search; a trailing rest
+        belongs to the assembling phase.
     :param features: which features to use, a subset of ``("speed", "acceleration")``.
     :return: :class:`SegmentationResult`.
     """
@@ -171,30 +176,38 @@ def segment_two_phases(
         raise ValueError(f"features must be a non-empty subset of {tuple(cols)}, got {tuple(features)}")
     if not 0.0 < min_fraction < 0.5:
         raise ValueError(f"min_fraction must lie in (0, 0.5), got {min_fraction}")
-    f = f_all[:, [cols[k] for k in features]]
-    T = f.shape[0]
+    T = f_all.shape[0]
+    # leading / trailing still samples (before the motion starts, a final press or dwell) are not
+    # evidence for either moving phase: segment the moving part only
+    speed = f_all[:, 0].exp() - eps_v
+    moving = torch.nonzero(speed > still_speed).flatten()
+    a, b = (int(moving[0]), int(moving[-1]) + 1) if moving.numel() >= 4 else (0, T)
+    f = f_all[a:b, [cols[k] for k in features]]
+    n = f.shape[0]
     z = f.new_zeros(1, f.shape[1])
-    c1 = torch.cat([z, torch.cumsum(f, 0)])  # (T+1, d): sums of the first s samples
+    c1 = torch.cat([z, torch.cumsum(f, 0)])  # (n+1, d): sums of the first s samples
     c2 = torch.cat([z, torch.cumsum(f * f, 0)])
-    s = torch.arange(T + 1, dtype=f.dtype)
-    n1, n2 = s[:, None], (T - s)[:, None]
+    s = torch.arange(n + 1, dtype=f.dtype)
+    n1, n2 = s[:, None], (n - s)[:, None]
     var_floor = 1e-6
     mean1 = c1 / n1.clamp_min(1)
     mean2 = (c1[-1] - c1) / n2.clamp_min(1)
     var1 = (c2 / n1.clamp_min(1) - mean1.square()).clamp_min(var_floor)
     var2 = ((c2[-1] - c2) / n2.clamp_min(1) - mean2.square()).clamp_min(var_floor)
-    cost = n1[:, 0] * var1.log().sum(-1) + n2[:, 0] * var2.log().sum(-1)
-    lo = max(1, int(round(min_fraction * T)))
-    hi = min(T - 1, T - lo)
-    admissible = torch.zeros(T + 1, dtype=torch.bool)
+    cost_local = n1[:, 0] * var1.log().sum(-1) + n2[:, 0] * var2.log().sum(-1)
+    lo = max(1, int(round(min_fraction * n)))
+    hi = min(n - 1, n - lo)
+    admissible = torch.zeros(n + 1, dtype=torch.bool)
     admissible[lo : hi + 1] = True
     v_col = list(features).index("speed") if "speed" in features else 0
     faster_first = mean1[:, v_col] > mean2[:, v_col]
     ok = admissible & faster_first
     if not bool(ok.any()):
         ok = admissible
-    cost = torch.where(ok, cost, torch.full_like(cost, float("inf")))
-    switch = int(cost.argmin())
+    cost_local = torch.where(ok, cost_local, torch.full_like(cost_local, float("inf")))
+    cost = torch.full((T,), float("inf"), dtype=f.dtype)
+    cost[a : a + n] = cost_local[:n]
+    switch = a + int(cost_local.argmin())
     labels = (torch.arange(T) >= switch).to(torch.int64)
     return SegmentationResult(switch, labels, cost[:T], f_all)
 

@@ -22,20 +22,12 @@ hydra:
     dir: ${paths.output_root}/${name}/runs/${method.name}/seed_${seed}
   sweep:
     dir: ${paths.output_root}/${name}/multirun
-    # one directory per swept value combination, e.g. `method=two_phase,seed=3`: a rerun of the
-    # sweep finds its finished jobs there and skips them
-    subdir: ${hydra:job.override_dirname}
+    # one directory per (method, seed): a rerun of the sweep finds its finished jobs there and
+    # skips them. Sweeping other keys too? Put them into the subdir (or the name), e.g.
+    # hydra.sweep.subdir='${method.name}/seed_${seed}/clearance_${env.task_kwargs.clearance}'
+    subdir: ${method.name}/seed_${seed}
   job:
     chdir: false
-    config:
-      override_dirname:
-        exclude_keys:
-          - experiment
-          - launcher
-          - runtime.resume
-          - runtime.torch_threads
-          - eval.progress
-          - paths.output_root
   callbacks:
     compare:
       _target_: lfd_torch.eval.callbacks.CompareOnMultirunEnd

@@ -33,6 +33,7 @@ class CompareOnMultirunEnd(Callback):
             return
         md, rows = compare_dir(sweep)
         msg = f"comparison of {sweep} ({len(rows)} rows) -> {sweep / 'comparison.md'}\n{md}"
-        log.info(msg)
         if self.print_table:
             print(msg, flush=True)
+        else:
+            log.info(msg)

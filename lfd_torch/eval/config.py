@@ -27,6 +27,7 @@ __all__ = [
     "PathsConfig",
     "ExperimentConfig",
     "register_configs",
+    "validate_config",
 ]
 
 #: the evaluation conditions of seed 000's experiment (Table 1: retrieval, Table 2: novel initial poses)
@@ -178,3 +179,16 @@ def register_configs() -> None:
     """Store the schema as ``experiment_schema`` (idempotent); called on import of ``lfd_torch.eval``."""
     cs = ConfigStore.instance()
     cs.store(name="experiment_schema", node=ExperimentConfig)
+
+
+def validate_config(cfg: Any) -> ExperimentConfig:
+    """Check a composed config against :class:`ExperimentConfig` (also keys added with ``+key=``, which
+    Hydra appends without the schema); returns it as the dataclass. Raises omegaconf's
+    ``ValidationError`` / ``ConfigKeyError`` naming the key."""
+    from omegaconf import OmegaConf
+
+    data = OmegaConf.to_container(cfg, resolve=True)
+    if isinstance(data, dict):
+        data.pop("hydra", None)
+    merged = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), data)
+    return OmegaConf.to_object(merged)  # type: ignore[return-value]

@@ -19,6 +19,7 @@ job of a multirun). A run is one (method, seed) over the configured conditions:
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import logging
 import random
 import time
@@ -34,6 +35,7 @@ from tqdm.auto import tqdm
 from lfd_torch.data import DemonstrationSet
 from lfd_torch.eval.compare import summarize, to_markdown
 from lfd_torch.eval.conditions import make_episode_specs
+from lfd_torch.eval.config import validate_config
 from lfd_torch.eval.results import EpisodeRecord, PartialEpisodes, RunResults, config_hash, provenance
 from lfd_torch.eval.rollout import EpisodeTrace, run_episode
 from lfd_torch.policies.base import Policy
@@ -88,14 +90,27 @@ def load_demonstrations(cfg: DictConfig, run_dir: Path) -> tuple[DemonstrationSe
         root = Path(ds_cfg.path)
     elif ds_cfg.source == "demonstrator":
         root = run_dir / "dataset"
+        stamp_path = run_dir / "dataset.json"
+        stamp = json.dumps(
+            {
+                "dataset": OmegaConf.to_container(ds_cfg, resolve=True),
+                "task": cfg.env.task,
+                "task_kwargs": OmegaConf.to_container(cfg.env.task_kwargs, resolve=True),
+                "seed": int(cfg.seed),
+            },
+            sort_keys=True,
+        )
         demos = None
-        if (root / "meta" / "info.json").exists() and cfg.runtime.resume:
-            try:  # an interrupted run's dataset (written atomically) is reused
+        if (
+            cfg.runtime.resume
+            and (root / "meta" / "info.json").exists()
+            and stamp_path.exists()
+            and stamp_path.read_text() == stamp
+        ):
+            try:  # an interrupted run's dataset (written atomically, same settings) is reused
                 t0 = time.perf_counter()
                 demos = DemonstrationSet.from_lerobot(root)
                 timing["lerobot_io_s"] = time.perf_counter() - t0
-                if len(demos) != ds_cfg.n_demos:
-                    demos = None
             except Exception:  # noqa: BLE001 - anything unreadable is recorded again
                 demos = None
         if demos is None:
@@ -116,6 +131,7 @@ def load_demonstrations(cfg: DictConfig, run_dir: Path) -> tuple[DemonstrationSe
             recorded.to_lerobot(root, repo_id=ds_cfg.repo_id, overwrite=True)
             demos = DemonstrationSet.from_lerobot(root)
             timing["lerobot_io_s"] = time.perf_counter() - t0
+            stamp_path.write_text(stamp)
     else:
         raise ValueError(f"dataset.source must be 'demonstrator' or 'lerobot', got {ds_cfg.source!r}")
     n_all = len(demos)
@@ -148,7 +164,7 @@ def make_env(cfg: DictConfig) -> Any:
 
 
 def _plots(policy: Policy, demos: DemonstrationSet, traces: dict[str, list[EpisodeTrace]], cfg, out: Path) -> list[str]:
-    from lfd_torch.eval.plots import plot_ellipsoids, plot_trajectories
+    from lfd_torch.eval.plots import component_views_of, plot_ellipsoids, plot_trajectories
 
     notes = []
     demo_pos = [d.ee_position for d in demos]
@@ -167,12 +183,11 @@ def _plots(policy: Policy, demos: DemonstrationSet, traces: dict[str, list[Episo
             goal=goal,
             title=f"{cfg.method.name}, seed {cfg.seed}, {cond}: {ok}/{len(tr)} plotted episodes succeeded",
         )
-    views_fn = getattr(policy, "component_views", None)
-    if callable(views_fn):
-        views = views_fn()
+    views = component_views_of(policy)
+    if views:
         plot_ellipsoids(views, out / "gaussians.png", title=f"{cfg.method.name}, seed {cfg.seed}")
     else:
-        notes.append("gaussians.png skipped: the policy has no component_views() hook")
+        notes.append("gaussians.png skipped: the policy exposes no Gaussians (component_views() hook)")
     return notes
 
 
@@ -189,6 +204,7 @@ def run_experiment(
     :param policy_factory: builds the policy from ``cfg.method`` (default :func:`build_policy`).
     :returns: the run's results (also written to ``output_dir/results.json``).
     """
+    validate_config(cfg)  # before anything runs (also catches keys appended with `+key=`)
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()

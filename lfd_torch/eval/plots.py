@@ -7,8 +7,11 @@ Ellipsoids need the policy's Gaussians. A policy that has them implements the op
 
 one view per (model, frame) pair, e.g. the approaching policy in the initial and the pre-assembly
 frame (Fig. 8 a-b). Each ellipsoid has semi-axes along the covariance's eigenvectors with lengths
-the square roots of its eigenvalues (Fig. 8's convention). Without the hook the ellipsoid figure is
-skipped and the run's results say so.
+the square roots of its eigenvalues (Fig. 8's convention). Without the hook,
+:func:`component_views_of` looks for trajectory models among the policy's attributes (objects with a
+fitted ``tpgmm`` of ``[t, x, y, z]`` -- means (J, K, 4), covariances (J, K, 4, 4) -- ``X_frames``
+(J, M, N, 4) and ``frame_names``, as :class:`lfd_torch.policies.position.TrajectoryModel`); with
+neither, the ellipsoid figure is skipped and the run's results say so.
 """
 
 from __future__ import annotations
@@ -25,7 +28,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-__all__ = ["ComponentView", "plot_ellipsoids", "plot_trajectories", "ellipsoid_surface"]
+__all__ = [
+    "ComponentView",
+    "component_views_of",
+    "plot_ellipsoids",
+    "plot_trajectories",
+    "ellipsoid_surface",
+]
 
 
 @dataclass
@@ -47,6 +56,37 @@ def _np(x: Any) -> np.ndarray:
     if isinstance(x, torch.Tensor):
         return x.detach().cpu().double().numpy()
     return np.asarray(x, dtype=np.float64)
+
+
+def _trajectory_model_views(name: str, model: Any) -> list[ComponentView]:
+    tp = model.tpgmm
+    means, covs = _np(tp.means), _np(tp.covariances)
+    xf = _np(model.X_frames)
+    if means.ndim != 3 or means.shape[-1] != 4:  # batched or not [t, x, y, z]: not drawn
+        return []
+    views = []
+    for j, frame in enumerate(model.frame_names):
+        views.append(
+            ComponentView(
+                f"{name} / {frame} frame (K={means.shape[1]})",
+                means[j, :, 1:4],
+                covs[j, :, 1:4, 1:4],
+                [xf[j, m, :, 1:4] for m in range(xf.shape[1])],
+            )
+        )
+    return views
+
+
+def component_views_of(policy: Any) -> list[ComponentView] | None:
+    """The Gaussians of a fitted policy to draw (module docstring); None when it exposes none."""
+    hook = getattr(policy, "component_views", None)
+    if callable(hook):
+        return list(hook())
+    views: list[ComponentView] = []
+    for name, value in vars(policy).items():
+        if getattr(value, "tpgmm", None) is not None and hasattr(value, "X_frames") and hasattr(value, "frame_names"):
+            views += _trajectory_model_views(name, value)
+    return views or None
 
 
 def ellipsoid_surface(mean: Any, cov: Any, n: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,8 +13,9 @@ impedance controller inside the env step)::
 Gains: the env's ``"pose"`` action carries an impedance *phase* in [0, 1] that interpolates every
 gain linearly between seed 000's approaching (K_pos 6000 N/m) and assembling (3000 N/m) sets, so
 ``Command.k_pos`` maps to ``phase = (6000 - k_pos) / 3000``: exactly the paper's sets at 6000 and
-3000 N/m. A ``k_pos`` outside [3000, 6000] or explicit ``Command.gains`` raise ``ValueError`` rather
-than being silently changed.
+3000 N/m. Explicit ``Command.gains`` are checked against what the env applies at that phase; a
+``k_pos`` outside [3000, 6000] or gains the env cannot apply raise ``ValueError`` rather than being
+silently changed.
 
 The observation's wrench is the env's ``wrench_mean`` (mean over the last step's physics steps, the
 anti-aliased reading the demonstrations were recorded with).
@@ -33,6 +34,7 @@ from lfd_torch.data import Pose
 from lfd_torch.eval.conditions import EpisodeSpec
 from lfd_torch.eval.results import EpisodeRecord
 from lfd_torch.policies.base import Command, EpisodeFrames, Observation, Plan, Policy
+from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 
 __all__ = ["EpisodeTrace", "run_episode", "command_to_action", "K_APPROACH", "K_ASSEMBLE"]
 
@@ -57,17 +59,35 @@ def _np(x: Any) -> np.ndarray:
     return np.asarray(x, dtype=np.float64)
 
 
-def command_to_action(cmd: Command) -> np.ndarray:
-    """The env's 14-d ``"pose"`` action ``[p (3), q (4), w_ff (6), gain phase (1)]`` for a command."""
-    if cmd.gains is not None:
-        raise ValueError(
-            "Command.gains is not supported by the PCB env's pose action: set k_pos in [3000, 6000] N/m "
-            "(gains interpolate between seed 000's approaching and assembling sets)"
-        )
+def _env_gains(phase: float) -> dict[str, float]:
+    """The gains the env's pose action applies at ``phase`` (linear between seed 000's two sets)."""
+    ka, kb = ImpedanceGains.approaching(), ImpedanceGains.assembling()
+    return {
+        n: (1 - phase) * getattr(ka, n) + phase * getattr(kb, n) for n in ("k_pos", "k_ori", "d_pos", "d_ori")
+    }
+
+
+def command_to_action(cmd: Command, rtol: float = 0.01) -> np.ndarray:
+    """The env's 14-d ``"pose"`` action ``[p (3), q (4), w_ff (6), gain phase (1)]`` for a command.
+
+    :param rtol: explicit ``cmd.gains`` must match the env's gains at the mapped phase within this
+        relative tolerance (they do exactly at 6000 and 3000 N/m with the seed 000 rule).
+    :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply.
+    """
     k = float(cmd.k_pos)
     if not (K_ASSEMBLE - 1e-6 <= k <= K_APPROACH + 1e-6):
         raise ValueError(f"k_pos must lie in [{K_ASSEMBLE}, {K_APPROACH}] N/m, got {k}")
     phase = float(np.clip((K_APPROACH - k) / (K_APPROACH - K_ASSEMBLE), 0.0, 1.0))
+    if cmd.gains is not None:
+        env_g = _env_gains(phase)
+        for name, v in cmd.gains.items():
+            ref = env_g.get(name)
+            if ref is None or abs(float(v) - ref) > rtol * abs(ref):
+                raise ValueError(
+                    f"Command.gains[{name!r}] = {v} cannot be applied: the PCB env's pose action sets "
+                    f"{ref} at k_pos = {k} (gains interpolate between seed 000's approaching and "
+                    "assembling sets)"
+                )
     q = _np(cmd.quaternion)
     q = q / max(float(np.linalg.norm(q)), 1e-12)
     w = np.zeros(6) if cmd.wrench_ff is None else _np(cmd.wrench_ff)
@@ -140,6 +160,8 @@ def run_episode(
     stop_reason: str | None = None
     done_at: int | None = None
     policy_s = 0.0
+    info_max: dict[str, float] = {}
+    info_last: dict[str, float] = {}
     step = 0
     action = None
     terminated = truncated = False
@@ -148,6 +170,10 @@ def run_episode(
             t1 = time.perf_counter()
             cmd = policy.act(_observation(obs, info, step * dt))
             policy_s += time.perf_counter() - t1
+            for name, v in (getattr(cmd, "info", None) or {}).items():
+                if isinstance(v, (int, float, bool)) and np.isfinite(float(v)):
+                    info_max[name] = max(float(v), info_max.get(name, float("-inf")))
+                    info_last[name] = float(v)
             if cmd.stop_reason:
                 stop_reason = str(cmd.stop_reason)
                 break
@@ -196,6 +222,9 @@ def run_episode(
             "plan_time_s": plan_s,
             "policy_time_s": policy_s,
             "wall_time_s": time.perf_counter() - t_wall,
+            "policy_info_max": info_max,  # Command.info diagnostics (e.g. band_ratio), max over the episode
+            "policy_info_last": info_last,
+            "stop_step": step if stop_reason is not None else None,
         }
     )
     rec = EpisodeRecord(

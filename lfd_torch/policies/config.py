@@ -57,11 +57,13 @@ class SegmentationConfig:
         (:func:`lfd_torch.align.segmentation.segment_two_phases` on velocity / acceleration).
     :ivar smooth_s, min_fraction: passed to the automatic segmentation.
     :ivar features: which features the automatic segmentation uses.
+    :ivar still_speed: rest speed [m/s] below which leading / trailing samples are not searched.
     """
 
     source: str = "labels"
     smooth_s: float = 0.05
     min_fraction: float = 0.1
+    still_speed: float = 2e-3
     features: list[str] = field(default_factory=lambda: ["speed", "acceleration"])
 
 

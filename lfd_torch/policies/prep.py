@@ -82,7 +82,11 @@ def prepare_set(demos: DemonstrationSet, seg: SegmentationConfig) -> Demonstrati
         return demos
     if seg.source == "auto":
         idx = segment_demonstrations(
-            demos, smooth_s=seg.smooth_s, min_fraction=seg.min_fraction, features=list(seg.features)
+            demos,
+            smooth_s=seg.smooth_s,
+            min_fraction=seg.min_fraction,
+            features=list(seg.features),
+            still_speed=seg.still_speed,
         )
         return relabel_phases(demos, idx)
     raise ValueError(f"segmentation.source must be 'labels' or 'auto', got {seg.source!r}")

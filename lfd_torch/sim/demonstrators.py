@@ -219,7 +219,7 @@ class ScriptedDemonstrator:
         if isinstance(env, PegInHoleEnv):
             return [
                 (np.array([0.0, 0.0, env.peg.chamfer + 0.002]), 0.0, None),
-                (np.array([0.0, 0.0, -env.goal_depth - 0.003]), 0.5, None),
+                (np.array([0.0, 0.0, -env.goal_depth - 0.0015]), 0.3, None),
             ]
         assert isinstance(env, SnapFitEnv)
         sp = env.snap

@@ -256,7 +256,7 @@ def test_snap_fit_press_latches_and_rewards_eq5():
         if term or trunc:
             break
     assert info["success"] and term and contact_seen
-    assert np.all(info["latch_positions"] < 3e-4)
+    assert np.all(info["latch_positions"] < 0.5 * env.snap.latch_overlap)
     assert r == pytest.approx(1.0 - n / env.step_max)
 
 

@@ -1,6 +1,6 @@
 # @package _global_
-# Quick variant of two_phase_vs_tpgmm: all four methods, one demonstration set (9 demos), 3 episodes
-# per condition; under 5 minutes on 2 cores, ends with the comparison table and plots.
+# Quick variant of two_phase_vs_tpgmm: all four methods, one demonstration set (9 demos), 9 retrieval +
+# 5 novel initial + 5 novel goal episodes; under 5 minutes on 2 cores, ends with the comparison table and plots.
 defaults:
   - override /eval: quick
   - override /launcher: joblib

@@ -530,6 +530,7 @@ class AssemblyEnv(gym.Env):
         pos, yaw = self._sample_goal(options)
         mujoco.mj_resetData(self.model, self.data)
         self.set_goal(pos, yaw)
+        self.driver.set_gains(ImpedanceGains.approaching())  # before placing the robot: reproducible
         for _attempt in range(50):
             if "initial_pose" in options:
                 p0, q0 = (np.asarray(x, float).copy() for x in options["initial_pose"])
@@ -543,7 +544,6 @@ class AssemblyEnv(gym.Env):
                 break
         self._badqacc0 = int(self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
         self.initial_pose = (p0.copy(), q0.copy())
-        self.driver.set_gains(ImpedanceGains.approaching())
         self._target_pos, self._target_quat = p0.copy(), q0.copy()
         self._reset_task(options)
         self._prev_depth = self._insertion_depth()

@@ -149,9 +149,10 @@ class SnapFitEnv(AssemblyEnv):
         return self.data.qpos[self._latch_q].copy()
 
     def latched(self) -> bool:
-        """Cover seated below both catches with both latches back over it."""
+        """Cover seated below both catches with both latches back over it (each latch back to within
+        half its tooth overlap of rest, i.e. the tooth still covers the cover edge)."""
         p = self.part_in_fixture()
-        return bool(p[2] < 3e-4 and np.all(self.latch_positions() < 3e-4))
+        return bool(p[2] < 3e-4 and np.all(self.latch_positions() < 0.5 * self.snap.latch_overlap))
 
     def _is_success(self) -> bool:
         return self.latched()

@@ -1,0 +1,78 @@
+"""One run end to end (demonstrator -> LeRobot on disk -> fit -> rollouts -> results), and resuming."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from hydra import compose, initialize_config_module
+from replay_policy import ReplayPolicy
+
+import lfd_torch.eval  # noqa: F401
+from lfd_torch.eval.pipeline import run_experiment
+
+TINY = [
+    "method.name=replay",
+    "method.target=replay_policy.ReplayPolicy",
+    "dataset.n_demos=2",
+    "eval=quick",
+    "eval.n_retrieval=1",
+    "eval.n_novel_initial=2",
+    "eval.n_novel_goal=1",
+    "eval.progress=false",
+    "eval.plot_episodes=1",
+]
+
+
+def _cfg(extra=()):
+    with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
+        return compose("config", overrides=[*TINY, *extra])
+
+
+class _Interrupting(ReplayPolicy):
+    plans = 0
+    interrupt_at: int | None = None
+
+    def plan(self, frames):
+        type(self).plans += 1
+        if self.interrupt_at is not None and type(self).plans == self.interrupt_at:
+            raise KeyboardInterrupt
+        return super().plan(frames)
+
+
+def test_run_writes_results_dataset_and_plots(tmp_path):
+    res = run_experiment(_cfg(), tmp_path)
+    d = json.loads((tmp_path / "results.json").read_text())
+    assert d["complete"] and d["method"] == "replay" and d["seed"] == 0
+    assert d["config"]["eval"]["n_novel_initial"] == 2 and d["provenance"]["package_version"]
+    assert [e["condition"] for e in d["episodes"]] == ["retrieval", "novel_initial", "novel_initial", "novel_goal"]
+    assert all(e["success"] for e in d["episodes"]), [e["failure_reason"] for e in d["episodes"]]
+    assert (tmp_path / "dataset" / "meta" / "info.json").exists()  # went through disk
+    assert d["dataset"]["n_demos"] == 2
+    for cond in ("retrieval", "novel_initial", "novel_goal"):
+        assert (tmp_path / f"trajectories_{cond}.png").stat().st_size > 10_000
+    assert "component_views" in d["extensions"]["notes"][0]  # replay exposes no Gaussians
+    assert (tmp_path / "resolved_config.yaml").exists() and (tmp_path / "table.md").exists()
+    assert {"record_s", "lerobot_io_s", "fit_s", "rollout_s", "total_s"} <= set(res.timing)
+
+
+def test_interrupted_run_resumes_only_what_did_not_finish(tmp_path):
+    cfg = _cfg(["eval.plots=false"])
+    _Interrupting.plans, _Interrupting.interrupt_at = 0, 3  # dies planning the 3rd episode
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(cfg, tmp_path, policy_factory=lambda c: _Interrupting())
+    partial = (tmp_path / "episodes.partial.jsonl").read_text().splitlines()
+    assert len(partial) == 2
+    assert not json.loads((tmp_path / "results.json").read_text())["complete"]
+    _Interrupting.plans, _Interrupting.interrupt_at = 0, None
+    res = run_experiment(cfg, tmp_path, policy_factory=lambda c: _Interrupting())
+    assert _Interrupting.plans == 2  # only the 2 missing episodes were rolled out
+    assert res.complete and len(res.episodes) == 4 and "record_s" not in res.timing  # dataset reused
+    # a complete run is skipped as a whole
+    _Interrupting.plans = 0
+    again = run_experiment(cfg, tmp_path, policy_factory=lambda c: _Interrupting())
+    assert _Interrupting.plans == 0 and again.extensions.get("skipped_as_complete")
+    # a changed config reruns
+    cfg2 = _cfg(["eval.plots=false", "eval.n_novel_goal=2"])
+    res2 = run_experiment(cfg2, tmp_path, policy_factory=lambda c: _Interrupting())
+    assert _Interrupting.plans == 5 and len(res2.episodes) == 5
