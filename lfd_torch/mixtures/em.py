@@ -102,33 +102,34 @@ def log_density_weights(means: torch.Tensor, covariances: torch.Tensor) -> torch
     return w.permute(0, 1, 3, 2).reshape(b, -1, c)
 
 
-def problem_normalise(lp: torch.Tensor, problem: torch.Tensor, n_p: int) -> tuple[torch.Tensor, torch.Tensor]:
+def problem_normalise(
+    lp: torch.Tensor, problem: torch.Tensor, n_p: int, valid: torch.Tensor | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Log-sum-exp over each problem's components, and the responsibilities.
 
     :param lp: (B, N, C') weighted component log-densities (-inf for unused slots).
     :param problem: (B, C') problem index of each column.
+    :param valid: (B, C') which columns are used (default: all).
     :return: per-problem log-likelihood (B, N, P) (-inf where a problem has no column) and
         responsibilities (B, N, C').
     """
     b, n, c = lp.shape
     index = problem.unsqueeze(1).expand(b, n, c)
-    tiny = torch.finfo(lp.dtype).tiny
+    lowest = torch.finfo(lp.dtype).min
     # Fast path: one shift per point (the best component over all problems). A problem whose
-    # components all lie > ~700 nats below it would underflow; then use per-problem shifts.
-    peak = lp.amax(-1, keepdim=True)
-    peak = torch.where(torch.isfinite(peak), peak, 0.0)
+    # components all lie > ~640 nats below it would underflow; then use per-problem shifts.
+    peak = lp.amax(-1, keepdim=True).clamp_min(lowest)
     e = (lp - peak).exp()
     total = torch.zeros(b, n, n_p, dtype=lp.dtype, device=lp.device).scatter_add_(2, index, e)
-    present = torch.zeros(b, 1, n_p, dtype=torch.bool, device=lp.device).scatter_(
-        2, problem.unsqueeze(1), torch.isfinite(lp).any(1, keepdim=True)
-    )
-    if bool(((total < 1e-280) & present).any()):
+    used = torch.ones_like(problem, dtype=torch.bool) if valid is None else valid
+    counts = torch.zeros(b, n_p, dtype=torch.long, device=lp.device).scatter_add_(1, problem, used.long())
+    present = counts > 0
+    if bool(((total < 1e-280) & present.unsqueeze(1)).any()):
         peak = torch.full((b, n, n_p), float("-inf"), dtype=lp.dtype, device=lp.device)
-        peak = peak.scatter_reduce(2, index, lp, reduce="amax", include_self=True)
-        peak = torch.where(torch.isfinite(peak), peak, 0.0)
+        peak = peak.scatter_reduce(2, index, lp, reduce="amax", include_self=True).clamp_min(lowest)
         e = (lp - peak.gather(2, index)).exp()
         total = torch.zeros(b, n, n_p, dtype=lp.dtype, device=lp.device).scatter_add_(2, index, e)
-    resp = e / total.gather(2, index).clamp_min(tiny)
+    resp = e / total.clamp_min(torch.finfo(lp.dtype).tiny).gather(2, index)
     return total.log() + peak, resp
 
 
@@ -215,7 +216,7 @@ def run_em(
         # E-step
         lp = phi @ log_density_weights(g_means, g_covs) + g_w.log().unsqueeze(1)  # (B, N, C')
         lp = torch.where(valid.unsqueeze(1), lp, float("-inf"))
-        lse, resp = problem_normalise(lp, prob, n_p)  # (B, N, P), (B, N, C')
+        lse, resp = problem_normalise(lp, prob, n_p, valid)  # (B, N, P), (B, N, C')
         ll = lse.mean(1)  # (B, P), meaningful for active problems
         # M-step on the active components
         stats = resp.transpose(1, 2) @ phi  # (B, C', J F)
