@@ -1,4 +1,4 @@
-"""Main job until the Hydra experiments land: a small end-to-end TP-GMM run that ends in a results table and plots.
+"""A small end-to-end TP-GMM run on generated demonstrations that ends in a results table and plots.
 
 Pipeline: generated two-phase demonstrations -> LeRobot v3.0 dataset on disk (written by ``lerobot``)
 -> read back -> resampled, projected into the initial and goal frames -> TP-GMM with K by BIC ->
@@ -67,7 +67,9 @@ def main() -> None:
     # 2. model inputs: [t, x, y, z] aligned to a common length, seen from the initial and goal frames
     batch = aligned_batch(ds, ("ee_position",), length=args.steps, dtype=torch.float64)
     x = batch.values  # (B, T, 4)
-    a, b = task_frame_params(ds, ("initial_pose", "goal_pose"), dtype=torch.float64)  # (B, 2, 4, 4), (B, 2, 4)
+    a, b = task_frame_params(
+        ds, ("initial_pose", "goal_pose"), dtype=torch.float64
+    )  # (B, 2, 4, 4), (B, 2, 4)
     xf = project_demos_to_frames(x, a, b)  # (J, B T, 4)
     per_demo = xf.view(2, len(ds), args.steps, 4)
     t = batch.time.to(torch.float64)
@@ -109,7 +111,9 @@ def main() -> None:
             i = int(torch.randint(len(ds), (), generator=g))
             a_new, b_new = a[i].clone(), b[i].clone()
             b_new[0, 1:] = b[i, 0, 1:] + 0.05 * torch.randn(3, generator=g, dtype=torch.float64)
-            mean, _ = tp.predict(t, a_new, b_new, [0], [1, 2, 3], frame_weights=alpha if use_alpha else None, fusion="outputs")
+            mean, _ = tp.predict(
+                t, a_new, b_new, [0], [1, 2, 3], frame_weights=alpha if use_alpha else None, fusion="outputs"
+            )
             end_errs.append(float((mean[-1] - b_new[1, 1:]).norm()))
             start_errs.append(float((mean[0] - b_new[0, 1:]).norm()))
             if method == "alpha-tp-gmr" and len(novel) < 8:
@@ -126,7 +130,9 @@ def main() -> None:
         )
 
     # 6. table, CSV, JSON
-    header = "| method | condition | n | mean pos. error (mm) | final pos. error (mm) | start pos. error (mm) |"
+    header = (
+        "| method | condition | n | mean pos. error (mm) | final pos. error (mm) | start pos. error (mm) |"
+    )
     lines = [header, "|---|---|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(
@@ -163,7 +169,13 @@ def main() -> None:
     for d in range(len(ds)):
         ax.plot(x[d, :, 1], x[d, :, 3], color="0.7", lw=0.8, label="demos" if d == 0 else None)
     for m_i, mean in enumerate(novel):
-        ax.plot(mean[:, 0], mean[:, 2], color="C3", lw=1.2, label="alpha-TP-GMR, novel start" if m_i == 0 else None)
+        ax.plot(
+            mean[:, 0],
+            mean[:, 2],
+            color="C3",
+            lw=1.2,
+            label="alpha-TP-GMR, novel start" if m_i == 0 else None,
+        )
     ax.set_title("world frame: demos and generated trajectories")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("z (m)")
@@ -181,8 +193,10 @@ def main() -> None:
 
     print()
     print(table)
-    print(f"\nwrote {out}/results.md, results.csv, results.json, tpgmm_demo.png, frame_weights.png "
-          f"in {time.perf_counter() - t_start:.1f} s")
+    print(
+        f"\nwrote {out}/results.md, results.csv, results.json, tpgmm_demo.png, frame_weights.png "
+        f"in {time.perf_counter() - t_start:.1f} s"
+    )
 
 
 if __name__ == "__main__":
