@@ -133,8 +133,9 @@ def motion_features(
     p = as_tensor(positions, "positions").to(torch.float64)
     t = as_tensor(times, "times").to(torch.float64).reshape(-1)
     if p.ndim != 2 or p.shape[0] != t.shape[0] or p.shape[0] < 3:
-        raise ValueError(f"positions (T, 3) and times (T,) with T >= 3 expected, got {tuple(p.shape)}, "
-                         f"{tuple(t.shape)}")
+        raise ValueError(
+            f"positions (T, 3) and times (T,) with T >= 3 expected, got {tuple(p.shape)}, {tuple(t.shape)}"
+        )
     check_finite(p, "positions")
     check_finite(t, "times")
     if bool((t.diff() <= 0).any()):

@@ -133,7 +133,8 @@ def to_markdown(rows: list[SummaryRow]) -> str:
     """The comparison table (markdown)."""
     head = (
         "| method | condition | seeds | episodes | success (mean ± sd over seeds) | generated length [m] "
-        "| executed length [m] | duration [s] | peak force [N] | failures | paper success | paper length [m] |"
+        "| executed length [m] | duration [s] | peak force [N] | failures | paper success "
+        "| paper length [m] |"
     )
     lines = [head, "|" + "---|" * 12]
     for r in rows:
@@ -166,7 +167,11 @@ def write_csv(rows: list[SummaryRow], path: str | Path) -> Path:
             vals += [r.success_mean, r.success_std]
             for m in METRICS:
                 vals += list(r.metrics[m])
-            vals += [";".join(f"{k}:{v}" for k, v in r.failures.items()), p["paper_success"], p["paper_length"]]
+            vals += [
+                ";".join(f"{k}:{v}" for k, v in r.failures.items()),
+                p["paper_success"],
+                p["paper_length"],
+            ]
             w.writerow(vals)
     return path
 

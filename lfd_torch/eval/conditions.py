@@ -59,7 +59,9 @@ class EpisodeSpec:
         return opts
 
 
-def fixture_from_goal(env, goal_position: np.ndarray, goal_quaternion: np.ndarray) -> tuple[np.ndarray, float]:
+def fixture_from_goal(
+    env, goal_position: np.ndarray, goal_quaternion: np.ndarray
+) -> tuple[np.ndarray, float]:
     """Case pose (position, yaw) whose EE goal pose is ``(goal_position, goal_quaternion)``.
 
     Inverts ``AssemblyEnv.set_goal`` (goal quaternion = fixture yaw * EE_DOWN, goal position = fixture
@@ -127,7 +129,13 @@ def make_episode_specs(
         fpos, fyaw = _nominal_fixture(env)
         return [
             EpisodeSpec(
-                "novel_initial", i, tuple(float(x) for x in fpos), fyaw, None, None, start_seed=base + 1000 + i
+                "novel_initial",
+                i,
+                tuple(float(x) for x in fpos),
+                fyaw,
+                None,
+                None,
+                start_seed=base + 1000 + i,
             )
             for i in range(int(n_novel_initial))
         ]
@@ -141,7 +149,13 @@ def make_episode_specs(
             fpos = fpos0 + np.array([off[0], off[1], 0.0])
             specs.append(
                 EpisodeSpec(
-                    "novel_goal", i, tuple(float(x) for x in fpos), yaw, None, None, start_seed=base + 5000 + i
+                    "novel_goal",
+                    i,
+                    tuple(float(x) for x in fpos),
+                    yaw,
+                    None,
+                    None,
+                    start_seed=base + 5000 + i,
                 )
             )
         return specs

@@ -77,7 +77,9 @@ def build_policy(method: DictConfig | dict) -> Policy:
     return policy
 
 
-def load_demonstrations(cfg: DictConfig, run_dir: Path) -> tuple[DemonstrationSet, dict[str, Any], dict[str, float]]:
+def load_demonstrations(
+    cfg: DictConfig, run_dir: Path
+) -> tuple[DemonstrationSet, dict[str, Any], dict[str, float]]:
     """Record (or reuse) the demonstration set, write it as a LeRobot dataset and read it back."""
     timing: dict[str, float] = {}
     ds_cfg = cfg.dataset
@@ -163,7 +165,9 @@ def make_env(cfg: DictConfig) -> Any:
     return env.unwrapped
 
 
-def _plots(policy: Policy, demos: DemonstrationSet, traces: dict[str, list[EpisodeTrace]], cfg, out: Path) -> list[str]:
+def _plots(
+    policy: Policy, demos: DemonstrationSet, traces: dict[str, list[EpisodeTrace]], cfg, out: Path
+) -> list[str]:
     from lfd_torch.eval.plots import component_views_of, plot_ellipsoids, plot_trajectories
 
     notes = []
@@ -224,15 +228,27 @@ def run_experiment(
             log.info("complete results for this config exist, skipping: %s", results_path)
             eps = [EpisodeRecord.from_dict(e) for e in old["episodes"]]
             return RunResults(
-                experiment=old["experiment"], method=old["method"], seed=old["seed"], config=old["config"],
-                config_hash=chash, provenance=old["provenance"], complete=True, timing=old.get("timing", {}),
-                dataset=old.get("dataset", {}), conditions=old.get("conditions", {}), episodes=eps,
+                experiment=old["experiment"],
+                method=old["method"],
+                seed=old["seed"],
+                config=old["config"],
+                config_hash=chash,
+                provenance=old["provenance"],
+                complete=True,
+                timing=old.get("timing", {}),
+                dataset=old.get("dataset", {}),
+                conditions=old.get("conditions", {}),
+                episodes=eps,
                 extensions={**old.get("extensions", {}), "skipped_as_complete": True},
             )
     OmegaConf.save(cfg, out / "resolved_config.yaml", resolve=True)
     res = RunResults(
-        experiment=str(cfg.name), method=str(cfg.method.name), seed=int(cfg.seed), config=resolved,
-        config_hash=chash, provenance=provenance(),
+        experiment=str(cfg.name),
+        method=str(cfg.method.name),
+        seed=int(cfg.seed),
+        config=resolved,
+        config_hash=chash,
+        provenance=provenance(),
     )
     partial = PartialEpisodes(out / "episodes.partial.jsonl", chash)
     done = partial.load() if cfg.runtime.resume else {}
@@ -253,14 +269,22 @@ def run_experiment(
     try:
         for cond in ev.conditions:
             specs = make_episode_specs(
-                cond, env=env, demos=demos, run_seed=int(cfg.seed), n_retrieval=ev.n_retrieval,
-                n_novel_initial=int(ev.n_novel_initial), n_novel_goal=int(ev.n_novel_goal),
-                goal_offset_xy=float(ev.goal_offset_xy), goal_yaw_deg=float(ev.goal_yaw_deg),
+                cond,
+                env=env,
+                demos=demos,
+                run_seed=int(cfg.seed),
+                n_retrieval=ev.n_retrieval,
+                n_novel_initial=int(ev.n_novel_initial),
+                n_novel_goal=int(ev.n_novel_goal),
+                goal_offset_xy=float(ev.goal_offset_xy),
+                goal_yaw_deg=float(ev.goal_yaw_deg),
                 novel_seed=int(ev.novel_seed),
             )
             traces[cond] = []
             n_ok = 0
-            bar = tqdm(specs, desc=f"{cfg.method.name} s{cfg.seed} {cond}", disable=not ev.progress, leave=False)
+            bar = tqdm(
+                specs, desc=f"{cfg.method.name} s{cfg.seed} {cond}", disable=not ev.progress, leave=False
+            )
             for spec in bar:
                 key = (cond, spec.episode)
                 if key in done:
@@ -268,12 +292,22 @@ def run_experiment(
                     # re-roll only what is needed for the plots
                     if len(traces[cond]) < int(ev.plot_episodes) and ev.plots:
                         traces[cond].append(
-                            run_episode(env, policy, spec, method=str(cfg.method.name), seed=int(cfg.seed),
-                                        settle_time=float(cfg.env.settle_time))
+                            run_episode(
+                                env,
+                                policy,
+                                spec,
+                                method=str(cfg.method.name),
+                                seed=int(cfg.seed),
+                                settle_time=float(cfg.env.settle_time),
+                            )
                         )
                 else:
                     tr = run_episode(
-                        env, policy, spec, method=str(cfg.method.name), seed=int(cfg.seed),
+                        env,
+                        policy,
+                        spec,
+                        method=str(cfg.method.name),
+                        seed=int(cfg.seed),
                         settle_time=float(cfg.env.settle_time),
                     )
                     rec = tr.record

@@ -84,7 +84,11 @@ def component_views_of(policy: Any) -> list[ComponentView] | None:
         return list(hook())
     views: list[ComponentView] = []
     for name, value in vars(policy).items():
-        if getattr(value, "tpgmm", None) is not None and hasattr(value, "X_frames") and hasattr(value, "frame_names"):
+        if (
+            getattr(value, "tpgmm", None) is not None
+            and hasattr(value, "X_frames")
+            and hasattr(value, "frame_names")
+        ):
             views += _trajectory_model_views(name, value)
     return views or None
 

@@ -146,7 +146,16 @@ def run_episode(
         plan = policy.plan(frames)
     except Exception as err:  # a method that cannot plan for these frames fails the episode
         rec = EpisodeRecord(
-            method, spec.condition, seed, spec.episode, False, "plan_error", float("nan"), 0.0, 0.0, 0.0,
+            method,
+            spec.condition,
+            seed,
+            spec.episode,
+            False,
+            "plan_error",
+            float("nan"),
+            0.0,
+            0.0,
+            0.0,
             {**extras, "error": f"{type(err).__name__}: {err}"},
         )
         return EpisodeTrace(spec, None, np.asarray(p0, float)[None], rec, {})

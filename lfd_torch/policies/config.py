@@ -201,6 +201,10 @@ class TPGMMBaselineConfig:
     :ivar k_pos: the one stiffness used throughout [N/m]. Default 3000 (the compliant, assembling
         set): the baselines cannot switch gains (no pre-assembly pose), and the stiff set would make
         every contact of the insertion harder on them.
+    :ivar wrench_data: data of the wrench GMM: ``"assembling"`` (default; the proposed wrench policy,
+        fitted on the assembling phase -- seed 000 sec. 3.3 uses "the proposed orientation and wrench
+        policy" for the baselines for fairness; needs phase labels or ``segmentation.source="auto"``)
+        or ``"whole"`` (the whole demonstrations, no phase knowledge at all).
     """
 
     k: int | None = 8
@@ -222,6 +226,7 @@ class TPGMMBaselineConfig:
     orientation_mode: str = "plan"
     requery_period_s: float = 0.0
     k_pos: float = 3000.0
+    wrench_data: str = "assembling"
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     band: WrenchBandConfig = field(default_factory=lambda: WrenchBandConfig(start="contact"))
 
@@ -253,7 +258,9 @@ C = TypeVar("C")
 def build_config(cls: type[C], values: Any = None, **overrides: Any) -> C:
     """Build config dataclass ``cls`` from a mapping / dataclass / None plus keyword overrides.
 
-    Nested dataclass fields accept mappings (merged over their defaults) or instances. OmegaConf
+    Nested dataclass fields accept mappings (merged over *that field's* default, so
+    ``make_policy("tpgmm_k8", band={"beta": 5})`` keeps the baselines' ``band.start = "contact"``) or
+    instances. OmegaConf
     ``DictConfig`` objects work (they are mappings). Unknown keys raise ``TypeError`` naming them.
     """
     if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
@@ -273,24 +280,25 @@ def build_config(cls: type[C], values: Any = None, **overrides: Any) -> C:
     if unknown:
         raise TypeError(f"unknown option(s) {unknown} for {cls.__name__}; known: {sorted(fields)}")
     kwargs: dict[str, Any] = {}
-    hints = {f.name: f.type for f in dataclasses.fields(cls)}
     for name, value in base.items():
-        sub = _nested_dataclass(cls, name, hints[name])
-        if sub is not None and not (dataclasses.is_dataclass(value) and not isinstance(value, type)):
-            value = build_config(sub, value)
-        elif sub is not None:
-            value = build_config(sub, value)
+        default = _nested_default(cls, name)
+        if default is not None:
+            if isinstance(value, Mapping):  # merged over this field's own default (e.g. band.start)
+                value = build_config(type(default), default, **dict(value))
+            else:
+                value = build_config(type(default), value)
         elif isinstance(value, (list, tuple)) or type(value).__name__ == "ListConfig":
             value = list(value)
         kwargs[name] = value
     return cls(**kwargs)
 
 
-def _nested_dataclass(cls: type, name: str, annotation: Any) -> type | None:
-    """The dataclass type of field ``name`` of ``cls`` if it is one (annotations are strings here)."""
-    default = next(f for f in dataclasses.fields(cls) if f.name == name)
-    if default.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-        probe = default.default_factory()  # type: ignore[misc]
-        if dataclasses.is_dataclass(probe):
-            return type(probe)
+def _nested_default(cls: type, name: str) -> Any:
+    """The default instance of field ``name`` of ``cls`` if it is a nested config dataclass, else None
+    (read from the default factory: the annotations are strings under ``from __future__``)."""
+    f = next(x for x in dataclasses.fields(cls) if x.name == name)
+    if f.default_factory is not dataclasses.MISSING:
+        probe = f.default_factory()
+        if dataclasses.is_dataclass(probe) and not isinstance(probe, type):
+            return probe
     return None

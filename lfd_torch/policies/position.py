@@ -121,6 +121,12 @@ class TrajectoryModel:
         t = t.to(torch.float64).reshape(-1)
         alpha = None if self.frame_weights is None else self.frame_weights.at(t)
         mean, cov = tp.predict(
-            t.unsqueeze(-1), a, b, in_dims=[0], out_dims=[1, 2, 3], frame_weights=alpha, fusion=self.fusion  # type: ignore[arg-type]
+            t.unsqueeze(-1),
+            a,
+            b,
+            in_dims=[0],
+            out_dims=[1, 2, 3],
+            frame_weights=alpha,
+            fusion=self.fusion,  # type: ignore[arg-type]
         )
         return mean, cov

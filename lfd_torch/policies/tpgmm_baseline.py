@@ -3,9 +3,11 @@ r"""Single alpha-TP-GMR policy over the whole task: seed 000's baselines (sec. 3
 One TP-GMM of ``[t, x, y, z]`` over the initial and goal frames for the whole demonstration (no phase
 separation, no pre-assembly pose), K = 8, K = 13 or K by BIC, reproduced by alpha-TP-GMR (frame weights
 from the demos, eq. 4). For fairness the orientation and wrench policies are the proposed ones
-(eq. 5-8), fitted on the whole task and queried by the position in the goal frame; the wrench band (and
-feed-forward) are active from the first contact (``band.start = "contact"``); one stiffness throughout
-(``k_pos``, default the compliant 3000 N/m, see :class:`~lfd_torch.policies.config.TPGMMBaselineConfig`).
+(eq. 5-8) queried by the position in the goal frame: the orientation GMM fitted on the whole task, the
+wrench GMM by default the proposed one (fitted on the assembling phase, ``wrench_data``); the wrench
+band (and feed-forward) are active from the first contact (``band.start = "contact"``); one stiffness
+throughout (``k_pos``, default the compliant 3000 N/m, see
+:class:`~lfd_torch.policies.config.TPGMMBaselineConfig`).
 
 The whole demonstrations are DTW-aligned to their medoid (compared in each demo's goal frame) and
 resampled to ``n_points``. ``Plan.phase_names = ("task",)``; ``Plan.extras``: ``goal_pose``,
@@ -26,7 +28,7 @@ from lfd_torch.policies.config import ModelSelectionConfig, TPGMMBaselineConfig,
 from lfd_torch.policies.frames import to_f64_pose
 from lfd_torch.policies.orientation import OrientationModel
 from lfd_torch.policies.position import TrajectoryModel
-from lfd_torch.policies.prep import align_segments, whole_segments
+from lfd_torch.policies.prep import align_segments, phase_segments, prepare_set, whole_segments
 from lfd_torch.policies.tracking import TrackingPolicy
 from lfd_torch.policies.wrench import WrenchModel
 
@@ -77,11 +79,18 @@ class SingleTPGMMPolicy(TrackingPolicy):
         sel = ModelSelectionConfig(
             k=c.k, ks=list(c.ks), n_init=c.n_init, reg_covar=c.reg_covar, max_iter=c.max_iter, seed=c.seed
         )
-        self.model = TrajectoryModel(sel, ("initial", "goal"), c.frame_weights, c.fusion, c.frame_weight_norm).fit(
-            whole.t, whole.positions, [[i, g] for i, g in zip(inits, goals, strict=True)]
-        )
+        self.model = TrajectoryModel(
+            sel, ("initial", "goal"), c.frame_weights, c.fusion, c.frame_weight_norm
+        ).fit(whole.t, whole.positions, [[i, g] for i, g in zip(inits, goals, strict=True)])
         self.orientation = OrientationModel(c.orientation).fit(whole.positions, whole.quaternions, goals)
-        self.wrench_model = WrenchModel(c.wrench).fit(whole.positions, whole.wrench, goals)
+        if c.wrench_data == "assembling":
+            _, ass_seg, _ = phase_segments(prepare_set(demos, c.segmentation))
+            ass = align_segments(ass_seg, goals, max(2, c.n_points // 2), c.alignment)
+            self.wrench_model = WrenchModel(c.wrench).fit(ass.positions, ass.wrench, goals)
+        elif c.wrench_data == "whole":
+            self.wrench_model = WrenchModel(c.wrench).fit(whole.positions, whole.wrench, goals)
+        else:
+            raise ValueError(f"wrench_data must be 'assembling' or 'whole', got {c.wrench_data!r}")
         self.fit_info = {
             "k": self.model.n_components,
             "k_orientation": self.orientation.n_components,
@@ -89,7 +98,9 @@ class SingleTPGMMPolicy(TrackingPolicy):
             "n_demos": len(demos),
         }
         if self.model.selection is not None:
-            self.fit_info["bic"] = dict(zip(self.model.selection.ks, self.model.selection.bic.tolist(), strict=True))
+            self.fit_info["bic"] = dict(
+                zip(self.model.selection.ks, self.model.selection.bic.tolist(), strict=True)
+            )
         return self
 
     def plan(self, frames: EpisodeFrames) -> Plan:

@@ -33,7 +33,12 @@ __all__ = ["PointTracker", "TrackingPolicy", "seed000_gains"]
 
 def seed000_gains(k_pos: float, d_pos: float = 100.0) -> dict[str, float]:
     """Seed 000 sec. 3.2 gains: ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``."""
-    return {"k_pos": float(k_pos), "k_ori": math.sqrt(k_pos), "d_pos": float(d_pos), "d_ori": math.sqrt(d_pos)}
+    return {
+        "k_pos": float(k_pos),
+        "k_ori": math.sqrt(k_pos),
+        "d_pos": float(d_pos),
+        "d_ori": math.sqrt(d_pos),
+    }
 
 
 @dataclass
@@ -155,8 +160,16 @@ class TrackingPolicy(Policy):
             name = plan.phase_names[int(plan.phase[i])]
             k = self._k_pos(name)
             return Command(
-                self._stop_position, self._stop_quaternion, k, zeros, name, i, tr.done, self._stopped,
-                seed000_gains(k, self.tracking.d_pos), dict(self.last_band),
+                self._stop_position,
+                self._stop_quaternion,
+                k,
+                zeros,
+                name,
+                i,
+                tr.done,
+                self._stopped,
+                seed000_gains(k, self.tracking.d_pos),
+                dict(self.last_band),
             )
         i = tr.update(t, p)
         name = plan.phase_names[int(plan.phase[i])]
@@ -171,8 +184,10 @@ class TrackingPolicy(Policy):
         w_meas = observation.wrench.to(torch.float64).reshape(6)
         if not self._contact and float(w_meas[:3].norm()) > self.band.contact_force:
             self._contact = True
-        active = self.wrench_model is not None and self._goal is not None and (
-            name in self.band_phases if self.band.start == "phase" else self._contact
+        active = (
+            self.wrench_model is not None
+            and self._goal is not None
+            and (name in self.band_phases if self.band.start == "phase" else self._contact)
         )
         ff = zeros
         info: dict[str, float] = {"band_active": float(active), "n_timeouts": float(tr.n_timeouts)}
@@ -183,7 +198,12 @@ class TrackingPolicy(Policy):
                 ff = self.band.ff_scale * w_hat
             if self.band.enabled:
                 chk = wrench_band(
-                    w_meas, w_hat, w_cov, self.band.beta, self.band.force_noise, self.band.torque_noise,
+                    w_meas,
+                    w_hat,
+                    w_cov,
+                    self.band.beta,
+                    self.band.force_noise,
+                    self.band.torque_noise,
                     self.band.blocks,
                 )
                 info["band_ratio"] = float(chk.max_ratio)
@@ -199,10 +219,26 @@ class TrackingPolicy(Policy):
             self._stop_position = p.clone()
             self._stop_quaternion = observation.ee_quaternion.to(torch.float64).reshape(4).clone()
             return Command(
-                self._stop_position, self._stop_quaternion, k, zeros, name, i, tr.done, stop,
-                seed000_gains(k, self.tracking.d_pos), info,
+                self._stop_position,
+                self._stop_quaternion,
+                k,
+                zeros,
+                name,
+                i,
+                tr.done,
+                stop,
+                seed000_gains(k, self.tracking.d_pos),
+                info,
             )
         return Command(
-            plan.positions[i].to(torch.float64), q, k, ff, name, i, tr.done, None,
-            seed000_gains(k, self.tracking.d_pos), info,
+            plan.positions[i].to(torch.float64),
+            q,
+            k,
+            ff,
+            name,
+            i,
+            tr.done,
+            None,
+            seed000_gains(k, self.tracking.d_pos),
+            info,
         )

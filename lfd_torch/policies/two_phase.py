@@ -144,7 +144,9 @@ class TwoPhasePolicy(TrackingPolicy):
         if c.n_approach < 2 or c.n_assembly < 2:
             raise ValueError("n_approach and n_assembly must be >= 2")
         if c.pre_frame_training not in ("measured", "composed"):
-            raise ValueError(f"pre_frame_training must be 'measured' or 'composed', got {c.pre_frame_training!r}")
+            raise ValueError(
+                f"pre_frame_training must be 'measured' or 'composed', got {c.pre_frame_training!r}"
+            )
         self.tracking = c.tracking
         self.band = c.band
         self.orientation_mode = c.orientation_mode
@@ -164,7 +166,11 @@ class TwoPhasePolicy(TrackingPolicy):
             goals.append(to_f64_pose(d.goal_pose))
             inits.append(to_f64_pose(d.initial_pose))
         self.pre_assembly = PreAssemblyFrame.fit(goals, switch_poses, c.pre_frame_method)
-        pres = switch_poses if c.pre_frame_training == "measured" else [self.pre_assembly.compose(g) for g in goals]
+        pres = (
+            switch_poses
+            if c.pre_frame_training == "measured"
+            else [self.pre_assembly.compose(g) for g in goals]
+        )
         app = align_segments(app_seg, pres, c.n_approach, c.alignment)
         ass = align_segments(ass_seg, goals, c.n_assembly, c.alignment)
         self.aligned = {"approaching": app, "assembling": ass}
@@ -211,8 +217,12 @@ class TwoPhasePolicy(TrackingPolicy):
         p_ass, _ = self.assembly.generate(t_ass, [dummy, goal])
         q_ass, _ = self.orientation_assembly.query(p_ass, goal)
         sw = switch_trajectories(
-            p_app, p_ass, t_app, t_ass,
-            float(self.approach.time_centres.max()), float(self.assembly.time_centres.min()),
+            p_app,
+            p_ass,
+            t_app,
+            t_ass,
+            float(self.approach.time_centres.max()),
+            float(self.assembly.time_centres.min()),
             c.bridge_points,
         )
         bridge = sw.positions[sw.source == 1]

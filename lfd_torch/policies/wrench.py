@@ -95,7 +95,9 @@ class WrenchModel:
         g = to_f64_pose(goal)
         r = quat_to_matrix(g.quaternion)
         x = (positions.to(torch.float64).reshape(-1, 3) - g.position) @ r
-        mean, cov = self._model().predict(x, in_dims=[0, 1, 2], out_dims=list(range(3, 9)), covariance=covariance)  # type: ignore[arg-type, misc]
+        mean, cov = self._model().predict(
+            x, in_dims=[0, 1, 2], out_dims=list(range(3, 9)), covariance=covariance
+        )  # type: ignore[arg-type, misc]
         big = _block_rotation(r)
         return mean @ big.T, big @ cov @ big.T
 

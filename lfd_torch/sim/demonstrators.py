@@ -19,6 +19,10 @@ commanded reference, without the hand) to record a clean wrench. The stored demo
 teaching pass until the switch and the replay after it; ``extras["wrench_teaching"]`` keeps the
 corrupted wrench of the teaching pass for comparison.
 
+A demonstration ends at the first step at the goal (board seated, peg at depth, cover latched), as
+the episode does; ``record_demonstrations(..., hold_after_success=True)`` records the rest of the
+teacher's motion (the final press and hold) too.
+
 Recorded at ``fps`` (100 Hz): timestamps, joint positions / velocities / torques, EE pose, wrench
 (project convention: environment on part, world axes, moment about the EE site; the mean over the
 physics steps of each 10 ms sample), the 14-d pose
@@ -457,7 +461,6 @@ def make_demo_env(
         "action_mode": "pose",
         "max_episode_time": 40.0,
         "observation_mode": obs,
-        "terminate_on_success": False,  # record the final press / hold after the goal is reached
     }
     fields.update(config)
     return classes[task](config=TaskConfig(**fields), **(task_kwargs or {}))
@@ -496,6 +499,7 @@ def record_demonstrations(
     progress: bool = True,
     env_kwargs: dict[str, Any] | None = None,
     task_kwargs: dict[str, Any] | None = None,
+    hold_after_success: bool = False,
 ) -> DemonstrationSet:
     """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
 
@@ -509,12 +513,16 @@ def record_demonstrations(
     :param env_kwargs: extra :class:`TaskConfig` fields for the demo env (e.g. ``randomize_goal``).
     :param task_kwargs: env constructor arguments (e.g. ``{"clearance": 0.0004}`` for the PCB task,
         ``{"peg": "alu30"}`` for the transfer peg).
+    :param hold_after_success: keep recording the rest of the teacher's motion (the final press and
+        hold) after the goal is reached; by default a demonstration ends at the first step at the goal
+        (seated / inserted / latched), as the episode does.
     :returns: a :class:`DemonstrationSet` at ``fps`` with ``robot_type="panda"``; every demonstration
         carries its ``success`` flag (failed ones are kept, not filtered).
     """
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")
-    env = make_demo_env(task, fps, task_kwargs, **(env_kwargs or {}))
+    config = {"terminate_on_success": not hold_after_success, **(env_kwargs or {})}
+    env = make_demo_env(task, fps, task_kwargs, **config)
     demo = ScriptedDemonstrator(task, env, style, fps, replay)
     demos = []
     for i in tqdm(range(n), desc=f"demos {task}", disable=not progress, leave=False):

@@ -23,10 +23,8 @@ def pcb_demos():
 def pcb_env():
     from omegaconf import OmegaConf
 
-    from lfd_torch.eval.config import ExperimentConfig
+    from lfd_torch.eval.config import ExperimentConfig, MethodConfig
     from lfd_torch.eval.pipeline import make_env
-
-    from lfd_torch.eval.config import MethodConfig
 
     cfg = OmegaConf.structured(ExperimentConfig(method=MethodConfig(name="replay")))
     env = make_env(cfg)

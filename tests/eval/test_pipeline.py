@@ -45,7 +45,12 @@ def test_run_writes_results_dataset_and_plots(tmp_path):
     d = json.loads((tmp_path / "results.json").read_text())
     assert d["complete"] and d["method"] == "replay" and d["seed"] == 0
     assert d["config"]["eval"]["n_novel_initial"] == 2 and d["provenance"]["package_version"]
-    assert [e["condition"] for e in d["episodes"]] == ["retrieval", "novel_initial", "novel_initial", "novel_goal"]
+    assert [e["condition"] for e in d["episodes"]] == [
+        "retrieval",
+        "novel_initial",
+        "novel_initial",
+        "novel_goal",
+    ]
     assert all(e["success"] for e in d["episodes"]), [e["failure_reason"] for e in d["episodes"]]
     assert (tmp_path / "dataset" / "meta" / "info.json").exists()  # went through disk
     assert d["dataset"]["n_demos"] == 2

@@ -21,13 +21,33 @@ from lfd_torch.eval.results import (
 
 
 def _rec(method, cond, seed, ep, success, length=0.5, **extras):
-    return EpisodeRecord(method, cond, seed, ep, success, "none" if success else "not_seated",
-                         length, length + 0.02, 5.0, 10.0, extras)
+    return EpisodeRecord(
+        method,
+        cond,
+        seed,
+        ep,
+        success,
+        "none" if success else "not_seated",
+        length,
+        length + 0.02,
+        5.0,
+        10.0,
+        extras,
+    )
 
 
 def _write_run(root, method, seed, recs, complete=True, **extra):
-    res = RunResults("exp", method, seed, {"seed": seed}, "h", {"package_version": "0"}, complete=complete,
-                     episodes=recs, extensions=extra)
+    res = RunResults(
+        "exp",
+        method,
+        seed,
+        {"seed": seed},
+        "h",
+        {"package_version": "0"},
+        complete=complete,
+        episodes=recs,
+        extensions=extra,
+    )
     return res.write(root / method / f"seed_{seed}" / "results.json")
 
 
@@ -51,8 +71,12 @@ def test_provenance_and_hash():
 def test_compare_means_and_spread_over_seeds(tmp_path):
     # seed 0: 2/2 successes, seed 1: 1/2 -> mean 75 %, sd 35.4 %
     _write_run(tmp_path, "two_phase", 0, [_rec("two_phase", "retrieval", 0, i, True, 0.4) for i in range(2)])
-    _write_run(tmp_path, "two_phase", 1, [_rec("two_phase", "retrieval", 1, 0, True, 0.6),
-                                          _rec("two_phase", "retrieval", 1, 1, False, 0.6)])
+    _write_run(
+        tmp_path,
+        "two_phase",
+        1,
+        [_rec("two_phase", "retrieval", 1, 0, True, 0.6), _rec("two_phase", "retrieval", 1, 1, False, 0.6)],
+    )
     md, rows = compare_dir(tmp_path)
     (r,) = rows
     assert (r.n_seeds, r.n_episodes, r.n_success) == (2, 4, 3)

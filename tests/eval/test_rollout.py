@@ -14,8 +14,16 @@ from lfd_torch.policies.base import Command
 
 def _specs(cond, env, demos, n=3, seed=0):
     return make_episode_specs(
-        cond, env=env, demos=demos, run_seed=seed, n_retrieval=None, n_novel_initial=n, n_novel_goal=n,
-        goal_offset_xy=0.02, goal_yaw_deg=15.0, novel_seed=100_000,
+        cond,
+        env=env,
+        demos=demos,
+        run_seed=seed,
+        n_retrieval=None,
+        n_novel_initial=n,
+        n_novel_goal=n,
+        goal_offset_xy=0.02,
+        goal_yaw_deg=15.0,
+        novel_seed=100_000,
     )
 
 

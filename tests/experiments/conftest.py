@@ -43,11 +43,20 @@ def run_cli(tmp_path):
         env["RAY_DEDUP_LOGS"] = "0"
         flags = [o for o in overrides if o.startswith("-")]
         rest = [o for o in overrides if not o.startswith("-")]
-        cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), *flags,
-               f"paths.output_root={tmp_path / 'out'}", *rest]
-        proc = subprocess.run(cmd, cwd=cwd or tmp_path, env=env, capture_output=True, text=True, timeout=timeout)
+        cmd = [
+            sys.executable,
+            str(ROOT / "experiments" / "run.py"),
+            *flags,
+            f"paths.output_root={tmp_path / 'out'}",
+            *rest,
+        ]
+        proc = subprocess.run(
+            cmd, cwd=cwd or tmp_path, env=env, capture_output=True, text=True, timeout=timeout
+        )
         if proc.returncode != 0:
-            raise AssertionError(f"run.py failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-6000:]}")
+            raise AssertionError(
+                f"run.py failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-6000:]}"
+            )
         return proc
 
     return run

@@ -18,7 +18,9 @@ GROUPS = ("env", "dataset", "method", "eval", "runtime", "paths", "launcher", "e
 
 
 def _options(group: str) -> list[str]:
-    return sorted(p.name.removesuffix(".yaml") for p in CONF.joinpath(group).iterdir() if p.name.endswith(".yaml"))
+    return sorted(
+        p.name.removesuffix(".yaml") for p in CONF.joinpath(group).iterdir() if p.name.endswith(".yaml")
+    )
 
 
 def _compose(overrides=(), return_hydra=False):
@@ -31,7 +33,9 @@ def test_configs_ship_inside_the_package():
     for g in GROUPS:
         assert _options(g), g
     assert set(_options("method")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
-    assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(_options("launcher"))
+    assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
+        _options("launcher")
+    )
 
 
 @pytest.mark.parametrize("group", [g for g in GROUPS if g != "experiment"])
@@ -55,7 +59,9 @@ def test_every_experiment_composes_as_a_sweep(experiment):
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]
     assert cfg.dataset.n_demos == 9
     if experiment == "two_phase_vs_tpgmm":
-        assert str(params.seed) == "range(5)" and cfg.eval.n_novel_initial >= 50 and cfg.eval.n_novel_goal >= 50
+        assert (
+            str(params.seed) == "range(5)" and cfg.eval.n_novel_initial >= 50 and cfg.eval.n_novel_goal >= 50
+        )
 
 
 @pytest.mark.parametrize(

@@ -19,9 +19,10 @@ def test_joblib_sweep_seeds_jobs_and_resumes(run_cli, tmp_path, tiny_replay):
     res = _results(out)
     assert set(res) == {"seed_0", "seed_1"} and all(r["complete"] for r in res.values())
     # each job seeded itself: different demonstration sets per seed
-    assert res["seed_0"]["episodes"][0]["extras"]["initial_position"] != res["seed_1"]["episodes"][0]["extras"][
-        "initial_position"
-    ]
+    assert (
+        res["seed_0"]["episodes"][0]["extras"]["initial_position"]
+        != res["seed_1"]["episodes"][0]["extras"]["initial_position"]
+    )
     assert res["seed_0"]["config"]["runtime"]["torch_threads"] == 1
     assert "| replay | retrieval | 2 |" in proc.stdout  # the table at the end of the sweep
     assert (out / "default" / "multirun" / "comparison.csv").exists()

@@ -13,7 +13,9 @@ from lfd_torch.policies import PreAssemblyFrame
 
 
 def _pose(p: list[float], rotvec: list[float]) -> Pose:
-    return Pose(torch.tensor(p, dtype=torch.float64), rotvec_to_quat(torch.tensor(rotvec, dtype=torch.float64)))
+    return Pose(
+        torch.tensor(p, dtype=torch.float64), rotvec_to_quat(torch.tensor(rotvec, dtype=torch.float64))
+    )
 
 
 def _hand_eq9(qs: torch.Tensor) -> torch.Tensor:
@@ -46,7 +48,11 @@ def test_fixed_goal_matches_paper_formula_by_hand() -> None:
     m2 = torch.eye(4, dtype=torch.float64)
     m2[1:, 1:] = r_pre
     a_pre = a_goal @ m1 @ m2
-    b_pre = a_goal @ torch.cat([torch.zeros(1, dtype=torch.float64), r_goal.T @ p_bar_pre - r_goal.T @ goal.position]) + b_goal
+    b_pre = (
+        a_goal
+        @ torch.cat([torch.zeros(1, dtype=torch.float64), r_goal.T @ p_bar_pre - r_goal.T @ goal.position])
+        + b_goal
+    )
     for est in (rel, ab):
         a, b = est.task_parameters(new_goal)
         assert torch.allclose(a, a_pre, atol=1e-9)
@@ -63,7 +69,10 @@ def test_varying_goals_relative_estimate_is_exact_and_sign_free() -> None:
     goals, pres = [], []
     for i in range(5):
         g = _pose([0.5 + 0.01 * i, -0.02 * i, 0.02], [0.0, math.pi, 0.0])
-        g = Pose(g.position, quat_mul(rotvec_to_quat(torch.tensor([0, 0, 0.1 * i], dtype=torch.float64)), g.quaternion))
+        g = Pose(
+            g.position,
+            quat_mul(rotvec_to_quat(torch.tensor([0, 0, 0.1 * i], dtype=torch.float64)), g.quaternion),
+        )
         q = quat_mul(g.quaternion, offset_q)
         pres.append(Pose(quat_to_matrix(g.quaternion) @ offset_p + g.position, -q if i % 2 else q))
         goals.append(g)

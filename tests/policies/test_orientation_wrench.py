@@ -38,7 +38,10 @@ def test_orientation_requery_reproduces_plan(two_phase: TwoPhasePolicy, pcb_demo
 
 def test_orientation_frame_form_rotates_with_the_frame(two_phase: TwoPhasePolicy) -> None:
     model = two_phase.orientation_assembly
-    goal = Pose(torch.tensor([0.48, 0.0, 0.03], dtype=torch.float64), torch.tensor([0.0, 1.0, 0.0, 0.0], dtype=torch.float64))
+    goal = Pose(
+        torch.tensor([0.48, 0.0, 0.03], dtype=torch.float64),
+        torch.tensor([0.0, 1.0, 0.0, 0.0], dtype=torch.float64),
+    )
     yaw = rotvec_to_quat(torch.tensor([0.0, 0.0, 0.3], dtype=torch.float64))
     goal2 = Pose(goal.position, quat_mul(yaw, goal.quaternion))
     local = torch.tensor([[0.0, 0.0, 0.01], [0.002, -0.001, 0.005]], dtype=torch.float64)
@@ -52,21 +55,33 @@ def test_wrench_band_by_hand() -> None:
     cov = torch.diag(torch.tensor([4.0, 1.0, 9.0, 0.01, 0.04, 0.09], dtype=torch.float64))
     w_hat = torch.tensor([0.0, 0.0, 5.0, 0.0, 0.0, 0.0], dtype=torch.float64)
     # without a floor the band on f_z is 5 +- beta * 3
-    inside = wrench_band(w_hat + torch.tensor([0, 0, 5.9, 0, 0, 0.0]), w_hat, cov, beta=2.0, force_noise=0, torque_noise=0)
-    outside = wrench_band(w_hat + torch.tensor([0, 0, 6.1, 0, 0, 0.0]), w_hat, cov, beta=2.0, force_noise=0, torque_noise=0)
+    inside = wrench_band(
+        w_hat + torch.tensor([0, 0, 5.9, 0, 0, 0.0]), w_hat, cov, beta=2.0, force_noise=0, torque_noise=0
+    )
+    outside = wrench_band(
+        w_hat + torch.tensor([0, 0, 6.1, 0, 0, 0.0]), w_hat, cov, beta=2.0, force_noise=0, torque_noise=0
+    )
     assert bool(inside.inside) and not bool(outside.inside)
     assert float(outside.max_ratio) == pytest.approx(6.1 / 6.0)
     # the noise floor widens the band: sqrt(9 + 1) * 2
-    fl = wrench_band(w_hat + torch.tensor([0, 0, 6.1, 0, 0, 0.0]), w_hat, cov, beta=2.0, force_noise=1.0, torque_noise=0)
+    fl = wrench_band(
+        w_hat + torch.tensor([0, 0, 6.1, 0, 0, 0.0]), w_hat, cov, beta=2.0, force_noise=1.0, torque_noise=0
+    )
     assert float(fl.max_ratio) == pytest.approx(6.1 / (2 * math.sqrt(10.0)))
     # eigenbasis: a rotated covariance and a rotated deviation give the same ratios (force block)
-    r = quat_rotate(rotvec_to_quat(torch.tensor([0.3, -0.2, 0.5], dtype=torch.float64)), torch.eye(3, dtype=torch.float64)).T
+    r = quat_rotate(
+        rotvec_to_quat(torch.tensor([0.3, -0.2, 0.5], dtype=torch.float64)), torch.eye(3, dtype=torch.float64)
+    ).T
     big = torch.block_diag(r, r)
     dev = torch.tensor([1.0, -0.5, 2.0, 0.01, 0.0, -0.02], dtype=torch.float64)
     a = wrench_band(dev, torch.zeros(6, dtype=torch.float64), cov, force_noise=0.1, torque_noise=0.01)
-    b = wrench_band(big @ dev, torch.zeros(6, dtype=torch.float64), big @ cov @ big.T, force_noise=0.1, torque_noise=0.01)
+    b = wrench_band(
+        big @ dev, torch.zeros(6, dtype=torch.float64), big @ cov @ big.T, force_noise=0.1, torque_noise=0.01
+    )
     assert torch.allclose(a.ratio.sort().values, b.ratio.sort().values)
-    full = wrench_band(dev, torch.zeros(6, dtype=torch.float64), cov, blocks="full", force_noise=0.1, torque_noise=0.01)
+    full = wrench_band(
+        dev, torch.zeros(6, dtype=torch.float64), cov, blocks="full", force_noise=0.1, torque_noise=0.01
+    )
     assert torch.allclose(full.ratio.sort().values, a.ratio.sort().values)  # diagonal: the same
     with pytest.raises(ValueError, match="blocks"):
         wrench_band(dev, dev, cov, blocks="diag")

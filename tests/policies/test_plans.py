@@ -17,7 +17,9 @@ def _frames(d) -> EpisodeFrames:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.parametrize(("which", "start_tol"), [("two_phase", 0.01), ("tpgmm_k8", 0.02)])
-def test_retrieval_close_to_demos(which: str, start_tol: float, request: pytest.FixtureRequest, pcb_demos: DemonstrationSet) -> None:
+def test_retrieval_close_to_demos(
+    which: str, start_tol: float, request: pytest.FixtureRequest, pcb_demos: DemonstrationSet
+) -> None:
     pol = request.getfixturevalue(which)
     for d in pcb_demos:
         plan = pol.plan(_frames(d))
@@ -35,25 +37,33 @@ def test_retrieval_close_to_demos(which: str, start_tol: float, request: pytest.
         assert float(quat_angle(plan.quaternions[-1], d.goal_pose.quaternion.double())) < math.radians(2.0)
 
 
-def test_two_phase_ends_tighter_than_k8(two_phase: TwoPhasePolicy, tpgmm_k8: SingleTPGMMPolicy,
-                                        pcb_demos: DemonstrationSet) -> None:
+def test_two_phase_ends_tighter_than_k8(
+    two_phase: TwoPhasePolicy, tpgmm_k8: SingleTPGMMPolicy, pcb_demos: DemonstrationSet
+) -> None:
     d = pcb_demos[0]
     e2 = float((two_phase.plan(_frames(d)).positions[-1] - d.goal_pose.position.double()).norm())
     assert e2 < 1e-3
 
 
-def test_novel_goal_moves_the_assembly_with_it(two_phase: TwoPhasePolicy, pcb_demos: DemonstrationSet) -> None:
+def test_novel_goal_moves_the_assembly_with_it(
+    two_phase: TwoPhasePolicy, pcb_demos: DemonstrationSet
+) -> None:
     d = pcb_demos[0]
     goal = d.goal_pose
     yaw = rotvec_to_quat(torch.tensor([0.0, 0.0, math.radians(10.0)], dtype=torch.float64))
-    new_goal = Pose(goal.position.double() + torch.tensor([0.015, -0.01, 0.0], dtype=torch.float64),
-                    quat_mul(yaw, goal.quaternion.double()))
+    new_goal = Pose(
+        goal.position.double() + torch.tensor([0.015, -0.01, 0.0], dtype=torch.float64),
+        quat_mul(yaw, goal.quaternion.double()),
+    )
     plan = two_phase.plan(EpisodeFrames(d.initial_pose, new_goal))
     assert float((plan.positions[-1] - new_goal.position).norm()) < 2e-3
     pre = plan.extras["pre_assembly_pose"]
     # the pre-assembly pose keeps its goal-relative offset
     rel_old = two_phase.pre_assembly.compose(goal)
-    assert float((goal.to_local(rel_old.position.float()).double() - new_goal.to_local(pre.position)).norm()) < 1e-5
+    assert (
+        float((goal.to_local(rel_old.position.float()).double() - new_goal.to_local(pre.position)).norm())
+        < 1e-5
+    )
     # the assembling part, seen from the goal, hardly changes
     plan0 = two_phase.plan(_frames(d))
     n = 30
@@ -64,8 +74,14 @@ def test_novel_goal_moves_the_assembly_with_it(two_phase: TwoPhasePolicy, pcb_de
 
 
 def test_auto_segmentation_path_fits(pcb_demos: DemonstrationSet) -> None:
-    pol = make_policy("two_phase", segmentation={"source": "auto"}, approach={"k": 6}, assembly={"k": 4},
-                      orientation={"k": 3}, wrench={"k": 3})
+    pol = make_policy(
+        "two_phase",
+        segmentation={"source": "auto"},
+        approach={"k": 6},
+        assembly={"k": 4},
+        orientation={"k": 3},
+        wrench={"k": 3},
+    )
     pol.fit(pcb_demos)
     assert isinstance(pol, TwoPhasePolicy) and pol.fit_info["phase_source"] == "auto"
     assert pol.fit_info["k_approach"] == 6 and pol.fit_info["k_assembly"] == 4
@@ -76,7 +92,9 @@ def test_auto_segmentation_path_fits(pcb_demos: DemonstrationSet) -> None:
 def test_synthetic_set_without_sim() -> None:
     ds = synthetic_set(5, num_steps=(150, 200), seed=3, dtype=torch.float64)
     for name in ("two_phase", "tpgmm_k8"):
-        pol = make_policy(name, **({"approach": {"k": 4}, "assembly": {"k": 3}} if name == "two_phase" else {}))
+        pol = make_policy(
+            name, **({"approach": {"k": 4}, "assembly": {"k": 3}} if name == "two_phase" else {})
+        )
         pol.fit(ds)
         plan = pol.plan(_frames(ds[0]))
         assert torch.isfinite(plan.positions).all() and torch.isfinite(plan.quaternions).all()
@@ -87,3 +105,15 @@ def test_missing_labels_are_a_clear_error(pcb_demos: DemonstrationSet) -> None:
     ds = DemonstrationSet([d.replace(phase=None, phase_names=None) for d in pcb_demos], fps=pcb_demos.fps)
     with pytest.raises(ValueError, match="segmentation.source='auto'"):
         make_policy("two_phase").fit(ds)
+
+
+def test_baseline_wrench_data_options() -> None:
+    ds = synthetic_set(4, num_steps=(150, 180), seed=4, dtype=torch.float64)
+    whole = make_policy("tpgmm_k8", wrench_data="whole").fit(ds)
+    assert whole.wrench_model is not None  # type: ignore[attr-defined]
+    with pytest.raises(ValueError, match="wrench_data"):
+        make_policy("tpgmm_k8", wrench_data="approach").fit(ds)
+    unlabeled = DemonstrationSet([d.replace(phase=None, phase_names=None) for d in ds], fps=ds.fps)
+    with pytest.raises(ValueError, match="phase labels"):
+        make_policy("tpgmm_k8").fit(unlabeled)
+    make_policy("tpgmm_k8", segmentation={"source": "auto"}).fit(unlabeled)

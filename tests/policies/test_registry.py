@@ -41,6 +41,9 @@ def test_overrides_and_errors() -> None:
     assert pol.config.n_points == 80 and pol.config.k == 13  # type: ignore[attr-defined]
     pol = make_policy("two_phase", {"approach": {"k": 8}, "assembly": {"k": 5}})
     assert pol.config.approach.k == 8 and pol.config.assembly.k == 5  # type: ignore[attr-defined]
+    # a nested mapping merges over that field's own default
+    k8 = make_policy("tpgmm_k8", band={"beta": 5.0})
+    assert k8.config.band.beta == 5.0 and k8.config.band.start == "contact"  # type: ignore[attr-defined]
     with pytest.raises(KeyError, match="unknown method"):
         make_policy("dmp")
     with pytest.raises(TypeError, match="unknown option"):

@@ -34,7 +34,9 @@ def test_agreement_numbers_by_hand(synthetic_demos: DemonstrationSet) -> None:
     assert float(same.switch_time_error.max()) == 0.0 and same.mean_step_accuracy == 1.0
     shifted = segmentation_agreement(synthetic_demos, [s - 10 for s in ref])
     dt = 1.0 / synthetic_demos.fps
-    assert torch.allclose(shifted.signed_switch_time_error, torch.full((len(ref),), -10 * dt, dtype=torch.float64))
+    assert torch.allclose(
+        shifted.signed_switch_time_error, torch.full((len(ref),), -10 * dt, dtype=torch.float64)
+    )
     lengths = torch.tensor([len(d) for d in synthetic_demos], dtype=torch.float64)
     assert torch.allclose(shifted.step_accuracy, 1 - 10 / lengths)
     s = shifted.summary()

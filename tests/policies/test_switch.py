@@ -61,4 +61,6 @@ def test_plan_switch_extras_and_continuity(two_phase: TwoPhasePolicy, pcb_demos:
     lo, hi = ex["bridge"]
     ang = quat_angle(plan.quaternions[lo - 1 : hi + 1][1:], plan.quaternions[lo - 1 : hi + 1][:-1])
     assert float(ang.max()) < 0.05
-    assert torch.allclose(plan.quaternions.norm(dim=-1), torch.ones(plan.quaternions.shape[0], dtype=torch.float64))
+    assert torch.allclose(
+        plan.quaternions.norm(dim=-1), torch.ones(plan.quaternions.shape[0], dtype=torch.float64)
+    )

@@ -19,24 +19,24 @@ def test_advance_on_threshold_and_skip_reached_points() -> None:
     tr = PointTracker(pts, threshold=2e-4, timeout_s=1.0)
     assert tr.update(0.0, pts[0] + torch.tensor([1.9e-4, 0, 0], dtype=torch.float64)) == 1
     assert tr.update(0.01, pts[0]) == 1  # 1 mm away from point 1: stays
-    # a measurement within the threshold of points 1 and 2... only reached points are skipped
-    dense = torch.cat([pts[:2], pts[1:2] + 1e-5, pts[2:]])
+    # a measurement within the threshold of points 0, 1 and 2: all reached points are passed at once
+    dense = torch.cat([pts[:1], pts[:1] + 1e-5, pts[:1] + 2e-5, pts[1:]])
     tr2 = PointTracker(dense, threshold=2e-4, timeout_s=1.0)
-    assert tr2.update(0.0, dense[1]) == 3
+    assert tr2.update(0.0, dense[0]) == 3
     assert not tr2.done and tr2.n_timeouts == 0
 
 
 def test_timeout_advances_exactly_one_point_and_finishes() -> None:
     pts = _line(3)
     far = torch.tensor([1.0, 1.0, 1.0], dtype=torch.float64)
-    tr = PointTracker(pts, threshold=2e-4, timeout_s=0.1)
+    tr = PointTracker(pts, threshold=2e-4, timeout_s=0.125)
     assert tr.update(0.0, far) == 0
-    assert tr.update(0.05, far) == 0
-    assert tr.update(0.1, far) == 1 and tr.n_timeouts == 1
-    assert tr.update(0.15, far) == 1
-    assert tr.update(0.2, far) == 2
+    assert tr.update(0.0625, far) == 0
+    assert tr.update(0.125, far) == 1 and tr.n_timeouts == 1
+    assert tr.update(0.1875, far) == 1
+    assert tr.update(0.25, far) == 2
     assert not tr.done
-    assert tr.update(0.3, far) == 2 and tr.done and tr.n_timeouts == 3
+    assert tr.update(0.375, far) == 2 and tr.done and tr.n_timeouts == 3
     assert tr.update(5.0, pts[2]) == 2 and tr.done  # done stays done
 
 
@@ -55,27 +55,36 @@ def test_errors() -> None:
         PointTracker(_line(), threshold=0.0)
 
 
-def test_policy_commands_follow_the_plan_and_gains(two_phase: TwoPhasePolicy, tpgmm_k8: SingleTPGMMPolicy,
-                                                   pcb_demos: DemonstrationSet) -> None:
+def test_policy_commands_follow_the_plan_and_gains(
+    two_phase: TwoPhasePolicy, tpgmm_k8: SingleTPGMMPolicy, pcb_demos: DemonstrationSet
+) -> None:
     d = pcb_demos[2]
     assert d.initial_pose is not None and d.goal_pose is not None
     zeros = torch.zeros(6, dtype=torch.float64)
-    for pol, gains in ((two_phase, {"approaching": 6000.0, "assembling": 3000.0}), (tpgmm_k8, {"task": 3000.0})):
+    for pol, gains in (
+        (two_phase, {"approaching": 6000.0, "assembling": 3000.0}),
+        (tpgmm_k8, {"task": 3000.0}),
+    ):
         plan = pol.plan(EpisodeFrames(d.initial_pose, d.goal_pose))
         pol.reset(plan)
         seen: dict[str, float] = {}
-        t = 0.0
         n = plan.positions.shape[0]
-        for i in range(n):  # a perfect robot: the measured position is the commanded one
-            cmd = pol.act(Observation(t, plan.positions[i], plan.quaternions[i], zeros))
+        p, prev, w = plan.positions[0], 0, zeros
+        for step in range(n + 1):  # a perfect robot: it reaches each commanded point by the next step
+            # ... and measures the demonstrated wrench there (zero wrench while pressed is out of band)
+            cmd = pol.act(Observation(0.01 * step, p, plan.quaternions[0], w))
+            w = plan.extras["wrench"][cmd.waypoint]
             seen[cmd.phase] = cmd.k_pos
             assert cmd.gains is not None and cmd.gains["k_ori"] == pytest.approx(cmd.k_pos**0.5)
             assert cmd.gains["d_pos"] == 100.0 and cmd.gains["d_ori"] == pytest.approx(10.0)
-            assert cmd.stop_reason is None
-            assert cmd.waypoint == min(i + 1, n - 1)
+            assert cmd.stop_reason is None and cmd.info["n_timeouts"] == 0.0
+            assert cmd.waypoint > prev or cmd.done
             assert torch.equal(cmd.position, plan.positions[cmd.waypoint])
-            t += 0.01
-        assert cmd.done and seen == gains
+            assert torch.equal(cmd.quaternion, plan.quaternions[cmd.waypoint])
+            prev, p = cmd.waypoint, cmd.position
+            if cmd.done:
+                break
+        assert cmd.done and cmd.waypoint == n - 1 and seen == gains
 
 
 def test_reset_required(pcb_demos: DemonstrationSet) -> None:

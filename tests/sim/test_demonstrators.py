@@ -127,3 +127,12 @@ def test_twenty_demos_in_under_a_minute(task):
     cpu = time.process_time() - t0
     assert len(ds) == 20 and cpu < 60.0
     assert sum(bool(d.success) for d in ds) >= 18
+
+
+def test_hold_after_success_records_the_final_press():
+    short = record_demonstrations("pcb_insertion", 1, seed=3, progress=False)[0]
+    held = record_demonstrations("pcb_insertion", 1, seed=3, progress=False, hold_after_success=True)[0]
+    assert short.success and held.success
+    assert len(held) > len(short)
+    # pressing onto the standoffs: the environment pushes back up on the board
+    assert float(held.wrench[-20:, 2].mean()) > 2.0

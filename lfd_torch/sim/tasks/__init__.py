@@ -31,7 +31,7 @@ Measured on this machine (2026-12-14, mujoco 3.3.7, stiff contacts ``solref (0.0
 * Transfer peg (30 mm aluminium, 0.15 mm, friction 0.4): fixed-force success 100 % at 0 deg, 0-2 of
   3 at 2-3 deg, 0 % from 4 deg (the larger diameter tolerates less tilt for a similar clearance).
 * Demonstrations (``record_demonstrations``, 20 per task, one process, CPU time over several runs):
-  PCB 11-19 s, peg-in-hole 15-16 s, snap-fit 11-13 s; 20/20 successful each.
+  PCB 11 s, peg-in-hole 14 s, snap-fit 8 s; 20/20 successful each.
 * Env physics steps/s with controller + monitor vs raw ``mj_step``: 0.14-0.19x in free space,
   0.32-0.44x with the peg jammed in the hole (``benchmarks/RESULTS.md``).
 """

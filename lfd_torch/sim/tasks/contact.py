@@ -2,7 +2,7 @@
 
 MuJoCo's default soft contacts (``solref = (0.02, 1)``, ``solimp = (0.9, 0.95, 0.001)``, pyramidal
 cone) let a peg slide through a 0.1 mm clearance hole and let light latches be pushed through. The
-values here were measured on this machine (see ``docs`` in :mod:`lfd_torch.sim.tasks`) to make
+values here were measured on this machine (see :mod:`lfd_torch.sim.tasks.realism`) to make
 offsets beyond the clearance fail and tilted parts jam near the geometric limit:
 
 * ``solref = (0.004, 1)``: 4 ms time constant, critically damped (stiff, but still > 2 physics steps);

@@ -11,8 +11,8 @@ joint readings (zeros for the floating carrier).
   :class:`~lfd_torch.sim.controllers.cartesian_impedance.CartesianImpedanceController` (seed 000
   eq. 10) and, for joint-offset actions, a joint-space impedance.
 * :class:`FloatingDriver` -- the held part on a free body with robot-like inertia; the same
-  impedance law is applied as a wrench through ``xfrc_applied`` (no Jacobian). About 4x faster;
-  used by the contact-realism tests, which must not depend on arm dynamics.
+  impedance law is applied as a wrench through ``xfrc_applied`` (no Jacobian, no arm dynamics);
+  used by the contact-realism tests, which must not depend on the arm.
 """
 
 from __future__ import annotations
