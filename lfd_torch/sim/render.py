@@ -9,14 +9,12 @@ context wins. Setting ``MUJOCO_GL`` before ``import mujoco`` is the most reliabl
 imported without it (GLFW default, which needs a display), this module swaps in the headless context
 class before creating the renderer.
 
-PNG files are written by a small zlib encoder here (no imaging dependency); GIFs need Pillow.
+PNG and GIF files are written with Pillow (a dependency of matplotlib).
 """
 
 from __future__ import annotations
 
 import os
-import struct
-import zlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -163,30 +161,15 @@ class OffscreenRenderer:
 
 
 def write_png(path: str | Path, image: np.ndarray) -> Path:
-    """Write an RGB (H, W, 3) or RGBA (H, W, 4) uint8 image as PNG (zlib, no extra dependency)."""
+    """Write an RGB (H, W, 3) or RGBA (H, W, 4) uint8 image as PNG (with Pillow)."""
+    from PIL import Image
+
     img = np.ascontiguousarray(image)
     if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] not in (3, 4):
         raise ValueError(f"image must be uint8 (H, W, 3|4), got {img.dtype} {img.shape}")
-    h, w, c = img.shape
-    raw = b"".join(b"\x00" + img[y].tobytes() for y in range(h))
-
-    def chunk(tag: bytes, payload: bytes) -> bytes:
-        return (
-            struct.pack(">I", len(payload))
-            + tag
-            + payload
-            + struct.pack(">I", zlib.crc32(tag + payload) & 0xFFFFFFFF)
-        )
-
-    header = struct.pack(">IIBBBBB", w, h, 8, 2 if c == 3 else 6, 0, 0, 0)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_bytes(
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", header)
-        + chunk(b"IDAT", zlib.compress(raw, 6))
-        + chunk(b"IEND", b"")
-    )
+    Image.fromarray(img).save(out, format="PNG")
     return out
 
 
@@ -235,7 +218,7 @@ def render_rollout(
     if p.suffix.lower() == ".gif":
         try:
             from PIL import Image
-        except ImportError as err:
+        except ImportError as err:  # pragma: no cover - Pillow comes with matplotlib
             raise ImportError(
                 "GIF output needs Pillow (pip install pillow); or pass a path without .gif"
             ) from err
