@@ -20,7 +20,11 @@ EXPERIMENTS = sorted(
     for p in resources.files("lfd_torch.conf").joinpath("experiment").iterdir()
     if p.name.endswith(".yaml")
 )
-FAST_DEFAULT_METHODS = ("two_phase",)  # the others run in the slow variant
+#: in the default run: every method of the quick experiment, the full one's two_phase (the rest slow)
+FAST_DEFAULT = {
+    "two_phase_vs_tpgmm_quick": ("two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"),
+    "two_phase_vs_tpgmm": ("two_phase",),
+}
 
 
 def _methods(experiment: str) -> list[str]:
@@ -57,7 +61,9 @@ def _fast(experiment: str, method: str, dataset) -> object:
 
 
 CASES = [
-    pytest.param(e, m, marks=() if m in FAST_DEFAULT_METHODS else pytest.mark.slow, id=f"{e}-{m}")
+    pytest.param(
+        e, m, marks=() if m in FAST_DEFAULT.get(e, ("two_phase",)) else pytest.mark.slow, id=f"{e}-{m}"
+    )
     for e in EXPERIMENTS
     for m in _methods(e)
 ]
@@ -71,13 +77,22 @@ def test_fast_variant_runs_to_completion(experiment, method, small_dataset, tmp_
     assert res.complete and res.method == method and res.experiment == experiment
     assert [e.condition for e in res.episodes] == ["retrieval", "novel_initial", "novel_goal"]
     for e in res.episodes:
-        assert e.failure_reason in ("none", "wrench_band", "excessive_force", "unexpected_collision",
-                                    "not_seated", "timeout", "physics_instability", "plan_error")
+        assert e.failure_reason in (
+            "none",
+            "wrench_band",
+            "excessive_force",
+            "unexpected_collision",
+            "not_seated",
+            "timeout",
+            "physics_instability",
+            "plan_error",
+        )
         assert e.generated_path_length > 0.05
     assert (out / "gaussians.png").exists() and (out / "trajectories_retrieval.png").exists()
     md, rows = compare_dir(tmp_path)
-    assert {(r.method, r.condition) for r in rows} == {(method, c) for c in ("retrieval", "novel_initial",
-                                                                             "novel_goal")}
+    assert {(r.method, r.condition) for r in rows} == {
+        (method, c) for c in ("retrieval", "novel_initial", "novel_goal")
+    }
 
 
 @pytest.mark.slow

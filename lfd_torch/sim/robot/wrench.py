@@ -31,7 +31,14 @@ import numpy as np
 
 from lfd_torch.sim.robot.handles import PandaHandles
 
-__all__ = ["raw_ft_reading", "contact_wrench", "contact_wrench_from_contacts", "world_to_frame"]
+__all__ = [
+    "raw_ft_reading",
+    "contact_wrench",
+    "contact_wrench_from_contacts",
+    "contact_wrench_on_geoms",
+    "subtree_geom_mask",
+    "world_to_frame",
+]
 
 
 def raw_ft_reading(
@@ -52,28 +59,78 @@ def contact_wrench(
 ) -> np.ndarray:
     """Convert the F/T sensor reading into the project convention (module docstring).
 
+    Written with scalar cross products: it runs at every physics step of the task envs.
+
     :param raw: a raw reading ``[F; M]`` (site frame, shape (6,)) taken at the current kinematic state;
         defaults to ``data.sensordata``.
     :returns: environment-on-part wrench ``[f; m]``, world axes, moment about ``ee_site``, weight
         removed, shape (6,).
     """
     h = handles or PandaHandles.from_model(model)
-    r = raw_ft_reading(model, data, h) if raw is None else np.asarray(raw, dtype=np.float64)
-    if r.shape != (6,):
-        raise ValueError(f"raw F/T reading must have shape (6,), got {r.shape}")
+    if raw is None:
+        force = data.sensordata[h.force_adr : h.force_adr + 3]
+        torque = data.sensordata[h.torque_adr : h.torque_adr + 3]
+    else:
+        r = np.asarray(raw, dtype=np.float64)
+        if r.shape != (6,):
+            raise ValueError(f"raw F/T reading must have shape (6,), got {r.shape}")
+        force, torque = r[:3], r[3:]
     rot = data.site_xmat[h.ft_site_id].reshape(3, 3)
-    p_site = data.site_xpos[h.ft_site_id]
-    weight = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
-    rr = r.reshape(2, 3) @ rot.T  # rows: R F, R M (world axes)
-    out = np.empty(6)
-    f = out[:3]
-    np.subtract(-rr[0], weight, out=f)
-    t1 = np.empty(3)
-    t2 = np.empty(3)
-    # m_site = -R M - (c - p_site) x (m g);  m_ee = m_site + (p_site - p_ee) x f   (mju_cross: fast)
-    mujoco.mju_cross(t1, data.subtree_com[h.ft_body_id] - p_site, weight)
-    mujoco.mju_cross(t2, p_site - data.site_xpos[h.ee_site_id], f)
-    out[3:] = t2 - t1 - rr[1]
+    w = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
+    f = -(rot @ force) - w
+    mo = -(rot @ torque)
+    ps = data.site_xpos[h.ft_site_id]
+    pe = data.site_xpos[h.ee_site_id]
+    c = data.subtree_com[h.ft_body_id]
+    # m_site = -R M - (c - p_site) x (m g);  m_ee = m_site + (p_site - p_ee) x f
+    a0, a1, a2 = c[0] - ps[0], c[1] - ps[1], c[2] - ps[2]
+    mo[0] -= a1 * w[2] - a2 * w[1]
+    mo[1] -= a2 * w[0] - a0 * w[2]
+    mo[2] -= a0 * w[1] - a1 * w[0]
+    b0, b1, b2 = ps[0] - pe[0], ps[1] - pe[1], ps[2] - pe[2]
+    mo[0] += b1 * f[2] - b2 * f[1]
+    mo[1] += b2 * f[0] - b0 * f[2]
+    mo[2] += b0 * f[1] - b1 * f[0]
+    return np.concatenate([f, mo])
+
+
+def subtree_geom_mask(model: mujoco.MjModel, root: int) -> np.ndarray:
+    """Boolean mask (ngeom,) of the geoms on ``root``'s body subtree."""
+    in_sub = np.zeros(model.nbody, dtype=bool)
+    for body in range(model.nbody):
+        j = body
+        while j > 0 and j != root:
+            j = model.body_parentid[j]
+        in_sub[body] = j == root
+    return in_sub[model.geom_bodyid]
+
+
+def contact_wrench_on_geoms(
+    model: mujoco.MjModel, data: mujoco.MjData, geom_mask: np.ndarray, point: np.ndarray
+) -> np.ndarray:
+    """Exact contact wrench on a set of geoms, summed from the active contacts (no sensor model).
+
+    :param geom_mask: (ngeom,) bool, the geoms of the body (or subtree) the wrench acts on.
+    :param point: (3,) world point the moment is taken about.
+    :returns: ``[f; m]``, world axes, shape (6,) (environment on the geoms).
+    """
+    out = np.zeros(6)
+    c6 = np.zeros(6)
+    lever = np.zeros(3)
+    for i in range(data.ncon):
+        con = data.contact[i]
+        if con.efc_address < 0:
+            continue
+        s1, s2 = geom_mask[con.geom1], geom_mask[con.geom2]
+        if s1 == s2:
+            continue
+        mujoco.mj_contactForce(model, data, i, c6)
+        frame = con.frame.reshape(3, 3)  # rows: contact normal (from geom1 to geom2), tangents
+        sign = 1.0 if s2 else -1.0  # c6 is the force exerted by geom1 on geom2
+        f = sign * (frame.T @ c6[:3])
+        out[:3] += f
+        mujoco.mju_cross(lever, con.pos - point, f)
+        out[3:] += sign * (frame.T @ c6[3:]) + lever
     return out
 
 
@@ -86,37 +143,8 @@ def contact_wrench_from_contacts(
     ``ee_site``); useful as ground truth and for "clean wrench" recordings. Shape (6,).
     """
     h = handles or PandaHandles.from_model(model)
-    root = h.ft_body_id
-    # bodies of the sensor subtree
-    in_sub = np.zeros(model.nbody, dtype=bool)
-    for b in range(model.nbody):
-        j = b
-        while j > 0 and j != root:
-            j = model.body_parentid[j]
-        in_sub[b] = j == root
-    p_ee = data.site_xpos[h.ee_site_id]
-    out = np.zeros(6)
-    c6 = np.zeros(6)
-    lever = np.zeros(3)
-    for i in range(data.ncon):
-        con = data.contact[i]
-        if con.efc_address < 0:
-            continue
-        b1 = model.geom_bodyid[con.geom1]
-        b2 = model.geom_bodyid[con.geom2]
-        s1, s2 = in_sub[b1], in_sub[b2]
-        if s1 == s2:
-            continue
-        mujoco.mj_contactForce(model, data, i, c6)
-        frame = con.frame.reshape(3, 3)  # rows: contact normal (from geom1 to geom2), tangents
-        f_world = frame.T @ c6[:3]  # force exerted by geom1 on geom2
-        t_world = frame.T @ c6[3:]
-        sign = 1.0 if s2 else -1.0  # force on the subtree
-        f = sign * f_world
-        out[:3] += f
-        mujoco.mju_cross(lever, con.pos - p_ee, f)
-        out[3:] += sign * t_world + lever
-    return out
+    mask = subtree_geom_mask(model, h.ft_body_id)
+    return contact_wrench_on_geoms(model, data, mask, data.site_xpos[h.ee_site_id])
 
 
 def world_to_frame(wrench: np.ndarray, rotation: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ from lfd_torch.sim.controllers.joint_impedance import JointImpedanceController
 from lfd_torch.sim.robot.handles import PandaHandles, set_joint_state
 from lfd_torch.sim.robot.ik import solve_ik
 from lfd_torch.sim.robot.panda import Q_HOME, build_scene_xml
-from lfd_torch.sim.robot.wrench import contact_wrench
+from lfd_torch.sim.robot.wrench import contact_wrench, contact_wrench_on_geoms
 from lfd_torch.sim.tasks.scenes import SceneSpec, floating_scene_xml
 
 __all__ = ["Driver", "PandaDriver", "FloatingDriver", "ImpedanceGains", "make_driver"]
@@ -124,7 +124,6 @@ class PandaDriver(Driver):
         self._qsl = h.qpos_adr
         self._asl = h.actuator_ids
         self.q_init = Q_HOME.copy()
-        self._weight = self.model.body_subtreemass[h.ft_body_id] * self.model.opt.gravity
 
     def reset(
         self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0
@@ -210,29 +209,8 @@ class PandaDriver(Driver):
         return jac @ self.data.qvel[self._dsl]
 
     def wrench(self) -> np.ndarray:
-        """F/T reading in the project convention (environment on part, world axes, about ee_site).
-
-        Same computation as :func:`lfd_torch.sim.robot.wrench.contact_wrench` (quasi-static weight
-        removal), written with scalar cross products: ~10x faster, it runs at every physics step.
-        """
-        d, h = self.data, self.handles
-        rot = d.site_xmat[h.ft_site_id].reshape(3, 3)
-        raw = d.sensordata
-        f = -(rot @ raw[h.force_adr : h.force_adr + 3]) - self._weight
-        mo = -(rot @ raw[h.torque_adr : h.torque_adr + 3])
-        ps = d.site_xpos[h.ft_site_id]
-        pe = d.site_xpos[h.ee_site_id]
-        c = d.subtree_com[h.ft_body_id]
-        w = self._weight
-        a0, a1, a2 = c[0] - ps[0], c[1] - ps[1], c[2] - ps[2]
-        mo[0] -= a1 * w[2] - a2 * w[1]
-        mo[1] -= a2 * w[0] - a0 * w[2]
-        mo[2] -= a0 * w[1] - a1 * w[0]
-        b0, b1, b2 = ps[0] - pe[0], ps[1] - pe[1], ps[2] - pe[2]
-        mo[0] += b1 * f[2] - b2 * f[1]
-        mo[1] += b2 * f[0] - b0 * f[2]
-        mo[2] += b0 * f[1] - b1 * f[0]
-        return np.concatenate([f, mo])
+        """F/T reading in the project convention (environment on part, world axes, about ee_site)."""
+        return contact_wrench(self.model, self.data, self.handles)
 
     def control_state(self) -> dict:
         """Copy of the controllers' targets and gains (see :meth:`AssemblyEnv.snapshot`)."""
@@ -260,10 +238,6 @@ class PandaDriver(Driver):
         self.active, self.mode = (
             (self.joint_controller, "joint") if st["mode"] == "joint" else (c, "cartesian")
         )
-
-    def wrench_reference(self) -> np.ndarray:
-        """The robot package's own :func:`~lfd_torch.sim.robot.wrench.contact_wrench` (for tests)."""
-        return contact_wrench(self.model, self.data, self.handles)
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos[self._qsl].copy()
@@ -319,7 +293,6 @@ class FloatingDriver(Driver):
         self.pos_d = np.zeros(3)
         self.quat_d = np.array([0.0, 1.0, 0.0, 0.0])
         self.wrench_ff = np.zeros(6)
-        self._c6 = np.zeros(6)
 
     def reset(
         self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0
@@ -400,23 +373,9 @@ class FloatingDriver(Driver):
 
     def wrench(self) -> np.ndarray:
         """Exact contact wrench on the held part (environment on part, world, about the EE site)."""
-        d, m = self.data, self.model
-        out = np.zeros(6)
-        p_ee = d.site_xpos[self.ee_site]
-        for i in range(d.ncon):
-            con = d.contact[i]
-            if con.efc_address < 0:
-                continue
-            s1 = self._part_geom_mask[con.geom1]
-            s2 = self._part_geom_mask[con.geom2]
-            if s1 == s2:
-                continue
-            mujoco.mj_contactForce(m, d, i, self._c6)
-            frame = con.frame.reshape(3, 3)
-            f = (1.0 if s2 else -1.0) * (frame.T @ self._c6[:3])
-            out[:3] += f
-            out[3:] += np.cross(con.pos - p_ee, f)
-        return out
+        return contact_wrench_on_geoms(
+            self.model, self.data, self._part_geom_mask, self.data.site_xpos[self.ee_site]
+        )
 
 
 def make_driver(robot: str, spec: SceneSpec, gains: ImpedanceGains | None = None) -> Driver:
