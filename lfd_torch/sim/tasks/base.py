@@ -252,12 +252,22 @@ class AssemblyEnv(gym.Env):
     def _make_scene(self) -> SceneSpec:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    #: half-widths of the goal randomisation (``TaskConfig.randomize_goal``): x / y offset [m], yaw [deg]
+    goal_offset_range: float = 0.0
+    goal_yaw_range_deg: float = 0.0
+
     def _sample_goal(self, options: dict[str, Any]) -> tuple[np.ndarray, float]:
-        """Fixture position (3,) and yaw [rad] for this episode."""
+        """Fixture position (3,) and yaw [rad] for this episode: ``options["goal"]`` if given, else the
+        nominal pose, uniformly offset within the class's ranges when ``randomize_goal`` is set."""
         if "goal" in options:
             pos, yaw = options["goal"]
             return np.asarray(pos, float), float(yaw)
-        return self._fixture_pos0.copy(), 0.0
+        if not self.cfg.randomize_goal or (self.goal_offset_range == 0 and self.goal_yaw_range_deg == 0):
+            return self._fixture_pos0.copy(), 0.0
+        rng = self.np_random
+        r, y = self.goal_offset_range, self.goal_yaw_range_deg
+        off = np.array([rng.uniform(-r, r), rng.uniform(-r, r), 0.0])
+        return self._fixture_pos0 + off, float(np.radians(rng.uniform(-y, y)))
 
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         """Initial EE pose (position (3,), quaternion (4,))."""

@@ -43,6 +43,9 @@ class PCBInsertionEnv(AssemblyEnv):
     action_modes = ("pose", "delta")
     observation_modes = ("default",)
 
+    goal_offset_range = 0.02
+    goal_yaw_range_deg = 15.0
+
     def __init__(
         self,
         clearance: float = 0.0005,
@@ -66,12 +69,7 @@ class PCBInsertionEnv(AssemblyEnv):
         return pcb_insertion_scene(self.pcb, self.contact)
 
     # ------------------------------------------------------------------ poses
-    def _sample_goal(self, options: dict[str, Any]) -> tuple[np.ndarray, float]:
-        if "goal" in options or not self.cfg.randomize_goal:
-            return super()._sample_goal(options)
-        rng = self.np_random
-        off = np.array([rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 0.0])
-        return self._fixture_pos0 + off, float(np.radians(rng.uniform(-15.0, 15.0)))
+
 
     def pre_assembly_point(self) -> np.ndarray:
         """Board-bottom position of the pre-assembly pose in the fixture frame (3,)."""

@@ -61,6 +61,9 @@ class SnapFitEnv(AssemblyEnv):
     action_modes = ("joint_delta", "pose", "delta")
     observation_modes = ("multimodal26", "default")
 
+    goal_offset_range = 0.03
+    goal_yaw_range_deg = 20.0
+
     def __init__(
         self,
         snap: SnapFitSpec | None = None,
@@ -105,12 +108,7 @@ class SnapFitEnv(AssemblyEnv):
         return snap_fit_scene(self.snap, self.contact)
 
     # ------------------------------------------------------------------ poses
-    def _sample_goal(self, options: dict[str, Any]) -> tuple[np.ndarray, float]:
-        if "goal" in options or not self.cfg.randomize_goal:
-            return super()._sample_goal(options)
-        rng = self.np_random
-        off = np.array([rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.0])
-        return self._fixture_pos0 + off, float(np.radians(rng.uniform(-20.0, 20.0)))
+
 
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         if "initial_pose" in options:
