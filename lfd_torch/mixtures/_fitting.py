@@ -76,12 +76,14 @@ def fit_sweep(
     tol: float,
     seed: int,
     init_params: FlatParams | None = None,
+    progress: bool = False,
 ) -> SweepFit:
     """Fit every K in ``ks`` with ``n_init`` restarts for each of B data sets, in one EM call.
 
     :param x: (B, J, N, D) data seen from J frames (J = 1 for a plain GMM).
     :param init_params: optional starting parameters in data units, weights (B, K), means (B, J, K, D),
         covariances (B, J, K, D, D); only with a single K and n_init = 1 (skips k-means++).
+    :param progress: tqdm bar over EM iterations.
     """
     b, j, n, d = x.shape
     ks = [int(k) for k in ks]
@@ -131,7 +133,7 @@ def fit_sweep(
         labels = kmeans_labels(feats, kmax, gen, active=active).view(b, n_p, n)
         init = init_from_labels(quadratic_features(xw), labels, layout, j, d, reg)
 
-    res = run_em(xw, init, layout, reg, max_iter=max_iter, tol=tol)
+    res = run_em(xw, init, layout, reg, max_iter=max_iter, tol=tol, progress=progress)
 
     ll = res.log_likelihood.view(b, nk, n_init)
     best = ll.argmax(-1)  # (B, nK)

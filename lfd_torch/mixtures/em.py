@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 
 import torch
+from tqdm.auto import tqdm
 
 from lfd_torch.mixtures.gaussian import safe_cholesky
 
@@ -187,6 +188,7 @@ def run_em(
     reg_diag: torch.Tensor,
     max_iter: int,
     tol: float,
+    progress: bool = False,
 ) -> EMResult:
     """Iterate E and M steps from ``init`` until every problem converged or ``max_iter``.
 
@@ -195,6 +197,7 @@ def run_em(
 
     :param x: (B, J, N, D) float64 data.
     :param reg_diag: (B, J, D) covariance floor.
+    :param progress: show a tqdm bar over iterations with the number of problems still running.
     """
     b, j, n, d = x.shape
     phi = quadratic_features(x)  # (B, N, J F)
@@ -203,7 +206,10 @@ def run_em(
     lower = torch.full((b, n_p), float("-inf"), dtype=x.dtype, device=x.device)
     converged = torch.zeros(b, n_p, dtype=torch.bool, device=x.device)
     n_iter = torch.zeros(b, n_p, dtype=torch.long, device=x.device)
+    bar = tqdm(total=max_iter, desc="EM", unit="it", leave=False, disable=not progress)
     for _ in range(max_iter):
+        bar.update(1)
+        bar.set_postfix(running=int((~converged).sum()), refresh=False)
         active_c = ~converged[:, layout.problem_of]  # (B, C)
         counts = active_c.sum(1)
         cmax = int(counts.max())
@@ -249,6 +255,7 @@ def run_em(
         converged = converged | (active_p & (change < tol))
         if bool(converged.all()):
             break
+    bar.close()
     params = FlatParams(weights, means, 0.5 * (covs + covs.transpose(-1, -2)))
     lp = phi @ log_density_weights(means, params.covariances) + weights.log().unsqueeze(1)
     final = problem_normalise(lp, layout.problem_of.expand(b, -1), n_p)[0].mean(1)

@@ -78,12 +78,15 @@ class GMM(MixtureModel):
     FORMAT = "lfd_torch.GMM/1"
 
     # ------------------------------------------------------------------ construction
-    def fit(self, X: ArrayLike, init_params: dict[str, ArrayLike] | None = None) -> GMM:
+    def fit(
+        self, X: ArrayLike, init_params: dict[str, ArrayLike] | None = None, progress: bool = False
+    ) -> GMM:
         """Fit by EM.
 
         :param X: (N, D) or (B, N, D) data (B independent models in one call).
         :param init_params: optional ``{"weights", "means", "covariances"}`` to start EM from (then
             k-means++ is skipped; ``n_init`` must be 1). Shapes as the fitted attributes.
+        :param progress: tqdm bar over EM iterations.
         """
         x = as_float_tensor(X, "X")
         check_ndim(x, "X", (2, 3), "(N, D) or (B, N, D)")
@@ -108,6 +111,7 @@ class GMM(MixtureModel):
             tol=self.tol,
             seed=self.seed,
             init_params=init,
+            progress=progress,
         )
         self._set_from_sweep(res, batched, frames=False)
         return self

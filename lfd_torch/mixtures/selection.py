@@ -45,6 +45,7 @@ def _select(
     max_iter: int,
     tol: float,
     seed: int,
+    progress: bool,
 ) -> SelectionResult:
     """Sweep on ``x`` (J, N, D) and build the chosen model of ``model_cls``."""
     if criterion not in ("bic", "aic"):
@@ -55,7 +56,7 @@ def _select(
     config = dict(
         reg_covar=reg_covar, max_iter=max_iter, tol=tol, n_init=n_init, seed=seed, reg_scale=reg_scale
     )
-    res = fit_sweep(x.unsqueeze(0), ks, **config)
+    res = fit_sweep(x.unsqueeze(0), ks, progress=progress, **config)
     j, n, d = x.shape
     n_p = torch.tensor([n_free_parameters(k, d, j) for k in ks], dtype=x.dtype, device=x.device)
     ll = res.log_likelihood[0]
@@ -80,17 +81,21 @@ def select_gmm(
     max_iter: int = 100,
     tol: float = 1e-3,
     seed: int = 0,
+    progress: bool = True,
 ) -> SelectionResult:
     """Fit a GMM for every K in ``ks`` (``n_init`` restarts each) in one batch; pick by BIC or AIC.
 
     :param X: (N, D) data.
+    :param progress: tqdm bar over the sweep's EM iterations (with the number of fits still running).
     :return: :class:`SelectionResult` with per-K ``bic``, ``aic``, ``log_likelihood`` (mean per point)
         and the chosen fitted :class:`GMM`.
     """
     x = as_float_tensor(X, "X")
     check_ndim(x, "X", (2,), "(N, D)")
     check_finite(x, "X")
-    return _select(GMM, x.unsqueeze(0), ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed)
+    return _select(
+        GMM, x.unsqueeze(0), ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed, progress
+    )
 
 
 def select_tpgmm(
@@ -103,10 +108,11 @@ def select_tpgmm(
     max_iter: int = 100,
     tol: float = 1e-3,
     seed: int = 0,
+    progress: bool = True,
 ) -> SelectionResult:
     """The TP-GMM counterpart of :func:`select_gmm` on (J, N, D) data, with the joint likelihood over
     frames and ``n_p = K - 1 + K J (D + D (D + 1) / 2)``."""
     x = as_float_tensor(X_frames, "X_frames")
     check_ndim(x, "X_frames", (3,), "(J, N, D)")
     check_finite(x, "X_frames")
-    return _select(TPGMM, x, ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed)
+    return _select(TPGMM, x, ks, criterion, n_init, reg_covar, reg_scale, max_iter, tol, seed, progress)

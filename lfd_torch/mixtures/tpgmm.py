@@ -85,11 +85,12 @@ class TPGMM(MixtureModel):
     FORMAT = "lfd_torch.TPGMM/1"
 
     # ------------------------------------------------------------------ construction
-    def fit(self, X_frames: ArrayLike) -> TPGMM:
+    def fit(self, X_frames: ArrayLike, progress: bool = False) -> TPGMM:
         """Fit by EM with the joint-over-frames E-step.
 
         :param X_frames: (J, N, D) or (B, J, N, D): every point seen from every frame
             (see ``lfd_torch.geometry.project_to_frames``).
+        :param progress: tqdm bar over EM iterations.
         """
         x = as_float_tensor(X_frames, "X_frames")
         check_ndim(x, "X_frames", (3, 4), "(J, N, D) or (B, J, N, D)")
@@ -104,6 +105,7 @@ class TPGMM(MixtureModel):
             max_iter=self.max_iter,
             tol=self.tol,
             seed=self.seed,
+            progress=progress,
         )
         self._set_from_sweep(res, batched, frames=True)
         return self
