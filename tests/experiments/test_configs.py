@@ -102,3 +102,16 @@ def test_launcher_choice_reaches_hydra():
         assert cfg.hydra.launcher._target_.endswith(target), (option, cfg.hydra.launcher._target_)
     cfg = _compose(["experiment=two_phase_vs_tpgmm", "launcher=slurm"], return_hydra=True)
     assert cfg.hydra.launcher._target_.endswith("SlurmLauncher")  # the command line wins
+
+
+def test_configs_are_found_outside_a_checkout(tmp_path):
+    """The packaged entry point composes from pkg://lfd_torch.conf in any working directory."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "lfd_torch.eval.cli", "--cfg", "job", "experiment=two_phase_vs_tpgmm"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "name: two_phase_vs_tpgmm" in proc.stdout and "n_novel_initial: 50" in proc.stdout
