@@ -22,12 +22,25 @@ hydra:
     dir: ${paths.output_root}/${name}/runs/${method.name}/seed_${seed}
   sweep:
     dir: ${paths.output_root}/${name}/multirun
-    # one directory per (method, seed): a rerun of the sweep finds its finished jobs there and
-    # skips them. Sweeping other keys too? Put them into the subdir (or the name), e.g.
-    # hydra.sweep.subdir='${method.name}/seed_${seed}/clearance_${env.task_kwargs.clearance}'
-    subdir: ${method.name}/seed_${seed}
+    # one directory per job: <method>/seed_<s>/<other swept or overridden keys> (empty for the
+    # experiments' own sweeps), so rerunning the same command finds the finished jobs and skips them,
+    # e.g. -m 'eval.conditions=[retrieval],[novel_initial],[novel_goal]' gives one job per condition
+    subdir: ${method.name}/seed_${seed}/${hydra:job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:
+        kv_sep: "="
+        item_sep: ","
+        exclude_keys:
+          - method
+          - seed
+          - experiment
+          - launcher
+          - runtime.resume
+          - runtime.torch_threads
+          - eval.progress
+          - paths.output_root
   callbacks:
     compare:
       _target_: lfd_torch.eval.callbacks.CompareOnMultirunEnd

@@ -122,10 +122,12 @@ def summarize(episodes: list[dict[str, Any]]) -> list[SummaryRow]:
     return rows
 
 
-def _fmt(ms: tuple[float, float], digits: int = 3) -> str:
+def _fmt(ms: tuple[float, float], digits: int = 3, n_seeds: int = 2) -> str:
     m, s = ms
     if math.isnan(m):
         return "-"
+    if n_seeds < 2:  # no spread over seeds to show
+        return f"{m:.{digits}f}"
     return f"{m:.{digits}f} ± {s:.{digits}f}"
 
 
@@ -141,11 +143,14 @@ def to_markdown(rows: list[SummaryRow]) -> str:
         p = paper_summary(r.method, r.condition)
         fails = ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "-"
         inc = f" ({r.incomplete_runs} incomplete)" if r.incomplete_runs else ""
+        n = r.n_seeds
+        rate = f"{100 * r.success_mean:.1f}%" + (f" ± {100 * r.success_std:.1f}" if n > 1 else "")
+        met = r.metrics
         lines.append(
-            f"| {r.method} | {r.condition} | {r.n_seeds}{inc} | {r.n_episodes} | "
-            f"{100 * r.success_mean:.1f}% ± {100 * r.success_std:.1f} ({r.n_success}/{r.n_episodes}) | "
-            f"{_fmt(r.metrics['generated_path_length'])} | {_fmt(r.metrics['executed_path_length'])} | "
-            f"{_fmt(r.metrics['duration_s'], 2)} | {_fmt(r.metrics['peak_force'], 1)} | {fails} | "
+            f"| {r.method} | {r.condition} | {n}{inc} | {r.n_episodes} | "
+            f"{rate} ({r.n_success}/{r.n_episodes}) | "
+            f"{_fmt(met['generated_path_length'], 3, n)} | {_fmt(met['executed_path_length'], 3, n)} | "
+            f"{_fmt(met['duration_s'], 2, n)} | {_fmt(met['peak_force'], 1, n)} | {fails} | "
             f"{p['paper_success']} | {p['paper_length']} |"
         )
     return "\n".join(lines) + "\n"

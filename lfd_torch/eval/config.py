@@ -176,9 +176,17 @@ class ExperimentConfig:
 
 
 def register_configs() -> None:
-    """Store the schema as ``experiment_schema`` (idempotent); called on import of ``lfd_torch.eval``."""
+    """Store the schema as ``experiment_schema`` and each method's policy config dataclass
+    (``lfd_torch.policies.POLICY_CONFIGS``) as ``method/params/<name>`` (idempotent; called on import of
+    ``lfd_torch.eval``). ``method/<name>.yaml`` puts the latter into ``method.params``, so a policy
+    option's typo or wrong type is a composition error too, and ``results.json`` records every policy
+    hyper-parameter."""
     cs = ConfigStore.instance()
     cs.store(name="experiment_schema", node=ExperimentConfig)
+    from lfd_torch.policies import POLICY_CONFIGS
+
+    for name, node in POLICY_CONFIGS.items():
+        cs.store(group="method/params", name=name, node=node)
 
 
 def validate_config(cfg: Any) -> ExperimentConfig:

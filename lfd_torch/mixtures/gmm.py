@@ -22,7 +22,7 @@ from lfd_torch.mixtures._validation import (
 from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.em import FlatParams
 from lfd_torch.mixtures.gaussian import safe_cholesky
-from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
+from lfd_torch.mixtures.gmr import CovarianceForm, condition_shared
 
 
 def validate_mixture_params(
@@ -203,17 +203,10 @@ class GMM(MixtureModel):
             raise ValueError("x_in is batched (B, M, Din) but the model is not")
         log_w = self._log_weights(w)
         if self._batched:
-            mean, cov, h = condition_mixture(
-                log_w[:, None],
-                m[:, None],
-                c[:, None],
-                x if x.ndim == 3 else x.unsqueeze(0),
-                i_dims,
-                o_dims,
-                covariance,
-            )
+            xb = x if x.ndim == 3 else x.unsqueeze(0).expand(w.shape[0], -1, -1)
+            mean, cov, h = condition_shared(log_w, m, c, xb, i_dims, o_dims, covariance)
         else:
-            mean, cov, h = condition_mixture(log_w[0], m[0], c[0], x, i_dims, o_dims, covariance)
+            mean, cov, h = condition_shared(log_w[0], m[0], c[0], x, i_dims, o_dims, covariance)
         if return_responsibilities:
             return mean, cov, h
         return mean, cov

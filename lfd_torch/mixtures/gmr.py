@@ -10,6 +10,7 @@ eq. 3). The returned covariance is either the exact covariance of that mixture (
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Literal
 
@@ -18,6 +19,64 @@ import torch
 from lfd_torch.mixtures.gaussian import gaussian_log_prob, safe_cholesky
 
 CovarianceForm = Literal["exact", "sum_h2"]
+
+
+def _blocks(
+    means: torch.Tensor, covariances: torch.Tensor, in_dims: Sequence[int], out_dims: Sequence[int]
+) -> tuple[torch.Tensor, ...]:
+    dev = means.device
+    i_idx = torch.as_tensor(list(in_dims), device=dev)
+    o_idx = torch.as_tensor(list(out_dims), device=dev)
+    mu_i = means.index_select(-1, i_idx)
+    mu_o = means.index_select(-1, o_idx)
+    s_ii = covariances.index_select(-2, i_idx).index_select(-1, i_idx)
+    s_io = covariances.index_select(-2, i_idx).index_select(-1, o_idx)
+    s_oo = covariances.index_select(-2, o_idx).index_select(-1, o_idx)
+    return mu_i, mu_o, s_ii, s_io, s_oo
+
+
+def condition_shared(
+    log_weights: torch.Tensor,
+    means: torch.Tensor,
+    covariances: torch.Tensor,
+    x_in: torch.Tensor,
+    in_dims: Sequence[int],
+    out_dims: Sequence[int],
+    covariance: CovarianceForm = "exact",
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """GMR for M queries of one mixture (or a batch of B mixtures): the fast path.
+
+    The per-component factorisations and regression gains are computed once and applied to all
+    queries with batched matrix products over components.
+
+    :param log_weights: (*B, K).  :param means: (*B, K, D).  :param covariances: (*B, K, D, D).
+    :param x_in: (*B, M, Din) queries (the model's batch dims first).
+    :return: mean (*B, M, Dout), covariance (*B, M, Dout, Dout), responsibilities (*B, M, K).
+    """
+    if covariance not in ("exact", "sum_h2"):
+        raise ValueError(f"covariance must be 'exact' or 'sum_h2', got {covariance!r}")
+    mu_i, mu_o, s_ii, s_io, s_oo = _blocks(means, covariances, in_dims, out_dims)
+    chol_ii = safe_cholesky(s_ii, "input-block covariance")  # (*B, K, Din, Din)
+    diff = x_in.unsqueeze(-3) - mu_i.unsqueeze(-2)  # (*B, K, M, Din)
+    z = torch.linalg.solve_triangular(chol_ii, diff.transpose(-1, -2), upper=False)  # (*B, K, Din, M)
+    din = x_in.shape[-1]
+    log_det = 2.0 * chol_ii.diagonal(dim1=-2, dim2=-1).log().sum(-1)  # (*B, K)
+    log_n = -0.5 * (din * math.log(2.0 * math.pi) + log_det.unsqueeze(-1) + (z * z).sum(-2))  # (*B, K, M)
+    h = torch.softmax(log_n + log_weights.unsqueeze(-1), dim=-2)  # (*B, K, M)
+    gain_t = torch.cholesky_solve(s_io, chol_ii)  # (*B, K, Din, Dout) = Sigma_ii^-1 Sigma_io
+    cmeans = mu_o.unsqueeze(-2) + diff @ gain_t  # (*B, K, M, Dout)
+    ccovs = s_oo - s_io.transpose(-1, -2) @ gain_t  # (*B, K, Dout, Dout)
+    ccovs = 0.5 * (ccovs + ccovs.transpose(-1, -2))
+    mean = (h.unsqueeze(-1) * cmeans).sum(-3)  # (*B, M, Dout)
+    hm = h.transpose(-1, -2)  # (*B, M, K)
+    dout = ccovs.shape[-1]
+    if covariance == "exact":
+        dev = cmeans - mean.unsqueeze(-3)  # (*B, K, M, Dout)
+        spread = (h.unsqueeze(-1) * dev).transpose(-2, -3).transpose(-1, -2) @ dev.transpose(-2, -3)
+        cov = (hm @ ccovs.flatten(-2)).unflatten(-1, (dout, dout)) + spread
+    else:
+        cov = (hm.square() @ ccovs.flatten(-2)).unflatten(-1, (dout, dout))
+    return mean, cov, hm
 
 
 def condition_mixture(
@@ -29,7 +88,8 @@ def condition_mixture(
     out_dims: Sequence[int],
     covariance: CovarianceForm = "exact",
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """GMR with broadcasting over leading dimensions.
+    """GMR with broadcasting over leading dimensions (a model per query allowed; see
+    :func:`condition_shared` for the faster path when all queries share the mixture).
 
     :param log_weights: (*P, K) log mixing weights.
     :param means: (*P, K, D).
@@ -42,14 +102,7 @@ def condition_mixture(
     """
     if covariance not in ("exact", "sum_h2"):
         raise ValueError(f"covariance must be 'exact' or 'sum_h2', got {covariance!r}")
-    dev = means.device
-    i_idx = torch.as_tensor(list(in_dims), device=dev)
-    o_idx = torch.as_tensor(list(out_dims), device=dev)
-    mu_i = means.index_select(-1, i_idx)
-    mu_o = means.index_select(-1, o_idx)
-    s_ii = covariances.index_select(-2, i_idx).index_select(-1, i_idx)
-    s_io = covariances.index_select(-2, i_idx).index_select(-1, o_idx)
-    s_oo = covariances.index_select(-2, o_idx).index_select(-1, o_idx)
+    mu_i, mu_o, s_ii, s_io, s_oo = _blocks(means, covariances, in_dims, out_dims)
     chol_ii = safe_cholesky(s_ii, "input-block covariance")
     x = x_in.unsqueeze(-2)  # (*Q, 1, Din)
     log_h = log_weights + gaussian_log_prob(x, mu_i, chol_ii)

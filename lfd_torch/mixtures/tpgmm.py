@@ -30,7 +30,7 @@ from lfd_torch.mixtures._validation import ArrayLike, as_float_tensor, check_dim
 from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.gaussian import product_of_gaussians
 from lfd_torch.mixtures.gmm import GMM, validate_mixture_params
-from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture
+from lfd_torch.mixtures.gmr import CovarianceForm, condition_mixture, condition_shared
 
 Fusion = Literal["components", "outputs"]
 
@@ -242,7 +242,10 @@ class TPGMM(MixtureModel):
         log_w = self._log_weights(w)
         if fusion == "components":
             _, fm, fc = self.fuse(a_t, b_t, alpha)
-            mean, cov, _ = condition_mixture(log_w, fm, fc, x, i_dims, o_dims, covariance)
+            if fm.shape[0] == 1:  # frames and weights shared by all queries: one fused mixture
+                mean, cov, _ = condition_shared(log_w, fm[0], fc[0], x, i_dims, o_dims, covariance)
+            else:
+                mean, cov, _ = condition_mixture(log_w, fm, fc, x, i_dims, o_dims, covariance)
             return mean, cov
         if fusion != "outputs":
             raise ValueError(f"fusion must be 'components' or 'outputs', got {fusion!r}")
@@ -261,8 +264,8 @@ class TPGMM(MixtureModel):
         x_local = torch.linalg.solve(a_ii, (x.unsqueeze(0) - b_t.index_select(-1, ii)).unsqueeze(-1)).squeeze(
             -1
         )
-        mean_j, cov_j, _ = condition_mixture(
-            log_w, m.unsqueeze(1), c.unsqueeze(1), x_local, i_dims, o_dims, covariance
+        mean_j, cov_j, _ = condition_shared(
+            log_w.expand(m.shape[0], -1), m, c, x_local, i_dims, o_dims, covariance
         )  # (J, M, Dout), (J, M, Dout, Dout)
         mean_w = (a_oo @ mean_j.unsqueeze(-1)).squeeze(-1) + b_t.index_select(-1, oo)
         cov_w = a_oo @ cov_j @ a_oo.transpose(-1, -2)

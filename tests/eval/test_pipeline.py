@@ -12,6 +12,7 @@ import lfd_torch.eval  # noqa: F401
 from lfd_torch.eval.pipeline import run_experiment
 
 TINY = [
+    "method=custom",
     "method.name=replay",
     "method.target=replay_policy.ReplayPolicy",
     "dataset.n_demos=2",

@@ -126,3 +126,16 @@ def test_paper_numbers():
     assert paper_summary("tpgmm_k8", "retrieval")["paper_success"] == "4/9 (44%)"
     assert paper_summary("tpgmm_bic", "retrieval")["paper_success"] == "-"
     assert paper_summary("two_phase", "novel_initial")["paper_length"].startswith("0.874")
+
+
+def test_compare_script(tmp_path, capsys):
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "experiments" / "compare.py"
+    main = runpy.run_path(str(script))["main"]
+    assert main([str(tmp_path)]) == 1  # nothing to aggregate
+    _write_run(tmp_path, "tpgmm_k13", 0, [_rec("tpgmm_k13", "retrieval", 0, 0, True)])
+    assert main([str(tmp_path), "--out", str(tmp_path / "report")]) == 0
+    assert "| tpgmm_k13 | retrieval | 1 | 1 | 100.0% (1/1)" in capsys.readouterr().out
+    assert (tmp_path / "report" / "comparison.csv").exists()

@@ -16,6 +16,7 @@ if str(EVAL_TESTS) not in sys.path:
 
 #: the smallest run: one demonstration, one retrieval episode, test-only replay policy
 TINY_REPLAY = [
+    "method=custom",
     "method.name=replay",
     "method.target=replay_policy.ReplayPolicy",
     "dataset.n_demos=1",

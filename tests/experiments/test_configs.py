@@ -32,7 +32,7 @@ def test_configs_ship_inside_the_package():
     assert CONF.joinpath("config.yaml").is_file()
     for g in GROUPS:
         assert _options(g), g
-    assert set(_options("method")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
+    assert set(_options("method")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic", "custom"}
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
     )
@@ -41,11 +41,13 @@ def test_configs_ship_inside_the_package():
 @pytest.mark.parametrize("group", [g for g in GROUPS if g != "experiment"])
 def test_every_group_option_composes(group):
     for option in _options(group):
-        extra = ["dataset.path=/some/dataset"] if (group, option) == ("dataset", "lerobot") else []
+        extra = {
+            ("dataset", "lerobot"): ["dataset.path=/some/dataset"],
+            ("method", "custom"): ["method.name=mine", "method.target=pkg.Mine"],
+        }.get((group, option), [])
         cfg = _compose([f"{group}={option}", *extra])
-        OmegaConf.to_container(cfg, resolve=True, throw_on_missing=group != "dataset")
-        if group != "dataset":
-            validate_config(cfg)
+        OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
+        validate_config(cfg)
 
 
 @pytest.mark.parametrize("experiment", _options("experiment"))
@@ -90,6 +92,19 @@ def test_yaml_typo_and_appended_keys_are_errors(tmp_path):
         validate_config(cfg)  # ... run_experiment refuses it before anything runs
 
 
+def test_method_params_are_the_policy_configs_and_type_checked():
+    from lfd_torch.policies import POLICY_CONFIGS, make_policy
+
+    for name in POLICY_CONFIGS:
+        cfg = _compose([f"method={name}"])
+        params = OmegaConf.to_container(cfg.method.params, resolve=True)
+        assert params == OmegaConf.to_container(OmegaConf.structured(POLICY_CONFIGS[name]))
+        assert make_policy(name, **params).name == name
+    for bad in ("method.params.band.betaa=3", "method.params.n_approach=abc"):
+        with pytest.raises(ConfigCompositionException):
+            _compose([bad])
+
+
 def test_launcher_choice_reaches_hydra():
     for option, target in [
         ("joblib", "JoblibLauncher"),
@@ -111,7 +126,10 @@ def test_configs_are_found_outside_a_checkout(tmp_path):
 
     proc = subprocess.run(
         [sys.executable, "-m", "lfd_torch.eval.cli", "--cfg", "job", "experiment=two_phase_vs_tpgmm"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=120,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "name: two_phase_vs_tpgmm" in proc.stdout and "n_novel_initial: 50" in proc.stdout

@@ -104,9 +104,11 @@ def test_quick_experiment_command_line(run_cli, tmp_path):
     sweep = tmp_path / "out" / "two_phase_vs_tpgmm_quick" / "multirun"
     table = (sweep / "comparison.md").read_text()
     for m in ("two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"):
-        res = json.loads((sweep / m / "seed_0" / "results.json").read_text())
+        (path,) = (sweep / m / "seed_0").rglob("results.json")
+        res = json.loads(path.read_text())
         assert res["complete"] and len(res["episodes"]) == 9 + 5 + 5
-        assert (sweep / m / "seed_0" / "trajectories_novel_initial.png").exists()
+        assert (path.parent / "trajectories_novel_initial.png").exists()
+        assert (path.parent / "gaussians.png").exists()
         assert f"| {m} | retrieval | 1 | 9 |" in table
     assert "| two_phase | retrieval |" in proc.stdout  # printed at the end
     print(f"quick experiment: {wall:.0f} s")

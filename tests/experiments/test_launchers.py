@@ -9,8 +9,9 @@ import pytest
 
 
 def _results(out, name="default"):
-    files = sorted((out / name / "multirun").glob("*/seed_*/results.json"))
-    return {f.parent.name: json.loads(f.read_text()) for f in files}
+    """``{"seed_0": results, ...}`` of a sweep (job dirs: <method>/seed_<s>/<other overrides>)."""
+    files = sorted((out / name / "multirun").rglob("results.json"))
+    return {next(p for p in f.parts if p.startswith("seed_")): json.loads(f.read_text()) for f in files}
 
 
 def test_joblib_sweep_seeds_jobs_and_resumes(run_cli, tmp_path, tiny_replay):
@@ -27,8 +28,8 @@ def test_joblib_sweep_seeds_jobs_and_resumes(run_cli, tmp_path, tiny_replay):
     assert "| replay | retrieval | 2 |" in proc.stdout  # the table at the end of the sweep
     assert (out / "default" / "multirun" / "comparison.csv").exists()
     # interrupt: one job lost its results -> a rerun of the same sweep redoes only that one
-    r1 = out / "default" / "multirun" / "replay" / "seed_1" / "results.json"
-    r0 = out / "default" / "multirun" / "replay" / "seed_0" / "results.json"
+    (r0,) = (out / "default" / "multirun" / "replay" / "seed_0").rglob("results.json")
+    (r1,) = (out / "default" / "multirun" / "replay" / "seed_1").rglob("results.json")
     r1.unlink()
     m0 = r0.stat().st_mtime_ns
     run_cli("-m", "launcher=joblib", "seed=0,1", *tiny_replay)
