@@ -15,30 +15,7 @@ script works from a checkout and from an installed package alike. What a job doe
 
 from __future__ import annotations
 
-import os
-import tempfile
-
-os.environ.setdefault("HF_HUB_OFFLINE", "1")
-os.environ.setdefault("HF_DATASETS_OFFLINE", "1")
-os.environ.setdefault("HF_HOME", os.path.join(tempfile.gettempdir(), "lfd_torch_hf_home"))
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import hydra  # noqa: E402
-from hydra.core.hydra_config import HydraConfig  # noqa: E402
-from omegaconf import DictConfig  # noqa: E402
-
-import lfd_torch.eval  # noqa: E402,F401 - registers the structured config schema
-
-
-@hydra.main(version_base="1.3", config_path="pkg://lfd_torch.conf", config_name="config")
-def main(cfg: DictConfig) -> float:
-    """Run one job; returns its success rate (for sweepers that optimise a value)."""
-    from lfd_torch.eval.pipeline import run_experiment
-
-    res = run_experiment(cfg, HydraConfig.get().runtime.output_dir)
-    n = len(res.episodes)
-    return sum(e.success for e in res.episodes) / n if n else 0.0
-
+from lfd_torch.eval.cli import main  # the entry point lives in the package (also `lfd-experiment`)
 
 if __name__ == "__main__":
     main()
