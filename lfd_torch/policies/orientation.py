@@ -22,9 +22,10 @@ from torch import Tensor
 
 from lfd_torch.data import Pose
 from lfd_torch.geometry import log_map, quat_conj, quat_mul, quat_to_matrix
-from lfd_torch.mixtures import GMM, select_gmm
+from lfd_torch.mixtures import GMM
 from lfd_torch.mixtures.tangent import TangentGMM
 from lfd_torch.policies.config import ModelSelectionConfig
+from lfd_torch.policies.fitting import fit_mixture
 from lfd_torch.policies.frames import to_f64_pose
 
 __all__ = ["OrientationModel"]
@@ -60,14 +61,9 @@ class OrientationModel:
         q = q / q.norm(dim=-1, keepdim=True)
         eta = log_map(q, _IDENTITY, form="frame")
         sel = self.selection_config
-        common = dict(n_init=sel.n_init, reg_covar=sel.reg_covar, max_iter=sel.max_iter, seed=sel.seed)
         data = torch.cat([x, eta], dim=-1)
-        if sel.k is None:
-            res = select_gmm(data, ks=[k for k in sel.ks if k <= data.shape[0]], **common)  # type: ignore[arg-type]
-            gmm = res.model
-            assert isinstance(gmm, GMM)
-        else:
-            gmm = GMM(n_components=int(sel.k), **common).fit(data)  # type: ignore[arg-type]
+        gmm, _ = fit_mixture(data, sel)
+        assert isinstance(gmm, GMM)
         self.tangent = TangentGMM.from_gmm(gmm, _IDENTITY, n_inputs=3, form="frame")
         self.inputs, self.eta = x, eta
         return self

@@ -16,9 +16,10 @@ from torch import Tensor
 
 from lfd_torch.data import Pose
 from lfd_torch.geometry import project_demos_to_frames, project_to_frames
-from lfd_torch.mixtures import TPGMM, FrameWeights, frame_weights_from_demos, select_tpgmm
+from lfd_torch.mixtures import TPGMM, FrameWeights, frame_weights_from_demos
 from lfd_torch.mixtures.selection import SelectionResult
 from lfd_torch.policies.config import ModelSelectionConfig
+from lfd_torch.policies.fitting import fit_mixture
 from lfd_torch.policies.frames import pose_frames
 
 __all__ = ["TrajectoryModel"]
@@ -76,16 +77,9 @@ class TrajectoryModel:
         b = torch.stack([p[1] for p in ab])  # (M, J, 4)
         data = project_demos_to_frames(x, a, b)  # (J, M*N, 4)
         sel = self.selection_config
-        common = dict(n_init=sel.n_init, reg_covar=sel.reg_covar, max_iter=sel.max_iter, seed=sel.seed)
-        if sel.k is None:
-            ks = [k for k in sel.ks if k <= m * n]
-            self.selection = select_tpgmm(data, ks=ks, **common)  # type: ignore[arg-type]
-            model = self.selection.model
-            assert isinstance(model, TPGMM)
-            self.tpgmm = model
-        else:
-            self.selection = None
-            self.tpgmm = TPGMM(n_components=int(sel.k), **common).fit(data)  # type: ignore[arg-type]
+        model, self.selection = fit_mixture(data, sel)
+        assert isinstance(model, TPGMM)
+        self.tpgmm = model
         self.X_frames = project_to_frames(x, a, b).transpose(0, 1).contiguous()  # (J, M, N, 4)
         self.frame_weights = (
             frame_weights_from_demos(self.X_frames, dims=[1, 2, 3], phase=t, norm=self.frame_weight_norm)  # type: ignore[arg-type]

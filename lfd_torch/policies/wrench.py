@@ -30,8 +30,9 @@ from torch import Tensor
 
 from lfd_torch.data import Pose
 from lfd_torch.geometry import quat_to_matrix
-from lfd_torch.mixtures import GMM, select_gmm
+from lfd_torch.mixtures import GMM
 from lfd_torch.policies.config import ModelSelectionConfig
+from lfd_torch.policies.fitting import fit_mixture
 from lfd_torch.policies.frames import to_f64_pose
 
 __all__ = ["WrenchModel", "BandCheck", "wrench_band"]
@@ -67,13 +68,8 @@ class WrenchModel:
             rows.append(torch.cat([g.to_local(positions[i]), w[:, :3] @ r, w[:, 3:] @ r], dim=-1))
         data = torch.cat(rows)
         sel = self.selection_config
-        common = dict(n_init=sel.n_init, reg_covar=sel.reg_covar, max_iter=sel.max_iter, seed=sel.seed)
-        if sel.k is None:
-            res = select_gmm(data, ks=[k for k in sel.ks if k <= data.shape[0]], **common)  # type: ignore[arg-type]
-            gmm = res.model
-            assert isinstance(gmm, GMM)
-        else:
-            gmm = GMM(n_components=int(sel.k), **common).fit(data)  # type: ignore[arg-type]
+        gmm, _ = fit_mixture(data, sel)
+        assert isinstance(gmm, GMM)
         self.gmm = gmm
         self._cache: tuple[Tensor, ...] | None = None
         return self
