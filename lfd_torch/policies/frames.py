@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -34,6 +35,20 @@ __all__ = ["PreAssemblyFrame", "pose_frames", "pose_inverse_compose", "to_f64_po
 def to_f64_pose(pose: Pose) -> Pose:
     """The pose in float64 (all policy computations are in float64)."""
     return Pose(pose.position.to(torch.float64), pose.quaternion.to(torch.float64))
+
+
+def episode_frames(demos: Sequence[Any]) -> tuple[list[Pose], list[Pose]]:
+    """The initial and goal poses of every demonstration, in float64.
+
+    :raises ValueError: naming the first demonstration without one of them.
+    """
+    inits, goals = [], []
+    for i, d in enumerate(demos):
+        if d.goal_pose is None or d.initial_pose is None:
+            raise ValueError(f"demonstration {i} lacks its initial_pose or goal_pose frame")
+        goals.append(to_f64_pose(d.goal_pose))
+        inits.append(to_f64_pose(d.initial_pose))
+    return inits, goals
 
 
 def pose_inverse_compose(a: Pose, b: Pose) -> tuple[Tensor, Tensor]:

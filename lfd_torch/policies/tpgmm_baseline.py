@@ -25,7 +25,7 @@ from lfd_torch.data import DemonstrationSet
 from lfd_torch.geometry import quat_align
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import ModelSelectionConfig, TPGMMBaselineConfig, build_config
-from lfd_torch.policies.frames import to_f64_pose
+from lfd_torch.policies.frames import episode_frames, to_f64_pose
 from lfd_torch.policies.orientation import OrientationModel
 from lfd_torch.policies.position import TrajectoryModel
 from lfd_torch.policies.prep import align_segments, phase_segments, prepare_set, whole_segments
@@ -68,12 +68,7 @@ class SingleTPGMMPolicy(TrackingPolicy):
         c = self.config
         if len(demos) == 0:
             raise ValueError("no demonstrations to fit on")
-        goals, inits = [], []
-        for i, d in enumerate(demos):
-            if d.goal_pose is None or d.initial_pose is None:
-                raise ValueError(f"demonstration {i} lacks its initial_pose or goal_pose frame")
-            goals.append(to_f64_pose(d.goal_pose))
-            inits.append(to_f64_pose(d.initial_pose))
+        inits, goals = episode_frames(demos)
         whole = align_segments(whole_segments(demos), goals, c.n_points, c.alignment)
         self.aligned = {"task": whole}
         sel = ModelSelectionConfig(

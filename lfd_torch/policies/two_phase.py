@@ -48,7 +48,7 @@ from lfd_torch.data import DemonstrationSet, Pose
 from lfd_torch.geometry import quat_align, quat_conj, quat_exp, quat_log, quat_mul
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import TwoPhaseConfig, build_config
-from lfd_torch.policies.frames import PreAssemblyFrame, to_f64_pose
+from lfd_torch.policies.frames import PreAssemblyFrame, episode_frames, to_f64_pose
 from lfd_torch.policies.orientation import OrientationModel
 from lfd_torch.policies.position import TrajectoryModel
 from lfd_torch.policies.prep import align_segments, phase_segments, prepare_set
@@ -159,12 +159,7 @@ class TwoPhasePolicy(TrackingPolicy):
         c = self.config
         ds = prepare_set(demos, c.segmentation)
         app_seg, ass_seg, switch_poses = phase_segments(ds)
-        goals, inits = [], []
-        for i, d in enumerate(ds):
-            if d.goal_pose is None or d.initial_pose is None:
-                raise ValueError(f"demonstration {i} lacks its initial_pose or goal_pose frame")
-            goals.append(to_f64_pose(d.goal_pose))
-            inits.append(to_f64_pose(d.initial_pose))
+        inits, goals = episode_frames(ds)
         self.pre_assembly = PreAssemblyFrame.fit(goals, switch_poses, c.pre_frame_method)
         pres = (
             switch_poses
