@@ -4,6 +4,7 @@ batch of models), indexing into a batch, the convergence warning and persistence
 from __future__ import annotations
 
 import warnings
+from abc import ABC, abstractmethod
 from os import PathLike
 from typing import Any, ClassVar, TypeVar
 
@@ -30,7 +31,7 @@ def load_state(
     return state
 
 
-class MixtureModel:
+class MixtureModel(ABC):
     """Base of :class:`~lfd_torch.mixtures.GMM` and :class:`~lfd_torch.mixtures.TPGMM`.
 
     Parameters are stored with a leading batch dimension (of 1 for a single model); the public
@@ -156,13 +157,13 @@ class MixtureModel:
         return torch.where(w > 0, w.log(), float("-inf"))
 
     # ------------------------------------------------------------------ densities
+    @abstractmethod
     def _frame_params(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Parameters in the frame layout: weights (B, K), means (B, J, K, D), covariances (B, J, K, D, D)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _frame_points(self, X: Any) -> torch.Tensor:
         """Validated points in the frame layout (B, J, N, D)."""
-        raise NotImplementedError
 
     def _weighted_log_prob(self, X: Any) -> torch.Tensor:
         """``log pi_k + sum_j log N(X[j, n]; mu_k^(j), Sigma_k^(j))``: (B, K, N)."""
@@ -227,8 +228,9 @@ class MixtureModel:
         return model
 
     @classmethod
+    @abstractmethod
     def from_params(cls: type[M], weights: Any, means: Any, covariances: Any, **kwargs: Any) -> M:
-        raise NotImplementedError
+        """Build a model from parameters (kept as given, so gradients flow to them)."""
 
     def save(self, path: str | PathLike[str]) -> None:
         """Write the model with ``torch.save`` (tensors + plain config; loads with ``weights_only``)."""

@@ -266,13 +266,11 @@ def build_config(cls: type[C], values: Any = None, **overrides: Any) -> C:
     if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
         raise TypeError(f"{cls!r} is not a config dataclass")
     base: dict[str, Any] = {}
-    if values is None:
-        pass
-    elif dataclasses.is_dataclass(values) and not isinstance(values, type):
+    if dataclasses.is_dataclass(values) and not isinstance(values, type):
         base = {f.name: getattr(values, f.name) for f in dataclasses.fields(values)}
     elif isinstance(values, Mapping):
         base = dict(values)
-    else:
+    elif values is not None:
         raise TypeError(f"config values must be a mapping or a dataclass, got {type(values).__name__}")
     base.update(overrides)
     fields = {f.name: f for f in dataclasses.fields(cls)}

@@ -18,6 +18,7 @@ wrench (when active) and for online orientation (when enabled), throttled by the
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from dataclasses import dataclass
 
 import torch
@@ -106,11 +107,13 @@ class TrackingPolicy(Policy):
     #: phase names during which the band is active when ``band.start == "phase"``
     band_phases: tuple[str, ...] = ("assembling",)
 
-    def _k_pos(self, phase_name: str) -> float:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _k_pos(self, phase_name: str) -> float:
+        """Translational stiffness [N/m] for a phase."""
 
-    def _online_orientation(self, plan: Plan, index: int, position: Tensor) -> Tensor:  # pragma: no cover
-        raise NotImplementedError
+    @abstractmethod
+    def _online_orientation(self, plan: Plan, index: int, position: Tensor) -> Tensor:
+        """Orientation (4,) re-queried from the measured ``position`` (3,) at plan point ``index``."""
 
     # ------------------------------------------------------------------ execution
     def reset(self, plan: Plan) -> None:

@@ -14,6 +14,7 @@ PNG and GIF files are written with Pillow (a dependency of matplotlib).
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -154,10 +155,8 @@ class OffscreenRenderer:
         self.close()
 
     def __del__(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # interpreter shutdown: GL may already be gone
             self.close()
-        except Exception:  # interpreter shutdown: GL may already be gone
-            pass
 
 
 def write_png(path: str | Path, image: np.ndarray) -> Path:

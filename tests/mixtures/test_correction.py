@@ -54,7 +54,9 @@ def test_correction_shifts_gmr_only_near_x_tilde() -> None:
     tc = torch.tensor([0.1, 0.3, 0.5, 0.7, 0.9], dtype=torch.float64)
     means = torch.stack([tc, tc, -tc, 0.5 * tc], -1)
     cov = torch.diag(torch.tensor([0.005, 1e-4, 1e-4, 1e-4], dtype=torch.float64))
-    cov[0, 1:] = cov[1:, 0] = torch.tensor([1.0, -1.0, 0.5], dtype=torch.float64) * 0.5 * (0.005 * 1e-4) ** 0.5
+    cov[0, 1:] = cov[1:, 0] = (
+        torch.tensor([1.0, -1.0, 0.5], dtype=torch.float64) * 0.5 * (0.005 * 1e-4) ** 0.5
+    )
     policy = GMM.from_params(torch.full((5,), 0.2, dtype=torch.float64), means, cov.expand(5, 4, 4))
     t = torch.linspace(0, 1, 201, dtype=torch.float64)
     before, _ = policy.predict(t, [0], [1, 2, 3])

@@ -1,8 +1,8 @@
 """Fixtures for the policy tests: one set of simulated PCB demonstrations and fitted policies per session.
 
 The demonstrations come from ``lfd_torch.sim.record_demonstrations("pcb_insertion", 9, seed=0)`` (the
-paper's 9 episodes; about 10 s to record); if the simulator is unavailable the synthetic two-phase set
-stands in (``SIM`` tells the tests which one they got).
+paper's 9 episodes; about 10 s to record). MuJoCo is a required dependency: a broken simulator fails
+these tests instead of being replaced by other data.
 """
 
 from __future__ import annotations
@@ -12,23 +12,12 @@ import torch
 
 from lfd_torch.data import DemonstrationSet, synthetic_set
 from lfd_torch.policies import SingleTPGMMPolicy, TwoPhasePolicy, make_policy
-
-try:
-    from lfd_torch.sim import record_demonstrations
-
-    SIM = True
-except Exception:  # pragma: no cover - no MuJoCo
-    SIM = False
+from lfd_torch.sim import record_demonstrations
 
 
 @pytest.fixture(scope="session")
 def pcb_demos() -> DemonstrationSet:
-    if SIM:
-        try:
-            return record_demonstrations("pcb_insertion", 9, seed=0, progress=False)
-        except Exception:  # pragma: no cover - simulator broken: fall back
-            pass
-    return synthetic_set(9, num_steps=(180, 240), seed=0, dtype=torch.float64)
+    return record_demonstrations("pcb_insertion", 9, seed=0, progress=False)
 
 
 @pytest.fixture(scope="session")

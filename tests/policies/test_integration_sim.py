@@ -17,8 +17,6 @@ import torch
 from lfd_torch.data import DemonstrationSet
 from lfd_torch.policies import EpisodeFrames, Observation, Policy
 
-sim = pytest.importorskip("lfd_torch.sim")
-
 
 def rollout(policy: Policy, env, demo, hold_s: float = 2.0) -> dict:  # type: ignore[no-untyped-def]
     ip = demo.initial_pose
@@ -64,8 +62,6 @@ def env():  # type: ignore[no-untyped-def]
 
 
 def test_two_phase_rollout_seats_the_board(two_phase, pcb_demos: DemonstrationSet, env) -> None:  # type: ignore[no-untyped-def]
-    if pcb_demos[0].task == "insert the peg into the hole":  # pragma: no cover - synthetic fallback
-        pytest.skip("synthetic demonstrations do not match the PCB scene")
     t0 = time.perf_counter()
     for i in (0, 2):
         out = rollout(two_phase, env, pcb_demos[i])

@@ -6,6 +6,7 @@ import dataclasses
 import typing
 
 import pytest
+from omegaconf import OmegaConf
 
 from lfd_torch.policies import (
     METHOD_NAMES,
@@ -67,8 +68,7 @@ def test_configs_are_structured_config_friendly() -> None:
             assert _plain(hints[f.name]), (name, f.name, hints[f.name])
         assert isinstance(default_config(name), cls)
     assert isinstance(default_config("two_phase"), TwoPhaseConfig)
-    omegaconf = pytest.importorskip("omegaconf")
     for cls in POLICY_CONFIGS.values():
-        node = omegaconf.OmegaConf.structured(cls)
-        back = omegaconf.OmegaConf.to_object(node)
+        node = OmegaConf.structured(cls)
+        back = OmegaConf.to_object(node)
         assert back == cls()

@@ -181,10 +181,7 @@ def test_render_png(tmp_path: object) -> None:
     d = mujoco.MjData(m)
     set_joint_state(m, d, Q_HOME)
     out = Path(str(tmp_path)) / "panda.png"
-    try:
-        img = render_png(m, d, out, width=160, height=120)
-    except RuntimeError as err:  # no headless GL on this machine
-        pytest.skip(str(err))
+    img = render_png(m, d, out, width=160, height=120)
     assert img.shape == (120, 160, 3) and img.std() > 5
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -204,10 +201,7 @@ def test_render_rollout_png_sequence(tmp_path: object) -> None:
             mujoco.mj_step(m, data)
 
     out = Path(str(tmp_path)) / "roll"
-    try:
-        frames = render_rollout(m, d, advance, 3, out, width=96, height=72)
-    except RuntimeError as err:  # no headless GL on this machine
-        pytest.skip(str(err))
+    frames = render_rollout(m, d, advance, 3, out, width=96, height=72)
     assert len(frames) == 3 and not np.array_equal(frames[0], frames[2])
     assert sorted(p.name for p in out.parent.glob("roll_*.png")) == [
         "roll_0000.png",

@@ -346,10 +346,7 @@ def test_fixed_force_baseline_succeeds_at_small_and_jams_at_large_angular_error(
 def test_render_rgb_array():
     env = PegInHoleEnv(render_mode="rgb_array")
     env.reset(seed=0)
-    try:
-        img = env.render()
-    except Exception as exc:  # noqa: BLE001 - no OpenGL context on this machine
-        pytest.skip(f"offscreen rendering unavailable: {exc}")
+    img = env.render()
     assert img.shape == (480, 640, 3) and img.dtype == np.uint8 and img.std() > 1.0
     env.close()
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import mujoco
@@ -92,7 +93,7 @@ class DataViews:
     site_xmat: np.ndarray
 
 
-class TorqueController:
+class TorqueController(ABC):
     """Base of the joint-torque controllers: caches addresses, compensation and the torque output.
 
     :param model: a compiled Panda scene (:func:`lfd_torch.sim.robot.build_scene_xml`).
@@ -148,9 +149,9 @@ class TorqueController:
             self._vdata, self._v = data, v
         return v
 
-    def compute(self, data: mujoco.MjData) -> np.ndarray:  # pragma: no cover - abstract
+    @abstractmethod
+    def compute(self, data: mujoco.MjData) -> np.ndarray:
         """Joint torques [Nm], shape (7,), for the current ``data`` state (positions, ``qfrc_bias``)."""
-        raise NotImplementedError
 
     def _finish(self, tau: np.ndarray, data: mujoco.MjData) -> np.ndarray:
         if self.gravity_compensation:

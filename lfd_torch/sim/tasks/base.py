@@ -26,6 +26,7 @@ from __future__ import annotations
 import enum
 import logging
 import math
+from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -193,7 +194,7 @@ def euler_xyz_from_mat(m: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------------------------- env
-class AssemblyEnv(gym.Env):
+class AssemblyEnv(gym.Env, ABC):
     """Base class of the assembly envs (see the module docstring). Subclasses implement the task."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -249,8 +250,9 @@ class AssemblyEnv(gym.Env):
         self._reset_bookkeeping()
 
     # ------------------------------------------------------------------ to implement per task
-    def _make_scene(self) -> SceneSpec:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _make_scene(self) -> SceneSpec:
+        """The task's scene (geometry, frames, contact parameters)."""
 
     #: half-widths of the goal randomisation (``TaskConfig.randomize_goal``): x / y offset [m], yaw [deg]
     goal_offset_range: float = 0.0
@@ -269,19 +271,21 @@ class AssemblyEnv(gym.Env):
         off = np.array([rng.uniform(-r, r), rng.uniform(-r, r), 0.0])
         return self._fixture_pos0 + off, float(np.radians(rng.uniform(-y, y)))
 
-    def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    @abstractmethod
+    def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         """Initial EE pose (position (3,), quaternion (4,))."""
-        raise NotImplementedError
 
-    def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:  # pragma: no cover - abstract
+    @abstractmethod
+    def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:
         """Whether the part site (fixture-frame position) is where fixture contact is expected."""
-        raise NotImplementedError
 
-    def _insertion_depth(self) -> float:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _insertion_depth(self) -> float:
+        """How far the part is inserted [m] (reported in ``info``)."""
 
-    def _is_success(self) -> bool:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _is_success(self) -> bool:
+        """Whether the part is assembled (seated / latched)."""
 
     def _reward(self, success: bool, failure: FailureReason) -> float:
         """Default dense reward: progress towards the goal, +1 on success, -1 on failure."""
