@@ -10,7 +10,8 @@ from typing import Any, ClassVar, TypeVar
 
 import torch
 
-from lfd_torch.mixtures._fitting import RegScale, SweepFit, information_criteria, n_free_parameters
+from lfd_torch.mixtures._fitting import RegScale, fit_sweep, information_criteria, n_free_parameters
+from lfd_torch.mixtures.em import FlatParams
 from lfd_torch.mixtures.gaussian import component_log_prob, safe_cholesky
 
 M = TypeVar("M", bound="MixtureModel")
@@ -90,8 +91,16 @@ class MixtureModel(ABC):
         self._weights, self._means, self._covs, self._batched = w, m, c, batched
         self.n_components = int(w.shape[-1])
 
-    def _set_from_sweep(self, res: SweepFit, batched: bool, frames: bool) -> None:
-        """Store the single candidate of a :func:`fit_sweep` result and its diagnostics."""
+    def _fit_frames(
+        self,
+        x: torch.Tensor,
+        batched: bool,
+        frames: bool,
+        init: FlatParams | None = None,
+        progress: bool = False,
+    ) -> None:
+        """Run EM on ``x`` (B, J, N, D) with this model's hyper-parameters and store the result."""
+        res = fit_sweep(x, [self.n_components], init_params=init, progress=progress, **self.fit_config())
         means = res.means[:, 0] if frames else res.means[:, 0, 0]
         covs = res.covariances[:, 0] if frames else res.covariances[:, 0, 0]
         self._set(res.weights[:, 0], means, covs, batched)

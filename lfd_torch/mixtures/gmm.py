@@ -11,7 +11,6 @@ from typing import Any
 
 import torch
 
-from lfd_torch.mixtures._fitting import fit_sweep
 from lfd_torch.mixtures._validation import (
     ArrayLike,
     as_float_tensor,
@@ -101,19 +100,7 @@ class GMM(MixtureModel):
             if not batched:
                 w, m, c = w.unsqueeze(0), m.unsqueeze(0), c.unsqueeze(0)
             init = FlatParams(w, m.unsqueeze(1), c.unsqueeze(1))
-        res = fit_sweep(
-            xb.unsqueeze(1),
-            [self.n_components],
-            n_init=self.n_init,
-            reg_covar=self.reg_covar,
-            reg_scale=self.reg_scale,
-            max_iter=self.max_iter,
-            tol=self.tol,
-            seed=self.seed,
-            init_params=init,
-            progress=progress,
-        )
-        self._set_from_sweep(res, batched, frames=False)
+        self._fit_frames(xb.unsqueeze(1), batched, frames=False, init=init, progress=progress)
         return self
 
     @classmethod

@@ -25,7 +25,6 @@ from typing import Any, Literal
 
 import torch
 
-from lfd_torch.mixtures._fitting import fit_sweep
 from lfd_torch.mixtures._validation import ArrayLike, as_float_tensor, check_dims, check_finite, check_ndim
 from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.gaussian import product_of_gaussians
@@ -96,18 +95,7 @@ class TPGMM(MixtureModel):
         check_ndim(x, "X_frames", (3, 4), "(J, N, D) or (B, J, N, D)")
         check_finite(x, "X_frames")
         batched = x.ndim == 4
-        res = fit_sweep(
-            x if batched else x.unsqueeze(0),
-            [self.n_components],
-            n_init=self.n_init,
-            reg_covar=self.reg_covar,
-            reg_scale=self.reg_scale,
-            max_iter=self.max_iter,
-            tol=self.tol,
-            seed=self.seed,
-            progress=progress,
-        )
-        self._set_from_sweep(res, batched, frames=True)
+        self._fit_frames(x if batched else x.unsqueeze(0), batched, frames=True, progress=progress)
         return self
 
     @classmethod
