@@ -19,6 +19,7 @@ from typing import Any, Literal
 import torch
 from torch import Tensor
 
+from lfd_torch.align.resample import resample as align_resample
 from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet, Pose
 from lfd_torch.geometry.quaternion import quat_conj, quat_make_continuous, quat_mul, quat_slerp
 
@@ -48,16 +49,12 @@ def resample(values: Tensor, length: int) -> Tensor:
 
     :param values: ``(T, ...)`` floating tensor sampled uniformly in time.
     :param length: ``L >= 1`` (``L = 1`` returns the first value).
-    :return: ``(L, ...)``.
+    :return: ``(L, ...)`` (:func:`lfd_torch.align.resample` over the flattened trailing dims).
     """
     if length < 1:
         raise ValueError(f"resample: length must be >= 1, got {length}")
-    n = values.shape[0]
-    if n == 1 or length == 1:
-        return values[:1].expand(length, *values.shape[1:]).clone()
-    i0, i1, w = _grid(n, length, values.dtype, values.device)
-    w = w.reshape(-1, *([1] * (values.ndim - 1)))
-    return values[i0] * (1 - w) + values[i1] * w
+    flat = values.reshape(values.shape[0], -1)
+    return align_resample(flat, length).reshape(length, *values.shape[1:])
 
 
 def resample_quaternions(q: Tensor, length: int) -> Tensor:
