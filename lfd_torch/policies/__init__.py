@@ -13,6 +13,7 @@ from lfd_torch.policies.base import Command, EpisodeFrames, Observation, Plan, P
 from lfd_torch.policies.config import (
     AlignmentConfig,
     ModelSelectionConfig,
+    PolicyCommonConfig,
     SegmentationConfig,
     TPGMMBaselineConfig,
     TPGMMBICConfig,
@@ -56,6 +57,7 @@ __all__ = [
     "TrackingConfig",
     "TrackingPolicy",
     "TrajectoryModel",
+    "PolicyCommonConfig",
     "TwoPhaseConfig",
     "TwoPhasePolicy",
     "WrenchBandConfig",

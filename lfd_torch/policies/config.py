@@ -139,37 +139,23 @@ class WrenchBandConfig:
 
 
 @dataclass
-class TwoPhaseConfig:
-    """The two-phase framework of seed 000 (approaching + assembling policies, switch strategy).
+class PolicyCommonConfig:
+    """What the two-phase policy and the single TP-GMM baselines share (same orientation / wrench
+    policies, tracking and band, for fairness as in seed 000 sec. 3.3).
 
-    :ivar n_approach: points of the generated approaching trajectory (phase grid ``t in [0, 1]``).
-    :ivar n_assembly: points of the generated assembling trajectory.
-    :ivar approach: K of the approaching TP-GMM (BIC by default; the paper got 8).
-    :ivar assembly: K of the assembling TP-GMM (BIC by default; the paper got 5).
-    :ivar orientation: K of the two tangent-space orientation GMMs.
-    :ivar wrench: K of the wrench GMM.
-    :ivar frame_weights: alpha-TP-GMR for the approaching policy (seed 000 eq. 4); the assembling
-        policy always uses alpha = 1.
+    :ivar segmentation: phase separation.  :ivar alignment: DTW alignment and resampling.
+    :ivar orientation: K of the tangent-space orientation GMM(s).  :ivar wrench: K of the wrench GMM.
+    :ivar frame_weights: alpha-TP-GMR (seed 000 eq. 4) for the (approaching) trajectory model.
     :ivar frame_weight_norm: ``"fro"`` or ``"spectral"`` (see ``frame_weights_from_demos``).
     :ivar fusion: TP-GMR fusion order, ``"outputs"`` (seed 000 eq. 3) or ``"components"``.
-    :ivar pre_frame_training: pre-assembly frame of each demo when fitting: ``"measured"`` (its own
-        measured switch pose) or ``"composed"`` (the eq. 9 average composed with its goal).
-    :ivar pre_frame_method: ``"relative"`` (average ``T_goal^-1 T_pre`` over demos; right when goals
-        vary) or ``"absolute"`` (the paper's eq. 9: average the absolute poses, then ``A_pre / b_pre``).
-    :ivar bridge_points: points interpolated between the cutting points; None = ``n~_ass`` (the index
-        of the assembling cutting point, seed 000 sec. 2.2.1).
     :ivar orientation_mode: ``"plan"`` (orientation precomputed along the plan, as the paper's
         experiment) or ``"online"`` (re-queried from the measured position, eq. 7).
     :ivar requery_period_s: online orientation re-query period [s] (0 = every command).
-    :ivar k_pos_approaching / k_pos_assembling: stiffness per phase [N/m] (seed 000 sec. 3.2).
+    :ivar tracking: point-by-point tracking.  :ivar band: the wrench safety band.
     """
 
-    n_approach: int = 100
-    n_assembly: int = 100
     segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
     alignment: AlignmentConfig = field(default_factory=AlignmentConfig)
-    approach: ModelSelectionConfig = field(default_factory=ModelSelectionConfig)
-    assembly: ModelSelectionConfig = field(default_factory=ModelSelectionConfig)
     orientation: ModelSelectionConfig = field(
         default_factory=lambda: ModelSelectionConfig(ks=list(range(1, 9)))
     )
@@ -177,19 +163,44 @@ class TwoPhaseConfig:
     frame_weights: bool = True
     frame_weight_norm: str = "fro"
     fusion: str = "outputs"
-    pre_frame_training: str = "measured"
-    pre_frame_method: str = "relative"
-    bridge_points: int | None = None
     orientation_mode: str = "plan"
     requery_period_s: float = 0.0
-    k_pos_approaching: float = 6000.0
-    k_pos_assembling: float = 3000.0
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     band: WrenchBandConfig = field(default_factory=WrenchBandConfig)
 
 
 @dataclass
-class TPGMMBaselineConfig:
+class TwoPhaseConfig(PolicyCommonConfig):
+    """The two-phase framework of seed 000 (approaching + assembling policies, switch strategy).
+
+    :ivar n_approach: points of the generated approaching trajectory (phase grid ``t in [0, 1]``).
+    :ivar n_assembly: points of the generated assembling trajectory.
+    :ivar approach: K of the approaching TP-GMM (BIC by default; the paper got 8).
+    :ivar assembly: K of the assembling TP-GMM (BIC by default; the paper got 5).
+    :ivar frame_weights: alpha-TP-GMR for the approaching policy (seed 000 eq. 4); the assembling
+        policy always uses alpha = 1. Other shared fields: :class:`PolicyCommonConfig`.
+    :ivar pre_frame_training: pre-assembly frame of each demo when fitting: ``"measured"`` (its own
+        measured switch pose) or ``"composed"`` (the eq. 9 average composed with its goal).
+    :ivar pre_frame_method: ``"relative"`` (average ``T_goal^-1 T_pre`` over demos; right when goals
+        vary) or ``"absolute"`` (the paper's eq. 9: average the absolute poses, then ``A_pre / b_pre``).
+    :ivar bridge_points: points interpolated between the cutting points; None = ``n~_ass`` (the index
+        of the assembling cutting point, seed 000 sec. 2.2.1).
+    :ivar k_pos_approaching / k_pos_assembling: stiffness per phase [N/m] (seed 000 sec. 3.2).
+    """
+
+    n_approach: int = 100
+    n_assembly: int = 100
+    approach: ModelSelectionConfig = field(default_factory=ModelSelectionConfig)
+    assembly: ModelSelectionConfig = field(default_factory=ModelSelectionConfig)
+    pre_frame_training: str = "measured"
+    pre_frame_method: str = "relative"
+    bridge_points: int | None = None
+    k_pos_approaching: float = 6000.0
+    k_pos_assembling: float = 3000.0
+
+
+@dataclass
+class TPGMMBaselineConfig(PolicyCommonConfig):
     """A single alpha-TP-GMR policy over the whole task (seed 000 sec. 3.3 baselines).
 
     Frames: initial and goal; orientation and wrench GMMs in the goal frame, fitted on the whole task
@@ -214,20 +225,8 @@ class TPGMMBaselineConfig:
     max_iter: int = 200
     seed: int = 0
     n_points: int = 200
-    segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
-    alignment: AlignmentConfig = field(default_factory=AlignmentConfig)
-    orientation: ModelSelectionConfig = field(
-        default_factory=lambda: ModelSelectionConfig(ks=list(range(1, 9)))
-    )
-    wrench: ModelSelectionConfig = field(default_factory=lambda: ModelSelectionConfig(ks=list(range(1, 9))))
-    frame_weights: bool = True
-    frame_weight_norm: str = "fro"
-    fusion: str = "outputs"
-    orientation_mode: str = "plan"
-    requery_period_s: float = 0.0
     k_pos: float = 3000.0
     wrench_data: str = "assembling"
-    tracking: TrackingConfig = field(default_factory=TrackingConfig)
     band: WrenchBandConfig = field(default_factory=lambda: WrenchBandConfig(start="contact"))
 
 
