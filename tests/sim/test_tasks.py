@@ -362,3 +362,41 @@ def test_transfer_peg_is_larger_lighter_and_inserts():
         if term or trunc:
             break
     assert info["success"]
+
+
+def test_ee_to_fixture_inverts_fixture_to_ee_pose():
+    from lfd_torch.sim.tasks.base import quat_from_axis_angle
+
+    env = PCBInsertionEnv()
+    env.reset(seed=0, options={"goal": (np.array([0.47, -0.01, env._fixture_pos0[2]]), np.radians(12.0))})
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(6, 3)) * 0.02
+    rots = [quat_from_axis_angle(rng.normal(size=3), 0.1 * i) for i in range(len(pts))]
+    poses = [env.fixture_to_ee_pose(p, q) for p, q in zip(pts, rots, strict=True)]
+    back = env.ee_to_fixture(np.stack([p for p, _ in poses]), np.stack([q for _, q in poses]))
+    np.testing.assert_allclose(back, pts, atol=1e-12)
+    with pytest.raises(ValueError, match="q_ee"):
+        env.ee_to_fixture(np.zeros((2, 3)), np.zeros((3, 4)))
+    env.close()
+
+
+def test_pin_margins_of_a_descend_slide_press_path():
+    env = PCBInsertionEnv()
+    s = env.pcb
+    z_slide = s.pin_height + 1e-4  # 0.1 mm above the pin tops
+    descend = np.stack([np.full(20, -s.slide), np.zeros(20), np.linspace(0.03, z_slide, 20)], -1)
+    slide = np.stack([np.linspace(-s.slide, 0.0, 20), np.zeros(20), np.full(20, z_slide)], -1)
+    press = np.stack([np.full(10, 1e-4), np.zeros(10), np.linspace(z_slide, 0.0, 10)], -1)
+    m = env.pin_margins(np.concatenate([descend, slide, press]))
+    assert m.over_pins == pytest.approx(1e-4)
+    assert m.drop_offset == pytest.approx(1e-4)
+    assert m.pin_clearance == pytest.approx(s.clearance / 2)
+    # a dip into the pin tops before the slide reads negative
+    dipped = descend.copy()
+    dipped[-1, 2] = s.pin_height - 5e-5
+    assert env.pin_margins(np.concatenate([dipped, slide, press])).over_pins == pytest.approx(-5e-5)
+    # no crossing of the pin-top height: NaN, not a made-up number
+    assert np.isnan(env.pin_margins(descend).drop_offset)
+    with pytest.raises(ValueError, match="part_points"):
+        env.pin_margins(np.zeros((1, 3)))
+    env.close()

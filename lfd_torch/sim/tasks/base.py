@@ -33,7 +33,9 @@ from typing import Any
 import gymnasium as gym
 import mujoco
 import numpy as np
+import torch
 
+from lfd_torch.geometry import quat_to_matrix
 from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 from lfd_torch.sim.tasks.drivers import Driver, make_driver
 from lfd_torch.sim.tasks.scenes import FIXTURE_BODY, PART_SITE, SceneSpec
@@ -373,6 +375,21 @@ class AssemblyEnv(gym.Env, ABC):
         r = quat_to_mat(q)
         p_part = self.fixture_pos + self.fixture_rot @ np.asarray(p_fix, float)
         return p_part - r @ self.spec_scene.part_offset, q
+
+    def ee_to_fixture(self, p_ee: np.ndarray, q_ee: np.ndarray) -> np.ndarray:
+        """Part-site positions in the fixture frame for EE poses (the inverse of :meth:`fixture_to_ee_pose`).
+
+        :param p_ee: ``(N, 3)`` EE positions (world); :param q_ee: ``(N, 4)`` EE orientations (w, x, y, z).
+        :returns: ``(N, 3)`` the part site's position in the fixture frame for each pose.
+        """
+        p = np.atleast_2d(np.asarray(p_ee, float))
+        q = np.atleast_2d(np.asarray(q_ee, float))
+        if p.shape[-1] != 3 or q.shape[-1] != 4 or p.shape[0] != q.shape[0]:
+            raise ValueError(f"need p_ee (N, 3) and q_ee (N, 4), got {p.shape} and {q.shape}")
+        r = quat_to_matrix(torch.as_tensor(q / np.linalg.norm(q, axis=-1, keepdims=True))).numpy()
+        off = np.asarray(self.spec_scene.part_offset, float)
+        part = p + r @ off
+        return (part - self.fixture_pos) @ self.fixture_rot
 
     def part_in_fixture(self) -> np.ndarray:
         """Part-site position in the fixture frame (3,)."""

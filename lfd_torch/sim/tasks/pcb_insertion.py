@@ -19,6 +19,7 @@ them (an unexpected collision, with time and geom pair in ``info``).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -27,7 +28,25 @@ from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_ang
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
 from lfd_torch.sim.tasks.scenes import PCBSpec, SceneSpec, pcb_insertion_scene
 
-__all__ = ["PCBInsertionEnv"]
+__all__ = ["PCBInsertionEnv", "PinMargins"]
+
+
+@dataclass(frozen=True)
+class PinMargins:
+    """How closely a board path passes the locating pins (:meth:`PCBInsertionEnv.pin_margins`) [m].
+
+    :ivar over_pins: smallest height of the board bottom above the pin tops while the notches are
+        *not* over the pins (``|x| or |y| > clearance / 2``), the board is inside the case and has not yet
+        dropped past the pin tops for the last time; < 0 means the path runs the board into the pin tops.
+        NaN when the path never does this.
+    :ivar drop_offset: the larger of ``|x|``, ``|y|`` where the board bottom last crosses the pin-top
+        height going down (the notches must be within ``clearance / 2`` there). NaN without a crossing.
+    :ivar pin_clearance: ``clearance / 2``, the ``drop_offset`` limit.
+    """
+
+    over_pins: float
+    drop_offset: float
+    pin_clearance: float
 
 
 class PCBInsertionEnv(AssemblyEnv):
@@ -70,7 +89,6 @@ class PCBInsertionEnv(AssemblyEnv):
 
     # ------------------------------------------------------------------ poses
 
-
     def pre_assembly_point(self) -> np.ndarray:
         """Board-bottom position of the pre-assembly pose in the fixture frame (3,)."""
         return np.array([-self.pcb.slide, 0.0, self.pcb.wall_height + self.pre_assembly_height])
@@ -109,6 +127,31 @@ class PCBInsertionEnv(AssemblyEnv):
             and abs(p_fix[1]) < s.width / 2 + 0.006
             and p_fix[2] < s.wall_height + 0.01
         )
+
+    def pin_margins(self, part_points: np.ndarray) -> PinMargins:
+        """Margins of a path of part-site fixture points ``(N, 3)`` (e.g. :meth:`ee_to_fixture` of a plan
+        or of a demonstration) to the locating pins: see :class:`PinMargins`."""
+        p = np.asarray(part_points, float)
+        if p.ndim != 2 or p.shape[-1] != 3 or p.shape[0] < 2:
+            raise ValueError(f"part_points must be (N >= 2, 3), got {p.shape}")
+        s = self.pcb
+        half = s.clearance / 2
+        z = p[:, 2] - s.pin_height
+        down = np.flatnonzero((z[:-1] >= 0) & (z[1:] < 0))
+        if down.size:
+            k = int(down[-1])
+            a = z[k] / (z[k] - z[k + 1])  # linear interpolation to the crossing
+            xy = p[k, :2] + a * (p[k + 1, :2] - p[k, :2])
+            drop = float(np.abs(xy).max())
+            before = np.arange(p.shape[0]) <= k
+        else:
+            drop = float("nan")
+            before = np.ones(p.shape[0], dtype=bool)
+        # before the final drop (afterwards the notches straddle the pins and the board may touch their sides)
+        inside = before & (p[:, 2] < s.wall_height) & (np.abs(p[:, 1]) < s.width / 2)
+        off_pins = inside & (np.maximum(np.abs(p[:, 0]), np.abs(p[:, 1])) > half)
+        over = float(z[off_pins].min()) if off_pins.any() else float("nan")
+        return PinMargins(over, drop, half)
 
     def _insertion_depth(self) -> float:
         """Depth of the board bottom below the case wall tops [m] (= wall height when seated)."""

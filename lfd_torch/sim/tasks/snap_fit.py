@@ -109,7 +109,6 @@ class SnapFitEnv(AssemblyEnv):
 
     # ------------------------------------------------------------------ poses
 
-
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         if "initial_pose" in options:
             p, q = options["initial_pose"]

@@ -1,0 +1,107 @@
+"""How closely plans and demonstrations pass the PCB task's locating pins, per demonstration set.
+
+    python experiments/pin_margins.py                       # two_phase, demonstration sets 0-4
+    python experiments/pin_margins.py --seeds 0 1 --results outputs/two_phase_vs_tpgmm/multirun
+    python experiments/pin_margins.py -- method.params.assembly.k=20   # any config override after --
+
+For every demonstration set (``seed``) it records the set as the experiments do (cached under
+``--work``), fits the method, plans for each demonstration's own frames (the retrieval episodes), maps
+the plan and the demonstration through :meth:`~lfd_torch.sim.tasks.AssemblyEnv.ee_to_fixture` and
+reports :meth:`~lfd_torch.sim.tasks.PCBInsertionEnv.pin_margins`: the smallest height of the board
+above the pin tops while the notches are not over the pins (``over_pins``, < 0: the plan runs the
+board into them) and the board's offset where it drops past the pin tops (``drop``, limit
+``clearance / 2``). With ``--results`` the retrieval success of the same sets is joined in. Prints a
+markdown table (mm).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+from hydra import compose, initialize_config_module
+
+from lfd_torch.eval.conditions import fixture_from_goal
+from lfd_torch.eval.pipeline import build_policy, load_demonstrations, make_env, setup_job
+from lfd_torch.policies.base import EpisodeFrames
+
+
+def _retrieval_success(root: Path, method: str, seed: int) -> str:
+    hits = [
+        p
+        for p in root.rglob("results.json")
+        if (r := json.loads(p.read_text())).get("method") == method and r.get("seed") == seed
+    ]
+    if not hits:
+        return "-"
+    eps = [e for e in json.loads(hits[0].read_text())["episodes"] if e["condition"] == "retrieval"]
+    return f"{sum(e['success'] for e in eps)}/{len(eps)}"
+
+
+def margins_for_set(method: str, seed: int, work: Path, overrides: list[str]) -> dict[str, float]:
+    """Fit ``method`` on demonstration set ``seed``; pin margins [m] of its retrieval plans and demos."""
+    with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
+        cfg = compose(
+            "config", overrides=[f"method={method}", f"seed={seed}", "eval.progress=false", *overrides]
+        )
+    setup_job(seed, int(cfg.runtime.torch_threads))
+    run_dir = work / f"seed_{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    demos, _, _ = load_demonstrations(cfg, run_dir)
+    policy = build_policy(cfg.method)
+    policy.fit(demos)
+    env = make_env(cfg)
+    env.reset(seed=0)
+    plan_m, demo_m = [], []
+    for d in demos:
+        g = d.goal_pose
+        env.set_goal(*fixture_from_goal(env, g.position.double().numpy(), g.quaternion.double().numpy()))
+        plan = policy.plan(EpisodeFrames(initial=d.initial_pose, goal=g))
+        plan_m.append(env.pin_margins(env.ee_to_fixture(plan.positions.numpy(), plan.quaternions.numpy())))
+        demo_m.append(env.pin_margins(env.ee_to_fixture(d.ee_position.numpy(), d.ee_quaternion.numpy())))
+    env.close()
+    info = getattr(policy, "fit_info", {})
+    k = {n: info[n] for n in ("k", "k_approach", "k_assembly") if n in info}
+    return {
+        "k": k,
+        "plan_over_pins": float(np.nanmin([m.over_pins for m in plan_m])),
+        "demo_over_pins": float(np.nanmin([m.over_pins for m in demo_m])),
+        "plan_drop": float(np.nanmax([m.drop_offset for m in plan_m])),
+        "demo_drop": float(np.nanmax([m.drop_offset for m in demo_m])),
+        "pin_clearance": plan_m[0].pin_clearance,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--method", default="two_phase")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    ap.add_argument("--work", default="outputs/pin_margins", help="cache of the recorded demonstration sets")
+    ap.add_argument("--results", default=None, help="a sweep directory to join the retrieval success from")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides of the experiment config")
+    args = ap.parse_args(argv)
+    logging.getLogger().setLevel(logging.ERROR)
+    lines = [
+        "| set | K | plan over pins | demos over pins | plan drop offset | demos drop offset "
+        f"| retrieval ({args.method}) |",
+        "|---:|---|---:|---:|---:|---:|---:|",
+    ]
+    for seed in args.seeds:
+        r = margins_for_set(args.method, seed, Path(args.work), list(args.overrides))
+        ok = _retrieval_success(Path(args.results), args.method, seed) if args.results else "-"
+        ks = ", ".join(f"{n.removeprefix('k_')} {v}" for n, v in r["k"].items()) or "-"
+        lines.append(
+            f"| {seed} | {ks} | {1e3 * r['plan_over_pins']:.2f} | {1e3 * r['demo_over_pins']:.2f} | "
+            f"{1e3 * r['plan_drop']:.2f} | {1e3 * r['demo_drop']:.2f} | {ok} |"
+        )
+        print(lines[-1], flush=True)
+    print(f"\n(mm; drop offset limit {1e3 * r['pin_clearance']:.2f} mm)\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

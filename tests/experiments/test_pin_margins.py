@@ -1,0 +1,49 @@
+"""experiments/pin_margins.py: fits a method on a recorded set and reports the plans' pin margins."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_pin_margins_table_for_one_set(tmp_path: Path) -> None:
+    results = tmp_path / "sweep" / "two_phase" / "seed_0"
+    results.mkdir(parents=True)
+    eps = [{"condition": "retrieval", "success": i < 2} for i in range(3)]
+    eps.append({"condition": "novel_goal", "success": True})
+    (results / "results.json").write_text(json.dumps({"method": "two_phase", "seed": 0, "episodes": eps}))
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "experiments" / "pin_margins.py"),
+            "--seeds",
+            "0",
+            "--work",
+            str(tmp_path / "work"),
+            "--results",
+            str(tmp_path / "sweep"),
+            "dataset.n_demos=3",
+            "method.params.approach.ks=[2,3]",
+            "method.params.assembly.ks=[2,3]",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = [line for line in proc.stdout.splitlines() if line.startswith("| 0 |")]
+    assert rows, proc.stdout
+    cells = [c.strip() for c in rows[-1].strip("|").split("|")]
+    assert cells[1].startswith("approach ") and "assembly " in cells[1]
+    margins = [float(c) for c in cells[2:6]]
+    assert all(math.isfinite(m) for m in margins)
+    # the demonstrations clear the pin tops by less than the 0.275 mm slot and drop within the clearance
+    assert -0.05 < margins[1] < 0.3 and 0.0 <= margins[3] <= 0.25
+    assert cells[6] == "2/3"  # retrieval episodes only, joined from --results
+    assert (tmp_path / "work" / "seed_0" / "dataset" / "meta" / "info.json").exists()
