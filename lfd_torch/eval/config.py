@@ -73,6 +73,9 @@ class DatasetConfig:
     :ivar seed_stride: demonstration set of run seed ``s`` uses demonstrator seeds
         ``s * seed_stride + i`` (disjoint sets for different seeds).
     :ivar randomize_goal: record the demonstrations with the case moved at each reset.
+    :ivar hold_after_success: record the teacher's final press and hold after the part is seated
+        (:func:`lfd_torch.sim.record_demonstrations`); False ends each demonstration at the first
+        seated step, before the press loads the seat.
     :ivar path: dataset directory for ``source="lerobot"``.
     :ivar repo_id: LeRobot repo id written into the exported dataset.
     :ivar require_success: drop failed demonstrations before fitting.
@@ -83,6 +86,7 @@ class DatasetConfig:
     fps: float = 100.0
     seed_stride: int = 1000
     randomize_goal: bool = False
+    hold_after_success: bool = False
     path: str | None = None
     repo_id: str = "local/pcb_insertion"
     require_success: bool = True

@@ -126,6 +126,7 @@ def load_demonstrations(
                 fps=float(ds_cfg.fps),
                 progress=bool(cfg.eval.progress),
                 env_kwargs={"randomize_goal": bool(ds_cfg.randomize_goal)},
+                hold_after_success=bool(ds_cfg.hold_after_success),
                 task_kwargs=dict(cfg.env.task_kwargs),
             )
             timing["record_s"] = time.perf_counter() - t0

@@ -71,8 +71,19 @@ class WrenchModel:
         gmm, _ = fit_mixture(data, sel)
         assert isinstance(gmm, GMM)
         self.gmm = gmm
-        self._cache: tuple[Tensor, ...] | None = None
+        self._goal_cache: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
         return self
+
+    def _goal_terms(self, goal: Pose) -> tuple[Tensor, Tensor, Tensor]:
+        """``(origin (3,), R (3, 3), blockdiag(R, R) (6, 6))`` of a goal, cached for the last goal (the
+        controller queries one goal at every command)."""
+        g = to_f64_pose(goal)
+        c = self._goal_cache
+        if c is not None and torch.equal(c[0], g.position) and torch.equal(c[1], g.quaternion):
+            return c[0], c[2], c[3]
+        r = quat_to_matrix(g.quaternion)
+        self._goal_cache = (g.position.clone(), g.quaternion.clone(), r, _block_rotation(r))
+        return g.position, r, self._goal_cache[3]
 
     def _model(self) -> GMM:
         if self.gmm is None:
@@ -88,13 +99,11 @@ class WrenchModel:
 
         :return: mean ``(T, 6)`` and covariance ``(T, 6, 6)``, world axes (module convention).
         """
-        g = to_f64_pose(goal)
-        r = quat_to_matrix(g.quaternion)
-        x = (positions.to(torch.float64).reshape(-1, 3) - g.position) @ r
+        origin, r, big = self._goal_terms(goal)
+        x = (positions.to(torch.float64).reshape(-1, 3) - origin) @ r
         mean, cov = self._model().predict(
             x, in_dims=[0, 1, 2], out_dims=list(range(3, 9)), covariance=covariance
         )  # type: ignore[arg-type, misc]
-        big = _block_rotation(r)
         return mean @ big.T, big @ cov @ big.T
 
 

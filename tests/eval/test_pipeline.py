@@ -82,3 +82,17 @@ def test_interrupted_run_resumes_only_what_did_not_finish(tmp_path):
     cfg2 = _cfg(["eval.plots=false", "eval.n_novel_goal=2"])
     res2 = run_experiment(cfg2, tmp_path, policy_factory=lambda c: _Interrupting())
     assert _Interrupting.plans == 5 and len(res2.episodes) == 5
+
+
+def test_dataset_hold_after_success_records_the_press(tmp_path):
+    """``dataset.hold_after_success`` reaches the demonstrator: the demos go on past the seated step
+    (the teacher's press), and the cached set is not reused across the two settings."""
+    from lfd_torch.eval.pipeline import load_demonstrations
+
+    lengths = {}
+    for hold in (False, True):
+        cfg = _cfg(["dataset.n_demos=1", f"dataset.hold_after_success={str(hold).lower()}"])
+        demos, info, _ = load_demonstrations(cfg, tmp_path)  # same run dir: the stamp must tell them apart
+        assert info["n_demos"] == 1
+        lengths[hold] = len(demos[0])
+    assert lengths[True] > lengths[False] + 20

@@ -128,3 +128,29 @@ def test_wrench_feedforward_is_the_prediction(two_phase: TwoPhasePolicy, pcb_dem
     cmd = two_phase.act(Observation(0.0, plan.positions[last], plan.quaternions[last], w_hat))
     assert torch.allclose(cmd.wrench_ff, w_hat, atol=1e-9)
     assert cmd.stop_reason is None
+
+
+def test_wrench_prediction_follows_a_changed_goal() -> None:
+    """The per-goal rotation is cached; a different goal -- or the same Pose edited in place -- is not
+    answered from the cache."""
+    from lfd_torch.policies.config import ModelSelectionConfig
+    from lfd_torch.policies.wrench import WrenchModel
+
+    gen = torch.Generator().manual_seed(0)
+    x = torch.rand(3, 60, 3, generator=gen, dtype=torch.float64) * 0.02
+    scale = torch.tensor([100.0, 0.0, 50.0], dtype=torch.float64)
+    w = torch.cat([x * scale, x.flip(-1) * 2.0], dim=-1)  # anisotropic: a rotated goal changes it
+    ident = Pose(torch.zeros(3, dtype=torch.float64), torch.tensor([1.0, 0, 0, 0], dtype=torch.float64))
+    wm = WrenchModel(ModelSelectionConfig(k=3)).fit(x, w, [ident] * 3)
+    goal = Pose(torch.zeros(3, dtype=torch.float64), torch.tensor([1.0, 0, 0, 0], dtype=torch.float64))
+    yaw = rotvec_to_quat(torch.tensor([0.0, 0.0, 0.4], dtype=torch.float64))
+    rotated = Pose(goal.position.clone(), quat_mul(yaw, goal.quaternion))
+    p = torch.tensor([[0.01, 0.005, 0.01]], dtype=torch.float64)
+    m0, _ = wm.predict(p, goal)
+    m1, _ = wm.predict(p, rotated)
+    fresh = WrenchModel(wm.selection_config)
+    fresh.gmm, fresh._goal_cache = wm.gmm, None
+    torch.testing.assert_close(m1, fresh.predict(p, rotated)[0])
+    goal.quaternion.copy_(rotated.quaternion)  # in-place edit of the cached goal's tensors
+    torch.testing.assert_close(wm.predict(p, goal)[0], m1)
+    assert float((m0 - m1).abs().max()) > 1e-2

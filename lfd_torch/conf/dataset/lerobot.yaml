@@ -4,6 +4,7 @@ n_demos: 9
 fps: 100.0
 seed_stride: 1000
 randomize_goal: false
+hold_after_success: false
 path: ???
 repo_id: local/pcb_insertion
 require_success: true

@@ -5,6 +5,7 @@ n_demos: 9
 fps: 100.0
 seed_stride: 1000         # run seed s -> demonstrator seeds s*1000 .. s*1000+8
 randomize_goal: false
+hold_after_success: false
 path: null
 repo_id: local/pcb_insertion
 require_success: true
