@@ -10,8 +10,11 @@ the plan and the demonstration through :meth:`~lfd_torch.sim.tasks.AssemblyEnv.e
 reports :meth:`~lfd_torch.sim.tasks.PCBInsertionEnv.pin_margins`: the smallest height of the board
 above the pin tops while the notches are not over the pins (``over_pins``, < 0: the plan runs the
 board into them) and the board's offset where it drops past the pin tops (``drop``, limit
-``clearance / 2``). With ``--results`` the retrieval success of the same sets is joined in. Prints a
-markdown table (mm).
+``clearance / 2``). ``--rollouts N`` also rolls out the first N retrieval episodes and reports the
+same margin of the *executed* board path (up to the stop) and the board's descent speed where it
+passes 1 mm above the slide height at the corner (the compliant controller overshoots more the faster
+it arrives). With ``--results`` the retrieval success of the same sets is joined in. Prints a
+markdown table (mm, mm/s).
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ from pathlib import Path
 import numpy as np
 from hydra import compose, initialize_config_module
 
-from lfd_torch.eval.conditions import fixture_from_goal
+from lfd_torch.eval.conditions import fixture_from_goal, make_episode_specs
 from lfd_torch.eval.pipeline import build_policy, load_demonstrations, make_env, setup_job
+from lfd_torch.eval.rollout import run_episode
 from lfd_torch.policies.base import EpisodeFrames
 
 
@@ -41,8 +45,45 @@ def _retrieval_success(root: Path, method: str, seed: int) -> str:
     return f"{sum(e['success'] for e in eps)}/{len(eps)}"
 
 
-def margins_for_set(method: str, seed: int, work: Path, overrides: list[str]) -> dict[str, float]:
-    """Fit ``method`` on demonstration set ``seed``; pin margins [m] of its retrieval plans and demos."""
+def _executed(env, policy, demos, seed: int, n: int) -> tuple[list[float], list[float]]:
+    """Over-pins margin [m] of the executed board path and corner descent speed [m/s], ``n`` episodes."""
+    specs = make_episode_specs(
+        "retrieval",
+        env=env,
+        demos=demos,
+        run_seed=seed,
+        n_retrieval=n,
+        n_novel_initial=0,
+        n_novel_goal=0,
+        goal_offset_xy=0.0,
+        goal_yaw_deg=0.0,
+        novel_seed=0,
+    )
+    z_slide = float(env.spec_scene.params["slide_height"])
+    margins, speeds = [], []
+    for spec in specs:
+        path: list[np.ndarray] = []
+        record = path.append
+        run_episode(
+            env,
+            policy,
+            spec,
+            method="pin_margins",
+            seed=seed,
+            on_step=lambda e, rec=record: rec(e.part_in_fixture()),
+        )
+        p = np.asarray(path)
+        margins.append(env.pin_margins(p).over_pins)
+        at = np.flatnonzero((p[:-1, 0] < -env.pcb.slide / 2) & (p[:-1, 2] < z_slide + 1e-3))
+        speeds.append(float((p[at[0], 2] - p[at[0] + 1, 2]) / env.dt) if at.size else float("nan"))
+    return margins, speeds
+
+
+def margins_for_set(
+    method: str, seed: int, work: Path, overrides: list[str], rollouts: int = 0
+) -> dict[str, object]:
+    """Fit ``method`` on demonstration set ``seed``; pin margins [m] of its retrieval plans and demos
+    (and of ``rollouts`` executed retrieval episodes)."""
     with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
         cfg = compose(
             "config", overrides=[f"method={method}", f"seed={seed}", "eval.progress=false", *overrides]
@@ -62,6 +103,7 @@ def margins_for_set(method: str, seed: int, work: Path, overrides: list[str]) ->
         plan = policy.plan(EpisodeFrames(initial=d.initial_pose, goal=g))
         plan_m.append(env.pin_margins(env.ee_to_fixture(plan.positions.numpy(), plan.quaternions.numpy())))
         demo_m.append(env.pin_margins(env.ee_to_fixture(d.ee_position.numpy(), d.ee_quaternion.numpy())))
+    exec_m, speeds = _executed(env, policy, demos, seed, rollouts) if rollouts else ([], [])
     env.close()
     info = getattr(policy, "fit_info", {})
     k = {n: info[n] for n in ("k", "k_approach", "k_assembly") if n in info}
@@ -72,6 +114,8 @@ def margins_for_set(method: str, seed: int, work: Path, overrides: list[str]) ->
         "plan_drop": float(np.nanmax([m.drop_offset for m in plan_m])),
         "demo_drop": float(np.nanmax([m.drop_offset for m in demo_m])),
         "pin_clearance": plan_m[0].pin_clearance,
+        "exec_over_pins": exec_m,
+        "corner_speed": speeds,
     }
 
 
@@ -81,21 +125,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--work", default="outputs/pin_margins", help="cache of the recorded demonstration sets")
     ap.add_argument("--results", default=None, help="a sweep directory to join the retrieval success from")
+    ap.add_argument("--rollouts", type=int, default=0, help="retrieval episodes to roll out per set")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of the experiment config")
     args = ap.parse_args(argv)
     logging.getLogger().setLevel(logging.ERROR)
     lines = [
         "| set | K | plan over pins | demos over pins | plan drop offset | demos drop offset "
-        f"| retrieval ({args.method}) |",
-        "|---:|---|---:|---:|---:|---:|---:|",
+        f"| executed over pins | corner speed | retrieval ({args.method}) |",
+        "|---:|---|---:|---:|---:|---:|---|---|---:|",
     ]
     for seed in args.seeds:
-        r = margins_for_set(args.method, seed, Path(args.work), list(args.overrides))
+        r = margins_for_set(args.method, seed, Path(args.work), list(args.overrides), args.rollouts)
         ok = _retrieval_success(Path(args.results), args.method, seed) if args.results else "-"
         ks = ", ".join(f"{n.removeprefix('k_')} {v}" for n, v in r["k"].items()) or "-"
         lines.append(
             f"| {seed} | {ks} | {1e3 * r['plan_over_pins']:.2f} | {1e3 * r['demo_over_pins']:.2f} | "
-            f"{1e3 * r['plan_drop']:.2f} | {1e3 * r['demo_drop']:.2f} | {ok} |"
+            f"{1e3 * r['plan_drop']:.2f} | {1e3 * r['demo_drop']:.2f} | "
+            f"{' '.join(f'{1e3 * m:.2f}' for m in r['exec_over_pins']) or '-'} | "
+            f"{' '.join(f'{1e3 * v:.0f}' for v in r['corner_speed']) or '-'} | {ok} |"
         )
         print(lines[-1], flush=True)
     print(f"\n(mm; drop offset limit {1e3 * r['pin_clearance']:.2f} mm)\n")

@@ -24,6 +24,7 @@ anti-aliased reading the demonstrations were recorded with).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -113,6 +114,7 @@ def run_episode(
     seed: int,
     settle_time: float = 0.5,
     keep_every: int = 5,
+    on_step: Callable[[Any], None] | None = None,
 ) -> EpisodeTrace:
     """Roll out one episode and measure it (see the module docstring).
 
@@ -122,6 +124,8 @@ def run_episode(
     :param method: method name written into the record; :param seed: run seed written into it.
     :param settle_time: after ``cmd.done``, hold the last command this long [s] before judging success.
     :param keep_every: keep every n-th measured position in the trace (plots).
+    :param on_step: called with the env after every ``env.step`` (e.g. to record task state such as
+        ``env.part_in_fixture()``); it must not change the env.
     :returns: the trace, with the :class:`~lfd_torch.eval.results.EpisodeRecord` in ``.record``.
     """
     t_wall = time.perf_counter()
@@ -194,6 +198,8 @@ def run_episode(
         assert action is not None
         obs, _, terminated, truncated, info = env.step(action)
         step += 1
+        if on_step is not None:
+            on_step(env)
         p = np.asarray(obs[:3], float)
         path += float(np.linalg.norm(p - pos_prev))
         pos_prev = p.copy()

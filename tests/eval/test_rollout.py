@@ -93,6 +93,17 @@ def test_replay_rollout_succeeds_and_is_measured(pcb_env, pcb_demos, condition):
         assert np.allclose(r.extras["initial_position"], spec.initial_position)
 
 
+def test_on_step_sees_every_env_step(pcb_env, pcb_demos):
+    policy = ReplayPolicy().fit(pcb_demos)
+    spec = _specs("retrieval", pcb_env, pcb_demos)[0]
+    depths: list[float] = []
+    r = run_episode(
+        pcb_env, policy, spec, method="replay", seed=0, on_step=lambda e: depths.append(e._insertion_depth())
+    ).record
+    assert len(depths) == r.extras["n_steps"]
+    assert depths[-1] == pytest.approx(r.extras["insertion_depth"])
+
+
 def test_policy_stop_reason_fails_the_episode(pcb_env, pcb_demos):
     policy = ReplayPolicy(stop_at=50).fit(pcb_demos)
     spec = _specs("retrieval", pcb_env, pcb_demos)[0]

@@ -1,4 +1,5 @@
-"""experiments/pin_margins.py: fits a method on a recorded set and reports the plans' pin margins."""
+"""experiments/pin_margins.py: fits a method on a recorded set, reports the plans' and an executed
+episode's pin margins."""
 
 from __future__ import annotations
 
@@ -27,9 +28,11 @@ def test_pin_margins_table_for_one_set(tmp_path: Path) -> None:
             str(tmp_path / "work"),
             "--results",
             str(tmp_path / "sweep"),
+            "--rollouts",
+            "1",
             "dataset.n_demos=3",
-            "method.params.approach.ks=[2,3]",
-            "method.params.assembly.ks=[2,3]",
+            "method.params.approach.ks=[6]",
+            "method.params.assembly.ks=[8]",
         ],
         capture_output=True,
         text=True,
@@ -45,5 +48,8 @@ def test_pin_margins_table_for_one_set(tmp_path: Path) -> None:
     assert all(math.isfinite(m) for m in margins)
     # the demonstrations clear the pin tops by less than the 0.275 mm slot and drop within the clearance
     assert -0.05 < margins[1] < 0.3 and 0.0 <= margins[3] <= 0.25
-    assert cells[6] == "2/3"  # retrieval episodes only, joined from --results
+    executed, speed = float(cells[6]), float(cells[7])  # one rolled-out episode each
+    assert 0.0 <= executed < 1.0  # it comes down to the pins (it cannot go through them)
+    assert 1.0 < speed < 100.0  # mm/s where it comes down at the corner
+    assert cells[8] == "2/3"  # retrieval episodes only, joined from --results
     assert (tmp_path / "work" / "seed_0" / "dataset" / "meta" / "info.json").exists()
