@@ -70,9 +70,9 @@ def main(argv: list[str] | None = None) -> int:
                 n_retrieval=args.episodes,
                 n_novel_initial=0,
                 n_novel_goal=0,
-                goal_offset_xy=0.0,
-                goal_yaw_deg=0.0,
-                novel_seed=0,
+                goal_offset_xy=float(cfg.eval.goal_offset_xy),
+                goal_yaw_deg=float(cfg.eval.goal_yaw_deg),
+                novel_seed=int(cfg.eval.novel_seed),  # the experiment's retrieval episodes
             )
             wall = plan = act = 0.0
             steps = ok = 0

@@ -20,44 +20,40 @@ markdown table (mm, mm/s).
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_module
 
+from lfd_torch.eval.compare import collect_episodes
 from lfd_torch.eval.conditions import fixture_from_goal, make_episode_specs
 from lfd_torch.eval.pipeline import build_policy, load_demonstrations, make_env, setup_job
 from lfd_torch.eval.rollout import run_episode
 from lfd_torch.policies.base import EpisodeFrames
 
 
-def _retrieval_success(root: Path, method: str, seed: int) -> str:
-    hits = [
-        p
-        for p in root.rglob("results.json")
-        if (r := json.loads(p.read_text())).get("method") == method and r.get("seed") == seed
-    ]
-    if not hits:
-        return "-"
-    eps = [e for e in json.loads(hits[0].read_text())["episodes"] if e["condition"] == "retrieval"]
-    return f"{sum(e['success'] for e in eps)}/{len(eps)}"
+def _retrieval_success(episodes: list[dict], method: str, seed: int) -> str:
+    """``"k/n"`` of the retrieval episodes of ``method`` on set ``seed`` (``-`` when there are none)."""
+    eps = [e for e in episodes if (e["method"], e["seed"], e["condition"]) == (method, seed, "retrieval")]
+    return f"{sum(e['success'] for e in eps)}/{len(eps)}" if eps else "-"
 
 
-def _executed(env, policy, demos, seed: int, n: int) -> tuple[list[float], list[float]]:
-    """Over-pins margin [m] of the executed board path and corner descent speed [m/s], ``n`` episodes."""
+def _executed(env, policy, demos, cfg, n: int) -> tuple[list[float], list[float]]:
+    """Over-pins margin [m] of the executed board path and corner descent speed [m/s] for the experiment's
+    first ``n`` retrieval episodes (same specs, hence the same start seeds, as ``experiments/run.py``)."""
+    ev = cfg.eval
     specs = make_episode_specs(
         "retrieval",
         env=env,
         demos=demos,
-        run_seed=seed,
+        run_seed=int(cfg.seed),
         n_retrieval=n,
         n_novel_initial=0,
         n_novel_goal=0,
-        goal_offset_xy=0.0,
-        goal_yaw_deg=0.0,
-        novel_seed=0,
+        goal_offset_xy=float(ev.goal_offset_xy),
+        goal_yaw_deg=float(ev.goal_yaw_deg),
+        novel_seed=int(ev.novel_seed),
     )
     z_slide = float(env.spec_scene.params["slide_height"])
     margins, speeds = [], []
@@ -69,8 +65,9 @@ def _executed(env, policy, demos, seed: int, n: int) -> tuple[list[float], list[
             policy,
             spec,
             method="pin_margins",
-            seed=seed,
+            seed=int(cfg.seed),
             on_step=lambda e, rec=record: rec(e.part_in_fixture()),
+            settle_time=float(cfg.env.settle_time),
         )
         p = np.asarray(path)
         margins.append(env.pin_margins(p).over_pins)
@@ -103,7 +100,7 @@ def margins_for_set(
         plan = policy.plan(EpisodeFrames(initial=d.initial_pose, goal=g))
         plan_m.append(env.pin_margins(env.ee_to_fixture(plan.positions.numpy(), plan.quaternions.numpy())))
         demo_m.append(env.pin_margins(env.ee_to_fixture(d.ee_position.numpy(), d.ee_quaternion.numpy())))
-    exec_m, speeds = _executed(env, policy, demos, seed, rollouts) if rollouts else ([], [])
+    exec_m, speeds = _executed(env, policy, demos, cfg, rollouts) if rollouts else ([], [])
     env.close()
     info = getattr(policy, "fit_info", {})
     k = {n: info[n] for n in ("k", "k_approach", "k_assembly") if n in info}
@@ -134,9 +131,10 @@ def main(argv: list[str] | None = None) -> int:
         f"| executed over pins | corner speed | retrieval ({args.method}) |",
         "|---:|---|---:|---:|---:|---:|---|---|---:|",
     ]
+    episodes = collect_episodes(args.results)[0] if args.results else []
     for seed in args.seeds:
         r = margins_for_set(args.method, seed, Path(args.work), list(args.overrides), args.rollouts)
-        ok = _retrieval_success(Path(args.results), args.method, seed) if args.results else "-"
+        ok = _retrieval_success(episodes, args.method, seed)
         ks = ", ".join(f"{n.removeprefix('k_')} {v}" for n, v in r["k"].items()) or "-"
         lines.append(
             f"| {seed} | {ks} | {1e3 * r['plan_over_pins']:.2f} | {1e3 * r['demo_over_pins']:.2f} | "

@@ -21,6 +21,7 @@ from torch import Tensor
 
 from lfd_torch.align.resample import resample as align_resample
 from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet, Pose
+from lfd_torch.geometry.frames import frames_from_poses
 from lfd_torch.geometry.quaternion import quat_conj, quat_make_continuous, quat_mul, quat_slerp
 
 __all__ = [
@@ -217,13 +218,11 @@ def aligned_batch(
     out_dtype = dtype or next(
         (p.dtype for p in per_field if p.is_floating_point()), torch.get_default_dtype()
     )
-    if time == "normalized":
+    if time in ("normalized", None):  # None: no time column, the grid still is the phase
         t = torch.linspace(0, 1, length, dtype=out_dtype)
     elif time == "seconds":
         dur = sum(d.duration for d in demos) / len(demos)
         t = torch.linspace(0, dur, length, dtype=out_dtype)
-    elif time is None:
-        t = torch.linspace(0, 1, length, dtype=out_dtype)
     else:
         raise ValueError(f"aligned_batch: time must be 'normalized', 'seconds' or None, got {time!r}")
     columns: dict[str, slice] = {}
@@ -279,25 +278,10 @@ def task_frame_params(
 
     :return: ``A`` of shape ``(B, F, D, D)`` and ``b`` of shape ``(B, F, D)`` with ``D = 4`` (or 3).
     """
-    demos = list(ds)
-    a_list, b_list = [], []
-    for d in demos:
-        a_f, b_f = [], []
-        for f in frames:
-            pose = _pose(d, f)
-            r = pose.rotation_matrix()
-            p = pose.position
-            if with_time:
-                a = torch.eye(4, dtype=r.dtype)
-                a[1:, 1:] = r
-                b = torch.cat([torch.zeros(1, dtype=p.dtype), p])
-            else:
-                a, b = r, p
-            a_f.append(a)
-            b_f.append(b)
-        a_list.append(torch.stack(a_f))
-        b_list.append(torch.stack(b_f))
-    a_all, b_all = torch.stack(a_list), torch.stack(b_list)
+    poses = [[_pose(d, f) for f in frames] for d in ds]
+    p = torch.stack([torch.stack([pose.position for pose in row]) for row in poses])  # (B, F, 3)
+    q = torch.stack([torch.stack([pose.quaternion for pose in row]) for row in poses])  # (B, F, 4)
+    a_all, b_all = frames_from_poses(p, q, input="time" if with_time else None)
     if dtype is not None:
         a_all, b_all = a_all.to(dtype), b_all.to(dtype)
     return a_all, b_all

@@ -267,6 +267,11 @@ def run_experiment(
     t0 = time.perf_counter()
     traces: dict[str, list[EpisodeTrace]] = {}
     ev = cfg.eval
+
+    def roll(spec) -> EpisodeTrace:
+        name, settle = str(cfg.method.name), float(cfg.env.settle_time)
+        return run_episode(env, policy, spec, method=name, seed=int(cfg.seed), settle_time=settle)
+
     try:
         for cond in ev.conditions:
             specs = make_episode_specs(
@@ -292,25 +297,9 @@ def run_experiment(
                     rec = done[key]
                     # re-roll only what is needed for the plots
                     if len(traces[cond]) < int(ev.plot_episodes) and ev.plots:
-                        traces[cond].append(
-                            run_episode(
-                                env,
-                                policy,
-                                spec,
-                                method=str(cfg.method.name),
-                                seed=int(cfg.seed),
-                                settle_time=float(cfg.env.settle_time),
-                            )
-                        )
+                        traces[cond].append(roll(spec))
                 else:
-                    tr = run_episode(
-                        env,
-                        policy,
-                        spec,
-                        method=str(cfg.method.name),
-                        seed=int(cfg.seed),
-                        settle_time=float(cfg.env.settle_time),
-                    )
+                    tr = roll(spec)
                     rec = tr.record
                     partial.append(rec)
                     if len(traces[cond]) < int(ev.plot_episodes):

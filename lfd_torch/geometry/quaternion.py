@@ -77,6 +77,7 @@ __all__ = [
     "quat_normalize",
     "quat_right_matrix",
     "quat_rotate",
+    "quat_slerp",
     "quat_to_matrix",
     "quat_to_rotvec",
     "quat_to_xyzw",

@@ -110,6 +110,7 @@ def fit_sweep(
     problem_ks = [k for k in ks for _ in range(n_init)]  # problems ordered (k, restart)
     n_p = len(problem_ks)
     layout = Layout.from_ks(problem_ks, x.device)
+    phi = None  # quadratic features, built once when the k-means++ initialisation needs them
     if init_params is not None:
         if nk != 1 or n_init != 1:
             raise ValueError("init_params needs a single n_components and n_init=1")
@@ -131,9 +132,10 @@ def fit_sweep(
         k_of = torch.tensor(problem_ks, device=x.device).repeat(b)
         active = torch.arange(kmax, device=x.device).unsqueeze(0) < k_of.unsqueeze(1)
         labels = kmeans_labels(feats, kmax, gen, active=active).view(b, n_p, n)
-        init = init_from_labels(quadratic_features(xw), labels, layout, j, d, reg)
+        phi = quadratic_features(xw)
+        init = init_from_labels(phi, labels, layout, j, d, reg)
 
-    res = run_em(xw, init, layout, reg, max_iter=max_iter, tol=tol, progress=progress)
+    res = run_em(xw, init, layout, reg, max_iter=max_iter, tol=tol, progress=progress, phi=phi)
 
     ll = res.log_likelihood.view(b, nk, n_init)
     best = ll.argmax(-1)  # (B, nK)

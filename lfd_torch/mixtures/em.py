@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import torch
 from tqdm.auto import tqdm
 
-from lfd_torch.mixtures.gaussian import safe_cholesky
+from lfd_torch.mixtures.gaussian import log_det_from_cholesky, safe_cholesky
 
 
 @dataclass
@@ -97,7 +97,7 @@ def log_density_weights(means: torch.Tensor, covariances: torch.Tensor) -> torch
     iu = torch.triu_indices(d, d, device=means.device)
     quad = -prec[..., iu[0], iu[1]] * torch.where(iu[0] == iu[1], 0.5, 1.0).to(means.dtype)
     lin = (prec @ means.unsqueeze(-1)).squeeze(-1)
-    log_det = 2.0 * chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
+    log_det = log_det_from_cholesky(chol)
     const = -0.5 * (d * math.log(2.0 * math.pi) + log_det + (lin * means).sum(-1))
     w = torch.cat([quad, lin, const.unsqueeze(-1)], -1)  # (B, J, C, F)
     return w.permute(0, 1, 3, 2).reshape(b, -1, c)
@@ -189,6 +189,7 @@ def run_em(
     max_iter: int,
     tol: float,
     progress: bool = False,
+    phi: torch.Tensor | None = None,
 ) -> EMResult:
     """Iterate E and M steps from ``init`` until every problem converged or ``max_iter``.
 
@@ -198,9 +199,10 @@ def run_em(
     :param x: (B, J, N, D) float64 data.
     :param reg_diag: (B, J, D) covariance floor.
     :param progress: show a tqdm bar over iterations with the number of problems still running.
+    :param phi: ``quadratic_features(x)`` when the caller has it already (B, N, J F).
     """
     b, j, n, d = x.shape
-    phi = quadratic_features(x)  # (B, N, J F)
+    phi = quadratic_features(x) if phi is None else phi  # (B, N, J F)
     n_p = layout.n_problems
     weights, means, covs = init.weights.clone(), init.means.clone(), init.covariances.clone()
     lower = torch.full((b, n_p), float("-inf"), dtype=x.dtype, device=x.device)
@@ -208,8 +210,9 @@ def run_em(
     n_iter = torch.zeros(b, n_p, dtype=torch.long, device=x.device)
     bar = tqdm(total=max_iter, desc="EM", unit="it", leave=False, disable=not progress)
     for _ in range(max_iter):
-        bar.update(1)
-        bar.set_postfix(running=int((~converged).sum()), refresh=False)
+        if progress:
+            bar.update(1)
+            bar.set_postfix(running=int((~converged).sum()), refresh=False)
         active_c = ~converged[:, layout.problem_of]  # (B, C)
         counts = active_c.sum(1)
         cmax = int(counts.max())

@@ -24,9 +24,7 @@ from lfd_torch.mixtures.gaussian import safe_cholesky
 from lfd_torch.mixtures.gmr import CovarianceForm, condition_shared
 
 
-def validate_mixture_params(
-    weights: torch.Tensor, means: torch.Tensor, covariances: torch.Tensor, n_frames: int | None = None
-) -> None:
+def validate_mixture_params(weights: torch.Tensor, means: torch.Tensor, covariances: torch.Tensor) -> None:
     """Check shapes, finiteness, normalised weights and positive-definite covariances.
 
     Accepted layouts: weights (*B, K), means (*B, [J,] K, D), covariances (*B, [J,] K, D, D).

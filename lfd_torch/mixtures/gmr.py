@@ -16,7 +16,7 @@ from typing import Literal
 
 import torch
 
-from lfd_torch.mixtures.gaussian import gaussian_log_prob, safe_cholesky
+from lfd_torch.mixtures.gaussian import gaussian_log_prob, log_det_from_cholesky, safe_cholesky
 
 CovarianceForm = Literal["exact", "sum_h2"]
 
@@ -60,7 +60,7 @@ def condition_shared(
     diff = x_in.unsqueeze(-3) - mu_i.unsqueeze(-2)  # (*B, K, M, Din)
     z = torch.linalg.solve_triangular(chol_ii, diff.transpose(-1, -2), upper=False)  # (*B, K, Din, M)
     din = x_in.shape[-1]
-    log_det = 2.0 * chol_ii.diagonal(dim1=-2, dim2=-1).log().sum(-1)  # (*B, K)
+    log_det = log_det_from_cholesky(chol_ii)  # (*B, K)
     log_n = -0.5 * (din * math.log(2.0 * math.pi) + log_det.unsqueeze(-1) + (z * z).sum(-2))  # (*B, K, M)
     h = torch.softmax(log_n + log_weights.unsqueeze(-1), dim=-2)  # (*B, K, M)
     gain_t = torch.cholesky_solve(s_io, chol_ii)  # (*B, K, Din, Dout) = Sigma_ii^-1 Sigma_io

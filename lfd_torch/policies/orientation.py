@@ -21,7 +21,7 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data import Pose
-from lfd_torch.geometry import log_map, quat_conj, quat_mul, quat_to_matrix
+from lfd_torch.geometry import log_map, quat_conj, quat_mul
 from lfd_torch.mixtures import GMM
 from lfd_torch.mixtures.tangent import TangentGMM
 from lfd_torch.policies.config import ModelSelectionConfig
@@ -84,7 +84,6 @@ class OrientationModel:
             (half-angle units, frame axes).
         """
         f = to_f64_pose(frame)
-        p = positions.to(torch.float64).reshape(-1, 3)
-        x = (p - f.position) @ quat_to_matrix(f.quaternion)
+        x = f.to_local(positions.to(torch.float64).reshape(-1, 3))
         pred = self._model().predict(x, q_a=f.quaternion)
         return pred.quaternion, pred.covariance

@@ -22,7 +22,7 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data import DemonstrationSet
-from lfd_torch.geometry import quat_align
+from lfd_torch.geometry import quat_align, quat_make_continuous
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import ModelSelectionConfig, TPGMMBaselineConfig, build_config
 from lfd_torch.policies.frames import episode_frames, to_f64_pose
@@ -57,12 +57,7 @@ class SingleTPGMMPolicy(TrackingPolicy):
             self.name = name
         else:
             self.name = "tpgmm_bic" if c.k is None else f"tpgmm_k{c.k}"
-        self.tracking = c.tracking
-        self.band = c.band
-        self.orientation_mode = c.orientation_mode
-        self.requery_period_s = c.requery_period_s
-        self.wrench_model = None
-        self.fit_info: dict[str, Any] = {}
+        self._init_execution(c)
 
     def fit(self, demos: DemonstrationSet) -> SingleTPGMMPolicy:
         c = self.config
@@ -106,9 +101,7 @@ class SingleTPGMMPolicy(TrackingPolicy):
         t = torch.linspace(0.0, 1.0, c.n_points, dtype=torch.float64)
         pos, _ = self.model.generate(t, [init, goal])
         quats, _ = self.orientation.query(pos, goal)
-        for k in range(1, quats.shape[0]):
-            if float(quats[k] @ quats[k - 1]) < 0:
-                quats[k] = -quats[k]
+        quats = quat_make_continuous(quats)  # sign continuity along the plan
         assert self.wrench_model is not None
         w, w_cov = self.wrench_model.predict(pos, goal, c.band.covariance)
         extras: dict[str, Any] = {"goal_pose": goal, "initial_pose": init, "wrench": w, "wrench_cov": w_cov}

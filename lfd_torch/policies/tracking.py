@@ -20,13 +20,14 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import Tensor
 
 from lfd_torch.data import Pose
 from lfd_torch.policies.base import Command, Observation, Plan, Policy
-from lfd_torch.policies.config import TrackingConfig, WrenchBandConfig
+from lfd_torch.policies.config import PolicyCommonConfig, TrackingConfig, WrenchBandConfig
 from lfd_torch.policies.wrench import WrenchModel, wrench_band
 
 __all__ = ["PointTracker", "TrackingPolicy", "seed000_gains"]
@@ -106,6 +107,15 @@ class TrackingPolicy(Policy):
     wrench_model: WrenchModel | None = None
     #: phase names during which the band is active when ``band.start == "phase"``
     band_phases: tuple[str, ...] = ("assembling",)
+
+    def _init_execution(self, config: PolicyCommonConfig) -> None:
+        """Execution settings from the config's shared fields; no models fitted yet."""
+        self.tracking = config.tracking
+        self.band = config.band
+        self.orientation_mode = config.orientation_mode
+        self.requery_period_s = config.requery_period_s
+        self.wrench_model = None
+        self.fit_info: dict[str, Any] = {}
 
     @abstractmethod
     def _k_pos(self, phase_name: str) -> float:

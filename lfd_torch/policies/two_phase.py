@@ -45,7 +45,7 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data import DemonstrationSet, Pose
-from lfd_torch.geometry import quat_align, quat_conj, quat_exp, quat_log, quat_mul
+from lfd_torch.geometry import quat_align, quat_conj, quat_exp, quat_log, quat_make_continuous, quat_mul
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import TwoPhaseConfig, build_config
 from lfd_torch.policies.frames import PreAssemblyFrame, episode_frames, to_f64_pose
@@ -147,12 +147,7 @@ class TwoPhasePolicy(TrackingPolicy):
             raise ValueError(
                 f"pre_frame_training must be 'measured' or 'composed', got {c.pre_frame_training!r}"
             )
-        self.tracking = c.tracking
-        self.band = c.band
-        self.orientation_mode = c.orientation_mode
-        self.requery_period_s = c.requery_period_s
-        self.wrench_model = None
-        self.fit_info: dict[str, Any] = {}
+        self._init_execution(c)
 
     # ------------------------------------------------------------------ fitting
     def fit(self, demos: DemonstrationSet) -> TwoPhasePolicy:
@@ -227,10 +222,7 @@ class TwoPhasePolicy(TrackingPolicy):
             qb, _ = self.orientation_assembly.query(bridge, goal)
             q_parts.append(slerp(qa, qb, sw.bridge_s))
         q_parts.append(q_ass[sw.cut_assembly :])
-        quats = torch.cat(q_parts)
-        for k in range(1, quats.shape[0]):  # sign continuity along the plan
-            if float(quats[k] @ quats[k - 1]) < 0:
-                quats[k] = -quats[k]
+        quats = quat_make_continuous(torch.cat(q_parts))  # sign continuity along the plan
         phase = (sw.source == 2).to(torch.int64)
         assert self.wrench_model is not None
         w, w_cov = self.wrench_model.predict(sw.positions, goal, c.band.covariance)

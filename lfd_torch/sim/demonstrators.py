@@ -358,7 +358,7 @@ class ScriptedDemonstrator:
             rec.record(phase, a, info)
             if term or trunc:
                 break
-        teach_wrench = np.array(rec.wrench)
+        teach_wrench = np.array([row[5] for row in rec.rows])
         teach_info = info
         if self.replay and snap is not None:
             env.restore(snap[0])
@@ -394,7 +394,6 @@ class _Recorder:
     def __init__(self, env: AssemblyEnv) -> None:
         self.env = env
         self.rows: list[tuple] = []
-        self.wrench: list[np.ndarray] = []
         self.t0 = float(env.data.time)
 
     def record(self, phase: int, action: np.ndarray, info: dict[str, Any] | None = None) -> None:
@@ -414,7 +413,6 @@ class _Recorder:
                 int(phase),
             )
         )
-        self.wrench.append(w)
 
     def truncate(self, n: int) -> None:
         del self.rows[n:]

@@ -3,7 +3,6 @@ episode's pin margins."""
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
@@ -13,11 +12,14 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_pin_margins_table_for_one_set(tmp_path: Path) -> None:
-    results = tmp_path / "sweep" / "two_phase" / "seed_0"
-    results.mkdir(parents=True)
-    eps = [{"condition": "retrieval", "success": i < 2} for i in range(3)]
-    eps.append({"condition": "novel_goal", "success": True})
-    (results / "results.json").write_text(json.dumps({"method": "two_phase", "seed": 0, "episodes": eps}))
+    from lfd_torch.eval.results import EpisodeRecord, RunResults
+
+    def record(i: int, condition: str, success: bool) -> EpisodeRecord:
+        return EpisodeRecord("two_phase", condition, 0, i, success, "none", 0.2, 0.2, 9.0, 1.0)
+
+    run = RunResults("pin_margins_test", "two_phase", 0, {}, "x", {}, complete=True)
+    run.episodes = [record(i, "retrieval", i < 2) for i in range(3)] + [record(0, "novel_goal", True)]
+    run.write(tmp_path / "sweep" / "two_phase" / "seed_0" / "results.json")
     proc = subprocess.run(
         [
             sys.executable,

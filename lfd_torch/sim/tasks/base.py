@@ -352,7 +352,7 @@ class AssemblyEnv(gym.Env, ABC):
         self.fixture_pos = np.asarray(pos, float).copy()
         self.fixture_rot = quat_to_mat(m.body_quat[self._fixture])
         self.goal_quat = quat_mul(m.body_quat[self._fixture], EE_DOWN)
-        r_goal = quat_to_mat(self.goal_quat)
+        r_goal = self.goal_rot = quat_to_mat(self.goal_quat)
         self.goal_pos = (
             self.fixture_pos + self.fixture_rot @ self._goal_point() - r_goal @ self.spec_scene.part_offset
         )
@@ -398,8 +398,7 @@ class AssemblyEnv(gym.Env, ABC):
     def part_rotation_in_fixture(self) -> np.ndarray:
         """Rotation of the part relative to its goal orientation, in the fixture frame (3, 3)."""
         r_ee = self.data.site_xmat[self.driver.ee_site].reshape(3, 3)
-        r_goal = quat_to_mat(self.goal_quat)
-        return self.fixture_rot.T @ (r_ee @ r_goal.T) @ self.fixture_rot
+        return self.fixture_rot.T @ (r_ee @ self.goal_rot.T) @ self.fixture_rot
 
     # ------------------------------------------------------------------ collisions
     def _classify_geoms(self) -> np.ndarray:

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lfd_torch.sim.controllers.base import quat_mul
+
 __all__ = [
     "ContactParams",
     "DEFAULT_CONTACT",
@@ -92,19 +94,6 @@ def mjcf_header(params: ContactParams = STIFF_CONTACT, *, gravity: float = -9.81
 def quat_z(angle: float) -> np.ndarray:
     """Unit quaternion (w, x, y, z) of a rotation by ``angle`` [rad] about z."""
     return np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)])
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
 
 
 def box(
@@ -205,7 +194,7 @@ def chamfer_ring(
         r_mid = inner_radius + s / 2 * np.sqrt(0.5)
         z_mid = z_top + s / 2 * np.sqrt(0.5)
         cr, cz = r_mid + n_r * half_n, z_mid + n_z * half_n
-        q = _quat_mul(quat_z(a), q_tilt)
+        q = quat_mul(quat_z(a), q_tilt)
         pos = (center[0] + cr * np.cos(a), center[1] + cr * np.sin(a), cz)
         geoms.append(box(f"{prefix}{i}", (half_n, half_t, s / 2), pos, q, rgba=rgba, extra=extra))
     return geoms

@@ -34,6 +34,7 @@ import numpy as np
 
 from lfd_torch.sim.controllers.admittance import SEED003_ACTION_HIGH, SEED003_ACTION_LOW
 from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
+from lfd_torch.sim.robot.wrench import world_to_frame
 from lfd_torch.sim.tasks.base import (
     EE_DOWN,
     AssemblyEnv,
@@ -150,9 +151,7 @@ class PegInHoleEnv(AssemblyEnv):
 
     def hole_wrench(self) -> np.ndarray:
         """Wrench on the peg in hole axes (environment on part, moment about the EE site), (6,)."""
-        w = self.driver.wrench()
-        r = self.fixture_rot
-        return np.concatenate([r.T @ w[:3], r.T @ w[3:]])
+        return world_to_frame(self.driver.wrench(), self.fixture_rot)
 
     def _task_observation(self, probe: bool = False) -> np.ndarray:
         if probe:
