@@ -166,14 +166,47 @@ class Pose:
         return f"Pose(position=[{p}], quaternion=[{q}])"
 
 
-def _as_pose(name: str, value: Any) -> Pose | None:
-    if value is None or isinstance(value, Pose):
+def _as_success(value: Any) -> bool:
+    """``success`` as a Python bool: a bool, or one bool / 0-1 integer element of a tensor or array."""
+    own = "Demonstration.success"
+    if isinstance(value, bool):
         return value
-    if isinstance(value, tuple | list) and len(value) == 2:
-        return Pose(value[0], value[1])
+    if isinstance(value, Tensor | np.ndarray | np.generic):
+        a = value.detach().cpu().numpy() if isinstance(value, Tensor) else np.asarray(value)
+        if a.size != 1:
+            raise ValueError(f"{own}: expected one bool, got shape {tuple(a.shape)}")
+        if a.dtype == np.bool_:
+            return bool(a.reshape(()))
+        if a.dtype.kind in "iu" and int(a.reshape(())) in (0, 1):
+            return bool(a.reshape(()))
+        raise TypeError(
+            f"{own}: expected bool (or a 0/1 integer element), got {a.dtype} value {a.reshape(())!r}"
+        )
+    raise TypeError(f"{own}: expected bool or None, got {type(value).__name__}")
+
+
+def _as_pose(name: str, value: Any) -> Pose | None:
+    """Validate a task-frame field; a :class:`Pose` is checked again (its tensors may have been edited)."""
+    if value is None:
+        return None
+    parts = None
+    if isinstance(value, Pose):
+        parts = (value.position, value.quaternion)
+    elif isinstance(value, tuple | list) and len(value) == 2:
+        parts = (value[0], value[1])
+    if parts is not None:
+        try:
+            checked = Pose(*parts)
+        except (ValueError, TypeError) as exc:
+            raise type(exc)(f"Demonstration.{name}: {exc}") from exc
+        same = isinstance(value, Pose) and checked.position is value.position
+        return value if same and checked.quaternion is value.quaternion else checked
     t = _as_float("Demonstration", name, value)
     if tuple(t.shape) == (7,):
-        return Pose.from_vector(t)
+        try:
+            return Pose.from_vector(t)
+        except ValueError as exc:
+            raise ValueError(f"Demonstration.{name}: {exc}") from exc
     raise TypeError(
         f"Demonstration.{name}: expected a Pose, a (position, quaternion) pair or a (7,) vector "
         f"[x, y, z, qw, qx, qy, qz], got {type(value).__name__} of shape {tuple(t.shape)}"
@@ -215,8 +248,10 @@ class Demonstration:
     :param extras: other per-step features ``name -> (T, ...)`` tensor (e.g. from an imported dataset);
         exported under their own name.
 
-    Validation runs at construction only: treat an instance as immutable and derive changed copies with
-    :meth:`replace` (which validates again).
+    Validation runs at construction and again, on the values as written, at every export
+    (:meth:`DemonstrationSet.to_lerobot`): a field edited in place or reassigned after construction is
+    caught there (:meth:`validate` runs the same checks on demand). Prefer deriving changed copies with
+    :meth:`replace` (which validates at once).
     """
 
     timestamps: Tensor
@@ -335,12 +370,7 @@ class Demonstration:
             setattr(self, name, _as_pose(name, getattr(self, name)))
 
         if self.success is not None:
-            if isinstance(self.success, Tensor | np.ndarray | np.bool_):
-                if np.asarray(self.success).size != 1:
-                    raise ValueError(f"{own}.success: expected one bool, got shape {np.shape(self.success)}")
-                self.success = bool(np.asarray(self.success).reshape(()))
-            if not isinstance(self.success, bool):
-                raise TypeError(f"{own}.success: expected bool or None, got {type(self.success).__name__}")
+            self.success = _as_success(self.success)
 
         if not isinstance(self.task, str):
             raise TypeError(f"{own}.task: expected a str, got {type(self.task).__name__}")
@@ -383,6 +413,16 @@ class Demonstration:
     def replace(self, **changes: Any) -> Demonstration:
         """A validated copy with some fields replaced (``dataclasses.replace``)."""
         return dataclasses.replace(self, **changes)
+
+    def validate(self) -> Demonstration:
+        """Run the construction checks again on the current field values (they may have been edited in
+        place or reassigned since construction).
+
+        :return: a validated copy (converted as at construction; tensors are shared, not copied). The
+            instance itself is not changed.
+        :raises ValueError: or :class:`TypeError`, naming the field, as the constructor does.
+        """
+        return dataclasses.replace(self)
 
     def slice(self, start: int, stop: int) -> Demonstration:
         """Steps ``start:stop`` as a new demonstration (timestamps kept, frames/task/success copied)."""
@@ -530,6 +570,27 @@ class DemonstrationSet(Sequence[Demonstration]):
         """
         parts = [_get_step_field(d, name) for d in self._demos]
         return torch.cat(parts, dim=0)
+
+    def validate(self, owner: str = "DemonstrationSet") -> DemonstrationSet:
+        """Run every check of construction again — each episode's (:meth:`Demonstration.validate`), the
+        set's ``fps`` / ``robot_type`` and the agreement of the episodes — on the current values.
+
+        :param owner: prefix of the error messages (the exporter passes ``"to_lerobot"``).
+        :return: a validated copy (tensors shared); the set itself is not changed.
+        :raises ValueError: or :class:`TypeError`, ``"<owner>: episode <i>: <field>: <problem>"``.
+        """
+        demos = []
+        for i, d in enumerate(self._demos):
+            if not isinstance(d, Demonstration):
+                raise TypeError(f"{owner}: item {i} is a {type(d).__name__}, not a Demonstration")
+            try:
+                demos.append(d.validate())
+            except (ValueError, TypeError) as exc:
+                raise type(exc)(f"{owner}: episode {i}: {exc}") from exc
+        try:
+            return DemonstrationSet(demos, fps=self.fps, robot_type=self.robot_type)
+        except (ValueError, TypeError) as exc:
+            raise type(exc)(f"{owner}: {exc}") from exc
 
     def check_timing(self, tolerance_s: float = 1e-4) -> None:
         """Raise ``ValueError`` unless every episode's timestamps step by ``1 / fps`` (within tolerance),

@@ -34,7 +34,7 @@ import os
 import shutil
 import tempfile
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -86,7 +86,10 @@ class _Column:
 
 
 def _np(t: torch.Tensor, dtype: str) -> np.ndarray:
-    return np.ascontiguousarray(t.detach().cpu().numpy().astype(dtype, copy=False))
+    """A C-contiguous copy in the on-disk dtype (a copy: what is checked is what is written). A float64
+    value beyond float32's range becomes inf here, which the export's finiteness check then refuses."""
+    with np.errstate(over="ignore"):
+        return np.array(t.detach().cpu().numpy(), dtype=dtype, order="C", copy=True)
 
 
 def _dtype_of(t: torch.Tensor) -> str:
@@ -167,23 +170,89 @@ def _lerobot_writer_context() -> Iterator[None]:
             ds_logging.enable_progress_bar()
 
 
-def _write_episode(lds: Any, demo: Demonstration, cols: list[_Column]) -> None:
-    data = {c.key: c.get(demo) for c in cols}
-    for t in range(len(demo)):
+@dataclass(frozen=True)
+class _Episode:
+    """One episode exactly as it will be written: ``columns`` maps feature key -> ``(T, *shape)`` array
+    (``(T,)`` for ``(1,)`` scalars) and ``"timestamp"`` -> ``(T,)`` float32."""
+
+    columns: dict[str, np.ndarray]
+    task: str
+
+    def __len__(self) -> int:
+        return len(self.columns["timestamp"])
+
+
+def _checked_episodes(
+    ds: DemonstrationSet, tolerance_s: float | None
+) -> tuple[DemonstrationSet, list[_Column], list[_Episode]]:
+    """Validate ``ds`` as it is now and the arrays it becomes on disk, before anything is written.
+
+    1. the container's own checks again (:meth:`DemonstrationSet.validate`): fields edited in place or
+       reassigned since construction are caught here, by the constructor's rules;
+    2. the arrays in their on-disk dtypes are turned back into containers by the importer's own code
+       (:func:`~lfd_torch.data.lerobot_import.episode_from_columns`, with the mapping and phase names the
+       importer will use, after its finiteness check): whatever :func:`import_lerobot` would refuse —
+       float32 overflow to inf, float64 timestamps that collapse in float32 — is refused here;
+    3. the timing check on the float32 timestamps, as LeRobot loads them.
+
+    :return: the validated set, its columns, and the episodes to write.
+    :raises ValueError: or :class:`TypeError`, ``"to_lerobot: episode <i>: <field>: <problem>"``.
+    """
+    from lfd_torch.data.lerobot_import import episode_from_columns, group_sources, resolve_feature_map
+
+    checked = ds.validate(owner="to_lerobot")
+    cols = _columns(checked)
+    declared = {c.key: {"dtype": c.dtype, "shape": c.shape} for c in cols}
+    sources, _ = resolve_feature_map({"features": declared}, None, Path("to_lerobot"))
+    episodes: list[_Episode] = []
+    rebuilt: list[Demonstration] = []
+    per_field = None
+    for i, demo in enumerate(checked):
+        where = f"to_lerobot: episode {i}"
+        columns = {"timestamp": _np(demo.timestamps, "float32"), **{c.key: c.get(demo) for c in cols}}
+        for key, values in columns.items():
+            _arrow.check_finite(values, f"{where}: as written (float32)", key)
+        if per_field is None:
+            per_field = group_sources(sources, {k: v[:1] for k, v in columns.items()}, declared, where)
+        try:
+            rebuilt.append(
+                episode_from_columns(
+                    columns,
+                    per_field,
+                    task=demo.task,
+                    phase_names=checked[0].phase_names,
+                    align_quaternions=False,
+                )
+            )
+        except (ValueError, TypeError) as exc:
+            raise type(exc)(f"{where}: as written (float32): {exc}") from exc
+        episodes.append(_Episode(columns, demo.task))
+    written = DemonstrationSet(rebuilt, fps=checked.fps, robot_type=checked.robot_type)
+    if tolerance_s is not None:
+        try:
+            written.check_timing(tolerance_s)
+        except ValueError as exc:
+            raise ValueError(f"to_lerobot: {exc}") from exc
+    return checked, cols, episodes
+
+
+def _write_episode(lds: Any, episode: _Episode, cols: list[_Column]) -> None:
+    data = episode.columns
+    for t in range(len(episode)):
         frame: dict[str, Any] = {}
         for c in cols:
             v = data[c.key][t]
             frame[c.key] = v.reshape(1) if c.scalar else v
-        frame["task"] = demo.task
+        frame["task"] = episode.task
         lds.add_frame(frame)
     # lerobot 0.4.4's add_frame rejects a "timestamp" key (validate_frame) and stamps frame_index / fps;
     # put our exact timestamps in its episode buffer. (1,) features are stored as scalar parquet columns,
     # which datasets can only encode from 0-d values under numpy 2, so hand it scalars.
     buf = lds.episode_buffer
-    buf["timestamp"] = list(_np(demo.timestamps, "float32"))
+    buf["timestamp"] = list(data["timestamp"])
     for c in cols:
         if c.scalar:
-            buf[c.key] = list(data[c.key].reshape(len(demo)))
+            buf[c.key] = list(data[c.key].reshape(len(episode)))
     lds.save_episode()
 
 
@@ -290,6 +359,12 @@ def export_lerobot(
     through :func:`~lfd_torch.data.lerobot_import.import_lerobot`; float64 fields are rounded to float32
     (LeRobot's dtype). Stats are exact (see :mod:`lfd_torch.data.stats`).
 
+    Validated before anything is written: the set's own checks run again on its current values (a field
+    edited in place or reassigned since construction is refused, never converted), then the arrays to be
+    written are read back into containers by the importer's own code, so a dataset this writes is one
+    :func:`~lfd_torch.data.lerobot_import.import_lerobot` reads, with the same values. On a refusal
+    nothing is created or changed on disk.
+
     :param ds: a non-empty set.
     :param root: destination directory.
     :param repo_id: LeRobot repo id recorded in the dataset (``LeRobotDataset(repo_id, root=root)``).
@@ -301,8 +376,6 @@ def export_lerobot(
     """
     if len(ds) == 0:
         raise ValueError("to_lerobot: the DemonstrationSet is empty")
-    if tolerance_s is not None:
-        ds.check_timing(tolerance_s)
     dest = Path(root).expanduser().absolute()
     if dest.exists() and not overwrite:
         raise FileExistsError(f"to_lerobot: {dest} exists; pass overwrite=True to replace it")
@@ -310,7 +383,7 @@ def export_lerobot(
         raise FileExistsError(
             f"to_lerobot: {dest} exists and is not a LeRobot dataset; refusing to replace it"
         )
-    cols = _columns(ds)
+    checked, cols, to_write = _checked_episodes(ds, tolerance_s)  # before anything is written
     dest.parent.mkdir(parents=True, exist_ok=True)
     scratch = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))
     tmp = scratch / "dataset"
@@ -320,24 +393,24 @@ def export_lerobot(
         with _lerobot_writer_context():
             lds = LeRobotDataset.create(
                 repo_id,
-                fps=ds.fps,
+                fps=checked.fps,
                 features={c.key: c.feature() for c in cols},
                 root=tmp,
-                robot_type=ds.robot_type,
+                robot_type=checked.robot_type,
                 use_videos=False,
             )
             try:
-                episodes = ds
+                episodes: Iterable[_Episode] = to_write
                 if progress:
                     from tqdm.auto import tqdm
 
-                    episodes = tqdm(ds, desc=f"export {dest.name}", unit="episode")
-                for demo in episodes:
-                    _write_episode(lds, demo, cols)
+                    episodes = tqdm(to_write, desc=f"export {dest.name}", unit="episode")
+                for episode in episodes:
+                    _write_episode(lds, episode, cols)
             finally:
                 lds.finalize()
         write_exact_stats(tmp)
-        _write_sidecar(tmp, ds)
+        _write_sidecar(tmp, checked)
         _swap_into_place(tmp, dest, scratch)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

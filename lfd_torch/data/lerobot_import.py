@@ -28,7 +28,7 @@ from lfd_torch.data.schema import (
 )
 from lfd_torch.geometry.quaternion import quat_make_continuous
 
-__all__ = ["import_lerobot", "read_lfd_meta", "resolve_feature_map"]
+__all__ = ["episode_from_columns", "group_sources", "import_lerobot", "read_lfd_meta", "resolve_feature_map"]
 
 _SCALAR_TARGETS = {"reward", "done", "phase", "success"}
 
@@ -87,7 +87,9 @@ def resolve_feature_map(
     return sources, []
 
 
-def _select(values: np.ndarray, s: FeatureSource, info_path: Path, shape: tuple[int, ...]) -> np.ndarray:
+def _select(
+    values: np.ndarray, s: FeatureSource, info_path: Path | str, shape: tuple[int, ...]
+) -> np.ndarray:
     if s.start is None and s.stop is None:
         return values
     if values.ndim != 2:
@@ -109,7 +111,7 @@ def _expected(target: str) -> tuple[int, ...] | None:
 _WIDTH_TARGETS = {"joint_positions", "joint_velocities", "joint_torques", "action"}
 
 
-def _check_target_shape(values: np.ndarray, s: FeatureSource, path: Path) -> None:
+def _check_target_shape(values: np.ndarray, s: FeatureSource, path: Path | str) -> None:
     """Raise if a feature's per-frame shape cannot fill its field (``values`` is ``(N, ...)``)."""
     width = values.shape[1:]
     want = _expected(s.target)
@@ -207,10 +209,7 @@ def import_lerobot(
     tasks = _arrow.read_tasks(root)
     data_path = root / (info.get("data_path") or "data")
 
-    per_field: dict[str, list[FeatureSource]] = {}
-    for s in sources:
-        per_field.setdefault(s.target, []).append(s)
-        _check_target_shape(_select(cols[s.key][:1], s, info_path, declared[s.key]["shape"]), s, info_path)
+    per_field = group_sources(sources, {k: v[:1] for k, v in cols.items()}, declared, info_path)
 
     phase_names = None
     if lfd_meta is not None and lfd_meta.get("phase_names"):
@@ -241,6 +240,72 @@ def import_lerobot(
     return DemonstrationSet(demos, fps=info["fps"], robot_type=info.get("robot_type"))
 
 
+def group_sources(
+    sources: list[FeatureSource],
+    sample: Mapping[str, np.ndarray],
+    declared: Mapping[str, Any],
+    where: Path | str,
+) -> dict[str, list[FeatureSource]]:
+    """Group the sources by target field, checking that each feature's per-frame shape (seen on
+    ``sample``, ``key -> (N, ...)`` rows) can fill its field.
+
+    :raises LeRobotFormatError: naming ``where`` and the feature.
+    """
+    per_field: dict[str, list[FeatureSource]] = {}
+    for s in sources:
+        per_field.setdefault(s.target, []).append(s)
+        _check_target_shape(_select(sample[s.key], s, where, declared[s.key]["shape"]), s, where)
+    return per_field
+
+
+def episode_from_columns(
+    columns: Mapping[str, np.ndarray],
+    per_field: Mapping[str, list[FeatureSource]],
+    *,
+    task: str,
+    phase_names: tuple[str, ...] | None,
+    align_quaternions: bool,
+) -> Demonstration:
+    """Build one episode from its dataset columns (the one place that turns columns into a container).
+
+    The importer calls it on the rows it read; the exporter calls it on the arrays it is about to write,
+    so that a dataset written by lfd_torch is one :func:`import_lerobot` accepts.
+
+    :param columns: dataset key -> ``(T, ...)`` array of this episode (``(T,)`` for LeRobot's ``(1,)``
+        scalars), ``"timestamp"`` included.
+    :param per_field: target field -> its sources (the first is used), see :func:`group_sources`.
+    :param task: the episode's task string.
+    :param phase_names: names of the phase labels (``None``: the container's default).
+    :param align_quaternions: sign-align an EE quaternion sequence that flips hemisphere.
+    :raises ValueError: or :class:`TypeError` from :class:`Demonstration`, naming the field.
+    """
+    kwargs: dict[str, Any] = {"timestamps": _torch(columns["timestamp"])}
+    extras: dict[str, torch.Tensor] = {}
+    for target, srcs in per_field.items():
+        s = srcs[0]
+        values = _select(columns[s.key], s, s.key, ())
+        if target == "ee_pose":
+            kwargs["ee_position"] = _torch(values[:, :3])
+            kwargs["ee_quaternion"] = _torch(values[:, 3:])
+        elif target in FRAME_FIELDS:
+            kwargs[target] = _torch(values[0])
+        elif target == "success":
+            kwargs["success"] = values[-1]  # a numpy scalar: the container accepts bool / 0-1 integers only
+        elif target.startswith("extras."):
+            extras[target.removeprefix("extras.")] = _torch(values)
+        elif target in _WIDTH_TARGETS and values.ndim == 1:
+            kwargs[target] = _torch(values[:, None])
+        elif target in STEP_FIELDS:  # done: bool or 0/1 integers only, as the container requires
+            kwargs[target] = _torch(values)
+    if "phase" in kwargs and phase_names is not None:
+        kwargs["phase_names"] = phase_names
+    if align_quaternions and "ee_quaternion" in kwargs:
+        q = kwargs["ee_quaternion"]
+        if q.shape[0] > 1 and bool(((q[1:] * q[:-1]).sum(-1) < 0).any()):
+            kwargs["ee_quaternion"] = quat_make_continuous(q)
+    return Demonstration(**kwargs, task=task, extras=extras)
+
+
 def _build_episode(
     e: int,
     cols: dict[str, np.ndarray],
@@ -252,40 +317,19 @@ def _build_episode(
     align_quaternions: bool,
     root: Path,
 ) -> Demonstration:
-    kwargs: dict[str, Any] = {"timestamps": _torch(cols["timestamp"][lo:hi])}
-    extras: dict[str, torch.Tensor] = {}
-    for target, srcs in per_field.items():
-        s = srcs[0]
-        values = _select(cols[s.key][lo:hi], s, root, ())
-        if target == "ee_pose":
-            kwargs["ee_position"] = _torch(values[:, :3])
-            kwargs["ee_quaternion"] = _torch(values[:, 3:])
-        elif target in FRAME_FIELDS:
-            kwargs[target] = Pose.from_vector(_torch(values[0]))
-        elif target == "success":
-            kwargs["success"] = bool(values[-1])
-        elif target.startswith("extras."):
-            extras[target.removeprefix("extras.")] = _torch(values)
-        elif target == "done":
-            kwargs["done"] = _torch(values.astype(bool, copy=False))
-        elif target in _WIDTH_TARGETS and values.ndim == 1:
-            kwargs[target] = _torch(values[:, None])
-        elif target in STEP_FIELDS:
-            kwargs[target] = _torch(values)
-    if "phase" in kwargs and phase_names is not None:
-        kwargs["phase_names"] = phase_names
-    if align_quaternions and "ee_quaternion" in kwargs:
-        q = kwargs["ee_quaternion"]
-        if q.shape[0] > 1 and bool(((q[1:] * q[:-1]).sum(-1) < 0).any()):
-            kwargs["ee_quaternion"] = quat_make_continuous(q)
     task_index = int(cols["task_index"][lo])
     if task_index not in tasks:
         raise LeRobotFormatError(
             f"{root / _arrow.TASKS_PATH}: task_index {task_index} (episode {e}) not found"
         )
-    kwargs["task"] = tasks[task_index]
     try:
-        return Demonstration(**kwargs, extras=extras)
+        return episode_from_columns(
+            {k: v[lo:hi] for k, v in cols.items()},
+            per_field,
+            task=tasks[task_index],
+            phase_names=phase_names,
+            align_quaternions=align_quaternions,
+        )
     except (ValueError, TypeError) as exc:
         raise LeRobotFormatError(f"{root}: episode {e}: {exc}") from exc
 

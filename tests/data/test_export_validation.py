@@ -12,7 +12,7 @@ from pathlib import Path
 import hypothesis.strategies as st
 import pytest
 import torch
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 
 from lfd_torch.data import (
     Demonstration,
@@ -213,7 +213,7 @@ def _mutate(draw, d: Demonstration) -> bool:
     f = draw(st.sampled_from(_FLOAT_FIELDS))
     value = getattr(d, f)
     if kind == "float_value":
-        value.view(n, -1)[t, 0] = draw(st.floats(-1e30, 1e30, width=32))
+        value.view(n, -1)[t, 0] = draw(st.floats(width=32, allow_nan=False, allow_infinity=False))
         return True
     if kind == "new_tensor":
         setattr(d, f, torch.randn_like(value))
@@ -250,7 +250,9 @@ def _mutate(draw, d: Demonstration) -> bool:
         setattr(d, f, torch.zeros(n + extra, *value.shape[1:]))
         return False
     if kind == "done_type":
-        d.done = draw(st.sampled_from([torch.full((n,), 0.5), torch.full((n,), 2), torch.zeros(n + 1).bool()]))
+        d.done = draw(
+            st.sampled_from([torch.full((n,), 0.5), torch.full((n,), 2), torch.zeros(n + 1).bool()])
+        )
         return False
     if kind == "success_type":
         d.success = draw(st.sampled_from(["no", 2, 0.0, torch.tensor(0.3)]))
@@ -264,10 +266,13 @@ def _mutate(draw, d: Demonstration) -> bool:
 def test_export_round_trips_or_raises_property(tmp_path_factory, data):
     """Any container that exports reads back with equal values; any invalid one raises and writes nothing."""
     lengths = data.draw(st.lists(st.integers(1, 6), min_size=1, max_size=3), label="lengths")
-    demos = [_base_demo(n, seed=data.draw(st.integers(0, 2**16)), task=f"t{i}") for i, n in enumerate(lengths)]
+    demos = [
+        _base_demo(n, seed=data.draw(st.integers(0, 2**16)), task=f"t{i}") for i, n in enumerate(lengths)
+    ]
     ds = DemonstrationSet(demos, fps=20, robot_type="panda")
     victims = data.draw(st.sets(st.integers(0, len(ds) - 1), max_size=len(ds)), label="episodes edited")
     valid = all([_mutate(data.draw, ds[i]) for i in sorted(victims)])
+    event("valid container" if valid else "invalid container")
     root = tmp_path_factory.mktemp("prop") / "ds"
     if valid:
         back = import_lerobot(export_lerobot(ds, root))
