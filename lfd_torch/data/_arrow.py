@@ -44,6 +44,11 @@ def read_info(root: Path) -> dict[str, Any]:
     """``meta/info.json`` of a v3.0 dataset, with clear errors for a missing file or an old version."""
     path = root / INFO_PATH
     if not root.is_dir():
+        from lfd_torch.data._scratch import missing_destination_hint
+
+        hint = missing_destination_hint(root.absolute())
+        if hint is not None:
+            raise LeRobotFormatError(f"{root}: missing; {hint}")
         raise LeRobotFormatError(f"{root}: no such dataset directory")
     if not path.is_file():
         legacy = [p for p in ("meta/episodes.jsonl", "meta/tasks.jsonl") if (root / p).is_file()]

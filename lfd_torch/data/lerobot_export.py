@@ -31,8 +31,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import shutil
-import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -44,7 +42,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import torch
 
-from lfd_torch.data import _arrow
+from lfd_torch.data import _arrow, _scratch
 from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet
 from lfd_torch.data.schema import EXPORT_KEYS, LFD_META_PATH
 from lfd_torch.data.stats import dataset_stats, feature_stats
@@ -327,7 +325,9 @@ def _write_sidecar(root: Path, ds: DemonstrationSet) -> None:
 
 def _swap_into_place(new: Path, dest: Path, scratch: Path) -> None:
     """Rename ``new`` to ``dest``; an existing ``dest`` is moved into ``scratch`` first and restored if the
-    rename fails. Both live in ``dest``'s parent, so each rename is atomic."""
+    rename fails. Both live in ``dest``'s parent, so each rename is atomic; a kill between the two leaves
+    ``dest`` absent and the old dataset in ``scratch / "previous"``, which the next export restores
+    (:func:`lfd_torch.data._scratch.recover`) and an import names."""
     if dest.exists():
         backup = scratch / "previous"
         os.rename(dest, backup)
@@ -352,9 +352,12 @@ def export_lerobot(
     """Write ``ds`` as a LeRobot v3.0 dataset at ``root`` with ``LeRobotDataset.create`` /
     ``add_frame`` / ``save_episode`` / ``finalize``.
 
-    Atomic: the dataset is built in a hidden temporary directory next to ``root`` and renamed into place
-    at the end; on any error (also mid-episode) ``finalize`` still runs, the temporary directory is
-    removed and ``root`` keeps its previous content (or stays absent). Lossless: float32 tensors,
+    Atomic: the dataset is built in a hidden temporary directory ``.<name>.tmp-*`` next to ``root`` and
+    renamed into place at the end; on any error (also mid-episode) ``finalize`` still runs, the temporary
+    directory is removed and ``root`` keeps its previous content (or stays absent). After a kill, the next
+    export to ``root`` removes the stale temporary directories of ``root`` and, if the kill fell between
+    the two renames of the swap (``root`` absent), first restores the previous dataset, with a warning
+    (see :mod:`lfd_torch.data._scratch`). Lossless: float32 tensors,
     timestamps, episode boundaries, task strings, phases, frames and success come back bit-identical
     through :func:`~lfd_torch.data.lerobot_import.import_lerobot`; float64 fields are rounded to float32
     (LeRobot's dtype). Stats are exact (see :mod:`lfd_torch.data.stats`).
@@ -377,15 +380,16 @@ def export_lerobot(
     if len(ds) == 0:
         raise ValueError("to_lerobot: the DemonstrationSet is empty")
     dest = Path(root).expanduser().absolute()
+    checked, cols, to_write = _checked_episodes(ds, tolerance_s)  # before anything is written
+    _scratch.recover(dest)  # restore dest from an interrupted swap; remove stale scratch folders
     if dest.exists() and not overwrite:
         raise FileExistsError(f"to_lerobot: {dest} exists; pass overwrite=True to replace it")
     if dest.exists() and not (dest / _arrow.INFO_PATH).is_file():
         raise FileExistsError(
             f"to_lerobot: {dest} exists and is not a LeRobot dataset; refusing to replace it"
         )
-    checked, cols, to_write = _checked_episodes(ds, tolerance_s)  # before anything is written
     dest.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))
+    scratch = _scratch.create_scratch(dest)
     tmp = scratch / "dataset"
     try:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -413,5 +417,5 @@ def export_lerobot(
         _write_sidecar(tmp, checked)
         _swap_into_place(tmp, dest, scratch)
     finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+        _scratch.remove_scratch(scratch)
     return dest

@@ -9,6 +9,7 @@ The kills are real: a child process runs the export and sends itself SIGKILL at 
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -151,9 +152,8 @@ def test_only_stale_folders_of_the_same_destination_are_removed(tmp_path):
     live = tmp_path / ".out.tmp-live0000"  # an export of `out` still running in another process
     for p in [*others, live]:
         p.mkdir()
-    (live / "lfd_torch_export.json").write_text(
-        '{"pid": %d, "host": "%s", "dest": "out"}' % (os.getppid(), os.uname().nodename)
-    )
+    owner = {"pid": os.getppid(), "host": os.uname().nodename, "dest": "out"}
+    (live / "lfd_torch_export.json").write_text(json.dumps(owner))
     synthetic_set(**SECOND).to_lerobot(dest, overwrite=True)
     assert not empty.exists()
     assert all(p.exists() for p in others) and live.exists()
