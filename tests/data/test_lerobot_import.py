@@ -281,3 +281,27 @@ def test_dataset_spread_over_several_files(tmp_path):
     assert torch.equal(sub[0].joint_positions, torch.from_numpy(states[1]))
     with pytest.raises(LeRobotFormatError, match=r"episode 2: meta/episodes says rows \[10, 15\)"):
         _import(root)
+
+
+@pytest.mark.parametrize(
+    "spec, problem",
+    [
+        ("[5:20]", r"stop 20 is past its width 6"),
+        ("[:7]", r"stop 7 is past its width 6"),
+        ("[-8:]", r"start -8 is before its first column \(width 6\)"),
+        ("[7:]", r"start 7 is past its width 6"),
+        ("[4:2]", r"is empty"),
+    ],
+)
+def test_error_slice_wider_than_feature(native_root, spec, problem):
+    """A mapping slice is taken as written or refused, never clipped (issue 9 item 4)."""
+    with pytest.raises(
+        LeRobotFormatError,
+        match=rf"slice 'observation.state\{spec[:-1]}\]' of feature 'observation.state'.*{problem}",
+    ):
+        _import(native_root, features={f"observation.state{spec}": "joint_positions"})
+
+
+def test_slices_within_the_feature(native_root):
+    ds = _import(native_root, features={"observation.state[-2:]": "joint_positions", "action[0:6]": "action"})
+    assert ds[0].joint_positions.shape[1] == 2 and ds[0].action.shape[1] == 6
