@@ -94,12 +94,24 @@ def _select(
         return values
     if values.ndim != 2:
         raise LeRobotFormatError(f"{info_path}: cannot slice {s.spec!r}: feature {s.key!r} has shape {shape}")
-    out = values[:, s.start : s.stop]
-    if out.shape[1] == 0:
+    width = values.shape[1]
+    problems = []
+    for name, i in (("start", s.start), ("stop", s.stop)):
+        if i is None:
+            continue
+        if i < -width:
+            problems.append(f"{name} {i} is before its first column (width {width})")
+        elif i > width or (name == "start" and i == width):
+            problems.append(f"{name} {i} is past its width {width}")
+    lo, hi, _ = slice(s.start, s.stop).indices(width)
+    if not problems and hi <= lo:
+        problems.append(f"is empty (columns {lo}:{hi} of {width})")
+    if problems:  # never clipped: a slice is taken as written or refused
         raise LeRobotFormatError(
-            f"{info_path}: slice {s.spec!r} of feature {s.key!r} (shape {shape}) is empty"
+            f"{info_path}: slice {s.spec!r} of feature {s.key!r} (per-frame shape ({width},)): "
+            + "; ".join(problems)
         )
-    return out
+    return values[:, lo:hi]
 
 
 def _expected(target: str) -> tuple[int, ...] | None:

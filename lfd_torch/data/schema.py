@@ -71,6 +71,10 @@ class FeatureSource:
     :param target: the container field (``"joint_positions"``, ``"ee_pose"``, ``"extras.<name>"``, ...).
     :param start: first column taken along the feature's last axis (``None``: from the start).
     :param stop: end column, exclusive (``None``: to the end).
+
+    Python's slice syntax, but never clipped: a bound past the feature's width (``state[5:20]`` of a
+    14-wide feature) or before its first column, and an empty slice, raise
+    :class:`LeRobotFormatError` naming the key and the sizes.
     """
 
     key: str
