@@ -18,6 +18,8 @@ import argparse
 import ast
 import importlib
 import json
+import math
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -26,7 +28,46 @@ from typing import Any
 from lfd_torch.data.demonstration import FRAME_FIELDS, DemonstrationSet
 from lfd_torch.data.schema import LeRobotFormatError
 
-__all__ = ["main", "summarize_set"]
+__all__ = ["CLIError", "main", "summarize_set"]
+
+
+class CLIError(Exception):
+    """A bad command line: :func:`main` prints the message (no traceback) and returns 2."""
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    if not re.fullmatch(r"\s*\+?\d+\s*", text, flags=re.ASCII) or int(text) <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return int(text)
+
+
+def _episode_list(text: str) -> list[int]:
+    """``"0,2,5-9"`` -> ``[0, 2, 5, 6, 7, 8, 9]``: indices >= 0, inclusive ascending ranges, no repeats."""
+    out: list[int] = []
+    for part in text.split(","):
+        ends = part.strip().split("-")
+        if len(ends) > 2 or not all(re.fullmatch(r"\d+", e, flags=re.ASCII) for e in ends):
+            raise argparse.ArgumentTypeError(
+                f"{part!r} is not an episode index or a range A-B of them (e.g. 0,2,5-9)"
+            )
+        lo, hi = int(ends[0]), int(ends[-1])
+        if hi < lo:
+            raise argparse.ArgumentTypeError(f"range {part!r} is reversed (did you mean {hi}-{lo}?)")
+        for e in range(lo, hi + 1):
+            if e in out:
+                raise argparse.ArgumentTypeError(f"episode {e} is listed twice in {text!r}")
+            out.append(e)
+    return out
 
 
 def _parse_map(entries: Sequence[str] | None, map_file: str | None) -> dict[str, Any] | None:
@@ -40,24 +81,14 @@ def _parse_map(entries: Sequence[str] | None, map_file: str | None) -> dict[str,
 
             loaded = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
             if not isinstance(loaded, dict):
-                raise SystemExit(f"lfd-data: {path} does not hold a mapping")
+                raise CLIError(f"--map-file {str(path)!r} does not hold a mapping")
             mapping.update(loaded)
     for entry in entries or []:
         key, sep, field = entry.partition("=")
         if not sep:
-            raise SystemExit(f"lfd-data: --map expects KEY=FIELD, got {entry!r}")
+            raise CLIError(f"--map expects KEY=FIELD, got {entry!r}")
         mapping[key.strip()] = None if field.strip().lower() in ("", "none", "null") else field.strip()
     return mapping or None
-
-
-def _parse_episodes(text: str | None) -> list[int] | None:
-    if not text:
-        return None
-    out: list[int] = []
-    for part in text.split(","):
-        a, sep, b = part.partition("-")
-        out.extend(range(int(a), int(b) + 1) if sep else [int(a)])
-    return out
 
 
 def summarize_set(ds: DemonstrationSet) -> str:
@@ -109,7 +140,7 @@ def _cmd_import(args: argparse.Namespace) -> int:
     ds = import_lerobot(
         args.root,
         features=_parse_map(args.map, args.map_file),
-        episodes=_parse_episodes(args.episode_list),
+        episodes=args.episode_list,
         derive_frames=args.derive_frames,
     )
     print(summarize_set(ds))
@@ -118,19 +149,29 @@ def _cmd_import(args: argparse.Namespace) -> int:
 
 def _load_generator(spec: str, raw_args: Sequence[str] | None) -> DemonstrationSet:
     module_name, sep, func_name = spec.partition(":")
-    if not sep:
-        raise SystemExit(f"lfd-data: --generator expects MODULE:FUNCTION, got {spec!r}")
-    func = getattr(importlib.import_module(module_name), func_name)
+    if not sep or not module_name or not func_name:
+        raise CLIError(f"--generator expects MODULE:FUNCTION, got {spec!r}")
     kwargs: dict[str, Any] = {}
     for entry in raw_args or []:
-        key, _, value = entry.partition("=")
+        key, sep, value = entry.partition("=")
+        if not sep or not key.strip():
+            raise CLIError(f"--arg expects KEY=VALUE, got {entry!r}")
         try:
-            kwargs[key] = ast.literal_eval(value)
+            kwargs[key.strip()] = ast.literal_eval(value)
         except (ValueError, SyntaxError):
-            kwargs[key] = value
+            kwargs[key.strip()] = value
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise CLIError(f"--generator {spec!r}: cannot import module {module_name!r} ({exc})") from exc
+    if not hasattr(module, func_name):
+        raise CLIError(f"--generator {spec!r}: module {module_name!r} has no {func_name!r}")
+    func = getattr(module, func_name)
+    if not callable(func):
+        raise CLIError(f"--generator {spec!r} is not callable (it is a {type(func).__name__})")
     ds = func(**kwargs)
     if not isinstance(ds, DemonstrationSet):
-        raise SystemExit(f"lfd-data: {spec} returned {type(ds).__name__}, not a DemonstrationSet")
+        raise CLIError(f"--generator {spec!r} returned a {type(ds).__name__}, not a DemonstrationSet")
     return ds
 
 
@@ -139,16 +180,14 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     sources = [args.source is not None, args.synthetic is not None, args.generator is not None]
     if sum(sources) != 1:
-        raise SystemExit(
-            "lfd-data export: give exactly one of --from DIR, --synthetic N, --generator MOD:FUNC"
-        )
+        raise CLIError("give exactly one of --from DIR, --synthetic N, --generator MODULE:FUNCTION")
     if args.source is not None:
         from lfd_torch.data.lerobot_import import import_lerobot
 
         ds = import_lerobot(
             args.source,
             features=_parse_map(args.map, args.map_file),
-            episodes=_parse_episodes(args.episode_list),
+            episodes=args.episode_list,
         )
     elif args.synthetic is not None:
         from lfd_torch.data.synthetic import synthetic_set
@@ -176,7 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
             "--map", action="append", metavar="KEY=FIELD", help="dataset feature -> container field"
         )
         sp.add_argument("--map-file", help="YAML / JSON file with the feature mapping")
-        sp.add_argument("--episodes", dest="episode_list", metavar="0,2,5-9", help="episode indices to load")
+        sp.add_argument(
+            "--episodes",
+            dest="episode_list",
+            type=_episode_list,
+            metavar="0,2,5-9",
+            help="episode indices to load (ranges inclusive)",
+        )
 
     sp = sub.add_parser("inspect", help="print episodes, features, lengths and stats of a dataset")
     sp.add_argument("root")
@@ -200,9 +245,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("dest")
     sp.add_argument("--from", dest="source", metavar="DIR", help="re-export this LeRobot dataset")
     add_mapping(sp)
-    sp.add_argument("--synthetic", type=int, metavar="N", help="export N synthetic peg-in-hole episodes")
-    sp.add_argument("--steps", type=int, default=200, help="steps per synthetic episode")
-    sp.add_argument("--fps", type=float, default=100.0, help="fps of synthetic episodes")
+    sp.add_argument(
+        "--synthetic", type=_positive_int, metavar="N", help="export N synthetic peg-in-hole episodes"
+    )
+    sp.add_argument("--steps", type=_positive_int, default=200, help="steps per synthetic episode")
+    sp.add_argument("--fps", type=_positive_float, default=100.0, help="fps of synthetic episodes")
     sp.add_argument("--seed", type=int, default=0)
     sp.add_argument(
         "--generator", metavar="MODULE:FUNC", help="call FUNC(**args) returning a DemonstrationSet"
@@ -220,7 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (LeRobotFormatError, FileExistsError, FileNotFoundError, ValueError, TypeError) as exc:
+    except (CLIError, LeRobotFormatError, FileExistsError, FileNotFoundError, ValueError, TypeError) as exc:
         print(f"lfd-data {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

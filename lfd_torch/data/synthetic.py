@@ -48,6 +48,8 @@ def synthetic_demonstration(
     """
     if num_steps < 4:
         raise ValueError(f"synthetic_demonstration: num_steps must be >= 4, got {num_steps}")
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"synthetic_demonstration: fps must be a positive finite number, got {fps!r}")
     g = generator
     f64 = torch.float64
     goal_pos = torch.tensor([0.5, 0.0, 0.1], dtype=f64) + 0.02 * torch.randn(3, generator=g, dtype=f64)
@@ -132,6 +134,8 @@ def synthetic_set(
     :param num_steps: a fixed ``T`` or a ``(low, high)`` range (inclusive) drawn per episode.
     :param tasks: task strings, assigned round-robin to the episodes.
     """
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"synthetic_set: fps must be a positive finite number, got {fps!r}")
     g = torch.Generator().manual_seed(seed)
     demos = []
     for i in range(num_episodes):
