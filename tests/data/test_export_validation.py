@@ -158,6 +158,32 @@ def test_float_column_mapped_to_done_or_success_is_refused(tmp_path):
     assert back[0].done.dtype == torch.bool and back[0].success is not None
 
 
+def test_extra_named_like_an_imported_key_is_refused(tmp_path):
+    """``next.success`` is read back as ``success`` when the episode has none: the extra would change field."""
+    d = make_demo(6, extras={"next.success": torch.ones(6, dtype=torch.bool)})
+    with pytest.raises(ValueError, match=r"extras key 'next.success' is reserved"):
+        DemonstrationSet([d], fps=10).to_lerobot(tmp_path / "x")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_complex_extra_is_refused(tmp_path):
+    with pytest.raises(TypeError, match=r"extras\['z'\]: expected a real .*complex64"):
+        make_demo(6, extras={"z": torch.ones(6, dtype=torch.complex64)})
+    d = make_demo(6, extras={"z": torch.ones(6)})
+    d.extras["z"] = torch.full((6,), 1 + 2j)  # edited after construction
+    with pytest.raises(TypeError, match=r"episode 0: .*extras\['z'\]: expected a real"):
+        DemonstrationSet([d], fps=10).to_lerobot(tmp_path / "x")
+
+
+def test_half_precision_extras_come_back_as_float32(tmp_path):
+    g = torch.Generator().manual_seed(0)
+    extras = {"h": torch.randn(6, 2, generator=g).half(), "b": torch.randn(6, generator=g).bfloat16()}
+    ds = DemonstrationSet([make_demo(6, extras=extras)], fps=10)
+    back = import_lerobot(ds.to_lerobot(tmp_path / "x"))[0].extras
+    assert back["h"].dtype == back["b"].dtype == torch.float32
+    assert torch.equal(back["h"], extras["h"].float()) and torch.equal(back["b"], extras["b"].float())
+
+
 # ---------------------------------------------------------------------------- property test
 def _base_demo(n: int, seed: int, task: str) -> Demonstration:
     g = torch.Generator().manual_seed(seed)
