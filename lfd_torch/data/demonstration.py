@@ -381,6 +381,10 @@ class Demonstration:
             if not isinstance(key, str) or not key:
                 raise TypeError(f"{own}.extras: keys must be non-empty strings, got {key!r}")
             t = _to_tensor(own, name, value)
+            if t.is_complex():
+                raise TypeError(
+                    f"{own}.{name}: expected a real (float, integer or bool) tensor, got {t.dtype}"
+                )
             if t.ndim < 1 or t.shape[0] != n:
                 raise ValueError(f"{own}.{name}: expected shape (T, ...) with T = {n}, got {tuple(t.shape)}")
             _check_finite(own, name, t)

@@ -43,8 +43,8 @@ import pyarrow.parquet as pq
 import torch
 
 from lfd_torch.data import _arrow, _scratch
-from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet
-from lfd_torch.data.schema import EXPORT_KEYS, LFD_META_PATH
+from lfd_torch.data.demonstration import FRAME_FIELDS, STEP_FIELDS, Demonstration, DemonstrationSet
+from lfd_torch.data.schema import DEFAULT_FEATURE_MAP, EXPORT_KEYS, LFD_META_PATH
 from lfd_torch.data.stats import dataset_stats, feature_stats
 
 __all__ = ["export_lerobot", "write_exact_stats"]
@@ -58,6 +58,7 @@ _RESERVED = {
     "task_index",
     "task",
     *EXPORT_KEYS.values(),
+    *DEFAULT_FEATURE_MAP,  # the importer maps these keys to fields: an extra there would change field
 }
 _NAMES: dict[str, list[str]] = {
     "ee_position": ["x", "y", "z"],
@@ -86,8 +87,11 @@ class _Column:
 def _np(t: torch.Tensor, dtype: str) -> np.ndarray:
     """A C-contiguous copy in the on-disk dtype (a copy: what is checked is what is written). A float64
     value beyond float32's range becomes inf here, which the export's finiteness check then refuses."""
+    t = t.detach().cpu()
+    if t.dtype == torch.bfloat16:  # numpy has no bfloat16; float32 holds it exactly
+        t = t.float()
     with np.errstate(over="ignore"):
-        return np.array(t.detach().cpu().numpy(), dtype=dtype, order="C", copy=True)
+        return np.array(t.numpy(), dtype=dtype, order="C", copy=True)
 
 
 def _dtype_of(t: torch.Tensor) -> str:
@@ -224,6 +228,12 @@ def _checked_episodes(
             )
         except (ValueError, TypeError) as exc:
             raise type(exc)(f"{where}: as written (float32): {exc}") from exc
+        changed = _changed_fields(demo, rebuilt[-1])
+        if changed:
+            raise ValueError(
+                f"{where}: {', '.join(changed)} would change on the way to disk; please report this "
+                "(only float64 -> float32 rounding and (T, 1) extras coming back (T,) are expected)"
+            )
         episodes.append(_Episode(columns, demo.task))
     written = DemonstrationSet(rebuilt, fps=checked.fps, robot_type=checked.robot_type)
     if tolerance_s is not None:
@@ -232,6 +242,39 @@ def _checked_episodes(
         except ValueError as exc:
             raise ValueError(f"to_lerobot: {exc}") from exc
     return checked, cols, episodes
+
+
+def _changed_fields(expected: Demonstration, got: Demonstration) -> list[str]:
+    """Fields of ``got`` (read back from the arrays to be written) that differ from ``expected`` beyond
+    the documented conversions: floats rounded to float32, integers widened to int64, (T, 1) extras
+    coming back (T,)."""
+
+    def differs(a: torch.Tensor | None, b: torch.Tensor | None) -> bool:
+        if a is None or b is None:
+            return (a is None) != (b is None)
+        if a.is_floating_point():
+            a = a.float()
+        if a.ndim == 2 and a.shape[1] == 1 and b.ndim == 1:
+            a = a[:, 0]
+        return (
+            a.shape != b.shape
+            or not torch.equal(a.to(b.dtype), b)
+            or a.is_floating_point() != b.is_floating_point()
+        )
+
+    out = [f for f in ("timestamps", *STEP_FIELDS) if differs(getattr(expected, f), getattr(got, f))]
+    for f in FRAME_FIELDS:
+        a, b = getattr(expected, f), getattr(got, f)
+        if (a is None) != (b is None) or (a is not None and differs(a.to_vector(), b.to_vector())):
+            out.append(f)
+    if expected.extras.keys() != got.extras.keys():
+        out.append(f"extras keys {sorted(expected.extras)} -> {sorted(got.extras)}")
+    else:
+        out += [f"extras[{k!r}]" for k, v in expected.extras.items() if differs(v, got.extras[k])]
+    for f in ("success", "task", "phase_names"):
+        if getattr(expected, f) != getattr(got, f):
+            out.append(f)
+    return out
 
 
 def _write_episode(lds: Any, episode: _Episode, cols: list[_Column]) -> None:

@@ -159,7 +159,7 @@ def test_float_column_mapped_to_done_or_success_is_refused(tmp_path):
 
 
 def test_extra_named_like_an_imported_key_is_refused(tmp_path):
-    """``next.success`` is read back as ``success`` when the episode has none: the extra would change field."""
+    """``next.success`` is read back as ``success`` when the episode has none: it would change field."""
     d = make_demo(6, extras={"next.success": torch.ones(6, dtype=torch.bool)})
     with pytest.raises(ValueError, match=r"extras key 'next.success' is reserved"):
         DemonstrationSet([d], fps=10).to_lerobot(tmp_path / "x")
@@ -182,6 +182,23 @@ def test_half_precision_extras_come_back_as_float32(tmp_path):
     back = import_lerobot(ds.to_lerobot(tmp_path / "x"))[0].extras
     assert back["h"].dtype == back["b"].dtype == torch.float32
     assert torch.equal(back["h"], extras["h"].float()) and torch.equal(back["b"], extras["b"].float())
+
+
+def test_export_refuses_what_would_read_back_different(tmp_path, monkeypatch):
+    """The last guard: the episode rebuilt from the arrays to be written must equal the container (up to
+    float32 rounding); here the importer's builder is made to lose a value, as a future bug might."""
+    from lfd_torch.data import lerobot_import
+
+    build = lerobot_import.episode_from_columns
+
+    def lossy(columns, *args, **kwargs):
+        d = build(columns, *args, **kwargs)
+        return d.replace(reward=d.reward.abs())
+
+    monkeypatch.setattr(lerobot_import, "episode_from_columns", lossy)
+    with pytest.raises(ValueError, match=r"to_lerobot: episode 0: reward would change on the way to disk"):
+        synthetic_set(1, 10).to_lerobot(tmp_path / "x")
+    assert list(tmp_path.iterdir()) == []
 
 
 # ---------------------------------------------------------------------------- property test
