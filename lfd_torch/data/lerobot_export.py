@@ -31,10 +31,8 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import shutil
-import tempfile
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,9 +42,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import torch
 
-from lfd_torch.data import _arrow
-from lfd_torch.data.demonstration import FRAME_FIELDS, Demonstration, DemonstrationSet
-from lfd_torch.data.schema import EXPORT_KEYS, LFD_META_PATH
+from lfd_torch.data import _arrow, _scratch
+from lfd_torch.data.demonstration import FRAME_FIELDS, STEP_FIELDS, Demonstration, DemonstrationSet
+from lfd_torch.data.schema import DEFAULT_FEATURE_MAP, EXPORT_KEYS, LFD_META_PATH
 from lfd_torch.data.stats import dataset_stats, feature_stats
 
 __all__ = ["export_lerobot", "write_exact_stats"]
@@ -60,6 +58,7 @@ _RESERVED = {
     "task_index",
     "task",
     *EXPORT_KEYS.values(),
+    *DEFAULT_FEATURE_MAP,  # the importer maps these keys to fields: an extra there would change field
 }
 _NAMES: dict[str, list[str]] = {
     "ee_position": ["x", "y", "z"],
@@ -86,7 +85,13 @@ class _Column:
 
 
 def _np(t: torch.Tensor, dtype: str) -> np.ndarray:
-    return np.ascontiguousarray(t.detach().cpu().numpy().astype(dtype, copy=False))
+    """A C-contiguous copy in the on-disk dtype (a copy: what is checked is what is written). A float64
+    value beyond float32's range becomes inf here, which the export's finiteness check then refuses."""
+    t = t.detach().cpu()
+    if t.dtype == torch.bfloat16:  # numpy has no bfloat16; float32 holds it exactly
+        t = t.float()
+    with np.errstate(over="ignore"):
+        return np.array(t.numpy(), dtype=dtype, order="C", copy=True)
 
 
 def _dtype_of(t: torch.Tensor) -> str:
@@ -167,23 +172,128 @@ def _lerobot_writer_context() -> Iterator[None]:
             ds_logging.enable_progress_bar()
 
 
-def _write_episode(lds: Any, demo: Demonstration, cols: list[_Column]) -> None:
-    data = {c.key: c.get(demo) for c in cols}
-    for t in range(len(demo)):
+@dataclass(frozen=True)
+class _Episode:
+    """One episode exactly as it will be written: ``columns`` maps feature key -> ``(T, *shape)`` array
+    (``(T,)`` for ``(1,)`` scalars) and ``"timestamp"`` -> ``(T,)`` float32."""
+
+    columns: dict[str, np.ndarray]
+    task: str
+
+    def __len__(self) -> int:
+        return len(self.columns["timestamp"])
+
+
+def _checked_episodes(
+    ds: DemonstrationSet, tolerance_s: float | None
+) -> tuple[DemonstrationSet, list[_Column], list[_Episode]]:
+    """Validate ``ds`` as it is now and the arrays it becomes on disk, before anything is written.
+
+    1. the container's own checks again (:meth:`DemonstrationSet.validate`): fields edited in place or
+       reassigned since construction are caught here, by the constructor's rules;
+    2. the arrays in their on-disk dtypes are turned back into containers by the importer's own code
+       (:func:`~lfd_torch.data.lerobot_import.episode_from_columns`, with the mapping and phase names the
+       importer will use, after its finiteness check): whatever :func:`import_lerobot` would refuse —
+       float32 overflow to inf, float64 timestamps that collapse in float32 — is refused here;
+    3. the timing check on the float32 timestamps, as LeRobot loads them.
+
+    :return: the validated set, its columns, and the episodes to write.
+    :raises ValueError: or :class:`TypeError`, ``"to_lerobot: episode <i>: <field>: <problem>"``.
+    """
+    from lfd_torch.data.lerobot_import import episode_from_columns, group_sources, resolve_feature_map
+
+    checked = ds.validate(owner="to_lerobot")
+    cols = _columns(checked)
+    declared = {c.key: {"dtype": c.dtype, "shape": c.shape} for c in cols}
+    sources, _ = resolve_feature_map({"features": declared}, None, Path("to_lerobot"))
+    episodes: list[_Episode] = []
+    rebuilt: list[Demonstration] = []
+    per_field = None
+    for i, demo in enumerate(checked):
+        where = f"to_lerobot: episode {i}"
+        columns = {"timestamp": _np(demo.timestamps, "float32"), **{c.key: c.get(demo) for c in cols}}
+        for key, values in columns.items():
+            _arrow.check_finite(values, f"{where}: as written (float32)", key)
+        if per_field is None:
+            per_field = group_sources(sources, {k: v[:1] for k, v in columns.items()}, declared, where)
+        try:
+            rebuilt.append(
+                episode_from_columns(
+                    columns,
+                    per_field,
+                    task=demo.task,
+                    phase_names=checked[0].phase_names,
+                    align_quaternions=False,
+                )
+            )
+        except (ValueError, TypeError) as exc:
+            raise type(exc)(f"{where}: as written (float32): {exc}") from exc
+        changed = _changed_fields(demo, rebuilt[-1])
+        if changed:
+            raise ValueError(
+                f"{where}: {', '.join(changed)} would change on the way to disk; please report this "
+                "(only float64 -> float32 rounding and (T, 1) extras coming back (T,) are expected)"
+            )
+        episodes.append(_Episode(columns, demo.task))
+    written = DemonstrationSet(rebuilt, fps=checked.fps, robot_type=checked.robot_type)
+    if tolerance_s is not None:
+        try:
+            written.check_timing(tolerance_s)
+        except ValueError as exc:
+            raise ValueError(f"to_lerobot: {exc}") from exc
+    return checked, cols, episodes
+
+
+def _changed_fields(expected: Demonstration, got: Demonstration) -> list[str]:
+    """Fields of ``got`` (read back from the arrays to be written) that differ from ``expected`` beyond
+    the documented conversions: floats rounded to float32, integers widened to int64, (T, 1) extras
+    coming back (T,)."""
+
+    def differs(a: torch.Tensor | None, b: torch.Tensor | None) -> bool:
+        if a is None or b is None:
+            return (a is None) != (b is None)
+        if a.is_floating_point():
+            a = a.float()
+        if a.ndim == 2 and a.shape[1] == 1 and b.ndim == 1:
+            a = a[:, 0]
+        return (
+            a.shape != b.shape
+            or not torch.equal(a.to(b.dtype), b)
+            or a.is_floating_point() != b.is_floating_point()
+        )
+
+    out = [f for f in ("timestamps", *STEP_FIELDS) if differs(getattr(expected, f), getattr(got, f))]
+    for f in FRAME_FIELDS:
+        a, b = getattr(expected, f), getattr(got, f)
+        if (a is None) != (b is None) or (a is not None and differs(a.to_vector(), b.to_vector())):
+            out.append(f)
+    if expected.extras.keys() != got.extras.keys():
+        out.append(f"extras keys {sorted(expected.extras)} -> {sorted(got.extras)}")
+    else:
+        out += [f"extras[{k!r}]" for k, v in expected.extras.items() if differs(v, got.extras[k])]
+    for f in ("success", "task", "phase_names"):
+        if getattr(expected, f) != getattr(got, f):
+            out.append(f)
+    return out
+
+
+def _write_episode(lds: Any, episode: _Episode, cols: list[_Column]) -> None:
+    data = episode.columns
+    for t in range(len(episode)):
         frame: dict[str, Any] = {}
         for c in cols:
             v = data[c.key][t]
             frame[c.key] = v.reshape(1) if c.scalar else v
-        frame["task"] = demo.task
+        frame["task"] = episode.task
         lds.add_frame(frame)
     # lerobot 0.4.4's add_frame rejects a "timestamp" key (validate_frame) and stamps frame_index / fps;
     # put our exact timestamps in its episode buffer. (1,) features are stored as scalar parquet columns,
     # which datasets can only encode from 0-d values under numpy 2, so hand it scalars.
     buf = lds.episode_buffer
-    buf["timestamp"] = list(_np(demo.timestamps, "float32"))
+    buf["timestamp"] = list(data["timestamp"])
     for c in cols:
         if c.scalar:
-            buf[c.key] = list(data[c.key].reshape(len(demo)))
+            buf[c.key] = list(data[c.key].reshape(len(episode)))
     lds.save_episode()
 
 
@@ -258,7 +368,9 @@ def _write_sidecar(root: Path, ds: DemonstrationSet) -> None:
 
 def _swap_into_place(new: Path, dest: Path, scratch: Path) -> None:
     """Rename ``new`` to ``dest``; an existing ``dest`` is moved into ``scratch`` first and restored if the
-    rename fails. Both live in ``dest``'s parent, so each rename is atomic."""
+    rename fails. Both live in ``dest``'s parent, so each rename is atomic; a kill between the two leaves
+    ``dest`` absent and the old dataset in ``scratch / "previous"``, which the next export restores
+    (:func:`lfd_torch.data._scratch.recover`) and an import names."""
     if dest.exists():
         backup = scratch / "previous"
         os.rename(dest, backup)
@@ -283,12 +395,21 @@ def export_lerobot(
     """Write ``ds`` as a LeRobot v3.0 dataset at ``root`` with ``LeRobotDataset.create`` /
     ``add_frame`` / ``save_episode`` / ``finalize``.
 
-    Atomic: the dataset is built in a hidden temporary directory next to ``root`` and renamed into place
-    at the end; on any error (also mid-episode) ``finalize`` still runs, the temporary directory is
-    removed and ``root`` keeps its previous content (or stays absent). Lossless: float32 tensors,
+    Atomic: the dataset is built in a hidden temporary directory ``.<name>.tmp-*`` next to ``root`` and
+    renamed into place at the end; on any error (also mid-episode) ``finalize`` still runs, the temporary
+    directory is removed and ``root`` keeps its previous content (or stays absent). After a kill, the next
+    export to ``root`` removes the stale temporary directories of ``root`` and, if the kill fell between
+    the two renames of the swap (``root`` absent), first restores the previous dataset, with a warning
+    (see :mod:`lfd_torch.data._scratch`). Lossless: float32 tensors,
     timestamps, episode boundaries, task strings, phases, frames and success come back bit-identical
     through :func:`~lfd_torch.data.lerobot_import.import_lerobot`; float64 fields are rounded to float32
     (LeRobot's dtype). Stats are exact (see :mod:`lfd_torch.data.stats`).
+
+    Validated before anything is written: the set's own checks run again on its current values (a field
+    edited in place or reassigned since construction is refused, never converted), then the arrays to be
+    written are read back into containers by the importer's own code, so a dataset this writes is one
+    :func:`~lfd_torch.data.lerobot_import.import_lerobot` reads, with the same values. On a refusal
+    nothing is created or changed on disk.
 
     :param ds: a non-empty set.
     :param root: destination directory.
@@ -301,18 +422,17 @@ def export_lerobot(
     """
     if len(ds) == 0:
         raise ValueError("to_lerobot: the DemonstrationSet is empty")
-    if tolerance_s is not None:
-        ds.check_timing(tolerance_s)
     dest = Path(root).expanduser().absolute()
+    checked, cols, to_write = _checked_episodes(ds, tolerance_s)  # before anything is written
+    _scratch.recover(dest)  # restore dest from an interrupted swap; remove stale scratch folders
     if dest.exists() and not overwrite:
         raise FileExistsError(f"to_lerobot: {dest} exists; pass overwrite=True to replace it")
     if dest.exists() and not (dest / _arrow.INFO_PATH).is_file():
         raise FileExistsError(
             f"to_lerobot: {dest} exists and is not a LeRobot dataset; refusing to replace it"
         )
-    cols = _columns(ds)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))
+    scratch = _scratch.create_scratch(dest)
     tmp = scratch / "dataset"
     try:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -320,25 +440,25 @@ def export_lerobot(
         with _lerobot_writer_context():
             lds = LeRobotDataset.create(
                 repo_id,
-                fps=ds.fps,
+                fps=checked.fps,
                 features={c.key: c.feature() for c in cols},
                 root=tmp,
-                robot_type=ds.robot_type,
+                robot_type=checked.robot_type,
                 use_videos=False,
             )
             try:
-                episodes = ds
+                episodes: Iterable[_Episode] = to_write
                 if progress:
                     from tqdm.auto import tqdm
 
-                    episodes = tqdm(ds, desc=f"export {dest.name}", unit="episode")
-                for demo in episodes:
-                    _write_episode(lds, demo, cols)
+                    episodes = tqdm(to_write, desc=f"export {dest.name}", unit="episode")
+                for episode in episodes:
+                    _write_episode(lds, episode, cols)
             finally:
                 lds.finalize()
         write_exact_stats(tmp)
-        _write_sidecar(tmp, ds)
+        _write_sidecar(tmp, checked)
         _swap_into_place(tmp, dest, scratch)
     finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+        _scratch.remove_scratch(scratch)
     return dest
