@@ -14,6 +14,7 @@ import torch
 from lfd_torch.mixtures._validation import (
     ArrayLike,
     as_float_tensor,
+    check_batch,
     check_dims,
     check_finite,
     check_ndim,
@@ -138,6 +139,8 @@ class GMM(MixtureModel):
             raise ValueError(f"{name} has {x.shape[-1]} features, the model has {m.shape[-1]}")
         if x.ndim == 3 and not self._batched:
             raise ValueError(f"{name} is batched {tuple(x.shape)} but the model is not; pass (N, D)")
+        if x.ndim == 3:
+            check_batch(x, w.shape[0], name, "(N, D)")
         return (x if x.ndim == 3 else x.unsqueeze(0)).unsqueeze(1)
 
     def sample(self, n: int, seed: int | None = None) -> torch.Tensor:
@@ -186,6 +189,8 @@ class GMM(MixtureModel):
             raise ValueError(f"x_in has {x.shape[-1]} columns but in_dims names {len(i_dims)}")
         if x.ndim == 3 and not self._batched:
             raise ValueError("x_in is batched (B, M, Din) but the model is not")
+        if x.ndim == 3:
+            check_batch(x, w.shape[0], "x_in", "(M, Din)")
         log_w = self._log_weights(w)
         if self._batched:
             xb = x if x.ndim == 3 else x.unsqueeze(0).expand(w.shape[0], -1, -1)

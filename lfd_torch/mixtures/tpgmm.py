@@ -25,7 +25,14 @@ from typing import Any, Literal
 
 import torch
 
-from lfd_torch.mixtures._validation import ArrayLike, as_float_tensor, check_dims, check_finite, check_ndim
+from lfd_torch.mixtures._validation import (
+    ArrayLike,
+    as_float_tensor,
+    check_batch,
+    check_dims,
+    check_finite,
+    check_ndim,
+)
 from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.gaussian import product_of_gaussians
 from lfd_torch.mixtures.gmm import GMM, validate_mixture_params
@@ -66,7 +73,29 @@ def check_frames(
     for name, t in (("A", a_t), ("b", b_t)):
         if n_queries is not None and t.shape[1] not in (1, n_queries):
             raise ValueError(f"per-query {name} has M={t.shape[1]} steps but there are {n_queries} queries")
+    check_invertible(a_t)
     return a_t, b_t
+
+
+def check_invertible(A: torch.Tensor) -> None:
+    """Raise ``ValueError`` naming the frame (and query) whose ``A`` is singular.
+
+    A task frame maps frame coordinates to the world, ``xi = A x + b``, so points are seen from it
+    through ``A^-1``; ``A`` counts as singular when its smallest singular value is at most
+    ``D * eps * (largest)`` (numpy's ``matrix_rank`` tolerance).
+
+    :param A: (J, M, D, D) frames (M = 1 for frames shared by all queries).
+    """
+    sv = torch.linalg.svdvals(A.detach())  # (J, M, D), descending
+    ratio = sv[..., -1] / sv[..., 0].clamp_min(torch.finfo(A.dtype).tiny)
+    singular = ratio <= A.shape[-1] * torch.finfo(A.dtype).eps
+    if bool(singular.any()):
+        j, q = (int(i) for i in torch.nonzero(singular)[0])
+        where = f" at query {q}" if A.shape[1] > 1 else ""
+        raise ValueError(
+            f"A of frame {j} is singular{where} (smallest / largest singular value "
+            f"{float(ratio[j, q]):.1e}); task frames must be invertible (xi = A x + b)"
+        )
 
 
 class TPGMM(MixtureModel):
@@ -139,6 +168,8 @@ class TPGMM(MixtureModel):
             raise ValueError(f"X_frames must have shape (J={j}, N, D={d}), got {tuple(x.shape)}")
         if x.ndim == 4 and not self._batched:
             raise ValueError("X_frames is batched but the model is not")
+        if x.ndim == 4:
+            check_batch(x, w.shape[0], "X_frames", "(J, N, D)")
         return x if x.ndim == 4 else x.unsqueeze(0)
 
     # ------------------------------------------------------------------ reproduction
