@@ -7,7 +7,7 @@ import pytest
 import torch
 from sklearn.mixture import GaussianMixture
 
-from lfd_torch import GMM
+from lfd_torch import GMM, TPGMM
 
 
 def test_em_matches_sklearn_from_same_init(demo_points: torch.Tensor) -> None:
@@ -171,3 +171,78 @@ def test_bad_inputs_have_clear_errors(demo_points: torch.Tensor) -> None:
         GMM.from_params([0.5, 0.6], torch.zeros(2, 2), torch.eye(2).expand(2, 2, 2))
     with pytest.raises(ValueError, match="positive definite"):
         GMM.from_params([0.5, 0.5], torch.zeros(2, 2), torch.zeros(2, 2, 2))
+
+
+# ---------------------------------------------------------------- the covariance floor under scaling
+SCALES = torch.tensor([1e4, 1.0, 1e-4], dtype=torch.float64)
+
+
+def _scaled_back_error(fit_scaled: GMM | TPGMM, fit: GMM | TPGMM, s: torch.Tensor) -> dict[str, float]:
+    """Largest relative differences between ``fit_scaled`` mapped back by ``1 / s`` and ``fit``:
+    means in units of each component's standard deviation, covariances in units of
+    ``sqrt(Sigma_dd Sigma_ee)``, weights relative."""
+    sd = fit.covariances.diagonal(dim1=-2, dim2=-1).sqrt()
+    means = (fit_scaled.means / s - fit.means) / sd
+    covs = (fit_scaled.covariances / (s.unsqueeze(-1) * s) - fit.covariances) / (
+        sd.unsqueeze(-1) * sd.unsqueeze(-2)
+    )
+    return {
+        "weights": float(((fit_scaled.weights - fit.weights) / fit.weights).abs().max()),
+        "means": float(means.abs().max()),
+        "covariances": float(covs.abs().max()),
+    }
+
+
+def test_floor_k1_is_sample_covariance_plus_relative_floor(demo_points: torch.Tensor) -> None:
+    """K = 1: the covariance is the sample covariance plus ``reg_covar * Var[x_d]`` on each diagonal
+    entry, also when the dimensions' scales differ by 1e8 (the smallest one is not inflated)."""
+    x = demo_points[:, 1:] * SCALES
+    g = GMM(1, reg_covar=1e-6).fit(x)
+    sample = torch.cov(x.T, correction=0)
+    expected = sample + 1e-6 * torch.diag(sample.diagonal())
+    sd = sample.diagonal().sqrt()
+    err = (g.covariances[0] - expected) / (sd.unsqueeze(-1) * sd)
+    assert float(err.abs().max()) < 1e-9, err
+
+
+def test_fit_of_scaled_data_is_scaled_fit_k1(demo_points: torch.Tensor) -> None:
+    x = demo_points[:, 1:]
+    err = _scaled_back_error(GMM(1).fit(x * SCALES), GMM(1).fit(x), SCALES)
+    assert max(err.values()) < 1e-9, err
+    # TP-GMM: every frame with its own scales
+    xf = torch.stack([x, x.flip(-1) + 1.0])
+    sf = torch.stack([SCALES, SCALES.flip(0) * 3.0]).unsqueeze(1)  # (J, 1, D)
+    tp, tp_s = TPGMM(1).fit(xf), TPGMM(1).fit(xf * sf)
+    err = _scaled_back_error(tp_s, tp, sf)
+    assert max(err.values()) < 1e-9, err
+
+
+def test_fit_of_scaled_data_is_scaled_fit_from_same_init(demo_points: torch.Tensor) -> None:
+    """K = 3 from the same initial responsibilities (the initial parameters mapped by the scales):
+    the same EM path, the same number of iterations, the scaled parameters."""
+    x = demo_points[:, 1:]
+    start = _two_iterations(x)
+    init = {"weights": start.weights, "means": start.means, "covariances": start.covariances}
+    init_s = {
+        "weights": start.weights,
+        "means": start.means * SCALES,
+        "covariances": start.covariances * (SCALES.unsqueeze(-1) * SCALES),
+    }
+    fit = GMM(3, tol=1e-10, max_iter=500).fit(x, init_params=init)
+    fit_s = GMM(3, tol=1e-10, max_iter=500).fit(x * SCALES, init_params=init_s)
+    assert int(fit.n_iter_) == int(fit_s.n_iter_)
+    err = _scaled_back_error(fit_s, fit, SCALES)
+    assert max(err.values()) < 1e-9, err
+    log_jacobian = float(SCALES.log().sum())
+    assert abs(float(fit_s.lower_bound_) + log_jacobian - float(fit.lower_bound_)) < 1e-9 * abs(
+        float(fit.lower_bound_)
+    )
+
+
+def _two_iterations(x: torch.Tensor) -> GMM:
+    """A non-optimal starting point: two EM iterations from k-means++ (warning silenced)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return GMM(3, seed=0, max_iter=2).fit(x)

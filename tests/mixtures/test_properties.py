@@ -67,3 +67,21 @@ def test_wrong_shapes_are_named(shape: tuple[int, ...]) -> None:
         GMM(1).fit(torch.zeros(shape))
     with pytest.raises(ValueError, match="must have shape"):
         TPGMM(1).fit(torch.zeros(shape[:2]))
+
+
+@given(
+    exponents=st.lists(st.integers(-6, 6), min_size=3, max_size=3),
+    seed=st.integers(0, 2**16),
+)
+def test_k1_fit_is_scale_equivariant(exponents: list[int], seed: int) -> None:
+    """A fit of data scaled per dimension (by up to 1e12 between dimensions) is the scaled fit."""
+    g = torch.Generator().manual_seed(seed)
+    x = torch.randn(50, 3, generator=g, dtype=torch.float64) @ torch.randn(
+        3, 3, generator=g, dtype=torch.float64
+    )
+    s = torch.tensor([10.0**e for e in exponents], dtype=torch.float64)
+    fit, fit_s = GMM(1).fit(x), GMM(1).fit(x * s)
+    sd = fit.covariances[0].diagonal().sqrt()
+    err = (fit_s.covariances[0] / (s.unsqueeze(-1) * s) - fit.covariances[0]) / (sd.unsqueeze(-1) * sd)
+    assert float(err.abs().max()) < 1e-9
+    torch.testing.assert_close(fit_s.means[0] / s, fit.means[0], rtol=0, atol=1e-9 * float(sd.min()))
