@@ -183,7 +183,7 @@ def _scaled_back_error(fit_scaled: GMM | TPGMM, fit: GMM | TPGMM, s: torch.Tenso
     ``sqrt(Sigma_dd Sigma_ee)``, weights relative."""
     sd = fit.covariances.diagonal(dim1=-2, dim2=-1).sqrt()
     means = (fit_scaled.means / s - fit.means) / sd
-    covs = (fit_scaled.covariances / (s.unsqueeze(-1) * s) - fit.covariances) / (
+    covs = (fit_scaled.covariances / (s.unsqueeze(-1) * s.unsqueeze(-2)) - fit.covariances) / (
         sd.unsqueeze(-1) * sd.unsqueeze(-2)
     )
     return {
