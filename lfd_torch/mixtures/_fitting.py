@@ -4,17 +4,24 @@ Data are centred and divided by one scale per frame (the root-mean-square standa
 over dimensions) before EM. The scale is isotropic on purpose: k-means++ then sees the data's own
 geometry (in a trajectory, the time axis dominates and clusters follow time, as in the papers),
 instead of amplifying millimetre noise on one axis to the size of the time axis. The covariance floor
-is added per dimension:
+is added to the diagonal of every component covariance at every M-step (and in the initialisation
+from the k-means++ labels), per dimension:
 
-* ``reg_scale="variance"`` (default): ``reg_covar * Var[x_d]`` on the diagonal in the data's units.
-  Demonstrations that scatter by 0.1 mm in metres (variance 1e-8 m^2) keep their structure, where an
-  absolute 1e-6 floor would flatten them.
+* ``reg_scale="variance"`` (default): ``reg_covar * Var[x_d]`` in the data's units, where ``Var[x_d]``
+  is the variance (1 / N) of dimension d over all N points being fitted (per frame of a TP-GMM, per
+  batch member). Demonstrations that scatter by 0.1 mm in metres (variance 1e-8 m^2) keep their
+  structure, where an absolute 1e-6 floor would flatten them. The floor is relative to each
+  dimension's own variance, never to another dimension's, so a fit of data scaled per dimension,
+  ``X * s``, is the scaled fit (means ``* s``, covariances ``* s s^T``, to rounding: tested to 1e-9
+  relative for scales 1e-6..1e6). A constant dimension (variance 0 up to the rounding of
+  ``N`` equal values, ``Var <= N eps Var + (N eps mean)^2`` as in scikit-learn's scalers) takes the
+  largest variance of its frame as ``Var[x_d]``, and all-constant data take 1.
 * ``reg_scale="absolute"``: ``reg_covar`` in the data's units (scikit-learn's convention).
 
-The variance that scales the floor is bounded below by ``1e-8`` times the largest variance of the
-frame (a constant dimension, e.g. duplicated points, takes the largest; all-constant data take 1), so
-every covariance stays numerically positive definite in float64 (condition number <= ~1e14 / reg)
-even when features differ by 1e6 in scale.
+In units of each dimension's data standard deviation, every covariance then has eigenvalues of at
+least ``reg_covar``; Cholesky factorisations are invariant to such diagonal scaling, so they stay
+accurate however differently the dimensions are scaled (no jitter was needed with dimension scales
+from 1e-8 to 1e8 in one data set).
 """
 
 from __future__ import annotations
@@ -51,15 +58,22 @@ class SweepFit:
 
 
 def standardisation(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Centring, isotropic scale and safe per-dimension variance of ``x`` (B, J, N, D).
+    """Centring, isotropic scale and per-dimension variance of ``x`` (B, J, N, D).
 
-    :return: shift (B, J, D), scale (B, J, 1) and variance (B, J, D) with zero variances replaced.
+    :return: shift (B, J, D), scale (B, J, 1) and the variance that scales the floor (B, J, D): each
+        dimension's own variance, constant dimensions' replaced by the frame's largest (1 if all are).
     """
+    n = x.shape[-2]
     shift = x.mean(-2)
-    var = x.var(-2, correction=0) if x.shape[-2] > 1 else torch.zeros_like(shift)
+    var = x.var(-2, correction=0) if n > 1 else torch.zeros_like(shift)
+    # constant up to the rounding of the mean and variance (scikit-learn's _is_constant_feature):
+    # N equal values of c give a variance of ~(ulp of c)^2, not 0
+    eps = torch.finfo(x.dtype).eps
+    constant = var <= n * eps * var + (n * eps * shift) ** 2
+    var = torch.where(constant, 0.0, var)
     top = var.amax(-1, keepdim=True)
     fallback = torch.where(top > 0, top, torch.ones_like(top))
-    safe_var = torch.where(var > 0, var.clamp_min(1e-8 * fallback), fallback.expand_as(var))
+    safe_var = torch.where(constant, fallback.expand_as(var), var)
     scale = var.mean(-1, keepdim=True).sqrt()
     scale = torch.where(scale > 0, scale, torch.ones_like(scale))
     return shift, scale, safe_var

@@ -58,9 +58,12 @@ class GMM(MixtureModel):
     """Full-covariance Gaussian mixture fitted by EM in the log domain (seed 001 eq. 1-3).
 
     :param n_components: K.
-    :param reg_covar: covariance floor. With ``reg_scale="variance"`` (default) the floor on dimension d
-        is ``reg_covar * Var[x_d]`` (relative to the data's spread, so sub-millimetre structure in
-        metres survives); with ``"absolute"`` it is ``reg_covar`` in data units (scikit-learn).
+    :param reg_covar: covariance floor added to every component's diagonal at each M-step. With
+        ``reg_scale="variance"`` (default) the floor on dimension d is ``reg_covar * Var[x_d]``, the
+        variance of that dimension over the fitted points (relative to each dimension's own spread, so
+        sub-millimetre structure in metres survives and fits are equivariant to per-dimension scaling;
+        a constant dimension uses the largest variance); with ``"absolute"`` it is ``reg_covar`` in data
+        units (scikit-learn). See ``lfd_torch.mixtures._fitting``.
     :param max_iter: EM iterations at most.
     :param tol: stop when the mean log-likelihood per point changes by less than this (per model).
     :param n_init: restarts from different k-means++ seeds; the best log-likelihood is kept.

@@ -246,3 +246,17 @@ def _two_iterations(x: torch.Tensor) -> GMM:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         return GMM(3, seed=0, max_iter=2).fit(x)
+
+
+def test_floor_of_a_constant_dimension_is_relative_to_the_largest_variance(demo_points: torch.Tensor) -> None:
+    """A constant column has no spread of its own: N copies of 0.1 give a variance of ~1e-34 (the
+    rounding of the mean), and such a column is floored like an exactly constant one."""
+    x = demo_points[:, 1:3].clone()
+    top = float(x.var(0, correction=0).max())
+    for value in (0.0, 0.1, 123.456):
+        xc = torch.cat([x, torch.full((x.shape[0], 1), value, dtype=torch.float64)], -1)
+        g = GMM(1, reg_covar=1e-6).fit(xc)
+        assert abs(float(g.covariances[0, 2, 2]) / (1e-6 * top) - 1.0) < 1e-9
+        torch.testing.assert_close(
+            g.means[0, 2], torch.tensor(value, dtype=torch.float64), rtol=1e-15, atol=0
+        )
