@@ -133,3 +133,68 @@ def test_configs_are_found_outside_a_checkout(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "name: two_phase_vs_tpgmm" in proc.stdout and "n_novel_initial: 50" in proc.stdout
+
+
+# ---------------------------------------------------------------- values checked up front (issue 9, item 11)
+BAD_VALUES = [
+    ("eval.conditions=[retreival]", "eval.conditions", "retreival"),  # a typo: silently dropped before
+    ("eval.conditions=[]", "eval.conditions", "at least one"),
+    ("eval.conditions=[retrieval,retrieval]", "eval.conditions", "twice"),
+    ("eval.n_novel_initial=-3", "eval.n_novel_initial", "-3"),
+    ("eval.n_novel_goal=-1", "eval.n_novel_goal", "-1"),
+    ("eval.n_retrieval=0", "eval.n_retrieval", "0"),
+    ("eval.goal_offset_xy=-0.01", "eval.goal_offset_xy", "-0.01"),
+    ("seed=-1", "seed", "-1"),
+    ("dataset.n_demos=0", "dataset.n_demos", "0"),
+    ("dataset.fps=0", "dataset.fps", "0"),
+    ("env.policy_rate=0", "env.policy_rate", "0"),
+    ("env.max_episode_time=-1", "env.max_episode_time", "-1"),
+    ("runtime.torch_threads=0", "runtime.torch_threads", "0"),
+    ("method.params.band.beta=-1", "method.params.band.beta", "-1"),
+    ("method.params.band.patience=0", "method.params.band.patience", "0"),
+    ("method.params.tracking.threshold=0", "method.params.tracking.threshold", "0"),
+    ("method.params.approach.k=0", "method.params.approach.k", "0"),
+    ("method.params.wrench.ks=[]", "method.params.wrench.ks", "at least one"),
+    ("method.params.k_pos_assembling=-5", "method.params.k_pos_assembling", "-5"),
+]
+
+
+@pytest.mark.parametrize("override, key, detail", BAD_VALUES, ids=[b[0] for b in BAD_VALUES])
+def test_bad_values_are_named_by_the_validation(override, key, detail):
+    """Each composes (the types are right) and the validation that opens every run names the key."""
+    cfg = _compose([override])
+    with pytest.raises(ValueError) as ei:
+        validate_config(cfg)
+    msg = str(ei.value)
+    assert msg.startswith(key + " ") or msg.startswith(key + ":"), msg
+    assert detail in msg, msg
+
+
+@pytest.mark.parametrize("method", ["tpgmm_k8", "tpgmm_bic"])
+def test_baseline_params_are_checked_too(method):
+    with pytest.raises(ValueError, match=r"^method\.params\.band\.beta "):
+        validate_config(_compose([f"method={method}", "method.params.band.beta=0"]))
+    with pytest.raises(ValueError, match=r"^method\.params\.n_points "):
+        validate_config(_compose([f"method={method}", "method.params.n_points=1"]))
+
+
+def test_novel_counts_may_be_zero_when_the_condition_is_not_run():
+    validate_config(
+        _compose(["eval.conditions=[retrieval]", "eval.n_novel_initial=0", "eval.n_novel_goal=0"])
+    )
+    with pytest.raises(ValueError, match=r"^eval\.n_novel_goal .*novel_goal"):
+        validate_config(_compose(["eval.conditions=[novel_goal]", "eval.n_novel_goal=0"]))
+
+
+def test_cli_refuses_a_bad_value_before_recording_demonstrations(run_cli, tiny_replay, tmp_path):
+    """experiments/run.py exits non-zero, names the key, and writes nothing but Hydra's own files."""
+    overrides = [o for o in tiny_replay if not o.startswith("eval.conditions=")]
+    with pytest.raises(AssertionError, match=r"run\.py failed \(1\)") as ei:
+        run_cli(*overrides, "eval.conditions=[retreival]", timeout=300)
+    assert "eval.conditions" in str(ei.value) and "retreival" in str(ei.value)
+    written = [
+        p.relative_to(tmp_path / "out")
+        for p in (tmp_path / "out").rglob("*")
+        if p.is_file() and ".hydra" not in p.parts and p.suffix != ".log"
+    ]
+    assert written == [], written
