@@ -7,10 +7,17 @@ the wrong type is an error at composition time, before anything runs.
 Method-specific hyper-parameters live in ``method.params`` (a free-form mapping passed as keyword
 arguments to :func:`lfd_torch.policies.make_policy`, which rejects unknown names); everything else is
 typed here.
+
+Values are checked by :func:`validate_config`, the first thing every run does (before demonstrations
+are recorded): each dataclass's ``__post_init__`` checks its ranges (``seed >= 0``, known
+``eval.conditions``, counts ``>= 0``, ...), and ``method.params`` is built into the method's policy
+config dataclass, whose own checks run too (``band.beta > 0``, ...). The ``ValueError`` starts with
+the full key, e.g. ``eval.conditions has unknown condition(s) ['retreival']; known: ...``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,6 +39,23 @@ __all__ = [
 
 #: the evaluation conditions of seed 000's experiment (Table 1: retrieval, Table 2: novel initial poses)
 CONDITIONS = ("retrieval", "novel_initial", "novel_goal")
+
+#: where demonstrations come from (``dataset.source``)
+DATASET_SOURCES = ("demonstrator", "lerobot")
+
+
+def _require(ok: bool, key: str, rule: str, value: Any) -> None:
+    """Raise ``ValueError("<key> must be <rule>, got <value>")`` unless ``ok``."""
+    if not ok:
+        raise ValueError(f"{key} must be {rule}, got {value!r}")
+
+
+def _positive(key: str, value: float) -> None:
+    _require(math.isfinite(value) and value > 0, key, "> 0 (and finite)", value)
+
+
+def _non_negative(key: str, value: float) -> None:
+    _require(math.isfinite(value) and value >= 0, key, ">= 0 (and finite)", value)
 
 
 @dataclass
@@ -60,6 +84,11 @@ class EnvConfig:
     abort_on_collision: bool = False
     settle_time: float = 0.5
     task_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("policy_rate", "max_episode_time", "force_limit"):
+            _positive(f"env.{name}", getattr(self, name))
+        _non_negative("env.settle_time", self.settle_time)
 
 
 @dataclass
@@ -90,6 +119,14 @@ class DatasetConfig:
     path: str | None = None
     repo_id: str = "local/pcb_insertion"
     require_success: bool = True
+
+    def __post_init__(self) -> None:
+        _require(
+            self.source in DATASET_SOURCES, "dataset.source", f"one of {list(DATASET_SOURCES)}", self.source
+        )
+        _require(self.n_demos >= 1, "dataset.n_demos", ">= 1", self.n_demos)
+        _positive("dataset.fps", self.fps)
+        _require(self.seed_stride >= 1, "dataset.seed_stride", ">= 1", self.seed_stride)
 
 
 @dataclass
@@ -137,6 +174,34 @@ class EvalConfig:
     plots: bool = True
     plot_episodes: int = 9
 
+    def __post_init__(self) -> None:
+        conds = list(self.conditions)
+        if not conds:
+            raise ValueError(f"eval.conditions must name at least one of {list(CONDITIONS)}, got []")
+        unknown = [c for c in conds if c not in CONDITIONS]
+        if unknown:
+            raise ValueError(f"eval.conditions has unknown condition(s) {unknown}; known: {list(CONDITIONS)}")
+        twice = sorted({c for c in conds if conds.count(c) > 1})
+        if twice:
+            raise ValueError(f"eval.conditions lists {twice} twice")
+        if self.n_retrieval is not None:
+            _require(
+                self.n_retrieval >= 1,
+                "eval.n_retrieval",
+                ">= 1 (or null: every demonstration)",
+                self.n_retrieval,
+            )
+        for cond, name in (("novel_initial", "n_novel_initial"), ("novel_goal", "n_novel_goal")):
+            n = getattr(self, name)
+            if cond in conds:
+                _require(n >= 1, f"eval.{name}", f">= 1 while eval.conditions lists {cond}", n)
+            else:
+                _require(n >= 0, f"eval.{name}", ">= 0", n)
+        _non_negative("eval.goal_offset_xy", self.goal_offset_xy)
+        _non_negative("eval.goal_yaw_deg", self.goal_yaw_deg)
+        _require(self.novel_seed >= 0, "eval.novel_seed", ">= 0", self.novel_seed)
+        _require(self.plot_episodes >= 0, "eval.plot_episodes", ">= 0", self.plot_episodes)
+
 
 @dataclass
 class RuntimeConfig:
@@ -151,6 +216,9 @@ class RuntimeConfig:
     torch_threads: int = 1
     deterministic: bool = False
     resume: bool = True
+
+    def __post_init__(self) -> None:
+        _require(self.torch_threads >= 1, "runtime.torch_threads", ">= 1", self.torch_threads)
 
 
 @dataclass
@@ -178,6 +246,10 @@ class ExperimentConfig:
     paths: PathsConfig = field(default_factory=PathsConfig)
     tags: list[str] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        # numpy's seeding (and the demonstrator seeds seed * seed_stride + i) needs seed >= 0
+        _require(self.seed >= 0, "seed", ">= 0", self.seed)
+
 
 def register_configs() -> None:
     """Store the schema as ``experiment_schema`` and each method's policy config dataclass
@@ -194,13 +266,28 @@ def register_configs() -> None:
 
 
 def validate_config(cfg: Any) -> ExperimentConfig:
-    """Check a composed config against :class:`ExperimentConfig` (also keys added with ``+key=``, which
-    Hydra appends without the schema); returns it as the dataclass. Raises omegaconf's
-    ``ValidationError`` / ``ConfigKeyError`` naming the key."""
+    """Check a composed config against :class:`ExperimentConfig`: keys and types (also keys added with
+    ``+key=``, which Hydra appends without the schema) and values (each dataclass's ``__post_init__``;
+    ``method.params`` of a registered method through its policy config dataclass). Returns the config
+    as the dataclass.
+
+    :raises ValueError: a value out of range, the message starting with the full key
+        (``method.params.band.beta must be > 0 ...``); omegaconf's ``ValidationError`` /
+        ``ConfigKeyError`` for a wrong type or an unknown key, naming it.
+    """
     from omegaconf import OmegaConf
 
     data = OmegaConf.to_container(cfg, resolve=True)
     if isinstance(data, dict):
         data.pop("hydra", None)
     merged = OmegaConf.merge(OmegaConf.structured(ExperimentConfig), data)
-    return OmegaConf.to_object(merged)  # type: ignore[return-value]
+    out: ExperimentConfig = OmegaConf.to_object(merged)  # type: ignore[assignment]
+    from lfd_torch.policies import POLICY_CONFIGS
+    from lfd_torch.policies.config import build_config
+
+    if out.method.target is None and out.method.name in POLICY_CONFIGS:
+        try:
+            build_config(POLICY_CONFIGS[out.method.name], out.method.params)
+        except ValueError as err:
+            raise ValueError(f"method.params.{err}") from err
+    return out

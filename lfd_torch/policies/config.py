@@ -6,11 +6,16 @@ before anything runs. :func:`build_config` turns a (nested) mapping into the dat
 unknown keys, so ``make_policy("two_phase", tracking={"threshold": 1e-4})`` fails loudly on a typo.
 
 Units: metres, seconds, newtons, newton-metres, N/m for stiffness.
+
+Each dataclass checks its value ranges in ``__post_init__`` (``ValueError`` starting with the field
+name; :func:`build_config` prefixes the names of nested fields, ``band.beta must be > 0 ...``), so a
+bad value fails when the config is built, before anything is fitted or rolled out.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -30,6 +35,35 @@ __all__ = [
 ]
 
 
+def _require(ok: bool, name: str, rule: str, value: Any) -> None:
+    """Raise ``ValueError("<name> must be <rule>, got <value>")`` unless ``ok``."""
+    if not ok:
+        raise ValueError(f"{name} must be {rule}, got {value!r}")
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        _require(math.isfinite(v) and v > 0, name, "> 0 (and finite)", v)
+
+
+def _non_negative(obj: Any, *names: str) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        _require(math.isfinite(v) and v >= 0, name, ">= 0 (and finite)", v)
+
+
+def _check_mixture_fit(obj: Any) -> None:
+    """The fields of a mixture fit: ``k`` (None = BIC over ``ks``), ``ks``, ``n_init``, ``reg_covar``,
+    ``max_iter``."""
+    _require(obj.k is None or obj.k >= 1, "k", ">= 1 or null (BIC over ks)", obj.k)
+    _require(len(obj.ks) > 0, "ks", "at least one candidate K", obj.ks)
+    _require(all(k >= 1 for k in obj.ks), "ks", "candidates >= 1", obj.ks)
+    _require(obj.n_init >= 1, "n_init", ">= 1", obj.n_init)
+    _non_negative(obj, "reg_covar")
+    _require(obj.max_iter >= 1, "max_iter", ">= 1", obj.max_iter)
+
+
 @dataclass
 class ModelSelectionConfig:
     """Number of Gaussians K of one mixture: fixed (``k``) or by BIC over ``ks`` (``k=None``).
@@ -47,6 +81,9 @@ class ModelSelectionConfig:
     reg_covar: float = 1e-4
     max_iter: int = 200
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_mixture_fit(self)
 
 
 @dataclass
@@ -97,6 +134,10 @@ class TrackingConfig:
     timeout_s: float = 0.1
     d_pos: float = 100.0
 
+    def __post_init__(self) -> None:
+        _positive(self, "threshold", "timeout_s")
+        _non_negative(self, "d_pos")
+
 
 @dataclass
 class WrenchBandConfig:
@@ -137,6 +178,12 @@ class WrenchBandConfig:
     ff_scale: float = 1.0
     query_period_s: float = 0.0
 
+    def __post_init__(self) -> None:
+        _positive(self, "beta")
+        _non_negative(self, "force_noise", "torque_noise", "contact_force", "query_period_s")
+        _require(math.isfinite(self.ff_scale), "ff_scale", "finite", self.ff_scale)
+        _require(self.patience >= 1, "patience", ">= 1", self.patience)
+
 
 @dataclass
 class PolicyCommonConfig:
@@ -168,6 +215,9 @@ class PolicyCommonConfig:
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     band: WrenchBandConfig = field(default_factory=WrenchBandConfig)
 
+    def __post_init__(self) -> None:
+        _non_negative(self, "requery_period_s")
+
 
 @dataclass
 class TwoPhaseConfig(PolicyCommonConfig):
@@ -197,6 +247,18 @@ class TwoPhaseConfig(PolicyCommonConfig):
     bridge_points: int | None = None
     k_pos_approaching: float = 6000.0
     k_pos_assembling: float = 3000.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _require(self.n_approach >= 2, "n_approach", ">= 2", self.n_approach)
+        _require(self.n_assembly >= 2, "n_assembly", ">= 2", self.n_assembly)
+        _require(
+            self.bridge_points is None or self.bridge_points >= 0,
+            "bridge_points",
+            ">= 0 or null",
+            self.bridge_points,
+        )
+        _positive(self, "k_pos_approaching", "k_pos_assembling")
 
 
 @dataclass
@@ -228,6 +290,12 @@ class TPGMMBaselineConfig(PolicyCommonConfig):
     k_pos: float = 3000.0
     wrench_data: str = "assembling"
     band: WrenchBandConfig = field(default_factory=lambda: WrenchBandConfig(start="contact"))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _check_mixture_fit(self)
+        _require(self.n_points >= 2, "n_points", ">= 2", self.n_points)
+        _positive(self, "k_pos")
 
 
 @dataclass
@@ -280,10 +348,13 @@ def build_config(cls: type[C], values: Any = None, **overrides: Any) -> C:
     for name, value in base.items():
         default = _nested_default(cls, name)
         if default is not None:
-            if isinstance(value, Mapping):  # merged over this field's own default (e.g. band.start)
-                value = build_config(type(default), default, **dict(value))
-            else:
-                value = build_config(type(default), value)
+            try:
+                if isinstance(value, Mapping):  # merged over this field's own default (e.g. band.start)
+                    value = build_config(type(default), default, **dict(value))
+                else:
+                    value = build_config(type(default), value)
+            except ValueError as err:  # a nested value check: name the field's path
+                raise ValueError(f"{name}.{err}") from err
         elif isinstance(value, (list, tuple)) or type(value).__name__ == "ListConfig":
             value = list(value)
         kwargs[name] = value
