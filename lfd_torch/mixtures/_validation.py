@@ -58,7 +58,7 @@ def _member_shapes(x: object) -> list[object]:
     shapes: list[object] = []
     for member in x if isinstance(x, Iterable) else []:
         try:
-            shapes.append(np.shape(member))
+            shapes.append(tuple(np.shape(member)))
         except ValueError:
             shapes.append("ragged")
     return shapes

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import copy
+import functools
+import re
 from importlib import resources
 
 import pytest
 from hydra import compose, initialize_config_module
 from hydra.errors import ConfigCompositionException
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from omegaconf import OmegaConf
 from omegaconf.errors import ConfigKeyError, ValidationError
 
 import lfd_torch.eval  # noqa: F401 - registers the schema
-from lfd_torch.eval.config import validate_config
+from lfd_torch.eval.config import CONDITIONS, validate_config
 
 CONF = resources.files("lfd_torch.conf")
 GROUPS = ("env", "dataset", "method", "eval", "runtime", "paths", "launcher", "experiment")
@@ -198,3 +203,26 @@ def test_cli_refuses_a_bad_value_before_recording_demonstrations(run_cli, tiny_r
         if p.is_file() and ".hydra" not in p.parts and p.suffix != ".log"
     ]
     assert written == [], written
+
+
+@given(
+    condition=st.text(min_size=1, max_size=12).filter(lambda c: c not in CONDITIONS),
+    negative=st.integers(max_value=-1),
+)
+@settings(max_examples=25, deadline=None)
+def test_any_unknown_condition_or_negative_count_is_named(condition, negative):
+    base = _compose_cached()
+    bad_condition = OmegaConf.merge(base, {"eval": {"conditions": ["retrieval", condition]}})
+    with pytest.raises(ValueError, match=r"^eval\.conditions has unknown condition"):
+        validate_config(bad_condition)
+    for key in ("seed", "eval.n_novel_initial", "eval.n_novel_goal", "eval.novel_seed"):
+        cfg = copy.deepcopy(base)
+        OmegaConf.update(cfg, key, negative)
+        with pytest.raises(ValueError, match=rf"^{re.escape(key)} must be >= "):
+            validate_config(cfg)
+    assert base.seed == 0 and base.eval.n_novel_initial == _compose_cached().eval.n_novel_initial
+
+
+@functools.cache
+def _compose_cached():
+    return _compose()
