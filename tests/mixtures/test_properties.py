@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -19,6 +19,9 @@ finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinit
     k=st.integers(1, 5),
     scale=st.sampled_from([1e-6, 1.0, 1e6]),
 )
+@example(  # found by hypothesis: variances 1e-13, 1e-19 and 1e-230, two dimensions perfectly correlated
+    data=np.array([[1.0, 3.2e-109, 0.0]] + [[3.2e-109] * 3] * 5), k=1, scale=1e-6
+)
 def test_fit_gives_valid_model(data: np.ndarray, k: int, scale: float) -> None:
     x = torch.from_numpy(data * scale)
     k = min(k, x.shape[0])
@@ -26,7 +29,13 @@ def test_fit_gives_valid_model(data: np.ndarray, k: int, scale: float) -> None:
     assert torch.isfinite(g.weights).all() and torch.isfinite(g.means).all()
     assert torch.isfinite(g.covariances).all()
     torch.testing.assert_close(g.weights.sum(), torch.tensor(1.0, dtype=torch.float64))
-    assert bool((torch.linalg.eigvalsh(g.covariances) > 0).all())
+    # positive definite: Cholesky without jitter, and positive eigenvalues of the correlation-normalised
+    # covariance (positive definiteness is invariant to diagonal scaling; eigvalsh of the raw matrix
+    # cannot resolve a dimension whose variance is 1e-200 of another's, which the per-dimension floor
+    # allows)
+    assert int(torch.linalg.cholesky_ex(g.covariances).info.max()) == 0
+    sd = g.covariances.diagonal(dim1=-2, dim2=-1).sqrt()
+    assert bool((torch.linalg.eigvalsh(g.covariances / (sd.unsqueeze(-1) * sd.unsqueeze(-2))) > 0).all())
     assert torch.isfinite(g.log_prob(x)).all()
     if x.shape[1] > 1:
         mean, cov = g.predict(x[:, :1], [0], list(range(1, x.shape[1])))
