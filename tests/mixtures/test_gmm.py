@@ -260,3 +260,14 @@ def test_floor_of_a_constant_dimension_is_relative_to_the_largest_variance(demo_
         torch.testing.assert_close(
             g.means[0, 2], torch.tensor(value, dtype=torch.float64), rtol=1e-15, atol=0
         )
+
+
+def test_floor_of_a_subnormal_variance_is_relative_to_the_largest_variance(demo_points: torch.Tensor) -> None:
+    """A spread of 1e-160 (variance ~1e-320, subnormal) counts as constant: a normal floor, no jitter."""
+    x = demo_points[:, 1:3]
+    top = float(x.var(0, correction=0).max())
+    g = torch.Generator().manual_seed(0)
+    xc = torch.cat([x, 1e-160 * torch.randn(x.shape[0], 1, generator=g, dtype=torch.float64)], -1)
+    fit = GMM(1, reg_covar=1e-6).fit(xc)
+    assert abs(float(fit.covariances[0, 2, 2]) / (1e-6 * top) - 1.0) < 1e-9
+    assert int(torch.linalg.cholesky_ex(fit.covariances).info.max()) == 0
