@@ -15,8 +15,8 @@ from the k-means++ labels), per dimension:
   ``X * s``, is the scaled fit (means ``* s``, covariances ``* s s^T``, to rounding: tested to 1e-9
   relative for scales 1e-6..1e6). A constant dimension (variance 0 up to the rounding of
   ``N`` equal values, ``Var <= N eps Var + (N eps mean)^2`` as in scikit-learn's scalers, or a
-  variance below ``sqrt(tiny)`` = 1.5e-154) takes the largest variance of its frame as ``Var[x_d]``,
-  and all-constant data take 1.
+  variance below ``sqrt(tiny)`` = 1.5e-154 times the largest of its frame) takes the largest
+  variance of its frame as ``Var[x_d]``, and all-constant data take 1.
 * ``reg_scale="absolute"``: ``reg_covar`` in the data's units (scikit-learn's convention).
 
 In units of each dimension's data standard deviation, every covariance then has eigenvalues of at
@@ -68,10 +68,12 @@ def standardisation(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.
     shift = x.mean(-2)
     var = x.var(-2, correction=0) if n > 1 else torch.zeros_like(shift)
     # constant up to the rounding of the mean and variance (scikit-learn's _is_constant_feature):
-    # N equal values of c give a variance of ~(ulp of c)^2, not 0; a variance below sqrt(tiny)
-    # (1.5e-154 in float64) would give a floor and squared features near the subnormal range
+    # N equal values of c give a variance of ~(ulp of c)^2, not 0; and a variance below sqrt(tiny)
+    # (1.5e-154 in float64) times the frame's largest would put the floor and the squared features
+    # of the (isotropically scaled) EM data near the subnormal range
     info = torch.finfo(x.dtype)
-    constant = (var <= n * info.eps * var + (n * info.eps * shift) ** 2) | (var < math.sqrt(info.tiny))
+    constant = var <= n * info.eps * var + (n * info.eps * shift) ** 2
+    constant = constant | (var < math.sqrt(info.tiny) * var.amax(-1, keepdim=True))
     var = torch.where(constant, 0.0, var)
     top = var.amax(-1, keepdim=True)
     fallback = torch.where(top > 0, top, torch.ones_like(top))

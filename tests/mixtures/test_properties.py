@@ -31,8 +31,8 @@ def test_fit_gives_valid_model(data: np.ndarray, k: int, scale: float) -> None:
     torch.testing.assert_close(g.weights.sum(), torch.tensor(1.0, dtype=torch.float64))
     # positive definite: Cholesky without jitter, and positive eigenvalues of the correlation-normalised
     # covariance (positive definiteness is invariant to diagonal scaling; eigvalsh of the raw matrix
-    # cannot resolve a dimension whose variance is 1e-200 of another's, which the per-dimension floor
-    # allows)
+    # resolves no eigenvalue below ~1e-16 of the largest, and the per-dimension floor keeps variances
+    # down to 1.5e-154 of the largest)
     assert int(torch.linalg.cholesky_ex(g.covariances).info.max()) == 0
     sd = g.covariances.diagonal(dim1=-2, dim2=-1).sqrt()
     assert bool((torch.linalg.eigvalsh(g.covariances / (sd.unsqueeze(-1) * sd.unsqueeze(-2))) > 0).all())
