@@ -17,12 +17,13 @@ the full key, e.g. ``eval.conditions has unknown condition(s) ['retreival']; kno
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
+
+from lfd_torch.policies.config import require, require_non_negative, require_positive
 
 __all__ = [
     "CONDITIONS",
@@ -42,20 +43,6 @@ CONDITIONS = ("retrieval", "novel_initial", "novel_goal")
 
 #: where demonstrations come from (``dataset.source``)
 DATASET_SOURCES = ("demonstrator", "lerobot")
-
-
-def _require(ok: bool, key: str, rule: str, value: Any) -> None:
-    """Raise ``ValueError("<key> must be <rule>, got <value>")`` unless ``ok``."""
-    if not ok:
-        raise ValueError(f"{key} must be {rule}, got {value!r}")
-
-
-def _positive(key: str, value: float) -> None:
-    _require(math.isfinite(value) and value > 0, key, "> 0 (and finite)", value)
-
-
-def _non_negative(key: str, value: float) -> None:
-    _require(math.isfinite(value) and value >= 0, key, ">= 0 (and finite)", value)
 
 
 @dataclass
@@ -87,8 +74,8 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         for name in ("policy_rate", "max_episode_time", "force_limit"):
-            _positive(f"env.{name}", getattr(self, name))
-        _non_negative("env.settle_time", self.settle_time)
+            require_positive(f"env.{name}", getattr(self, name))
+        require_non_negative("env.settle_time", self.settle_time)
 
 
 @dataclass
@@ -121,12 +108,12 @@ class DatasetConfig:
     require_success: bool = True
 
     def __post_init__(self) -> None:
-        _require(
+        require(
             self.source in DATASET_SOURCES, "dataset.source", f"one of {list(DATASET_SOURCES)}", self.source
         )
-        _require(self.n_demos >= 1, "dataset.n_demos", ">= 1", self.n_demos)
-        _positive("dataset.fps", self.fps)
-        _require(self.seed_stride >= 1, "dataset.seed_stride", ">= 1", self.seed_stride)
+        require(self.n_demos >= 1, "dataset.n_demos", ">= 1", self.n_demos)
+        require_positive("dataset.fps", self.fps)
+        require(self.seed_stride >= 1, "dataset.seed_stride", ">= 1", self.seed_stride)
 
 
 @dataclass
@@ -185,7 +172,7 @@ class EvalConfig:
         if twice:
             raise ValueError(f"eval.conditions lists {twice} twice")
         if self.n_retrieval is not None:
-            _require(
+            require(
                 self.n_retrieval >= 1,
                 "eval.n_retrieval",
                 ">= 1 (or null: every demonstration)",
@@ -194,13 +181,13 @@ class EvalConfig:
         for cond, name in (("novel_initial", "n_novel_initial"), ("novel_goal", "n_novel_goal")):
             n = getattr(self, name)
             if cond in conds:
-                _require(n >= 1, f"eval.{name}", f">= 1 while eval.conditions lists {cond}", n)
+                require(n >= 1, f"eval.{name}", f">= 1 while eval.conditions lists {cond}", n)
             else:
-                _require(n >= 0, f"eval.{name}", ">= 0", n)
-        _non_negative("eval.goal_offset_xy", self.goal_offset_xy)
-        _non_negative("eval.goal_yaw_deg", self.goal_yaw_deg)
-        _require(self.novel_seed >= 0, "eval.novel_seed", ">= 0", self.novel_seed)
-        _require(self.plot_episodes >= 0, "eval.plot_episodes", ">= 0", self.plot_episodes)
+                require(n >= 0, f"eval.{name}", ">= 0", n)
+        require_non_negative("eval.goal_offset_xy", self.goal_offset_xy)
+        require_non_negative("eval.goal_yaw_deg", self.goal_yaw_deg)
+        require(self.novel_seed >= 0, "eval.novel_seed", ">= 0", self.novel_seed)
+        require(self.plot_episodes >= 0, "eval.plot_episodes", ">= 0", self.plot_episodes)
 
 
 @dataclass
@@ -218,7 +205,7 @@ class RuntimeConfig:
     resume: bool = True
 
     def __post_init__(self) -> None:
-        _require(self.torch_threads >= 1, "runtime.torch_threads", ">= 1", self.torch_threads)
+        require(self.torch_threads >= 1, "runtime.torch_threads", ">= 1", self.torch_threads)
 
 
 @dataclass
@@ -248,7 +235,7 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         # numpy's seeding (and the demonstrator seeds seed * seed_stride + i) needs seed >= 0
-        _require(self.seed >= 0, "seed", ">= 0", self.seed)
+        require(self.seed >= 0, "seed", ">= 0", self.seed)
 
 
 def register_configs() -> None:

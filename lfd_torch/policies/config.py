@@ -32,36 +32,38 @@ __all__ = [
     "TPGMMK13Config",
     "TPGMMBICConfig",
     "build_config",
+    "require",
+    "require_positive",
+    "require_non_negative",
 ]
 
 
-def _require(ok: bool, name: str, rule: str, value: Any) -> None:
-    """Raise ``ValueError("<name> must be <rule>, got <value>")`` unless ``ok``."""
+def require(ok: bool, key: str, rule: str, value: Any) -> None:
+    """Raise ``ValueError("<key> must be <rule>, got <value>")`` unless ``ok`` (the config value checks
+    of the policies and of the experiments, :mod:`lfd_torch.eval.config`)."""
     if not ok:
-        raise ValueError(f"{name} must be {rule}, got {value!r}")
+        raise ValueError(f"{key} must be {rule}, got {value!r}")
 
 
-def _positive(obj: Any, *names: str) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        _require(math.isfinite(v) and v > 0, name, "> 0 (and finite)", v)
+def require_positive(key: str, value: float) -> None:
+    """``value > 0`` and finite, else ``ValueError`` naming ``key``."""
+    require(math.isfinite(value) and value > 0, key, "> 0 (and finite)", value)
 
 
-def _non_negative(obj: Any, *names: str) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        _require(math.isfinite(v) and v >= 0, name, ">= 0 (and finite)", v)
+def require_non_negative(key: str, value: float) -> None:
+    """``value >= 0`` and finite, else ``ValueError`` naming ``key``."""
+    require(math.isfinite(value) and value >= 0, key, ">= 0 (and finite)", value)
 
 
 def _check_mixture_fit(obj: Any) -> None:
     """The fields of a mixture fit: ``k`` (None = BIC over ``ks``), ``ks``, ``n_init``, ``reg_covar``,
     ``max_iter``."""
-    _require(obj.k is None or obj.k >= 1, "k", ">= 1 or null (BIC over ks)", obj.k)
-    _require(len(obj.ks) > 0, "ks", "at least one candidate K", obj.ks)
-    _require(all(k >= 1 for k in obj.ks), "ks", "candidates >= 1", obj.ks)
-    _require(obj.n_init >= 1, "n_init", ">= 1", obj.n_init)
-    _non_negative(obj, "reg_covar")
-    _require(obj.max_iter >= 1, "max_iter", ">= 1", obj.max_iter)
+    require(obj.k is None or obj.k >= 1, "k", ">= 1 or null (BIC over ks)", obj.k)
+    require(len(obj.ks) > 0, "ks", "at least one candidate K", obj.ks)
+    require(all(k >= 1 for k in obj.ks), "ks", "candidates >= 1", obj.ks)
+    require(obj.n_init >= 1, "n_init", ">= 1", obj.n_init)
+    require_non_negative("reg_covar", obj.reg_covar)
+    require(obj.max_iter >= 1, "max_iter", ">= 1", obj.max_iter)
 
 
 @dataclass
@@ -135,8 +137,9 @@ class TrackingConfig:
     d_pos: float = 100.0
 
     def __post_init__(self) -> None:
-        _positive(self, "threshold", "timeout_s")
-        _non_negative(self, "d_pos")
+        require_positive("threshold", self.threshold)
+        require_positive("timeout_s", self.timeout_s)
+        require_non_negative("d_pos", self.d_pos)
 
 
 @dataclass
@@ -179,10 +182,13 @@ class WrenchBandConfig:
     query_period_s: float = 0.0
 
     def __post_init__(self) -> None:
-        _positive(self, "beta")
-        _non_negative(self, "force_noise", "torque_noise", "contact_force", "query_period_s")
-        _require(math.isfinite(self.ff_scale), "ff_scale", "finite", self.ff_scale)
-        _require(self.patience >= 1, "patience", ">= 1", self.patience)
+        require_positive("beta", self.beta)
+        require_non_negative("force_noise", self.force_noise)
+        require_non_negative("torque_noise", self.torque_noise)
+        require_non_negative("contact_force", self.contact_force)
+        require_non_negative("query_period_s", self.query_period_s)
+        require(math.isfinite(self.ff_scale), "ff_scale", "finite", self.ff_scale)
+        require(self.patience >= 1, "patience", ">= 1", self.patience)
 
 
 @dataclass
@@ -216,7 +222,7 @@ class PolicyCommonConfig:
     band: WrenchBandConfig = field(default_factory=WrenchBandConfig)
 
     def __post_init__(self) -> None:
-        _non_negative(self, "requery_period_s")
+        require_non_negative("requery_period_s", self.requery_period_s)
 
 
 @dataclass
@@ -250,15 +256,16 @@ class TwoPhaseConfig(PolicyCommonConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _require(self.n_approach >= 2, "n_approach", ">= 2", self.n_approach)
-        _require(self.n_assembly >= 2, "n_assembly", ">= 2", self.n_assembly)
-        _require(
+        require(self.n_approach >= 2, "n_approach", ">= 2", self.n_approach)
+        require(self.n_assembly >= 2, "n_assembly", ">= 2", self.n_assembly)
+        require(
             self.bridge_points is None or self.bridge_points >= 0,
             "bridge_points",
             ">= 0 or null",
             self.bridge_points,
         )
-        _positive(self, "k_pos_approaching", "k_pos_assembling")
+        require_positive("k_pos_approaching", self.k_pos_approaching)
+        require_positive("k_pos_assembling", self.k_pos_assembling)
 
 
 @dataclass
@@ -294,8 +301,8 @@ class TPGMMBaselineConfig(PolicyCommonConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         _check_mixture_fit(self)
-        _require(self.n_points >= 2, "n_points", ">= 2", self.n_points)
-        _positive(self, "k_pos")
+        require(self.n_points >= 2, "n_points", ">= 2", self.n_points)
+        require_positive("k_pos", self.k_pos)
 
 
 @dataclass
