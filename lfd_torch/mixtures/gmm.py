@@ -14,6 +14,7 @@ import torch
 from lfd_torch.mixtures._validation import (
     ArrayLike,
     as_float_tensor,
+    check_batch,
     check_dims,
     check_finite,
     check_ndim,
@@ -57,9 +58,12 @@ class GMM(MixtureModel):
     """Full-covariance Gaussian mixture fitted by EM in the log domain (seed 001 eq. 1-3).
 
     :param n_components: K.
-    :param reg_covar: covariance floor. With ``reg_scale="variance"`` (default) the floor on dimension d
-        is ``reg_covar * Var[x_d]`` (relative to the data's spread, so sub-millimetre structure in
-        metres survives); with ``"absolute"`` it is ``reg_covar`` in data units (scikit-learn).
+    :param reg_covar: covariance floor added to every component's diagonal at each M-step. With
+        ``reg_scale="variance"`` (default) the floor on dimension d is ``reg_covar * Var[x_d]``, the
+        variance of that dimension over the fitted points (relative to each dimension's own spread, so
+        sub-millimetre structure in metres survives and fits are equivariant to per-dimension scaling;
+        a constant dimension uses the largest variance); with ``"absolute"`` it is ``reg_covar`` in data
+        units (scikit-learn). See ``lfd_torch.mixtures._fitting``.
     :param max_iter: EM iterations at most.
     :param tol: stop when the mean log-likelihood per point changes by less than this (per model).
     :param n_init: restarts from different k-means++ seeds; the best log-likelihood is kept.
@@ -138,6 +142,8 @@ class GMM(MixtureModel):
             raise ValueError(f"{name} has {x.shape[-1]} features, the model has {m.shape[-1]}")
         if x.ndim == 3 and not self._batched:
             raise ValueError(f"{name} is batched {tuple(x.shape)} but the model is not; pass (N, D)")
+        if x.ndim == 3:
+            check_batch(x, w.shape[0], name, "(N, D)")
         return (x if x.ndim == 3 else x.unsqueeze(0)).unsqueeze(1)
 
     def sample(self, n: int, seed: int | None = None) -> torch.Tensor:
@@ -186,6 +192,8 @@ class GMM(MixtureModel):
             raise ValueError(f"x_in has {x.shape[-1]} columns but in_dims names {len(i_dims)}")
         if x.ndim == 3 and not self._batched:
             raise ValueError("x_in is batched (B, M, Din) but the model is not")
+        if x.ndim == 3:
+            check_batch(x, w.shape[0], "x_in", "(M, Din)")
         log_w = self._log_weights(w)
         if self._batched:
             xb = x if x.ndim == 3 else x.unsqueeze(0).expand(w.shape[0], -1, -1)
