@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     from hydra import compose, initialize_config_module
 
     from lfd_torch.eval.conditions import make_episode_specs
-    from lfd_torch.eval.pipeline import build_policy, load_demonstrations, make_env, setup_job
+    from lfd_torch.eval.pipeline import build_method, load_demonstrations, make_env, setup_job
     from lfd_torch.eval.rollout import run_episode
 
     torch.set_num_threads(1)
@@ -59,9 +59,9 @@ def main(argv: list[str] | None = None) -> int:
                 )
             setup_job(args.seed, 1)
             demos, _, _ = load_demonstrations(cfg, work)
-            policy = build_policy(cfg.method)
+            policy = build_method(cfg.method)
             policy.fit(demos)
-            env = make_env(cfg)
+            env = make_env(cfg, policy.env_requirements())
             specs = make_episode_specs(
                 "retrieval",
                 env=env,
@@ -78,12 +78,12 @@ def main(argv: list[str] | None = None) -> int:
             steps = ok = 0
             t0 = time.perf_counter()
             for spec in specs:
-                r = run_episode(env, policy, spec, method=method, seed=args.seed).record
+                r = run_episode(env, policy, spec, name=method, seed=args.seed).record
                 x = r.extras
                 wall += x["wall_time_s"]
                 plan += x["plan_time_s"]
-                act += x["policy_time_s"]
-                steps += x["n_steps"]
+                act += x["act_time_s"]
+                steps += r.n_steps
                 ok += r.success
             env.close()
             total = time.perf_counter() - t0

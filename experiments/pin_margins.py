@@ -28,7 +28,7 @@ from hydra import compose, initialize_config_module
 
 from lfd_torch.eval.compare import collect_episodes
 from lfd_torch.eval.conditions import fixture_from_goal, make_episode_specs
-from lfd_torch.eval.pipeline import build_policy, load_demonstrations, make_env, setup_job
+from lfd_torch.eval.pipeline import build_method, load_demonstrations, make_env, setup_job
 from lfd_torch.eval.rollout import run_episode
 from lfd_torch.policies.base import EpisodeFrames
 
@@ -64,7 +64,7 @@ def _executed(env, policy, demos, cfg, n: int) -> tuple[list[float], list[float]
             env,
             policy,
             spec,
-            method="pin_margins",
+            name="pin_margins",
             seed=int(cfg.seed),
             on_step=lambda e, rec=record: rec(e.part_in_fixture()),
             settle_time=float(cfg.env.settle_time),
@@ -89,9 +89,9 @@ def margins_for_set(
     run_dir = work / f"seed_{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     demos, _, _ = load_demonstrations(cfg, run_dir)
-    policy = build_policy(cfg.method)
+    policy = build_method(cfg.method)
     policy.fit(demos)
-    env = make_env(cfg)
+    env = make_env(cfg, policy.env_requirements())
     env.reset(seed=0)
     plan_m, demo_m = [], []
     for d in demos:

@@ -1,11 +1,18 @@
-"""Aggregate a sweep's runs into one table: mean and spread over seeds, per method and condition.
+"""Aggregate a sweep's runs: evaluation table, learning curves and episodes-to-success over seeds.
 
 Every ``results.json`` below a directory is read (any nesting: Hydra multirun, several sweeps, single
-runs); only the required episode keys are used, so results of later methods with more keys aggregate
-too. Per (method, condition): each seed's success rate and mean metrics over its episodes, then the
-mean and the sample standard deviation of those per-seed values over seeds (``±`` 0 for one seed).
-Sample sizes stand beside every rate: seeds and episodes. Paper numbers (seed 000 Tables 1-2) sit
-beside ours.
+runs; schema 1 and 2, :meth:`~lfd_torch.eval.results.EpisodeRecord.from_dict`).
+
+* Evaluation (``stage="eval"`` records), per (method, condition): each seed's success rate and mean
+  numbers over its episodes -- the record's ``executed_path_length``, ``duration_s``, ``peak_force``,
+  ``return``, ``n_steps`` and every key of its ``metrics`` (``generated_path_length``,
+  ``corrections_used``, ...; NaN = not defined for that episode, skipped) -- then the mean and the
+  sample standard deviation of those per-seed values over seeds (``±`` 0 for one seed). Sample sizes
+  stand beside every rate: seeds and episodes. Paper numbers (seed 000 Tables 1-2) sit beside ours.
+* Training (``stage="train"`` records, in the order each run wrote them), per method: the learning
+  curve (return and success against the training episode, :func:`learning_curves`) and the episodes
+  until the success criterion is first met (:func:`episodes_to_success`: the success rate over the
+  last ``window`` training episodes reaches ``threshold``), mean and spread over the seeds that met it.
 """
 
 from __future__ import annotations
@@ -20,17 +27,45 @@ from typing import Any
 
 from lfd_torch.eval.config import CONDITIONS
 from lfd_torch.eval.paper import paper_summary
-from lfd_torch.eval.results import REQUIRED_EPISODE_KEYS, load_results
+from lfd_torch.eval.results import EpisodeRecord, load_results
 
-__all__ = ["SummaryRow", "collect_episodes", "summarize", "to_markdown", "write_csv", "compare_dir"]
+__all__ = [
+    "SummaryRow",
+    "TrainingRow",
+    "collect_episodes",
+    "compare_dir",
+    "episodes_to_success",
+    "learning_curves",
+    "summarize",
+    "summarize_training",
+    "to_markdown",
+    "training_markdown",
+    "training_runs",
+    "write_csv",
+]
 
 METHOD_ORDER = ("two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic")
-METRICS = ("generated_path_length", "executed_path_length", "duration_s", "peak_force")
+#: numbers every record has (top-level keys), aggregated beside its metrics
+RECORD_NUMBERS = ("executed_path_length", "duration_s", "peak_force", "return", "n_steps")
+#: column order and labels of the known numbers (others follow, sorted, under their own name)
+LABELS = {
+    "generated_path_length": ("generated length [m]", 3),
+    "executed_path_length": ("executed length [m]", 3),
+    "duration_s": ("duration [s]", 2),
+    "peak_force": ("peak force [N]", 1),
+    "return": ("return", 3),
+    "n_steps": ("steps", 0),
+}
+#: the default success criterion of :func:`episodes_to_success`
+SUCCESS_WINDOW, SUCCESS_THRESHOLD = 10, 0.9
 
 
 @dataclass
 class SummaryRow:
-    """One (method, condition) line of the table."""
+    """One (method, condition) line of the evaluation table.
+
+    :ivar metrics: number name -> (mean, sd) over seeds of the per-seed means.
+    """
 
     method: str
     condition: str
@@ -44,8 +79,30 @@ class SummaryRow:
     incomplete_runs: int = 0
 
 
+@dataclass
+class TrainingRow:
+    """One method's training summary over seeds.
+
+    :ivar n_episodes: training episodes per seed (min, max).
+    :ivar to_success: episodes-to-success of each seed that met the criterion.
+    :ivar final_success: success rate over each seed's last ``window`` training episodes, (mean, sd).
+    """
+
+    method: str
+    n_seeds: int
+    n_episodes: tuple[int, int]
+    to_success: list[int]
+    to_success_mean_std: tuple[float, float]
+    final_success: tuple[float, float]
+    final_return: tuple[float, float]
+    window: int
+    threshold: float
+
+
 def collect_episodes(root: str | Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """All episode records under ``root`` and one info dict per run file (path, complete, ...)."""
+    """All episode records under ``root`` (schema-2 dicts, file order kept, ``_complete`` added) and one
+    info dict per run file (path, complete, ...). Files that are not results and records without the
+    required keys are skipped."""
     episodes: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
     for path in sorted(Path(root).rglob("results.json")):
@@ -60,14 +117,30 @@ def collect_episodes(root: str | Path) -> tuple[list[dict[str, Any]], list[dict[
                 "seed": res.get("seed"),
                 "complete": bool(res.get("complete")),
                 "timing": res.get("timing", {}),
+                "schema_version": res.get("schema_version"),
             }
         )
         for ep in res.get("episodes", []):
-            if all(k in ep for k in REQUIRED_EPISODE_KEYS):
-                e = {k: ep[k] for k in REQUIRED_EPISODE_KEYS}
-                e["_complete"] = bool(res.get("complete"))
-                episodes.append(e)
+            try:
+                e = EpisodeRecord.from_dict(ep).as_dict()
+            except (ValueError, TypeError):
+                continue
+            e["_complete"] = bool(res.get("complete"))
+            episodes.append(e)
     return episodes, runs
+
+
+def _value(e: dict[str, Any], name: str) -> float:
+    v = e[name] if name in RECORD_NUMBERS else (e.get("metrics") or {}).get(name)
+    return float("nan") if v is None else float(v)
+
+
+def _number_names(episodes: list[dict[str, Any]]) -> list[str]:
+    names = set(RECORD_NUMBERS)
+    for e in episodes:
+        names.update((e.get("metrics") or {}).keys())
+    known = [n for n in LABELS if n in names]
+    return known + sorted(names - set(known))
 
 
 def _mean_std(values: list[float]) -> tuple[float, float]:
@@ -87,20 +160,22 @@ def _order(key: tuple[str, str]) -> tuple[int, str, int, str]:
 
 
 def summarize(episodes: list[dict[str, Any]]) -> list[SummaryRow]:
-    """Per (method, condition) mean and spread over seeds (see the module docstring)."""
+    """Per (method, condition) mean and spread over seeds of the evaluation records (module docstring)."""
+    evals = [e for e in episodes if e.get("stage", "eval") == "eval"]
     groups: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
-    for e in episodes:
+    for e in evals:
         groups[(str(e["method"]), str(e["condition"]))][int(e["seed"])].append(e)
+    names = _number_names(evals)
     rows = []
     for key in sorted(groups, key=_order):
         per_seed = groups[key]
         rates = [statistics.mean(float(bool(e["success"])) for e in eps) for eps in per_seed.values()]
         s_mean, s_std = _mean_std(rates)
         metrics = {}
-        for m in METRICS:
+        for m in names:
             seed_means = []
             for eps in per_seed.values():
-                v = [float(e[m]) for e in eps if e[m] is not None and not math.isnan(float(e[m]))]
+                v = [x for x in (_value(e, m) for e in eps) if not math.isnan(x)]
                 seed_means.append(statistics.mean(v) if v else float("nan"))
             metrics[m] = _mean_std(seed_means)
         all_eps = [e for eps in per_seed.values() for e in eps]
@@ -122,6 +197,104 @@ def summarize(episodes: list[dict[str, Any]]) -> list[SummaryRow]:
     return rows
 
 
+def training_runs(episodes: list[dict[str, Any]]) -> dict[str, dict[int, list[dict[str, Any]]]]:
+    """The ``stage="train"`` records by method and seed, in the order they were written."""
+    out: dict[str, dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for e in episodes:
+        if e.get("stage") == "train":
+            out[str(e["method"])][int(e["seed"])].append(e)
+    return {m: dict(v) for m, v in out.items()}
+
+
+def episodes_to_success(
+    records: list[dict[str, Any]], window: int = SUCCESS_WINDOW, threshold: float = SUCCESS_THRESHOLD
+) -> int | None:
+    """Training episodes until the success criterion is first met, or None.
+
+    The criterion: the success rate over the last ``window`` training episodes is ``>= threshold``
+    (so at least ``window`` episodes are needed). ``records`` are one run's training records in order.
+
+    :raises ValueError: ``window < 1`` or ``threshold`` outside (0, 1].
+    """
+    if window < 1 or not 0.0 < threshold <= 1.0:
+        raise ValueError(f"need window >= 1 and threshold in (0, 1], got {window}, {threshold}")
+    ok = [float(bool(e["success"])) for e in records]
+    run = 0.0
+    for i, v in enumerate(ok):
+        run += v - (ok[i - window] if i >= window else 0.0)
+        if i + 1 >= window and run / window >= threshold - 1e-12:
+            return i + 1
+    return None
+
+
+def learning_curves(
+    episodes: list[dict[str, Any]], key: str = "return", window: int = 1
+) -> dict[str, tuple[list[int], list[list[float]]]]:
+    """Per method: training-episode numbers ``1..N`` and one curve per seed of ``key`` (``"return"``,
+    ``"success"`` or a metric), each a moving mean over ``window`` episodes (shorter at the start).
+    Seeds with fewer episodes are NaN-padded to the longest."""
+    out = {}
+    for method, per_seed in training_runs(episodes).items():
+        n = max(len(v) for v in per_seed.values())
+        curves = []
+        for _, recs in sorted(per_seed.items()):
+            vals = [float(bool(e["success"])) if key == "success" else _value(e, key) for e in recs]
+            sm = [statistics.mean(vals[max(0, i + 1 - window) : i + 1]) for i in range(len(vals))]
+            curves.append(sm + [float("nan")] * (n - len(sm)))
+        out[method] = (list(range(1, n + 1)), curves)
+    return out
+
+
+def summarize_training(
+    episodes: list[dict[str, Any]], window: int = SUCCESS_WINDOW, threshold: float = SUCCESS_THRESHOLD
+) -> list[TrainingRow]:
+    """One :class:`TrainingRow` per method with training records."""
+    rows = []
+    for method, per_seed in sorted(training_runs(episodes).items(), key=lambda kv: _order((kv[0], ""))):
+        lens = [len(v) for v in per_seed.values()]
+        reached = [n for n in (episodes_to_success(v, window, threshold) for v in per_seed.values()) if n]
+        final = [statistics.mean(float(bool(e["success"])) for e in v[-window:]) for v in per_seed.values()]
+        final_ret = [statistics.mean(float(e["return"]) for e in v[-window:]) for v in per_seed.values()]
+        rows.append(
+            TrainingRow(
+                method,
+                len(per_seed),
+                (min(lens), max(lens)),
+                reached,
+                _mean_std([float(n) for n in reached]),
+                _mean_std(final),
+                _mean_std(final_ret),
+                window,
+                threshold,
+            )
+        )
+    return rows
+
+
+def training_markdown(rows: list[TrainingRow]) -> str:
+    """The training table (markdown); empty string for no rows."""
+    if not rows:
+        return ""
+    w, t = rows[0].window, rows[0].threshold
+    lines = [
+        f"| method | seeds | training episodes | episodes to success (>= {100 * t:.0f}% of the last {w}) "
+        f"| seeds that reached it | final success (last {w}) | final return (last {w}) |",
+        "|" + "---|" * 7,
+    ]
+    for r in rows:
+        ne = (
+            f"{r.n_episodes[0]}"
+            if r.n_episodes[0] == r.n_episodes[1]
+            else f"{r.n_episodes[0]}-{r.n_episodes[1]}"
+        )
+        lines.append(
+            f"| {r.method} | {r.n_seeds} | {ne} | {_fmt(r.to_success_mean_std, 1, len(r.to_success))} "
+            f"| {len(r.to_success)}/{r.n_seeds} | {_fmt(r.final_success, 2, r.n_seeds)} "
+            f"| {_fmt(r.final_return, 3, r.n_seeds)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def _fmt(ms: tuple[float, float], digits: int = 3, n_seeds: int = 2) -> str:
     m, s = ms
     if math.isnan(m):
@@ -131,27 +304,36 @@ def _fmt(ms: tuple[float, float], digits: int = 3, n_seeds: int = 2) -> str:
     return f"{m:.{digits}f} ± {s:.{digits}f}"
 
 
+def _columns(rows: list[SummaryRow]) -> list[str]:
+    """The numbers with at least one finite value in ``rows``, in :data:`LABELS` order, then sorted."""
+    names: list[str] = []
+    for r in rows:
+        names += [m for m, (mean, _) in r.metrics.items() if not math.isnan(mean) and m not in names]
+    known = [n for n in LABELS if n in names]
+    return known + sorted(set(names) - set(known))
+
+
 def to_markdown(rows: list[SummaryRow]) -> str:
-    """The comparison table (markdown)."""
-    head = (
-        "| method | condition | seeds | episodes | success (mean ± sd over seeds) | generated length [m] "
-        "| executed length [m] | duration [s] | peak force [N] | failures | paper success "
-        "| paper length [m] |"
-    )
-    lines = [head, "|" + "---|" * 12]
+    """The evaluation table (markdown): one column per number with a value in any row."""
+    cols = _columns(rows)
+    heads = [LABELS.get(c, (c, 3))[0] for c in cols]
+    head = "| method | condition | seeds | episodes | success (mean ± sd over seeds) | " + " | ".join(heads)
+    head += (" | " if heads else "") + "failures | paper success | paper length [m] |"
+    lines = [head, "|" + "---|" * (8 + len(cols))]
     for r in rows:
         p = paper_summary(r.method, r.condition)
         fails = ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "-"
         inc = f" ({r.incomplete_runs} incomplete)" if r.incomplete_runs else ""
         n = r.n_seeds
         rate = f"{100 * r.success_mean:.1f}%" + (f" ± {100 * r.success_std:.1f}" if n > 1 else "")
-        met = r.metrics
+        nums = [
+            _fmt(r.metrics.get(c, (float("nan"), float("nan"))), LABELS.get(c, (c, 3))[1], n) for c in cols
+        ]
         lines.append(
             f"| {r.method} | {r.condition} | {n}{inc} | {r.n_episodes} | "
             f"{rate} ({r.n_success}/{r.n_episodes}) | "
-            f"{_fmt(met['generated_path_length'], 3, n)} | {_fmt(met['executed_path_length'], 3, n)} | "
-            f"{_fmt(met['duration_s'], 2, n)} | {_fmt(met['peak_force'], 1, n)} | {fails} | "
-            f"{p['paper_success']} | {p['paper_length']} |"
+            + "".join(f"{x} | " for x in nums)
+            + f"{fails} | {p['paper_success']} | {p['paper_length']} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -159,8 +341,9 @@ def to_markdown(rows: list[SummaryRow]) -> str:
 def write_csv(rows: list[SummaryRow], path: str | Path) -> Path:
     """The table as CSV, numbers unformatted (one column per mean and per spread)."""
     path = Path(path)
+    names = _columns(rows)
     cols = ["method", "condition", "n_seeds", "n_episodes", "n_success", "success_mean", "success_std"]
-    for m in METRICS:
+    for m in names:
         cols += [f"{m}_mean", f"{m}_std"]
     cols += ["failures", "paper_success", "paper_length"]
     with path.open("w", newline="") as f:
@@ -170,8 +353,8 @@ def write_csv(rows: list[SummaryRow], path: str | Path) -> Path:
             p = paper_summary(r.method, r.condition)
             vals: list[Any] = [r.method, r.condition, r.n_seeds, r.n_episodes, r.n_success]
             vals += [r.success_mean, r.success_std]
-            for m in METRICS:
-                vals += list(r.metrics[m])
+            for m in names:
+                vals += list(r.metrics.get(m, (float("nan"), float("nan"))))
             vals += [
                 ";".join(f"{k}:{v}" for k, v in r.failures.items()),
                 p["paper_success"],
@@ -181,15 +364,35 @@ def write_csv(rows: list[SummaryRow], path: str | Path) -> Path:
     return path
 
 
-def compare_dir(root: str | Path, out: str | Path | None = None) -> tuple[str, list[SummaryRow]]:
-    """Aggregate ``root``; write ``comparison.md`` and ``comparison.csv`` into ``out`` (default root)."""
+def compare_dir(
+    root: str | Path,
+    out: str | Path | None = None,
+    *,
+    window: int = SUCCESS_WINDOW,
+    threshold: float = SUCCESS_THRESHOLD,
+) -> tuple[str, list[SummaryRow]]:
+    """Aggregate ``root``; write ``comparison.md`` and ``comparison.csv`` into ``out`` (default root),
+    and, when there are training records, the training table (in ``comparison.md``) and
+    ``learning_curves.png``. Returns the markdown and the evaluation rows."""
     episodes, runs = collect_episodes(root)
     rows = summarize(episodes)
-    md = to_markdown(rows)
+    md = to_markdown(rows) if rows else ""
+    train_rows = summarize_training(episodes, window, threshold)
+    if train_rows:
+        md += ("\n" if md else "") + "Training\n\n" + training_markdown(train_rows)
     out = Path(out or root)
     out.mkdir(parents=True, exist_ok=True)
     n_inc = sum(not r["complete"] for r in runs)
-    note = f"\n{len(runs)} runs read from `{root}`" + (f", {n_inc} incomplete" if n_inc else "") + ".\n"
+    seeds = sorted({r["seed"] for r in runs if r["seed"] is not None})
+    note = (
+        f"\n{len(runs)} runs read from `{root}` ({len(seeds)} seeds)"
+        + (f", {n_inc} incomplete" if n_inc else "")
+        + ".\n"
+    )
     (out / "comparison.md").write_text(md + note)
     write_csv(rows, out / "comparison.csv")
+    if train_rows:
+        from lfd_torch.eval.plots import plot_learning_curves
+
+        plot_learning_curves(episodes, out / "learning_curves.png", window=window, threshold=threshold)
     return md, rows

@@ -1,8 +1,23 @@
-"""The evaluation conditions and their documented episode distributions.
+"""Evaluation conditions: a registry of named episode distributions, each a list of episode specs.
 
-An :class:`EpisodeSpec` fixes everything an episode needs before the policy sees it: the case (goal)
-pose given as fixture position + yaw, and the initial end-effector pose. Specs depend only on the
-run seed and the config, never on the method, so every method of a seed meets the same episodes.
+An :class:`EpisodeSpec` fixes everything an episode needs before the method sees it: the env reset's
+seed and ``options`` (generic: whatever the task's ``reset`` accepts) and a JSON-able description that
+goes into the record's extras. Specs depend only on the run seed and the config, never on the
+method, so every method of a seed meets the same episodes.
+
+A condition is a builder registered under its name (:func:`register_condition`); it gets a
+:class:`ConditionRequest` (the env, the demonstrations if any, the run seed and the settings: the
+``eval`` config's fields plus ``eval.condition_params[name]``) and returns the specs. A later task
+registers its own, e.g. the peg's initial angular error::
+
+    @register_condition("peg_angle")
+    def _peg_angle(req: ConditionRequest) -> list[EpisodeSpec]:
+        a = float(req.settings["angle_deg"])
+        return [EpisodeSpec("peg_angle", i, req.run_seed * 1000 + i,
+                            {"initial_error": {"lateral": (0.0, 0.0), "angle_deg": a}}, {"angle_deg": a})
+                for i in range(int(req.settings["n_episodes"]))]
+
+The PCB task's conditions (seed 000), registered here:
 
 * ``retrieval`` -- the demonstrations' own frames (seed 000 Table 1): episode ``i`` starts at
   demonstration ``i``'s measured initial pose with its goal.
@@ -19,44 +34,133 @@ run seed and the config, never on the method, so every method of a seed meets th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from lfd_torch.data import DemonstrationSet
 
-__all__ = ["EpisodeSpec", "make_episode_specs", "fixture_from_goal"]
+__all__ = [
+    "ConditionRequest",
+    "EpisodeSpec",
+    "fixture_from_goal",
+    "make_episode_specs",
+    "register_condition",
+    "registered_conditions",
+]
 
 
 @dataclass(frozen=True)
 class EpisodeSpec:
     """One episode to roll out.
 
-    :ivar condition: ``retrieval`` / ``novel_initial`` / ``novel_goal``.
-    :ivar episode: index within the condition.
-    :ivar fixture_pos: (3,) case (fixture) position [m]; :ivar fixture_yaw: its yaw [rad].
-    :ivar initial_position: (3,) start EE position, or None to let the env draw it from ``start_seed``.
-    :ivar initial_quaternion: (4,) start EE orientation (w, x, y, z), or None.
-    :ivar start_seed: seed of the env reset (start-pose draw and IK restarts).
+    :ivar condition: the condition's name. :ivar episode: index within the condition.
+    :ivar seed: seed of the env reset (e.g. start-pose draw and IK restarts).
+    :ivar options: ``env.reset(options=...)`` (tuples of floats, not arrays, so specs compare by
+        value), e.g. the PCB task's ``{"goal": ((x, y, z), yaw), "initial_pose": ((x, y, z), (w, x, y, z))}``.
+    :ivar description: JSON-able values copied into the record's extras (e.g. ``fixture_position``).
     """
 
     condition: str
     episode: int
-    fixture_pos: tuple[float, float, float]
-    fixture_yaw: float
-    initial_position: tuple[float, ...] | None
-    initial_quaternion: tuple[float, ...] | None
-    start_seed: int
+    seed: int
+    options: Mapping[str, Any] = field(default_factory=dict)
+    description: Mapping[str, Any] = field(default_factory=dict)
 
-    def reset_options(self) -> dict:
-        """``env.reset(options=...)`` for this episode."""
-        opts: dict = {"goal": (np.asarray(self.fixture_pos, float), float(self.fixture_yaw))}
-        if self.initial_position is not None and self.initial_quaternion is not None:
-            opts["initial_pose"] = (
-                np.asarray(self.initial_position, float),
-                np.asarray(self.initial_quaternion, float),
+    def reset_options(self) -> dict[str, Any]:
+        """``env.reset(options=...)`` for this episode (a fresh dict)."""
+        return dict(self.options)
+
+
+@dataclass(frozen=True)
+class ConditionRequest:
+    """What a condition builder gets.
+
+    :ivar env: the (unwrapped) task env (builders may reset it to read the task's frames).
+    :ivar demos: the experiment's demonstrations, or None.
+    :ivar run_seed: the run seed. :ivar settings: the eval config's values and the condition's params.
+    """
+
+    env: Any
+    demos: DemonstrationSet | None
+    run_seed: int
+    settings: Mapping[str, Any]
+
+    def need(self, *names: str) -> tuple[Any, ...]:
+        """The settings ``names``; raises ``KeyError`` naming the first missing one."""
+        missing = [n for n in names if n not in self.settings]
+        if missing:
+            raise KeyError(f"condition settings miss {missing} (eval config or eval.condition_params)")
+        return tuple(self.settings[n] for n in names)
+
+
+ConditionBuilder = Callable[[ConditionRequest], list[EpisodeSpec]]
+
+_REGISTRY: dict[str, ConditionBuilder] = {}
+
+
+def register_condition(name: str, builder: ConditionBuilder | None = None) -> Any:
+    """Register ``builder`` as condition ``name`` (also usable as a decorator).
+
+    :raises ValueError: ``name`` is taken by another builder.
+    """
+
+    def add(fn: ConditionBuilder) -> ConditionBuilder:
+        old = _REGISTRY.get(name)
+        if old is not None and old is not fn:
+            raise ValueError(
+                f"condition {name!r} is already registered ({old.__module__}.{old.__qualname__})"
             )
-        return opts
+        _REGISTRY[name] = fn
+        return fn
+
+    return add if builder is None else add(builder)
+
+
+def registered_conditions() -> tuple[str, ...]:
+    """Names of the registered conditions, in registration order."""
+    return tuple(_REGISTRY)
+
+
+def make_episode_specs(
+    condition: str,
+    *,
+    env: Any,
+    demos: DemonstrationSet | None = None,
+    run_seed: int,
+    **settings: Any,
+) -> list[EpisodeSpec]:
+    """The episodes of ``condition`` (a registered name) for ``run_seed``.
+
+    :param settings: the condition's settings (for the PCB conditions: ``n_retrieval``,
+        ``n_novel_initial``, ``n_novel_goal``, ``goal_offset_xy``, ``goal_yaw_deg``, ``novel_seed``).
+    :raises ValueError: unknown condition.
+    """
+    builder = _REGISTRY.get(condition)
+    if builder is None:
+        raise ValueError(f"unknown condition {condition!r}; registered: {list(_REGISTRY)}")
+    return builder(ConditionRequest(env, demos, int(run_seed), dict(settings)))
+
+
+def _floats(x: Any) -> tuple[float, ...]:
+    return tuple(float(v) for v in np.asarray(x, float).reshape(-1))
+
+
+def _pcb_spec(
+    condition: str,
+    episode: int,
+    seed: int,
+    fixture_pos: Any,
+    fixture_yaw: float,
+    initial: tuple[Any, Any] | None = None,
+) -> EpisodeSpec:
+    options: dict[str, Any] = {"goal": (_floats(fixture_pos), float(fixture_yaw))}
+    if initial is not None:
+        options["initial_pose"] = (_floats(initial[0]), _floats(initial[1]))
+    desc = {"fixture_position": list(_floats(fixture_pos)), "fixture_yaw": float(fixture_yaw)}
+    return EpisodeSpec(condition, episode, seed, options, desc)
 
 
 def fixture_from_goal(
@@ -87,76 +191,52 @@ def _nominal_fixture(env) -> tuple[np.ndarray, float]:
     return env.fixture_pos.copy(), 0.0
 
 
-def make_episode_specs(
-    condition: str,
-    *,
-    env,
-    demos: DemonstrationSet,
-    run_seed: int,
-    n_retrieval: int | None,
-    n_novel_initial: int,
-    n_novel_goal: int,
-    goal_offset_xy: float,
-    goal_yaw_deg: float,
-    novel_seed: int,
-) -> list[EpisodeSpec]:
-    """The episodes of ``condition`` (see the module docstring for the distributions).
-
-    :param env: the (unwrapped) task env, used to invert goal poses and for the nominal case pose.
-    """
+def _prepared(env: Any) -> Any:
     if not hasattr(env, "fixture_pos"):
         env.reset(seed=0)  # the env's frames exist after a first reset
-    if condition == "retrieval":
-        n = len(demos) if n_retrieval is None else min(int(n_retrieval), len(demos))
-        specs = []
-        for i in range(n):
-            d = demos[i]
-            fpos, fyaw = fixture_from_goal(env, d.goal_pose.position.numpy(), d.goal_pose.quaternion.numpy())
-            specs.append(
-                EpisodeSpec(
-                    "retrieval",
-                    i,
-                    tuple(float(x) for x in fpos),
-                    fyaw,
-                    tuple(float(x) for x in d.initial_pose.position.tolist()),
-                    tuple(float(x) for x in d.initial_pose.quaternion.tolist()),
-                    start_seed=novel_seed + 10_000 * run_seed + i,
-                )
-            )
-        return specs
-    base = novel_seed + 10_000 * run_seed
-    if condition == "novel_initial":
-        fpos, fyaw = _nominal_fixture(env)
-        return [
-            EpisodeSpec(
-                "novel_initial",
-                i,
-                tuple(float(x) for x in fpos),
-                fyaw,
-                None,
-                None,
-                start_seed=base + 1000 + i,
-            )
-            for i in range(int(n_novel_initial))
-        ]
-    if condition == "novel_goal":
-        rng = np.random.default_rng(base + 7)
-        fpos0, _ = _nominal_fixture(env)
-        specs = []
-        for i in range(int(n_novel_goal)):
-            off = rng.uniform(-goal_offset_xy, goal_offset_xy, size=2)
-            yaw = float(np.radians(rng.uniform(-goal_yaw_deg, goal_yaw_deg)))
-            fpos = fpos0 + np.array([off[0], off[1], 0.0])
-            specs.append(
-                EpisodeSpec(
-                    "novel_goal",
-                    i,
-                    tuple(float(x) for x in fpos),
-                    yaw,
-                    None,
-                    None,
-                    start_seed=base + 5000 + i,
-                )
-            )
-        return specs
-    raise ValueError(f"unknown condition {condition!r}; expected one of retrieval, novel_initial, novel_goal")
+    return env
+
+
+@register_condition("retrieval")
+def _retrieval(req: ConditionRequest) -> list[EpisodeSpec]:
+    """The demonstrations' own frames (module docstring)."""
+    env = _prepared(req.env)
+    if req.demos is None:
+        raise ValueError("the retrieval condition needs demonstrations (the experiment has none)")
+    (n_retrieval, novel_seed) = req.need("n_retrieval", "novel_seed")
+    demos = req.demos
+    n = len(demos) if n_retrieval is None else min(int(n_retrieval), len(demos))
+    specs = []
+    for i in range(n):
+        d = demos[i]
+        fpos, fyaw = fixture_from_goal(env, d.goal_pose.position.numpy(), d.goal_pose.quaternion.numpy())
+        initial = (d.initial_pose.position.tolist(), d.initial_pose.quaternion.tolist())
+        specs.append(_pcb_spec("retrieval", i, novel_seed + 10_000 * req.run_seed + i, fpos, fyaw, initial))
+    return specs
+
+
+@register_condition("novel_initial")
+def _novel_initial(req: ConditionRequest) -> list[EpisodeSpec]:
+    """New initial poses from the env's start distribution, nominal goal (module docstring)."""
+    env = _prepared(req.env)
+    (n, novel_seed) = req.need("n_novel_initial", "novel_seed")
+    base = novel_seed + 10_000 * req.run_seed
+    fpos, fyaw = _nominal_fixture(env)
+    return [_pcb_spec("novel_initial", i, base + 1000 + i, fpos, fyaw) for i in range(int(n))]
+
+
+@register_condition("novel_goal")
+def _novel_goal(req: ConditionRequest) -> list[EpisodeSpec]:
+    """The case moved and rotated, initial poses drawn relative to it (module docstring)."""
+    env = _prepared(req.env)
+    n, off_xy, yaw_deg, novel_seed = req.need("n_novel_goal", "goal_offset_xy", "goal_yaw_deg", "novel_seed")
+    base = novel_seed + 10_000 * req.run_seed
+    rng = np.random.default_rng(base + 7)
+    fpos0, _ = _nominal_fixture(env)
+    specs = []
+    for i in range(int(n)):
+        off = rng.uniform(-off_xy, off_xy, size=2)
+        yaw = float(np.radians(rng.uniform(-yaw_deg, yaw_deg)))
+        fpos = fpos0 + np.array([off[0], off[1], 0.0])
+        specs.append(_pcb_spec("novel_goal", i, base + 5000 + i, fpos, yaw))
+    return specs

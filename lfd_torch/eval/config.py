@@ -23,6 +23,7 @@ __all__ = [
     "DatasetConfig",
     "MethodConfig",
     "EvalConfig",
+    "BudgetConfig",
     "RuntimeConfig",
     "PathsConfig",
     "ExperimentConfig",
@@ -66,8 +67,8 @@ class EnvConfig:
 class DatasetConfig:
     """Where the demonstrations come from.
 
-    :ivar source: ``"demonstrator"`` (record with the scripted teacher in sim) or ``"lerobot"`` (read
-        an existing LeRobot v3.0 dataset from ``path``).
+    :ivar source: ``"demonstrator"`` (record with the scripted teacher in sim), ``"lerobot"`` (read
+        an existing LeRobot v3.0 dataset from ``path``) or ``"none"`` (no demonstrations, e.g. RL).
     :ivar n_demos: demonstrations per set (seed 000: 9).
     :ivar fps: recording rate [Hz].
     :ivar seed_stride: demonstration set of run seed ``s`` uses demonstrator seeds
@@ -94,14 +95,14 @@ class DatasetConfig:
 
 @dataclass
 class MethodConfig:
-    """A policy: ``lfd_torch.policies.make_policy(name, **params)``.
+    """A method (:class:`~lfd_torch.eval.method.Method`): ``lfd_torch.policies.make_policy(name, **params)``.
 
     :ivar name: method name written into the results (``two_phase``, ``tpgmm_k8``, ``tpgmm_k13``,
         ``tpgmm_bic``).
     :ivar params: keyword arguments of the factory.
     :ivar target: optional import path (``"package.module:Class"`` or ``"package.module.Class"``) of a
-        :class:`~lfd_torch.policies.Policy` class or factory called with ``**params`` instead of
-        ``make_policy`` (for methods outside the package).
+        :class:`~lfd_torch.eval.method.Method` class or factory called with ``**params`` instead of
+        ``make_policy`` (RL agents, methods outside the package).
     """
 
     name: str = MISSING
@@ -124,6 +125,8 @@ class EvalConfig:
     :ivar progress: tqdm progress bars over episodes.
     :ivar plots: write the plots into the run directory.
     :ivar plot_episodes: how many generated trajectories per condition the plots draw.
+    :ivar condition_params: per condition name, settings passed to its builder on top of the fields
+        above (conditions registered by other tasks, :func:`lfd_torch.eval.conditions.register_condition`).
     """
 
     conditions: list[str] = field(default_factory=lambda: list(CONDITIONS))
@@ -136,6 +139,17 @@ class EvalConfig:
     progress: bool = True
     plots: bool = True
     plot_episodes: int = 9
+    condition_params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class BudgetConfig:
+    """The learning stage's budget (:class:`lfd_torch.eval.method.Budget`); None = unlimited (LfD
+    policies only fit and ignore it)."""
+
+    episodes: int | None = None
+    env_steps: int | None = None
+    wall_s: float | None = None
 
 
 @dataclass
@@ -174,6 +188,7 @@ class ExperimentConfig:
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     method: MethodConfig = field(default_factory=MethodConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    budget: BudgetConfig = field(default_factory=BudgetConfig)
     runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     tags: list[str] = field(default_factory=list)
@@ -187,7 +202,7 @@ def register_configs() -> None:
     hyper-parameter."""
     cs = ConfigStore.instance()
     cs.store(name="experiment_schema", node=ExperimentConfig)
-    from lfd_torch.policies import POLICY_CONFIGS
+    from lfd_torch.policies.config import POLICY_CONFIGS
 
     for name, node in POLICY_CONFIGS.items():
         cs.store(group="method/params", name=name, node=node)

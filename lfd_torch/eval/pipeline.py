@@ -1,19 +1,27 @@
-"""One experiment run: demonstrations -> LeRobot dataset on disk -> fit -> roll out -> results + plots.
+"""One experiment run: demonstrations -> LeRobot dataset on disk -> learn -> roll out -> results + plots.
 
 :func:`run_experiment` is what ``experiments/run.py`` calls inside every Hydra job (single run or one
-job of a multirun). A run is one (method, seed) over the configured conditions:
+job of a multirun). A run is one (method, seed) over the configured conditions, the same for every
+method family (:class:`~lfd_torch.eval.method.Method`):
 
 1. per-job process settings: torch threads, seeds of ``random`` / numpy / torch (also inside reused
    joblib workers);
 2. resume: a ``results.json`` that is complete for the same config hash ends the job at once;
-   episodes already logged in ``episodes.partial.jsonl`` by an interrupted run are not rolled out again;
+   evaluation episodes already logged in ``episodes.partial.jsonl`` by an interrupted run are not
+   rolled out again;
 3. ``cfg.dataset.n_demos`` demonstrations from the scripted teacher
    (:func:`lfd_torch.sim.record_demonstrations`, seeds ``seed * seed_stride + i``), written as a
-   LeRobot v3.0 dataset to ``<run dir>/dataset`` and read back (the policy only sees the read-back set);
-4. ``make_policy(method.name, **method.params).fit(demos)``;
-5. every condition's episodes (:mod:`lfd_torch.eval.conditions`) through
+   LeRobot v3.0 dataset to ``<run dir>/dataset`` and read back (the method only sees the read-back
+   set); ``dataset.source=none``: no demonstrations;
+4. the method (:func:`build_method`); the env is built from its
+   :meth:`~lfd_torch.eval.method.Method.env_requirements` (:func:`make_env`);
+5. ``method.learn(env_factory, demos, budget, callbacks)``: LfD policies fit; methods that interact
+   return their training records (``stage="train"``), each also logged as it comes;
+6. every condition's episodes (:mod:`lfd_torch.eval.conditions`) through
    :func:`~lfd_torch.eval.rollout.run_episode` with a tqdm bar;
-6. ``results.json`` (:mod:`lfd_torch.eval.results`), plots, and the run's table printed.
+7. ``results.json`` (:mod:`lfd_torch.eval.results`: training records first, in order, then the
+   evaluation episodes), plots (trajectories and Gaussians for plan-making methods, the learning curve
+   when there are training records), and the run's table printed.
 """
 
 from __future__ import annotations
@@ -36,11 +44,11 @@ from lfd_torch.data import DemonstrationSet
 from lfd_torch.eval.compare import summarize, to_markdown
 from lfd_torch.eval.conditions import make_episode_specs
 from lfd_torch.eval.config import validate_config
+from lfd_torch.eval.method import Budget, EnvRequirements, Method
 from lfd_torch.eval.results import EpisodeRecord, PartialEpisodes, RunResults, config_hash, provenance
 from lfd_torch.eval.rollout import EpisodeTrace, run_episode
-from lfd_torch.policies.base import Policy
 
-__all__ = ["run_experiment", "build_policy", "setup_job", "load_demonstrations", "make_env"]
+__all__ = ["run_experiment", "build_method", "setup_job", "load_demonstrations", "make_env"]
 
 log = logging.getLogger(__name__)
 
@@ -55,8 +63,11 @@ def setup_job(seed: int, torch_threads: int, deterministic: bool = False) -> Non
         torch.use_deterministic_algorithms(True)
 
 
-def build_policy(method: DictConfig | dict) -> Policy:
-    """``make_policy(name, **params)``, or ``target(**params)`` when ``method.target`` is set."""
+def build_method(method: DictConfig | dict) -> Method:
+    """``make_policy(name, **params)``, or ``target(**params)`` when ``method.target`` is set.
+
+    :raises TypeError: the result is not a :class:`~lfd_torch.eval.method.Method`.
+    """
     m = OmegaConf.to_container(method, resolve=True) if isinstance(method, DictConfig) else dict(method)
     params = dict(m.get("params") or {})
     target = m.get("target")
@@ -72,17 +83,20 @@ def build_policy(method: DictConfig | dict) -> Policy:
         if make_policy is None:
             raise RuntimeError("lfd_torch.policies.make_policy is not available in this installation")
         policy = make_policy(m["name"], **params)
-    if not isinstance(policy, Policy):
-        raise TypeError(f"{type(policy).__name__} is not a lfd_torch.policies.Policy")
+    if not isinstance(policy, Method):
+        raise TypeError(f"{type(policy).__name__} is not a lfd_torch.eval.method.Method")
     return policy
 
 
 def load_demonstrations(
     cfg: DictConfig, run_dir: Path
-) -> tuple[DemonstrationSet, dict[str, Any], dict[str, float]]:
-    """Record (or reuse) the demonstration set, write it as a LeRobot dataset and read it back."""
+) -> tuple[DemonstrationSet | None, dict[str, Any], dict[str, float]]:
+    """Record (or reuse) the demonstration set, write it as a LeRobot dataset and read it back
+    (``dataset.source=none``: no demonstrations, ``(None, {"source": "none"}, {})``)."""
     timing: dict[str, float] = {}
     ds_cfg = cfg.dataset
+    if ds_cfg.source == "none":
+        return None, {"source": "none"}, timing
     if ds_cfg.source == "lerobot":
         if not ds_cfg.path:
             raise ValueError("dataset.source=lerobot needs dataset.path")
@@ -136,7 +150,7 @@ def load_demonstrations(
             timing["lerobot_io_s"] = time.perf_counter() - t0
             stamp_path.write_text(stamp)
     else:
-        raise ValueError(f"dataset.source must be 'demonstrator' or 'lerobot', got {ds_cfg.source!r}")
+        raise ValueError(f"dataset.source must be 'demonstrator', 'lerobot' or 'none', got {ds_cfg.source!r}")
     n_all = len(demos)
     ok = [d for d in demos if d.success is not False]
     if ds_cfg.require_success and len(ok) < n_all:
@@ -145,54 +159,84 @@ def load_demonstrations(
     return demos, info, timing
 
 
-def make_env(cfg: DictConfig) -> Any:
-    """The rollout env (unwrapped): the task's Gymnasium id with the config's options, fixed goal."""
+def make_env(cfg: DictConfig, requirements: EnvRequirements | None = None) -> Any:
+    """The rollout env (unwrapped): the task's Gymnasium id with the config's options, fixed goal,
+    and the action / observation mode a method declares (:class:`~lfd_torch.eval.method.EnvRequirements`;
+    None: the task's defaults).
+
+    :raises ValueError: the requirements contradict ``env.task_kwargs``.
+    """
     import gymnasium as gym
 
     import lfd_torch.sim  # noqa: F401 - registers the ids
 
     e = cfg.env
-    env = gym.make(
-        e.env_id,
+    kwargs: dict[str, Any] = dict(
         robot=e.robot,
         policy_rate=float(e.policy_rate),
         max_episode_time=float(e.max_episode_time),
         force_limit=float(e.force_limit),
         abort_on_collision=bool(e.abort_on_collision),
-        action_mode="pose",
         randomize_goal=False,
-        **dict(e.task_kwargs),
     )
+    kwargs.update(dict(e.task_kwargs))
+    req = requirements or EnvRequirements()
+    needed = dict(req.env_kwargs)
+    if req.action_mode is not None:
+        needed["action_mode"] = req.action_mode
+    for key, value in needed.items():
+        if key in kwargs and kwargs[key] != value:
+            raise ValueError(
+                f"the method needs {key}={value!r} but the experiment's env config sets {kwargs[key]!r}"
+            )
+        kwargs[key] = value
+    env = gym.make(e.env_id, **kwargs)
     return env.unwrapped
 
 
 def _plots(
-    policy: Policy, demos: DemonstrationSet, traces: dict[str, list[EpisodeTrace]], cfg, out: Path
+    method: Method,
+    demos: DemonstrationSet | None,
+    traces: dict[str, list[EpisodeTrace]],
+    train: list[EpisodeRecord],
+    cfg: DictConfig,
+    out: Path,
 ) -> list[str]:
-    from lfd_torch.eval.plots import component_views_of, plot_ellipsoids, plot_trajectories
+    from lfd_torch.eval.plots import (
+        component_views_of,
+        plot_ellipsoids,
+        plot_learning_curves,
+        plot_trajectories,
+    )
 
     notes = []
-    demo_pos = [d.ee_position for d in demos]
-    goal = demos[0].goal_pose.position if len(demos) and demos[0].goal_pose is not None else None
+    name = str(cfg.method.name)
+    demo_pos = [] if demos is None else [d.ee_position for d in demos]
+    goal = demos[0].goal_pose.position if demos and demos[0].goal_pose is not None else None
     n = int(cfg.eval.plot_episodes)
     for cond, tr in traces.items():
-        tr = [t for t in tr if t.plan is not None][:n]
+        tr = tr[:n]
         if not tr:
             continue
         ok = sum(t.record.success for t in tr)
+        has_plan = all("generated" in t.data for t in tr)
         plot_trajectories(
             demo_pos,
-            [t.plan.positions for t in tr],
+            [t.data["generated"] for t in tr] if has_plan else [],
             out / f"trajectories_{cond}.png",
             executed=[t.executed for t in tr],
             goal=goal,
-            title=f"{cfg.method.name}, seed {cfg.seed}, {cond}: {ok}/{len(tr)} plotted episodes succeeded",
+            title=f"{name}, seed {cfg.seed}, {cond}: {ok}/{len(tr)} plotted episodes succeeded",
         )
-    views = component_views_of(policy)
+    views = component_views_of(method)
     if views:
-        plot_ellipsoids(views, out / "gaussians.png", title=f"{cfg.method.name}, seed {cfg.seed}")
+        plot_ellipsoids(views, out / "gaussians.png", title=f"{name}, seed {cfg.seed}")
     else:
-        notes.append("gaussians.png skipped: the policy exposes no Gaussians (component_views() hook)")
+        notes.append("gaussians.png skipped: the method exposes no Gaussians (component_views() hook)")
+    if train:
+        plot_learning_curves(
+            [r.as_dict() for r in train], out / "learning_curve.png", title=f"{name}, seed {cfg.seed}"
+        )
     return notes
 
 
@@ -200,13 +244,14 @@ def run_experiment(
     cfg: DictConfig,
     output_dir: str | Path,
     *,
-    policy_factory: Callable[[DictConfig], Policy] | None = None,
+    method_factory: Callable[[DictConfig], Method] | None = None,
 ) -> RunResults:
     """Run one (method, seed) of an experiment into ``output_dir`` (see the module docstring).
 
     :param cfg: the composed config (:class:`~lfd_torch.eval.config.ExperimentConfig` schema).
     :param output_dir: the run directory (Hydra's ``runtime.output_dir``).
-    :param policy_factory: builds the policy from ``cfg.method`` (default :func:`build_policy`).
+    :param method_factory: builds the method from the config (default: :func:`build_method` of
+        ``cfg.method``).
     :returns: the run's results (also written to ``output_dir/results.json``).
     """
     validate_config(cfg)  # before anything runs (also catches keys appended with `+key=`)
@@ -258,41 +303,40 @@ def run_experiment(
 
     demos, res.dataset, timing = load_demonstrations(cfg, out)
     res.timing.update(timing)
-    t0 = time.perf_counter()
-    policy = (policy_factory or (lambda c: build_policy(c.method)))(cfg)
-    policy.fit(demos)
-    res.timing["fit_s"] = time.perf_counter() - t0
+    method = (method_factory or (lambda c: build_method(c.method)))(cfg)
+    name, seed = str(cfg.method.name), int(cfg.seed)
+    requirements = method.env_requirements()
 
-    env = make_env(cfg)
+    t0 = time.perf_counter()
+    budget = Budget(**OmegaConf.to_container(cfg.budget, resolve=True))  # type: ignore[arg-type]
+    train = method.learn(lambda: make_env(cfg, requirements), demos, budget, callbacks=[partial.append])
+    for rec in train:
+        if rec.stage != "train":
+            raise ValueError(f"{name}.learn returned a record with stage={rec.stage!r} (must be 'train')")
+    res.episodes.extend(train)
+    res.timing["learn_s"] = time.perf_counter() - t0
+
+    env = make_env(cfg, requirements)
     t0 = time.perf_counter()
     traces: dict[str, list[EpisodeTrace]] = {}
     ev = cfg.eval
+    settings = {
+        k: ev[k] for k in ("n_retrieval", "n_novel_initial", "n_novel_goal", "goal_offset_xy", "goal_yaw_deg")
+    }
+    settings["novel_seed"] = int(ev.novel_seed)
 
     def roll(spec) -> EpisodeTrace:
-        name, settle = str(cfg.method.name), float(cfg.env.settle_time)
-        return run_episode(env, policy, spec, method=name, seed=int(cfg.seed), settle_time=settle)
+        return run_episode(env, method, spec, seed=seed, name=name, settle_time=float(cfg.env.settle_time))
 
     try:
         for cond in ev.conditions:
-            specs = make_episode_specs(
-                cond,
-                env=env,
-                demos=demos,
-                run_seed=int(cfg.seed),
-                n_retrieval=ev.n_retrieval,
-                n_novel_initial=int(ev.n_novel_initial),
-                n_novel_goal=int(ev.n_novel_goal),
-                goal_offset_xy=float(ev.goal_offset_xy),
-                goal_yaw_deg=float(ev.goal_yaw_deg),
-                novel_seed=int(ev.novel_seed),
-            )
+            params = OmegaConf.to_container(ev.condition_params, resolve=True).get(cond) or {}
+            specs = make_episode_specs(cond, env=env, demos=demos, run_seed=seed, **{**settings, **params})
             traces[cond] = []
             n_ok = 0
-            bar = tqdm(
-                specs, desc=f"{cfg.method.name} s{cfg.seed} {cond}", disable=not ev.progress, leave=False
-            )
+            bar = tqdm(specs, desc=f"{name} s{seed} {cond}", disable=not ev.progress, leave=False)
             for spec in bar:
-                key = (cond, spec.episode)
+                key = ("eval", cond, spec.episode)
                 if key in done:
                     rec = done[key]
                     # re-roll only what is needed for the plots
@@ -314,7 +358,7 @@ def run_experiment(
     res.timing["rollout_s"] = time.perf_counter() - t0
     if ev.plots:
         t0 = time.perf_counter()
-        notes = _plots(policy, demos, traces, cfg, out)
+        notes = _plots(method, demos, traces, train, cfg, out)
         res.timing["plots_s"] = time.perf_counter() - t0
         if notes:
             res.extensions["notes"] = notes

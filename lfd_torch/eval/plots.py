@@ -1,5 +1,6 @@
-"""Plots of a run (seed 000 Figs. 8, 9, 12): Gaussians as ellipsoids over the demonstrations, and
-demonstrated vs generated (and executed) position trajectories.
+"""Plots of a run (seed 000 Figs. 8, 9, 12): Gaussians as ellipsoids over the demonstrations,
+demonstrated vs generated (and executed) position trajectories; and learning curves over seeds from
+the training records (seed 003 Fig. 6: episode return and success rate against training episodes).
 
 Ellipsoids need the policy's Gaussians. A policy that has them implements the optional hook
 
@@ -33,6 +34,7 @@ __all__ = [
     "component_views_of",
     "plot_ellipsoids",
     "plot_trajectories",
+    "plot_learning_curves",
     "ellipsoid_surface",
 ]
 
@@ -178,6 +180,53 @@ def plot_trajectories(
     ax2.set_xlabel("x [m]")
     ax2.set_ylabel("z [m]")
     ax2.set_title("around the goal (assembling phase), x-z", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_learning_curves(
+    episodes: Sequence[dict[str, Any]],
+    path: str | Path,
+    *,
+    window: int = 10,
+    threshold: float | None = 0.9,
+    title: str = "",
+) -> Path:
+    """Episode return and success rate against the training episode, per method: the mean over seeds
+    (line) and the sample standard deviation (band; none for one seed). Success is the moving rate
+    over the last ``window`` episodes; ``threshold`` draws the success criterion.
+
+    :param episodes: record dicts (schema 2; only ``stage="train"`` ones are used, in order).
+    """
+    from lfd_torch.eval.compare import learning_curves
+
+    panels = (
+        ("return", learning_curves(list(episodes), "return", 1), "episode return"),
+        ("success", learning_curves(list(episodes), "success", window), f"success rate (last {window})"),
+    )
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, (_, curves, label) in zip(axes, panels, strict=True):
+        for i, (method, (x, ys)) in enumerate(sorted(curves.items())):
+            y = np.asarray(ys, float)
+            n = np.sum(np.isfinite(y), axis=0)
+            mean = np.nanmean(np.where(np.isfinite(y), y, np.nan), axis=0)
+            color = plt.cm.tab10(i % 10)
+            ax.plot(x, mean, color=color, lw=1.4, label=f"{method} ({y.shape[0]} seeds)")
+            if y.shape[0] > 1:
+                sd = np.array(
+                    [np.std(c[np.isfinite(c)], ddof=1) if k > 1 else 0.0 for c, k in zip(y.T, n, strict=True)]
+                )
+                ax.fill_between(x, mean - sd, mean + sd, color=color, alpha=0.2, lw=0)
+        if label.startswith("success") and threshold is not None:
+            ax.axhline(threshold, color="0.4", ls=":", lw=1)
+        ax.set_xlabel("training episode")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=8)
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -1,25 +1,35 @@
 """The results schema of a run (``results.json``) and its provenance; extensible by later methods.
 
-``results.json`` (``schema_version`` 1)::
+``results.json`` (``schema_version`` 2)::
 
     {
-      "schema_version": 1,
+      "schema_version": 2,
       "complete": true,                    # every requested episode was rolled out
       "experiment": "two_phase_vs_tpgmm", "method": "two_phase", "seed": 0,
       "config": {...},                     # the resolved config of the run
       "config_hash": "sha256...",          # of the config without runtime / progress settings
       "provenance": {"package_version", "git_revision", "git_dirty", "python", "torch", "mujoco",
                      "hostname", "started_at", "finished_at"},
-      "timing": {"record_s", "lerobot_io_s", "fit_s", "rollout_s", "total_s"},
+      "timing": {"record_s", "lerobot_io_s", "learn_s", "rollout_s", "total_s"},
       "dataset": {"path", "n_demos", "n_successful"},
       "conditions": {"retrieval": {"n_episodes": 9, "complete": true}, ...},
-      "episodes": [EpisodeRecord, ...],    # one per rolled-out episode (see EpisodeRecord)
-      "extensions": {}                     # method-specific run-level data, e.g. "corrections",
-    }                                      # "learning_curves": {name: [[step, value], ...]}
+      "episodes": [EpisodeRecord, ...],    # the training records (stage "train", in the order they
+                                           # happened), then one per evaluation episode
+      "extensions": {}                     # method-specific run-level data (e.g. losses per update)
+    }
 
-Readers (``compare``) use the required episode keys only and ignore unknown keys: a later method adds
-per-episode values under ``EpisodeRecord.extras`` (e.g. ``corrections_used``) and run-level data under
-``extensions`` without breaking this experiment's ``compare``.
+An episode record (:class:`EpisodeRecord`, schema 2)::
+
+    {"method", "condition", "seed", "episode", "stage": "train" | "eval", "success", "failure_reason",
+     "return", "n_steps", "executed_path_length", "duration_s", "peak_force",
+     "metrics": {"generated_path_length": ..., "corrections_used": ..., ...},   # aggregated by compare
+     "extras": {...}}                                                           # kept, not aggregated
+
+Schema 1 (before issue 11) had ``generated_path_length`` as a top-level key and no ``stage`` /
+``return`` / ``n_steps`` / ``metrics``; :meth:`EpisodeRecord.from_dict` reads both, so ``compare``
+aggregates old and new files together. Learning curves and episodes-to-success are derived from the
+ordered ``stage="train"`` records (:mod:`lfd_torch.eval.compare`); a method adds per-episode numbers
+under ``metrics`` and run-level data under ``extensions`` without a schema change.
 """
 
 from __future__ import annotations
@@ -40,6 +50,8 @@ import numpy as np
 __all__ = [
     "SCHEMA_VERSION",
     "REQUIRED_EPISODE_KEYS",
+    "REQUIRED_EPISODE_KEYS_V1",
+    "STAGES",
     "EpisodeRecord",
     "RunResults",
     "provenance",
@@ -48,10 +60,26 @@ __all__ = [
     "PartialEpisodes",
 ]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
-#: the per-episode keys every method writes (issue 5's record)
+#: the per-episode keys every method writes (schema 2; ``return`` is the serialised ``episode_return``)
 REQUIRED_EPISODE_KEYS = (
+    "method",
+    "condition",
+    "seed",
+    "episode",
+    "stage",
+    "success",
+    "failure_reason",
+    "return",
+    "n_steps",
+    "executed_path_length",
+    "duration_s",
+    "peak_force",
+)
+
+#: schema 1's per-episode keys (issue 5's record; read by :meth:`EpisodeRecord.from_dict`)
+REQUIRED_EPISODE_KEYS_V1 = (
     "method",
     "condition",
     "seed",
@@ -64,22 +92,34 @@ REQUIRED_EPISODE_KEYS = (
     "peak_force",
 )
 
+#: ``EpisodeRecord.stage`` values
+STAGES = ("train", "eval")
+
 
 @dataclass
 class EpisodeRecord:
-    """One rolled-out episode.
+    """One episode, training or evaluation (schema 2).
 
-    :ivar success: seated, no unexpected collision, no policy stop (e.g. wrench band).
-    :ivar failure_reason: ``"none"`` on success, else the first of: the policy's stop reason
-        (``"wrench_band"``), the env's (``"excessive_force"``, ``"physics_instability"``,
-        ``"timeout"``, ``"unexpected_collision"``), ``"unexpected_collision"`` (logged contact),
-        ``"not_seated"`` (plan finished, part not seated), ``"plan_error"``.
-    :ivar generated_path_length: length of the planned position trajectory [m] (seed 000 Tables 1-2).
+    :ivar method: method name. :ivar condition: evaluation condition (``"train"`` for training
+        episodes unless the method names its own). :ivar seed: run seed.
+    :ivar episode: index within (stage, condition); training records are numbered in the order they
+        happened (learning curves are read in that order).
+    :ivar success: seated, no unexpected collision, no method stop (e.g. wrench band).
+    :ivar failure_reason: ``"none"`` on success, else the first of: the method's stop reason
+        (``"wrench_band"``, ``"plan_error"``), the env's (``"excessive_force"``,
+        ``"physics_instability"``, ``"timeout"``, ``"unexpected_collision"``), ``"unexpected_collision"``
+        (logged contact), ``"not_seated"`` (the method finished, part not seated).
     :ivar executed_path_length: length of the measured EE path [m].
     :ivar duration_s: simulated time from the start to success or the end of the episode [s].
     :ivar peak_force: peak contact force on the part [N] (10 ms low-pass, the env's ``max_force``).
-    :ivar extras: further per-episode values (timings, collision pair, insertion depth, ...; later
-        methods: ``corrections_used`` ...).
+    :ivar stage: ``"train"`` or ``"eval"``.
+    :ivar episode_return: sum of the env's rewards (serialised as ``"return"``).
+    :ivar n_steps: env steps of the episode.
+    :ivar metrics: method-specific numbers the compare step aggregates (mean per method and condition),
+        e.g. ``generated_path_length`` (LfD plans, seed 000 Tables 1-2), ``corrections_used``,
+        ``model_error``.
+    :ivar extras: further per-episode values, not aggregated (timings, collision pair, insertion depth,
+        the method's diagnostics, ...).
     """
 
     method: str
@@ -88,22 +128,56 @@ class EpisodeRecord:
     episode: int
     success: bool
     failure_reason: str
-    generated_path_length: float
     executed_path_length: float
     duration_s: float
     peak_force: float
+    stage: str = "eval"
+    episode_return: float = float("nan")
+    n_steps: int = 0
+    metrics: dict[str, float] = field(default_factory=dict)
     extras: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        if self.stage not in STAGES:
+            raise ValueError(f"EpisodeRecord.stage must be one of {STAGES}, got {self.stage!r}")
+
     def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The record as written to ``results.json`` (``episode_return`` as ``"return"``)."""
+        d = asdict(self)
+        out = {k: d[k] for k in ("method", "condition", "seed", "episode", "stage")}
+        out.update((k, d[k]) for k in ("success", "failure_reason"))
+        out["return"] = d["episode_return"]
+        out.update(
+            (k, d[k])
+            for k in ("n_steps", "executed_path_length", "duration_s", "peak_force", "metrics", "extras")
+        )
+        return out
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> EpisodeRecord:
-        names = {f.name for f in fields(cls)}
+        """A record from its dict, schema 2 or schema 1 (schema 1: ``stage="eval"``, its
+        ``generated_path_length`` in ``metrics``, ``n_steps`` from its extras, return unknown = NaN).
+
+        :raises ValueError: a required key is missing.
+        """
+        if "stage" not in d and "return" not in d and "generated_path_length" in d:  # schema 1
+            missing = [k for k in REQUIRED_EPISODE_KEYS_V1 if k not in d]
+            if missing:
+                raise ValueError(f"episode record (schema 1) misses {missing}")
+            extras = dict(d.get("extras") or {})
+            return cls(
+                **{k: d[k] for k in REQUIRED_EPISODE_KEYS_V1 if k != "generated_path_length"},
+                stage="eval",
+                n_steps=int(extras.get("n_steps", 0) or 0),
+                metrics={"generated_path_length": d["generated_path_length"]},
+                extras=extras,
+            )
         missing = [k for k in REQUIRED_EPISODE_KEYS if k not in d]
         if missing:
             raise ValueError(f"episode record misses {missing}")
-        return cls(**{k: v for k, v in d.items() if k in names})
+        names = {f.name for f in fields(cls)} - {"episode_return"}
+        kw = {k: v for k, v in d.items() if k in names}
+        return cls(**kw, episode_return=d["return"])
 
 
 @dataclass
@@ -217,8 +291,9 @@ class PartialEpisodes:
         self.path = Path(path)
         self.cfg_hash = cfg_hash
 
-    def load(self) -> dict[tuple[str, int], EpisodeRecord]:
-        out: dict[tuple[str, int], EpisodeRecord] = {}
+    def load(self) -> dict[tuple[str, str, int], EpisodeRecord]:
+        """The logged records of this config by ``(stage, condition, episode)``."""
+        out: dict[tuple[str, str, int], EpisodeRecord] = {}
         if not self.path.exists():
             return out
         for line in self.path.read_text().splitlines():
@@ -229,7 +304,7 @@ class PartialEpisodes:
             if d.get("config_hash") != self.cfg_hash:
                 continue
             rec = EpisodeRecord.from_dict(d["record"])
-            out[(rec.condition, rec.episode)] = rec
+            out[(rec.stage, rec.condition, rec.episode)] = rec
         return out
 
     def append(self, rec: EpisodeRecord) -> None:

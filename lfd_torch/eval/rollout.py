@@ -1,24 +1,21 @@
-"""Roll a :class:`~lfd_torch.policies.Policy` out in a simulated task, one episode at a time.
+"""One episode of any :class:`~lfd_torch.eval.method.Method` in a simulated task, measured.
 
-The loop (one ``Policy.act`` per env step at ``policy_rate``, physics and the 1 kHz Cartesian
-impedance controller inside the env step)::
+The loop (one ``Method.act`` per env step at the env's ``policy_rate``; physics and the 1 kHz
+Cartesian impedance controller run inside the env step)::
 
-    obs = env.reset(seed, options={"goal": (case pos, yaw), "initial_pose": (p0, q0)})
-    plan = policy.plan(EpisodeFrames(initial=measured start pose, goal=env goal pose))
-    policy.reset(plan)
-    repeat: cmd = policy.act(Observation(t, p, q, wrench))
-            stop if cmd.stop_reason; settle for ``settle_time`` then stop if cmd.done
-            env.step([cmd.position, cmd.quaternion, cmd.wrench_ff, gain phase])
+    obs, info = env.reset(seed=spec.seed, options=spec.reset_options())
+    method.reset(EpisodeContext(env, Observation(obs, info, 0, 0.0), spec.condition, spec.episode,
+                                seed, reset_options=options, stage=stage))
+    repeat: stop if method.stop_reason
+            action = method.act(Observation(obs, info, step, step * env.dt))
+            stop if method.stop_reason; once method.done, hold the action for ``settle_time``, then stop
+            obs, reward, terminated, truncated, info = env.step(action); method.observe(Transition(...))
+    record = EpisodeRecord(...); method.end_episode(record)
 
-Gains: the env's ``"pose"`` action carries an impedance *phase* in [0, 1] that interpolates every
-gain linearly between seed 000's approaching (K_pos 6000 N/m) and assembling (3000 N/m) sets, so
-``Command.k_pos`` maps to ``phase = (6000 - k_pos) / 3000``: exactly the paper's sets at 6000 and
-3000 N/m. Explicit ``Command.gains`` are checked against what the env applies at that phase; a
-``k_pos`` outside [3000, 6000] or gains the env cannot apply raise ``ValueError`` rather than being
-silently changed.
-
-The observation's wrench is the env's ``wrench_mean`` (mean over the last step's physics steps, the
-anti-aliased reading the demonstrations were recorded with).
+The runner knows nothing method-specific: the LfD policies plan inside ``reset`` and turn their
+impedance commands into the env's pose action themselves (:mod:`lfd_torch.policies.adapters`). What it
+measures comes from the task env (an :class:`~lfd_torch.sim.tasks.base.AssemblyEnv`): the EE path from
+the robot driver (whatever the observation mode), success / failure / peak force / time from ``info``.
 """
 
 from __future__ import annotations
@@ -29,185 +26,131 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import torch
 
-from lfd_torch.data import Pose
 from lfd_torch.eval.conditions import EpisodeSpec
+from lfd_torch.eval.method import EpisodeContext, Method, Observation, Transition
 from lfd_torch.eval.results import EpisodeRecord
-from lfd_torch.policies.base import Command, EpisodeFrames, Observation, Plan, Policy
-from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 
-__all__ = ["EpisodeTrace", "run_episode", "command_to_action", "K_APPROACH", "K_ASSEMBLE"]
-
-#: seed 000 sec. 3.2 stiffness of the approaching / assembling phase [N/m] (the env's phase 0 / 1)
-K_APPROACH, K_ASSEMBLE = 6000.0, 3000.0
+__all__ = ["EpisodeTrace", "run_episode"]
 
 
 @dataclass
 class EpisodeTrace:
-    """What the plots need from an episode: the plan and the measured EE path."""
+    """What the plots need from an episode.
+
+    :ivar spec: the episode. :ivar executed: (T, 3) measured EE positions (every ``keep_every``-th).
+    :ivar record: the episode's record. :ivar data: the method's :meth:`~Method.episode_trace` (e.g.
+        ``"generated"``: the LfD plan's (T, 3) positions).
+    """
 
     spec: EpisodeSpec
-    plan: Plan | None
-    executed: np.ndarray  # (T, 3)
+    executed: np.ndarray
     record: EpisodeRecord
-    extras: dict[str, Any] = field(default_factory=dict)
+    data: dict[str, Any] = field(default_factory=dict)
 
 
-def _np(x: Any) -> np.ndarray:
-    if isinstance(x, torch.Tensor):
-        return x.detach().cpu().double().numpy()
-    return np.asarray(x, dtype=np.float64)
+def _ee_position(env: Any) -> np.ndarray | None:
+    """The measured EE position (3,) of a task env (its robot driver), None for other envs."""
+    driver = getattr(env, "driver", None)
+    return None if driver is None else np.asarray(driver.ee_pose()[0], float)
 
 
-def _env_gains(phase: float) -> dict[str, float]:
-    """The gains the env's pose action applies at ``phase`` (linear between seed 000's two sets)."""
-    ka, kb = ImpedanceGains.approaching(), ImpedanceGains.assembling()
-    return {
-        n: (1 - phase) * getattr(ka, n) + phase * getattr(kb, n) for n in ("k_pos", "k_ori", "d_pos", "d_ori")
-    }
-
-
-def command_to_action(cmd: Command, rtol: float = 0.01) -> np.ndarray:
-    """The env's 14-d ``"pose"`` action ``[p (3), q (4), w_ff (6), gain phase (1)]`` for a command.
-
-    :param rtol: explicit ``cmd.gains`` must match the env's gains at the mapped phase within this
-        relative tolerance (they do exactly at 6000 and 3000 N/m with the seed 000 rule).
-    :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply.
-    """
-    k = float(cmd.k_pos)
-    if not (K_ASSEMBLE - 1e-6 <= k <= K_APPROACH + 1e-6):
-        raise ValueError(f"k_pos must lie in [{K_ASSEMBLE}, {K_APPROACH}] N/m, got {k}")
-    phase = float(np.clip((K_APPROACH - k) / (K_APPROACH - K_ASSEMBLE), 0.0, 1.0))
-    if cmd.gains is not None:
-        env_g = _env_gains(phase)
-        for name, v in cmd.gains.items():
-            ref = env_g.get(name)
-            if ref is None or abs(float(v) - ref) > rtol * abs(ref):
-                raise ValueError(
-                    f"Command.gains[{name!r}] = {v} cannot be applied: the PCB env's pose action sets "
-                    f"{ref} at k_pos = {k} (gains interpolate between seed 000's approaching and "
-                    "assembling sets)"
-                )
-    q = _np(cmd.quaternion)
-    q = q / max(float(np.linalg.norm(q)), 1e-12)
-    w = np.zeros(6) if cmd.wrench_ff is None else _np(cmd.wrench_ff)
-    return np.concatenate([_np(cmd.position), q, w, [phase]])
-
-
-def _observation(obs: np.ndarray, info: dict[str, Any], t: float) -> Observation:
-    w = info.get("wrench_mean", info.get("wrench", np.zeros(6)))
-    return Observation(
-        time=float(t),
-        ee_position=torch.as_tensor(obs[:3].copy(), dtype=torch.float64),
-        ee_quaternion=torch.as_tensor(obs[3:7].copy(), dtype=torch.float64),
-        wrench=torch.as_tensor(np.asarray(w, float).copy(), dtype=torch.float64),
-    )
+def _numbers(d: dict[str, Any]) -> dict[str, float]:
+    return {k: float(v) for k, v in d.items() if isinstance(v, (int, float, bool)) and np.isfinite(float(v))}
 
 
 def run_episode(
     env: Any,
-    policy: Policy,
+    method: Method,
     spec: EpisodeSpec,
     *,
-    method: str,
     seed: int,
+    name: str | None = None,
+    stage: str = "eval",
     settle_time: float = 0.5,
     keep_every: int = 5,
     on_step: Callable[[Any], None] | None = None,
 ) -> EpisodeTrace:
-    """Roll out one episode and measure it (see the module docstring).
+    """Roll out one episode of ``method`` and measure it (see the module docstring).
 
-    :param env: the unwrapped task env (an :class:`~lfd_torch.sim.tasks.AssemblyEnv`, ``"pose"`` actions).
-    :param policy: a fitted policy.
-    :param spec: the episode (case pose, start pose, reset seed).
-    :param method: method name written into the record; :param seed: run seed written into it.
-    :param settle_time: after ``cmd.done``, hold the last command this long [s] before judging success.
+    :param env: the unwrapped task env, built with the method's
+        :meth:`~lfd_torch.eval.method.Method.env_requirements`.
+    :param method: a method ready to act (learned / fitted).
+    :param spec: the episode (condition, index, reset seed and options).
+    :param seed: run seed written into the record. :param name: method name for the record
+        (default ``method.name``). :param stage: ``"eval"`` or ``"train"``.
+    :param settle_time: after ``method.done``, hold its last action this long [s] before judging.
     :param keep_every: keep every n-th measured position in the trace (plots).
     :param on_step: called with the env after every ``env.step`` (e.g. to record task state such as
         ``env.part_in_fixture()``); it must not change the env.
     :returns: the trace, with the :class:`~lfd_torch.eval.results.EpisodeRecord` in ``.record``.
     """
     t_wall = time.perf_counter()
-    obs, info = env.reset(seed=int(spec.start_seed), options=spec.reset_options())
-    p0, q0 = env.initial_pose
-    frames = EpisodeFrames(
-        initial=Pose(torch.as_tensor(p0, dtype=torch.float64), torch.as_tensor(q0, dtype=torch.float64)),
-        goal=Pose(
-            torch.as_tensor(env.goal_pos, dtype=torch.float64),
-            torch.as_tensor(env.goal_quat, dtype=torch.float64),
-        ),
-    )
-    extras: dict[str, Any] = {
-        "initial_position": [float(x) for x in p0],
-        "initial_quaternion": [float(x) for x in q0],
-        "fixture_position": list(spec.fixture_pos),
-        "fixture_yaw": float(spec.fixture_yaw),
-        "ik_converged": bool(info.get("ik_converged", True)),
-    }
-    t0 = time.perf_counter()
-    try:
-        plan = policy.plan(frames)
-    except Exception as err:  # a method that cannot plan for these frames fails the episode
-        rec = EpisodeRecord(
-            method,
-            spec.condition,
-            seed,
-            spec.episode,
-            False,
-            "plan_error",
-            float("nan"),
-            0.0,
-            0.0,
-            0.0,
-            {**extras, "error": f"{type(err).__name__}: {err}"},
-        )
-        return EpisodeTrace(spec, None, np.asarray(p0, float)[None], rec, {})
-    plan_s = time.perf_counter() - t0
-    policy.reset(plan)
+    options = spec.reset_options()
+    obs, info = env.reset(seed=int(spec.seed), options=options)
     dt = float(env.dt)
+    observation = Observation(obs, info, 0, 0.0)
+    extras: dict[str, Any] = dict(spec.description)
+    initial = getattr(env, "initial_pose", None)
+    if initial is not None:
+        extras["initial_position"] = [float(x) for x in initial[0]]
+        extras["initial_quaternion"] = [float(x) for x in initial[1]]
+    extras["ik_converged"] = bool(info.get("ik_converged", True))
+    t0 = time.perf_counter()
+    method.reset(
+        EpisodeContext(env, observation, spec.condition, int(spec.episode), int(seed), options, stage)
+    )
+    reset_s = time.perf_counter() - t0
     settle_steps = int(round(settle_time / dt))
-    pos_prev = np.asarray(obs[:3], float).copy()
-    executed = [pos_prev.copy()]
-    path = 0.0
+    p = _ee_position(env)
+    pos_prev = None if p is None else p.copy()
+    executed = [] if p is None else [p.copy()]
+    path = 0.0 if p is not None else float("nan")
     stop_reason: str | None = None
     done_at: int | None = None
-    policy_s = 0.0
-    info_max: dict[str, float] = {}
-    info_last: dict[str, float] = {}
+    act_s = 0.0
+    diag_max: dict[str, float] = {}
+    diag_last: dict[str, float] = {}
     step = 0
-    action = None
-    terminated = truncated = False
+    ret = 0.0
+    action: np.ndarray | None = None
     while True:
         if done_at is None:
-            t1 = time.perf_counter()
-            cmd = policy.act(_observation(obs, info, step * dt))
-            policy_s += time.perf_counter() - t1
-            for name, v in (getattr(cmd, "info", None) or {}).items():
-                if isinstance(v, (int, float, bool)) and np.isfinite(float(v)):
-                    info_max[name] = max(float(v), info_max.get(name, float("-inf")))
-                    info_last[name] = float(v)
-            if cmd.stop_reason:
-                stop_reason = str(cmd.stop_reason)
+            if method.stop_reason:
+                stop_reason = str(method.stop_reason)
                 break
-            action = command_to_action(cmd)
-            if cmd.done:
+            t1 = time.perf_counter()
+            action = np.asarray(method.act(observation))
+            act_s += time.perf_counter() - t1
+            for k, v in _numbers(method.diagnostics()).items():
+                diag_max[k] = max(v, diag_max.get(k, float("-inf")))
+                diag_last[k] = v
+            if method.stop_reason:
+                stop_reason = str(method.stop_reason)
+                break
+            if method.done:
                 done_at = step
         elif step - done_at >= settle_steps:
             break
         assert action is not None
-        obs, _, terminated, truncated, info = env.step(action)
+        obs, reward, terminated, truncated, info = env.step(action)
         step += 1
+        ret += float(reward)
+        nxt = Observation(obs, info, step, step * dt)
+        method.observe(Transition(observation, action, float(reward), nxt, bool(terminated), bool(truncated)))
+        observation = nxt
         if on_step is not None:
             on_step(env)
-        p = np.asarray(obs[:3], float)
-        path += float(np.linalg.norm(p - pos_prev))
-        pos_prev = p.copy()
-        if step % keep_every == 0:
-            executed.append(p.copy())
+        p = _ee_position(env)
+        if p is not None and pos_prev is not None:
+            path += float(np.linalg.norm(p - pos_prev))
+            pos_prev = p.copy()
+            if step % keep_every == 0:
+                executed.append(p.copy())
         if terminated or truncated:
             break
-    executed.append(pos_prev.copy())
+    if pos_prev is not None:
+        executed.append(pos_prev.copy())
     env_failure = str(info.get("failure_reason", "none"))
     collided = bool(info.get("collided", False))
     seated = bool(info.get("success", False))
@@ -221,7 +164,6 @@ def run_episode(
         failure = "not_seated"
     else:
         failure = "none"
-    success = failure == "none"
     fc = info.get("first_collision")
     extras.update(
         {
@@ -231,28 +173,42 @@ def run_episode(
             "failure_detail": info.get("failure_detail", ""),
             "insertion_depth": float(info.get("insertion_depth", float("nan"))),
             "max_moment": float(info.get("max_moment", float("nan"))),
-            "n_steps": step,
-            "plan_done": done_at is not None,
-            "plan_points": int(plan.positions.shape[0]),
-            "plan_time_s": plan_s,
-            "policy_time_s": policy_s,
+            "method_done": done_at is not None,
+            "reset_time_s": reset_s,
+            "act_time_s": act_s,
             "wall_time_s": time.perf_counter() - t_wall,
-            "policy_info_max": info_max,  # Command.info diagnostics (e.g. band_ratio), max over the episode
-            "policy_info_last": info_last,
+            "diagnostics_max": diag_max,  # Method.diagnostics() (e.g. band_ratio), max over the episode
+            "diagnostics_last": diag_last,
             "stop_step": step if stop_reason is not None else None,
         }
     )
+    extras.update(method.episode_extras())
     rec = EpisodeRecord(
-        method=method,
+        method=str(name or method.name),
         condition=spec.condition,
         seed=int(seed),
         episode=int(spec.episode),
-        success=success,
+        success=failure == "none",
         failure_reason=failure,
-        generated_path_length=float(plan.path_length),
         executed_path_length=path,
         duration_s=float(info.get("time", step * dt)),
         peak_force=float(info.get("max_force", float("nan"))),
+        stage=stage,
+        episode_return=ret,
+        n_steps=step,
+        metrics=_numbers_or_nan(method.episode_metrics()),
         extras=extras,
     )
-    return EpisodeTrace(spec, plan, np.asarray(executed), rec, {})
+    trace = EpisodeTrace(spec, np.asarray(executed).reshape(-1, 3), rec, dict(method.episode_trace()))
+    method.end_episode(rec)
+    return trace
+
+
+def _numbers_or_nan(d: dict[str, Any]) -> dict[str, float]:
+    """Metrics as floats (NaN kept: a metric that does not exist for this episode, e.g. no plan)."""
+    out = {}
+    for k, v in d.items():
+        if not isinstance(v, (int, float, bool, np.number)):
+            raise TypeError(f"Method.episode_metrics()[{k!r}] must be a number, got {type(v).__name__}")
+        out[str(k)] = float(v)
+    return out

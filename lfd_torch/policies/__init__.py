@@ -1,4 +1,5 @@
-"""Policies: the interface every method implements (``base``) and the LfD policies built on it.
+"""Policies: the LfD policy interface (``base``; each policy is a :class:`lfd_torch.eval.method.Method`),
+the adapters from impedance commands to env actions (``adapters``), and the LfD policies built on them.
 
 * :class:`TwoPhasePolicy` -- seed 000's two-phase framework (``two_phase``);
 * :class:`SingleTPGMMPolicy` -- the single alpha-TP-GMR baselines (``tpgmm_k8``, ``tpgmm_k13``,
@@ -9,7 +10,14 @@
   :func:`switch_trajectories` (sec. 2.2.1), :class:`PointTracker` (sec. 3.2).
 """
 
-from lfd_torch.policies.base import Command, EpisodeFrames, Observation, Plan, Policy
+from lfd_torch.policies.adapters import (
+    K_APPROACH,
+    K_ASSEMBLE,
+    POSE_ACTION,
+    command_to_action,
+    impedance_observation,
+)
+from lfd_torch.policies.base import Command, EpisodeFrames, ImpedanceObservation, Plan, Policy
 from lfd_torch.policies.config import (
     AlignmentConfig,
     ModelSelectionConfig,
@@ -41,7 +49,12 @@ __all__ = [
     "Command",
     "EpisodeFrames",
     "ModelSelectionConfig",
-    "Observation",
+    "ImpedanceObservation",
+    "K_APPROACH",
+    "K_ASSEMBLE",
+    "POSE_ACTION",
+    "command_to_action",
+    "impedance_observation",
     "OrientationModel",
     "Plan",
     "PointTracker",

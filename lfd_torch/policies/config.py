@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 __all__ = [
+    "POLICY_CONFIGS",
     "ModelSelectionConfig",
     "SegmentationConfig",
     "AlignmentConfig",
@@ -299,3 +300,13 @@ def _nested_default(cls: type, name: str) -> Any:
         if dataclasses.is_dataclass(probe) and not isinstance(probe, type):
             return probe
     return None
+
+
+#: method name -> config dataclass (here, not in ``registry``, so the experiment schema can register
+#: them without importing the policies)
+POLICY_CONFIGS: dict[str, type] = {
+    "two_phase": TwoPhaseConfig,
+    "tpgmm_k8": TPGMMK8Config,
+    "tpgmm_k13": TPGMMK13Config,
+    "tpgmm_bic": TPGMMBICConfig,
+}

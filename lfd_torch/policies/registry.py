@@ -12,26 +12,11 @@ from collections.abc import Callable
 from typing import Any
 
 from lfd_torch.policies.base import Policy
-from lfd_torch.policies.config import (
-    TPGMMBaselineConfig,
-    TPGMMBICConfig,
-    TPGMMK8Config,
-    TPGMMK13Config,
-    TwoPhaseConfig,
-    build_config,
-)
+from lfd_torch.policies.config import POLICY_CONFIGS, TPGMMBaselineConfig, build_config
 from lfd_torch.policies.tpgmm_baseline import SingleTPGMMPolicy
 from lfd_torch.policies.two_phase import TwoPhasePolicy
 
 __all__ = ["POLICY_CONFIGS", "METHOD_NAMES", "make_policy", "default_config"]
-
-#: method name -> config dataclass
-POLICY_CONFIGS: dict[str, type] = {
-    "two_phase": TwoPhaseConfig,
-    "tpgmm_k8": TPGMMK8Config,
-    "tpgmm_k13": TPGMMK13Config,
-    "tpgmm_bic": TPGMMBICConfig,
-}
 
 METHOD_NAMES: tuple[str, ...] = tuple(POLICY_CONFIGS)
 

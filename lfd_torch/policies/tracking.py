@@ -26,7 +26,7 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data import Pose
-from lfd_torch.policies.base import Command, Observation, Plan, Policy
+from lfd_torch.policies.base import Command, ImpedanceObservation, Plan, Policy
 from lfd_torch.policies.config import PolicyCommonConfig, TrackingConfig, WrenchBandConfig
 from lfd_torch.policies.wrench import WrenchModel, wrench_band
 
@@ -126,9 +126,9 @@ class TrackingPolicy(Policy):
         """Orientation (4,) re-queried from the measured ``position`` (3,) at plan point ``index``."""
 
     # ------------------------------------------------------------------ execution
-    def reset(self, plan: Plan) -> None:
+    def start(self, plan: Plan) -> None:
         if plan.positions.ndim != 2 or plan.positions.shape[0] < 1:
-            raise ValueError("reset needs a plan with at least one point")
+            raise ValueError("start needs a plan with at least one point")
         if self.orientation_mode not in ("plan", "online"):
             raise ValueError(f"orientation_mode must be 'plan' or 'online', got {self.orientation_mode!r}")
         if self.band.start not in ("phase", "contact"):
@@ -150,7 +150,7 @@ class TrackingPolicy(Policy):
     @property
     def tracker(self) -> PointTracker:
         if not hasattr(self, "_tracker"):
-            raise RuntimeError("call reset(plan) before act()")
+            raise RuntimeError("call start(plan) before command()")
         return self._tracker
 
     def _wrench_query(self, time: float, position: Tensor) -> tuple[Tensor, Tensor]:
@@ -161,7 +161,7 @@ class TrackingPolicy(Policy):
             self._w_time = time
         return self._w_cache
 
-    def act(self, observation: Observation) -> Command:
+    def command(self, observation: ImpedanceObservation) -> Command:
         tr = self.tracker
         plan = self._plan
         t = float(observation.time)

@@ -12,7 +12,7 @@ import torch
 
 from lfd_torch.data import DemonstrationSet
 from lfd_torch.geometry import quaternion as Q
-from lfd_torch.policies.base import Command, EpisodeFrames, Observation, Plan, Policy
+from lfd_torch.policies.base import Command, EpisodeFrames, ImpedanceObservation, Plan, Policy
 
 
 class ReplayPolicy(Policy):
@@ -43,11 +43,11 @@ class ReplayPolicy(Policy):
         pos = pos + s * (frames.initial.position.double() - pos[0])
         return Plan(pos, quat, self.phase.clone(), ("approaching", "assembling"), {"ff": self.ff})
 
-    def reset(self, plan: Plan) -> None:
+    def start(self, plan: Plan) -> None:
         self._plan = plan
         self._k = 0
 
-    def act(self, observation: Observation) -> Command:
+    def command(self, observation: ImpedanceObservation) -> Command:
         p = self._plan
         k = min(self._k, len(p.positions) - 1)
         self._k += 1

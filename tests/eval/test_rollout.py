@@ -8,7 +8,8 @@ import torch
 from replay_policy import ReplayPolicy
 
 from lfd_torch.eval.conditions import EpisodeSpec, fixture_from_goal, make_episode_specs
-from lfd_torch.eval.rollout import command_to_action, run_episode
+from lfd_torch.eval.rollout import run_episode
+from lfd_torch.policies.adapters import command_to_action
 from lfd_torch.policies.base import Command
 
 
@@ -50,17 +51,18 @@ def test_specs_are_deterministic_and_within_the_documented_ranges(pcb_env, pcb_d
     assert a == b
     pcb_env.reset(seed=0)
     nominal = pcb_env.fixture_pos
-    off = np.array([s.fixture_pos for s in a]) - nominal
+    off = np.array([s.options["goal"][0] for s in a]) - nominal
     assert np.all(np.abs(off[:, :2]) <= 0.02) and np.allclose(off[:, 2], 0.0)
-    assert np.all(np.abs(np.degrees([s.fixture_yaw for s in a])) <= 15.0)
-    assert len({s.fixture_yaw for s in a}) == 20
+    assert np.all(np.abs(np.degrees([s.options["goal"][1] for s in a])) <= 15.0)
+    assert len({s.options["goal"][1] for s in a}) == 20
+    assert [s.description["fixture_yaw"] for s in a] == [s.options["goal"][1] for s in a]
     other_seed = _specs("novel_goal", pcb_env, pcb_demos, n=20, seed=1)
     assert other_seed != a
     ni = _specs("novel_initial", pcb_env, pcb_demos, n=5)
-    assert all(np.allclose(s.fixture_pos, nominal) and s.initial_position is None for s in ni)
+    assert all(np.allclose(s.options["goal"][0], nominal) and "initial_pose" not in s.options for s in ni)
     ret = _specs("retrieval", pcb_env, pcb_demos)
     assert len(ret) == len(pcb_demos)
-    assert np.allclose(ret[0].initial_position, pcb_demos[0].initial_pose.position.numpy())
+    assert np.allclose(ret[0].options["initial_pose"][0], pcb_demos[0].initial_pose.position.numpy())
 
 
 def test_fixture_from_goal_inverts_set_goal(pcb_env):
@@ -79,18 +81,22 @@ def test_fixture_from_goal_inverts_set_goal(pcb_env):
 def test_replay_rollout_succeeds_and_is_measured(pcb_env, pcb_demos, condition):
     policy = ReplayPolicy().fit(pcb_demos)
     spec = _specs(condition, pcb_env, pcb_demos, n=1)[0]
-    tr = run_episode(pcb_env, policy, spec, method="replay", seed=0)
+    tr = run_episode(pcb_env, policy, spec, seed=0)
     r = tr.record
     assert r.success, (r.failure_reason, r.extras)
     assert r.failure_reason == "none"
-    assert r.condition == condition and r.method == "replay" and r.episode == 0
-    assert r.generated_path_length == pytest.approx(tr.plan.path_length)
+    assert r.condition == condition and r.method == "replay" and r.episode == 0 and r.stage == "eval"
+    assert r.metrics["generated_path_length"] == pytest.approx(policy.last_plan.path_length)
+    assert torch.equal(tr.data["generated"], policy.last_plan.positions)
     assert 0.1 < r.executed_path_length < 1.0 and 1.0 < r.duration_s < 30.0
     assert r.peak_force > 0.0
-    assert "plan_done" in r.extras and r.extras["policy_time_s"] >= 0.0
+    assert r.n_steps == pytest.approx(r.duration_s / pcb_env.dt, abs=1)
+    assert np.isfinite(r.episode_return) and r.episode_return != 0.0
+    assert r.extras["method_done"] and r.extras["act_time_s"] >= 0.0 and r.extras["plan_points"] > 10
     # the episode started where the spec says
-    if spec.initial_position is not None:
-        assert np.allclose(r.extras["initial_position"], spec.initial_position)
+    if "initial_pose" in spec.options:
+        assert np.allclose(r.extras["initial_position"], spec.options["initial_pose"][0])
+    assert r.extras["fixture_position"] == list(spec.options["goal"][0])
 
 
 def test_on_step_sees_every_env_step(pcb_env, pcb_demos):
@@ -98,16 +104,16 @@ def test_on_step_sees_every_env_step(pcb_env, pcb_demos):
     spec = _specs("retrieval", pcb_env, pcb_demos)[0]
     depths: list[float] = []
     r = run_episode(
-        pcb_env, policy, spec, method="replay", seed=0, on_step=lambda e: depths.append(e._insertion_depth())
+        pcb_env, policy, spec, seed=0, on_step=lambda e: depths.append(e._insertion_depth())
     ).record
-    assert len(depths) == r.extras["n_steps"]
+    assert len(depths) == r.n_steps
     assert depths[-1] == pytest.approx(r.extras["insertion_depth"])
 
 
 def test_policy_stop_reason_fails_the_episode(pcb_env, pcb_demos):
     policy = ReplayPolicy(stop_at=50).fit(pcb_demos)
     spec = _specs("retrieval", pcb_env, pcb_demos)[0]
-    r = run_episode(pcb_env, policy, spec, method="replay", seed=0).record
+    r = run_episode(pcb_env, policy, spec, seed=0).record
     assert not r.success and r.failure_reason == "test_stop"
     assert r.duration_s == pytest.approx(0.5, abs=0.02)
 
@@ -117,6 +123,7 @@ def test_plan_error_is_a_failed_episode(pcb_env, pcb_demos):
         def plan(self, frames):
             raise RuntimeError("cannot plan")
 
-    spec = EpisodeSpec("novel_initial", 0, tuple(pcb_env.fixture_pos), 0.0, None, None, 1)
-    r = run_episode(pcb_env, Broken().fit(pcb_demos), spec, method="broken", seed=0).record
+    spec = EpisodeSpec("novel_initial", 0, 1, {"goal": (tuple(pcb_env.fixture_pos), 0.0)})
+    r = run_episode(pcb_env, Broken().fit(pcb_demos), spec, seed=0, name="broken").record
     assert not r.success and r.failure_reason == "plan_error" and "cannot plan" in r.extras["error"]
+    assert r.method == "broken" and r.n_steps == 0 and np.isnan(r.metrics["generated_path_length"])

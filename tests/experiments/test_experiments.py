@@ -87,7 +87,7 @@ def test_fast_variant_runs_to_completion(experiment, method, small_dataset, tmp_
             "physics_instability",
             "plan_error",
         )
-        assert e.generated_path_length > 0.05
+        assert e.stage == "eval" and e.metrics["generated_path_length"] > 0.05 and e.n_steps > 0
     assert (out / "gaussians.png").exists() and (out / "trajectories_retrieval.png").exists()
     md, rows = compare_dir(tmp_path)
     assert {(r.method, r.condition) for r in rows} == {

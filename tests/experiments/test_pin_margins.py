@@ -15,7 +15,18 @@ def test_pin_margins_table_for_one_set(tmp_path: Path) -> None:
     from lfd_torch.eval.results import EpisodeRecord, RunResults
 
     def record(i: int, condition: str, success: bool) -> EpisodeRecord:
-        return EpisodeRecord("two_phase", condition, 0, i, success, "none", 0.2, 0.2, 9.0, 1.0)
+        return EpisodeRecord(
+            "two_phase",
+            condition,
+            0,
+            i,
+            success,
+            "none",
+            0.2,
+            9.0,
+            1.0,
+            metrics={"generated_path_length": 0.2},
+        )
 
     run = RunResults("pin_margins_test", "two_phase", 0, {}, "x", {}, complete=True)
     run.episodes = [record(i, "retrieval", i < 2) for i in range(3)] + [record(0, "novel_goal", True)]

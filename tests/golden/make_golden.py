@@ -32,8 +32,9 @@ FIELDS = (
 
 
 def episode_key_values(record: dict) -> dict:
-    """The compared values of one episode record (``n_steps`` from the record or its extras)."""
-    out = {k: record[k] for k in FIELDS}
+    """The compared values of one episode record: a key from the record, or (schema 2, issue 11) from
+    its ``metrics`` (``generated_path_length``); ``n_steps`` from the record or (schema 1) its extras."""
+    out = {k: record[k] if k in record else record["metrics"][k] for k in FIELDS}
     out["n_steps"] = record.get("n_steps", record.get("extras", {}).get("n_steps"))
     return out
 

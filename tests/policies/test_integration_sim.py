@@ -2,7 +2,8 @@
 
 The env's ``"pose"`` action is ``[p, q, w_ff, phase]`` where ``phase`` blends the seed 000 gains
 (0 = approaching 6000 N/m, 1 = assembling 3000 N/m), so ``k_pos`` maps to
-``phase = (6000 - k_pos) / 3000``. Observations: measured EE pose and the env step's mean contact
+``phase = (6000 - k_pos) / 3000`` (:func:`lfd_torch.policies.command_to_action`). Observations:
+measured EE pose and the env step's mean contact
 wrench (``info["wrench_mean"]``). After the plan is done the last target is held for up to 2 s.
 """
 
@@ -15,23 +16,23 @@ import pytest
 import torch
 
 from lfd_torch.data import DemonstrationSet
-from lfd_torch.policies import EpisodeFrames, Observation, Policy
+from lfd_torch.policies import EpisodeFrames, ImpedanceObservation, Policy, command_to_action
 
 
 def rollout(policy: Policy, env, demo, hold_s: float = 2.0) -> dict:  # type: ignore[no-untyped-def]
     ip = demo.initial_pose
     obs, info = env.reset(seed=0, options={"initial_pose": (ip.position.numpy(), ip.quaternion.numpy())})
     plan = policy.plan(EpisodeFrames(demo.initial_pose, demo.goal_pose))
-    policy.reset(plan)
+    policy.start(plan)
     w = np.zeros(6)
     held, steps, t_policy = 0, 0, 0.0
     rate = env.cfg.policy_rate
     while True:
-        o = Observation(
+        o = ImpedanceObservation(
             float(info["time"]), torch.as_tensor(obs[:3]), torch.as_tensor(obs[3:7]), torch.as_tensor(w)
         )
         t0 = time.perf_counter()
-        cmd = policy.act(o)
+        cmd = policy.command(o)
         t_policy += time.perf_counter() - t0
         if cmd.stop_reason:
             break
@@ -39,9 +40,7 @@ def rollout(policy: Policy, env, demo, hold_s: float = 2.0) -> dict:  # type: ig
             held += 1
             if held > hold_s * rate:
                 break
-        phase = (6000.0 - cmd.k_pos) / 3000.0
-        a = np.concatenate([cmd.position.numpy(), cmd.quaternion.numpy(), cmd.wrench_ff.numpy(), [phase]])
-        obs, _, term, trunc, info = env.step(a)
+        obs, _, term, trunc, info = env.step(command_to_action(cmd))
         steps += 1
         w = np.asarray(info["wrench_mean"])
         if term or trunc:

@@ -9,7 +9,7 @@ import torch
 
 from lfd_torch.data import DemonstrationSet, Pose
 from lfd_torch.geometry import quat_angle, quat_mul, quat_rotate, rotvec_to_quat
-from lfd_torch.policies import EpisodeFrames, Observation, TwoPhasePolicy, wrench_band
+from lfd_torch.policies import EpisodeFrames, ImpedanceObservation, TwoPhasePolicy, wrench_band
 
 
 def test_orientation_requery_reproduces_plan(two_phase: TwoPhasePolicy, pcb_demos: DemonstrationSet) -> None:
@@ -27,9 +27,11 @@ def test_orientation_requery_reproduces_plan(two_phase: TwoPhasePolicy, pcb_demo
     # online: the policy re-queries from the measured position (here: a perturbed one)
     two_phase.orientation_mode = "online"
     try:
-        two_phase.reset(plan)
+        two_phase.start(plan)
         p = plan.positions[0] + torch.tensor([0.0, 0.0, 0.01], dtype=torch.float64)
-        cmd = two_phase.act(Observation(0.0, p, plan.quaternions[0], torch.zeros(6, dtype=torch.float64)))
+        cmd = two_phase.command(
+            ImpedanceObservation(0.0, p, plan.quaternions[0], torch.zeros(6, dtype=torch.float64))
+        )
         q_expect, _ = two_phase.orientation_approach.query(p.reshape(1, 3), ex["pre_assembly_pose"])
         assert float(quat_angle(cmd.quaternion, q_expect[0])) < 1e-9
     finally:
@@ -95,24 +97,24 @@ def test_band_stops_the_motion_in_assembly(two_phase: TwoPhasePolicy, pcb_demos:
     plan = two_phase.plan(EpisodeFrames(d.initial_pose, d.goal_pose))
     i_ass = int(torch.nonzero(plan.phase == 1)[0])
     zeros = torch.zeros(6, dtype=torch.float64)
-    two_phase.reset(plan)
+    two_phase.start(plan)
     two_phase.tracker.index = i_ass  # jump the tracker into the assembling phase
     p = plan.positions[i_ass]
-    cmd = two_phase.act(Observation(0.0, p, plan.quaternions[i_ass], zeros))
+    cmd = two_phase.command(ImpedanceObservation(0.0, p, plan.quaternions[i_ass], zeros))
     assert cmd.phase == "assembling" and cmd.stop_reason is None and cmd.k_pos == 3000.0
     assert cmd.info["band_active"] == 1.0 and cmd.info["band_ratio"] < 1.0
     # approaching: no band, no feed-forward even with a huge reading
-    two_phase.reset(plan)
+    two_phase.start(plan)
     big = torch.tensor([0.0, 0.0, 80.0, 0.0, 0.0, 0.0], dtype=torch.float64)
-    cmd = two_phase.act(Observation(0.0, plan.positions[0], plan.quaternions[0], big))
+    cmd = two_phase.command(ImpedanceObservation(0.0, plan.positions[0], plan.quaternions[0], big))
     assert cmd.stop_reason is None and cmd.phase == "approaching" and cmd.k_pos == 6000.0
     assert torch.equal(cmd.wrench_ff, zeros)
-    two_phase.reset(plan)
+    two_phase.start(plan)
     two_phase.tracker.index = i_ass
-    cmd = two_phase.act(Observation(0.0, p, plan.quaternions[i_ass], big))
+    cmd = two_phase.command(ImpedanceObservation(0.0, p, plan.quaternions[i_ass], big))
     assert cmd.stop_reason == "wrench_band"
     # a stopped policy keeps holding where it stopped
-    cmd2 = two_phase.act(Observation(0.1, p, plan.quaternions[i_ass], zeros))
+    cmd2 = two_phase.command(ImpedanceObservation(0.1, p, plan.quaternions[i_ass], zeros))
     assert cmd2.stop_reason == "wrench_band" and torch.equal(cmd2.position, p)
     assert torch.equal(cmd2.wrench_ff, zeros)
 
@@ -122,10 +124,10 @@ def test_wrench_feedforward_is_the_prediction(two_phase: TwoPhasePolicy, pcb_dem
     assert d.goal_pose is not None and d.initial_pose is not None
     plan = two_phase.plan(EpisodeFrames(d.initial_pose, d.goal_pose))
     last = plan.positions.shape[0] - 1
-    two_phase.reset(plan)
+    two_phase.start(plan)
     two_phase.tracker.index = last
     w_hat = plan.extras["wrench"][last]
-    cmd = two_phase.act(Observation(0.0, plan.positions[last], plan.quaternions[last], w_hat))
+    cmd = two_phase.command(ImpedanceObservation(0.0, plan.positions[last], plan.quaternions[last], w_hat))
     assert torch.allclose(cmd.wrench_ff, w_hat, atol=1e-9)
     assert cmd.stop_reason is None
 

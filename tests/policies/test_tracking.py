@@ -6,7 +6,13 @@ import pytest
 import torch
 
 from lfd_torch.data import DemonstrationSet
-from lfd_torch.policies import EpisodeFrames, Observation, PointTracker, SingleTPGMMPolicy, TwoPhasePolicy
+from lfd_torch.policies import (
+    EpisodeFrames,
+    ImpedanceObservation,
+    PointTracker,
+    SingleTPGMMPolicy,
+    TwoPhasePolicy,
+)
 
 
 def _line(n: int = 5, step: float = 0.001) -> torch.Tensor:
@@ -66,13 +72,13 @@ def test_policy_commands_follow_the_plan_and_gains(
         (tpgmm_k8, {"task": 3000.0}),
     ):
         plan = pol.plan(EpisodeFrames(d.initial_pose, d.goal_pose))
-        pol.reset(plan)
+        pol.start(plan)
         seen: dict[str, float] = {}
         n = plan.positions.shape[0]
         p, prev, w = plan.positions[0], 0, zeros
         for step in range(n + 1):  # a perfect robot: it reaches each commanded point by the next step
             # ... and measures the demonstrated wrench there (zero wrench while pressed is out of band)
-            cmd = pol.act(Observation(0.01 * step, p, plan.quaternions[0], w))
+            cmd = pol.command(ImpedanceObservation(0.01 * step, p, plan.quaternions[0], w))
             w = plan.extras["wrench"][cmd.waypoint]
             seen[cmd.phase] = cmd.k_pos
             assert cmd.gains is not None and cmd.gains["k_ori"] == pytest.approx(cmd.k_pos**0.5)
@@ -91,5 +97,5 @@ def test_reset_required(pcb_demos: DemonstrationSet) -> None:
     pol = TwoPhasePolicy()
     with pytest.raises(RuntimeError, match="not fitted"):
         pol.plan(EpisodeFrames(pcb_demos[0].initial_pose, pcb_demos[0].goal_pose))  # type: ignore[arg-type]
-    with pytest.raises(RuntimeError, match="reset"):
-        pol.act(Observation(0.0, torch.zeros(3), torch.tensor([1.0, 0, 0, 0]), torch.zeros(6)))
+    with pytest.raises(RuntimeError, match="start"):
+        pol.command(ImpedanceObservation(0.0, torch.zeros(3), torch.tensor([1.0, 0, 0, 0]), torch.zeros(6)))

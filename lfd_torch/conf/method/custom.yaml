@@ -1,5 +1,5 @@
-# A policy outside the package: `method=custom method.name=my_method method.target=my_pkg.policies:MyPolicy`
-# (a lfd_torch.policies.Policy class or factory, called with **params; add options with +method.params.x=1).
+# A method outside the package: `method=custom method.name=my_method method.target=my_pkg.methods:MyMethod`
+# (a lfd_torch.eval.method.Method class or factory -- LfD policy, RL agent, ... -- called with **params; add options with +method.params.x=1).
 name: ???
 params: {}
 target: ???

@@ -1,0 +1,111 @@
+r"""Adapters between the LfD policies' impedance interface and the task env's actions / observations.
+
+The LfD policies think in impedance commands (:class:`~lfd_torch.policies.base.Command`: target pose,
+stiffness, feed-forward wrench) and impedance observations (measured pose and contact wrench). The
+env's ``"pose"`` action mode (PCB task, and the peg in its pose mode) is the 14-d vector
+``[p (3), q (4), w_ff (6), gain phase (1)]``; these functions translate, so the runner never sees
+stiffness or plans.
+
+Gains: the pose action's impedance *phase* in [0, 1] interpolates every gain linearly between seed
+000's approaching (K_pos 6000 N/m) and assembling (3000 N/m) sets, so ``Command.k_pos`` maps to
+``phase = (6000 - k_pos) / 3000``: exactly the paper's sets at 6000 and 3000 N/m. Explicit
+``Command.gains`` are checked against what the env applies at that phase; a ``k_pos`` outside
+[3000, 6000] or gains the env cannot apply raise ``ValueError`` rather than being silently changed.
+
+Observation: the env's default observation ``[ee_pos (3), ee_quat (4), ...]`` gives the measured pose;
+the wrench is ``info["wrench_mean"]`` (mean over the last env step's physics steps, the anti-aliased
+reading the demonstrations were recorded with; ``info["wrench"]`` at the reset).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+
+from lfd_torch.eval.method import EnvRequirements
+
+if TYPE_CHECKING:
+    from lfd_torch.eval.method import Observation
+    from lfd_torch.policies.base import Command, ImpedanceObservation
+
+__all__ = [
+    "K_APPROACH",
+    "K_ASSEMBLE",
+    "POSE_ACTION",
+    "command_to_action",
+    "impedance_observation",
+]
+
+#: seed 000 sec. 3.2 stiffness of the approaching / assembling phase [N/m] (the env's phase 0 / 1)
+K_APPROACH, K_ASSEMBLE = 6000.0, 3000.0
+
+#: what the LfD policies need from the env: 14-d pose actions, the default (pose-first) observation
+POSE_ACTION = EnvRequirements(action_mode="pose", env_kwargs={"observation_mode": "default"})
+
+
+def _np(x: Any) -> np.ndarray:
+    if isinstance(x, torch.Tensor):
+        return x.detach().cpu().double().numpy()
+    return np.asarray(x, dtype=np.float64)
+
+
+def _env_gains(phase: float) -> dict[str, float]:
+    """The gains the env's pose action applies at ``phase`` (linear between seed 000's two sets)."""
+    from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
+
+    ka, kb = ImpedanceGains.approaching(), ImpedanceGains.assembling()
+    return {
+        n: (1 - phase) * getattr(ka, n) + phase * getattr(kb, n) for n in ("k_pos", "k_ori", "d_pos", "d_ori")
+    }
+
+
+def command_to_action(cmd: Command, rtol: float = 0.01) -> np.ndarray:
+    """The env's 14-d ``"pose"`` action ``[p (3), q (4), w_ff (6), gain phase (1)]`` for a command.
+
+    :param rtol: explicit ``cmd.gains`` must match the env's gains at the mapped phase within this
+        relative tolerance (they do exactly at 6000 and 3000 N/m with the seed 000 rule).
+    :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply.
+    """
+    k = float(cmd.k_pos)
+    if not (K_ASSEMBLE - 1e-6 <= k <= K_APPROACH + 1e-6):
+        raise ValueError(f"k_pos must lie in [{K_ASSEMBLE}, {K_APPROACH}] N/m, got {k}")
+    phase = float(np.clip((K_APPROACH - k) / (K_APPROACH - K_ASSEMBLE), 0.0, 1.0))
+    if cmd.gains is not None:
+        env_g = _env_gains(phase)
+        for name, v in cmd.gains.items():
+            ref = env_g.get(name)
+            if ref is None or abs(float(v) - ref) > rtol * abs(ref):
+                raise ValueError(
+                    f"Command.gains[{name!r}] = {v} cannot be applied: the env's pose action sets "
+                    f"{ref} at k_pos = {k} (gains interpolate between seed 000's approaching and "
+                    "assembling sets)"
+                )
+    q = _np(cmd.quaternion)
+    q = q / max(float(np.linalg.norm(q)), 1e-12)
+    w = np.zeros(6) if cmd.wrench_ff is None else _np(cmd.wrench_ff)
+    return np.concatenate([_np(cmd.position), q, w, [phase]])
+
+
+def impedance_observation(observation: Observation) -> ImpedanceObservation:
+    """The policies' view of an env observation (module docstring): time, measured pose, wrench.
+
+    :raises ValueError: the env observation is not the default pose-first vector.
+    """
+    from lfd_torch.policies.base import ImpedanceObservation
+
+    obs = np.asarray(observation.obs)
+    if obs.ndim != 1 or obs.shape[0] < 7:
+        raise ValueError(
+            f"the LfD policies need the env's default observation [ee_pos, ee_quat, ...], got shape "
+            f"{obs.shape} (observation_mode must be 'default')"
+        )
+    info = observation.info
+    w = info.get("wrench_mean", info.get("wrench", np.zeros(6)))
+    return ImpedanceObservation(
+        time=float(observation.time_s),
+        ee_position=torch.as_tensor(obs[:3].copy(), dtype=torch.float64),
+        ee_quaternion=torch.as_tensor(obs[3:7].copy(), dtype=torch.float64),
+        wrench=torch.as_tensor(np.asarray(w, float).copy(), dtype=torch.float64),
+    )
