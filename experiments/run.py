@@ -7,8 +7,9 @@
     python experiments/run.py experiment=two_phase_vs_tpgmm launcher=slurm hydra.launcher.partition=cpu
     python experiments/run.py --cfg job experiment=two_phase_vs_tpgmm  # print the composed config
 
-Configs ship inside the package (``lfd_torch/conf``, found through ``pkg://lfd_torch.conf``), so this
-script works from a checkout and from an installed package alike. What a job does:
+Configs live at the repository's top level (``conf/``) and install as the package ``lfd_torch.conf``
+(found through ``pkg://lfd_torch.conf``; in a checkout ``lfd_torch/__init__.py`` maps it to ``conf/``),
+so this script works from a checkout and from an installed package alike. What a job does:
 :func:`lfd_torch.eval.pipeline.run_experiment`; the aggregation at the end of a multirun:
 :class:`lfd_torch.eval.callbacks.CompareOnMultirunEnd` (or ``experiments/compare.py DIR``).
 """

@@ -1,6 +1,6 @@
 """Hydra callback: aggregate the sweep into ``comparison.md`` / ``comparison.csv`` when a multirun ends.
 
-Enabled in ``lfd_torch/conf/config.yaml`` (``hydra.callbacks.compare``); it runs in the launching
+Enabled in ``conf/config.yaml`` (``hydra.callbacks.compare``); it runs in the launching
 process after every launcher (joblib, submitit, Ray) has returned its jobs, reads the sweep
 directory's ``results.json`` files and prints the table.
 """

@@ -2,7 +2,8 @@
 
     python -m lfd_torch.eval.cli experiment=two_phase_vs_tpgmm_quick
 
-works from any directory once lfd_torch is installed: the configs are read from ``pkg://lfd_torch.conf``.
+works from any directory once lfd_torch is installed (or on ``PYTHONPATH``): the configs are read from
+``pkg://lfd_torch.conf`` (the repository's ``conf/``, installed as ``lfd_torch/conf``).
 """
 
 from __future__ import annotations

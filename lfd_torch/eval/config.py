@@ -1,8 +1,8 @@
 """Structured configs of the experiments: dataclasses registered in Hydra's ConfigStore.
 
-The root YAML (``lfd_torch/conf/config.yaml``) lists ``experiment_schema`` first in its defaults, so
-every composed config is merged into :class:`ExperimentConfig`: an unknown key (a typo) or a value of
-the wrong type is an error at composition time, before anything runs.
+The root YAML (``conf/config.yaml``, installed as ``lfd_torch/conf``) lists ``experiment_schema`` first
+in its defaults, so every composed config is merged into :class:`ExperimentConfig`: an unknown key (a
+typo) or a value of the wrong type is an error at composition time, before anything runs.
 
 Method-specific hyper-parameters live in ``method.params`` (a free-form mapping passed as keyword
 arguments to :func:`lfd_torch.policies.make_policy`, which rejects unknown names); everything else is
