@@ -8,7 +8,8 @@ method family (:class:`~lfd_torch.eval.method.Method`):
    joblib workers);
 2. resume: a ``results.json`` that is complete for the same config hash ends the job at once;
    evaluation episodes already logged in ``episodes.partial.jsonl`` by an interrupted run are not
-   rolled out again;
+   rolled out again (the learning stage runs again: the LfD policies refit, deterministically; a
+   method that trains resumes from its own checkpoints and returns its training records);
 3. ``cfg.dataset.n_demos`` demonstrations from the scripted teacher
    (:func:`lfd_torch.sim.record_demonstrations`, seeds ``seed * seed_stride + i``), written as a
    LeRobot v3.0 dataset to ``<run dir>/dataset`` and read back (the method only sees the read-back

@@ -109,6 +109,8 @@ def test_run_of_a_method_that_trains_without_demonstrations(tmp_path):
             "dataset.source=none",
             "budget.episodes=3",
             "eval.conditions=[novel_initial]",
+            "eval.n_novel_initial=2",
+            "+eval.condition_params.novel_initial={n_novel_initial:1}",  # per-condition settings win
             "env.settle_time=0.05",
         ]
     )
@@ -117,8 +119,7 @@ def test_run_of_a_method_that_trains_without_demonstrations(tmp_path):
     assert d["dataset"] == {"source": "none"} and not (tmp_path / "dataset").exists()
     stages = [(e["stage"], e["condition"], e["episode"]) for e in d["episodes"]]
     assert stages == [("train", "train", 0), ("train", "train", 1), ("train", "train", 2)] + [
-        ("eval", "novel_initial", 0),
-        ("eval", "novel_initial", 1),
+        ("eval", "novel_initial", 0)
     ]
     train = [e for e in d["episodes"] if e["stage"] == "train"]
     assert [e["metrics"]["commanded_steps"] for e in train] == [8.0, 4.0, 2.0]  # learned between episodes
@@ -126,5 +127,5 @@ def test_run_of_a_method_that_trains_without_demonstrations(tmp_path):
     assert (tmp_path / "learning_curve.png").stat().st_size > 10_000
     assert (tmp_path / "trajectories_novel_initial.png").exists()  # executed paths, no plan
     logged = [json.loads(x)["record"] for x in (tmp_path / "episodes.partial.jsonl").read_text().splitlines()]
-    assert [e["stage"] for e in logged] == ["train"] * 3 + ["eval"] * 2  # each as it came
+    assert [e["stage"] for e in logged] == ["train"] * 3 + ["eval"]  # each as it came
     assert "learn_s" in res.timing

@@ -127,3 +127,30 @@ def test_plan_error_is_a_failed_episode(pcb_env, pcb_demos):
     r = run_episode(pcb_env, Broken().fit(pcb_demos), spec, seed=0, name="broken").record
     assert not r.success and r.failure_reason == "plan_error" and "cannot plan" in r.extras["error"]
     assert r.method == "broken" and r.n_steps == 0 and np.isnan(r.metrics["generated_path_length"])
+
+
+def test_a_task_registers_its_own_condition_with_generic_reset_options(pcb_env, pcb_demos):
+    """A condition registered outside the PCB code: its spec's options go to env.reset untouched."""
+    from lfd_torch.eval.conditions import register_condition, registered_conditions
+
+    def shifted_start(req):
+        (dz,) = req.need("dz")
+        d = req.demos[0]
+        p = (d.initial_pose.position.double() + torch.tensor([0.0, 0.0, dz])).tolist()
+        opts = {"initial_pose": (tuple(p), tuple(d.initial_pose.quaternion.tolist()))}
+        return [EpisodeSpec("shifted_start", 0, 5, opts, {"dz": dz})]
+
+    register_condition("shifted_start_test", shifted_start)
+    assert registered_conditions()[:3] == ("retrieval", "novel_initial", "novel_goal")
+    assert "shifted_start_test" in registered_conditions()
+    register_condition("shifted_start_test", shifted_start)  # the same builder again: no-op
+    with pytest.raises(ValueError, match="already registered"):
+        register_condition("retrieval", shifted_start)
+    with pytest.raises(KeyError, match="dz"):
+        make_episode_specs("shifted_start_test", env=pcb_env, demos=pcb_demos, run_seed=0)
+    with pytest.raises(ValueError, match="unknown condition 'nope'.*shifted_start_test"):
+        make_episode_specs("nope", env=pcb_env, demos=pcb_demos, run_seed=0)
+    (spec,) = make_episode_specs("shifted_start_test", env=pcb_env, demos=pcb_demos, run_seed=0, dz=0.01)
+    r = run_episode(pcb_env, ReplayPolicy().fit(pcb_demos), spec, seed=0).record
+    assert r.condition == "shifted_start" and r.extras["dz"] == 0.01
+    assert np.allclose(r.extras["initial_position"], spec.options["initial_pose"][0])
