@@ -43,7 +43,7 @@ __all__ = [
 CONDITIONS = ("retrieval", "novel_initial", "novel_goal")
 
 #: where demonstrations come from (``dataset.source``)
-DATASET_SOURCES = ("demonstrator", "lerobot")
+DATASET_SOURCES = ("demonstrator", "lerobot", "none")
 
 
 @dataclass
@@ -165,23 +165,16 @@ class EvalConfig:
     plot_episodes: int = 9
     condition_params: dict[str, Any] = field(default_factory=dict)
 
-
-@dataclass
-class BudgetConfig:
-    """The learning stage's budget (:class:`lfd_torch.eval.method.Budget`); None = unlimited (LfD
-    policies only fit and ignore it)."""
-
-    episodes: int | None = None
-    env_steps: int | None = None
-    wall_s: float | None = None
-
     def __post_init__(self) -> None:
+        from lfd_torch.eval.conditions import registered_conditions
+
+        known = list(registered_conditions())
         conds = list(self.conditions)
         if not conds:
-            raise ValueError(f"eval.conditions must name at least one of {list(CONDITIONS)}, got []")
-        unknown = [c for c in conds if c not in CONDITIONS]
+            raise ValueError(f"eval.conditions must name at least one of {known}, got []")
+        unknown = [c for c in conds if c not in known]
         if unknown:
-            raise ValueError(f"eval.conditions has unknown condition(s) {unknown}; known: {list(CONDITIONS)}")
+            raise ValueError(f"eval.conditions has unknown condition(s) {unknown}; known: {known}")
         twice = sorted({c for c in conds if conds.count(c) > 1})
         if twice:
             raise ValueError(f"eval.conditions lists {twice} twice")
@@ -202,6 +195,22 @@ class BudgetConfig:
         require_non_negative("eval.goal_yaw_deg", self.goal_yaw_deg)
         require(self.novel_seed >= 0, "eval.novel_seed", ">= 0", self.novel_seed)
         require(self.plot_episodes >= 0, "eval.plot_episodes", ">= 0", self.plot_episodes)
+
+
+@dataclass
+class BudgetConfig:
+    """The learning stage's budget (:class:`lfd_torch.eval.method.Budget`); None = unlimited (LfD
+    policies only fit and ignore it)."""
+
+    episodes: int | None = None
+    env_steps: int | None = None
+    wall_s: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("episodes", "env_steps", "wall_s"):
+            value = getattr(self, name)
+            if value is not None:
+                require_non_negative(f"budget.{name}", value)
 
 
 @dataclass
