@@ -116,11 +116,11 @@ def test_peg_fixed_force_insertion_succeeds_and_reward_follows_eq8():
             break
     assert info["success"] and term and not trunc
     assert info["insertion_depth"] >= env.goal_depth
-    assert obs[5] == pytest.approx(info["insertion_depth"])
+    # p_z is the tip depth clipped to [0, H], H = goal depth (issue 11)
+    assert obs[5] == pytest.approx(env.mdp_depth(info["insertion_depth"]))
     # eq. 8-9: sum of -1/N_max + delta p_z / H over the steps, plus r_end = +1 at success
-    expected = (
-        -len(rewards) / env.n_max + (info["insertion_depth"] - info0["insertion_depth"]) / env.peg.depth + 1.0
-    )
+    dp = env.mdp_depth(info["insertion_depth"]) - env.mdp_depth(info0["insertion_depth"])
+    expected = -len(rewards) / env.n_max + dp / env.goal_depth + 1.0
     assert sum(rewards) == pytest.approx(expected, abs=1e-9)
 
 

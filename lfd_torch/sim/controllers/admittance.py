@@ -29,6 +29,7 @@ Fixed-force use (a constant ``f_d``, no learning) is seed 003's "pure impedance 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Literal
 
 import mujoco
@@ -76,6 +77,12 @@ class AdmittanceController:
 
     Use: ``reset(data)`` (after ``mj_forward``), ``set_desired_wrench(a)`` (5-D), then ``step(data, n)``
     or call ``controller(data)`` once per physics step between ``mj_step1`` and ``mj_step2``.
+
+    Safety envelope: set :attr:`workspace` to a callable ``(pos (3,), quat (4,)) -> str | None`` (the
+    new commanded EE pose, world frame); it is called at every outer update *before* the command is
+    applied. When it returns a reason, the command is not applied and stays frozen at the last pose
+    inside the envelope (velocity zeroed) until :meth:`reset`, and :attr:`violation` holds the reason
+    (the task env ends the episode on it). ``None`` (default) disables the check.
     """
 
     def __init__(
@@ -131,6 +138,10 @@ class AdmittanceController:
         self._A, self._B, self._C, self._E = self._coefficients()
         self._has_stiffness = bool(np.any(self.stiff > 0))
         self.desired = np.zeros(6)
+        #: safety envelope on the commanded pose (see the class docstring); None = unbounded
+        self.workspace: Callable[[np.ndarray, np.ndarray], str | None] | None = None
+        #: why the command left the envelope (None while inside); cleared by reset()
+        self.violation: str | None = None
         self._vel = np.zeros(6)  # xd_c in task axes
         self._disp = np.zeros(6)  # x_c - x_0 in task axes (position; integrated rotation vector)
         self._pos0 = np.zeros(3)
@@ -202,6 +213,7 @@ class AdmittanceController:
         self._count = 0
         self._acc[:] = 0.0
         self._nacc = 0
+        self.violation = None
         self._ready = True
 
     def set_desired_wrench(self, action: np.ndarray) -> None:
@@ -250,6 +262,8 @@ class AdmittanceController:
 
     def _update_command(self, f_e: np.ndarray) -> None:
         """One outer-loop step of eq. 3 (task axes), then the command pose in world axes."""
+        if self.violation is not None:
+            return  # frozen at the last command inside the safety envelope
         u = f_e - self.desired
         if self._has_stiffness:
             u -= self.stiff * self._disp
@@ -262,17 +276,24 @@ class AdmittanceController:
             if n > vmax:
                 vel[i0 : i0 + 3] *= vmax / n
                 step[i0 : i0 + 3] *= vmax / n
-        self._vel = vel
-        self._disp += step
         assert self.inner.pos_d is not None and self.inner.quat_d is not None
         if self._rot_identity:
             dp, dr = step[:3], step[3:]
         else:
             dp, dr = self._rot @ step[:3], self._rot @ step[3:]
-        self.inner.pos_d = self.inner.pos_d + dp
+        pos = self.inner.pos_d + dp
         q = np.empty(4)
         mujoco.mju_mulQuat(q, quat_exp_rotvec(dr), self.inner.quat_d)  # world increment: exp(dr) * q_c
         mujoco.mju_normalize4(q)
+        if self.workspace is not None:
+            reason = self.workspace(pos, q)
+            if reason is not None:
+                self.violation = reason
+                self._vel[:] = 0.0
+                return
+        self._vel = vel
+        self._disp += step
+        self.inner.pos_d = pos
         self.inner.quat_d = q
 
     def measured_wrench(self, data: mujoco.MjData) -> np.ndarray:

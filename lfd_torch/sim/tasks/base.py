@@ -69,6 +69,8 @@ class FailureReason(enum.StrEnum):
     EXCESSIVE_FORCE = "excessive_force"
     TIMEOUT = "timeout"
     PHYSICS_INSTABILITY = "physics_instability"
+    #: the commanded pose left the task's safety envelope (peg-in-hole force mode)
+    LEFT_WORKSPACE = "left_workspace"
 
 
 @dataclass
