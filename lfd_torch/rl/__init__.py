@@ -1,0 +1,19 @@
+"""Reinforcement learning agents on the assembly envs (one module per agent, built on stable-baselines3).
+
+* :mod:`lfd_torch.rl.sac` -- SAC (seed 003 sec. 3.2) on SB3 2.9.2: :class:`SAC` (SB3's SAC with its
+  update split into hooks for the model-accelerated variant), :class:`SACConfig` (seed 003 Table 1),
+  :class:`SACAgent` (the experiment method);
+* :mod:`lfd_torch.rl.impedance` -- seed 003's "pure impedance control" baseline (fixed desired force);
+* :mod:`lfd_torch.rl.checkpoint` -- tensor-only checkpoints of SB3 off-policy agents (weights-only load);
+* :mod:`lfd_torch.rl.episodes` -- seeded training resets, per-episode summaries and traces;
+* :mod:`lfd_torch.rl.plots` -- seed 003 Fig. 6 (reward / success vs episodes over seeds), Fig. 7
+  (critic losses), Fig. 10 (one episode's force / moment / depth traces).
+
+The agents implement issue 11's method interface (``env_requirements``, ``learn``, ``reset``, ``act``,
+``observe``, ``end_episode``, ...) by duck typing; see :mod:`lfd_torch.rl._interface`.
+"""
+
+from lfd_torch.rl.impedance import ImpedanceBaseline, ImpedanceConfig
+from lfd_torch.rl.sac import SAC, SACAgent, SACConfig
+
+__all__ = ["SAC", "SACAgent", "SACConfig", "ImpedanceBaseline", "ImpedanceConfig"]

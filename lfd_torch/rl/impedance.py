@@ -1,0 +1,104 @@
+"""Seed 003's "pure impedance control" baseline: a fixed desired force through the admittance controller.
+
+In seed 003 sec. 5.2 (Table 2) the baseline executes the insertion with the impedance controller of eq. 3
+alone: the desired contact force ``f_d`` is constant, no learning. On ``lfd_torch/PegInHole-v0`` (action
+mode ``"force"``) that is a constant action; the default presses 25 N along the hole axis with no
+lateral force or moment (the middle of seed 003's ``f_z`` range [20, 30] N).
+
+It lives with the RL agents (not under :mod:`lfd_torch.policies`, the LfD policies that plan from
+demonstrations) because it is the RL comparison's baseline on the same MDP: same env requirements,
+same action space, no plan, no demonstrations. It implements issue 11's method interface by duck typing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lfd_torch.rl._interface import Budget, EnvRequirements
+
+__all__ = ["ImpedanceConfig", "ImpedanceBaseline"]
+
+
+@dataclass(frozen=True)
+class ImpedanceConfig:
+    """:param desired_wrench: the constant ``f_d = [f_x, f_y, f_z, m_x, m_y]`` (N, Nm) in the hole frame,
+    environment-on-part convention (pressing into the hole is ``f_z > 0``)."""
+
+    desired_wrench: tuple[float, float, float, float, float] = (0.0, 0.0, 25.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        w = np.asarray(self.desired_wrench, dtype=np.float64)
+        if w.shape != (5,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"desired_wrench must be 5 finite numbers [fx, fy, fz, mx, my], got {self.desired_wrench!r}")
+        object.__setattr__(self, "desired_wrench", tuple(float(x) for x in w))
+
+
+class ImpedanceBaseline:
+    """Constant desired force (see the module docstring).
+
+    :param config: :class:`ImpedanceConfig` or a mapping of its fields.
+    :param name: the method name in the records.
+    """
+
+    def __init__(self, config: ImpedanceConfig | Mapping[str, Any] | None = None, *, name: str = "impedance"):
+        if config is None:
+            config = ImpedanceConfig()
+        elif isinstance(config, Mapping):
+            config = ImpedanceConfig(**dict(config))
+        elif not isinstance(config, ImpedanceConfig):
+            raise TypeError(f"config must be an ImpedanceConfig or a mapping, got {type(config).__name__}")
+        self.config = config
+        self.name = str(name)
+        self._action = np.asarray(config.desired_wrench, dtype=np.float64)
+
+    def env_requirements(self) -> EnvRequirements:
+        """Seed 003's MDP: desired-wrench actions, the 7-d hole-frame state."""
+        return EnvRequirements(action_mode="force", env_kwargs={"observation_mode": "hole_state"})
+
+    def learn(
+        self,
+        env_factory: Callable[[], Any],
+        demonstrations: Any = None,
+        budget: Budget | None = None,
+        callbacks: Sequence[Callable[[Any], None]] = (),
+    ) -> list[dict[str, Any]]:
+        """Nothing to learn: no training records."""
+        return []
+
+    def reset(self, context: Any) -> None:
+        """Check that the fixed wrench is an action of the episode's env."""
+        env = getattr(context, "env", None)
+        space = getattr(env, "action_space", None)
+        if space is not None and not space.contains(self._action):
+            raise ValueError(
+                f"desired_wrench {self.config.desired_wrench} is outside the env's action space "
+                f"[{space.low.tolist()}, {space.high.tolist()}]"
+            )
+
+    def act(self, observation: Any) -> np.ndarray:
+        """The constant desired wrench (5,)."""
+        return self._action.copy()
+
+    @property
+    def done(self) -> bool:
+        return False
+
+    @property
+    def stop_reason(self) -> str | None:
+        return None
+
+    def diagnostics(self) -> dict[str, float]:
+        return {}
+
+    def observe(self, transition: Any) -> None:
+        """No-op."""
+
+    def end_episode(self, record: Any) -> None:
+        """No-op."""
+
+    def episode_metrics(self) -> dict[str, float]:
+        return {}
