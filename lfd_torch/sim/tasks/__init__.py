@@ -47,7 +47,7 @@ from lfd_torch.sim.tasks.base import (
 from lfd_torch.sim.tasks.contact import DEFAULT_CONTACT, STIFF_CONTACT, ContactParams
 from lfd_torch.sim.tasks.drivers import FloatingDriver, PandaDriver, make_driver
 from lfd_torch.sim.tasks.pcb_insertion import PCBInsertionEnv, PinMargins
-from lfd_torch.sim.tasks.peg_in_hole import PEGS, PegInHoleEnv
+from lfd_torch.sim.tasks.peg_in_hole import PEGS, PegInHoleEnv, PegWorkspace
 from lfd_torch.sim.tasks.realism import fixed_force_baseline, geometric_jam_depth, push_peg
 from lfd_torch.sim.tasks.scenes import (
     PEG_ALU_30,
@@ -78,6 +78,7 @@ __all__ = [
     "PEG_STEEL_15",
     "PandaDriver",
     "PegInHoleEnv",
+    "PegWorkspace",
     "PegSpec",
     "STIFF_CONTACT",
     "SceneSpec",

@@ -1,0 +1,53 @@
+"""The RL yaml configs compose under the experiment schema and build the agents with their defaults."""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import asdict
+
+import numpy as np
+from hydra import compose, initialize_config_module
+from omegaconf import OmegaConf
+
+from lfd_torch.rl.impedance import ImpedanceBaseline, ImpedanceConfig
+from lfd_torch.rl.sac import SACAgent, SACConfig
+from lfd_torch.sim.tasks import PegInHoleEnv, PegWorkspace
+
+
+def _compose(*overrides):
+    with initialize_config_module(config_module="lfd_torch.conf", version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+def _build(method_cfg):
+    mod, _, cls = method_cfg.target.partition(":")
+    params = OmegaConf.to_container(method_cfg.params, resolve=True)
+    return getattr(importlib.import_module(mod), cls)(**params)
+
+
+def test_sac_yaml_is_seed003_table1():
+    cfg = _compose("method=sac", "env=peg_in_hole", "seed=7")
+    agent = _build(cfg.method)
+    assert isinstance(agent, SACAgent) and agent.seed == 7 and agent.name == cfg.method.name == "sac"
+    assert asdict(agent.config) == asdict(SACConfig())
+
+
+def test_impedance_yaml_builds_the_fixed_force_baseline():
+    cfg = _compose("method=impedance", "env=peg_in_hole")
+    m = _build(cfg.method)
+    assert isinstance(m, ImpedanceBaseline) and m.config == ImpedanceConfig()
+    np.testing.assert_array_equal(m.act(None), [0.0, 0.0, 25.0, 0.0, 0.0])
+
+
+def test_peg_env_yaml_builds_the_default_task():
+    cfg = _compose("env=peg_in_hole")
+    e = cfg.env
+    kw = OmegaConf.to_container(e.task_kwargs, resolve=True)
+    env = PegInHoleEnv(
+        **kw, policy_rate=e.policy_rate, max_episode_time=e.max_episode_time, force_limit=e.force_limit
+    )
+    ref = PegInHoleEnv()
+    assert env.n_max == ref.n_max == 60 and env.workspace == PegWorkspace() == ref.workspace
+    assert env.peg == ref.peg and env.goal_depth == ref.goal_depth and env.cfg.force_limit == ref.cfg.force_limit
+    env.close()
+    ref.close()
