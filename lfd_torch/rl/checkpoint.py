@@ -45,7 +45,9 @@ def _np_state() -> dict[str, Any]:
 
 
 def _set_np_state(s: dict[str, Any]) -> None:
-    np.random.set_state((s["name"], s["keys"].numpy().astype(np.uint32), s["pos"], s["has_gauss"], s["cached"]))
+    np.random.set_state(
+        (s["name"], s["keys"].numpy().astype(np.uint32), s["pos"], s["has_gauss"], s["cached"])
+    )
 
 
 def _py_state() -> dict[str, Any]:

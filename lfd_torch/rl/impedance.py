@@ -33,7 +33,9 @@ class ImpedanceConfig:
     def __post_init__(self) -> None:
         w = np.asarray(self.desired_wrench, dtype=np.float64)
         if w.shape != (5,) or not np.all(np.isfinite(w)):
-            raise ValueError(f"desired_wrench must be 5 finite numbers [fx, fy, fz, mx, my], got {self.desired_wrench!r}")
+            raise ValueError(
+                f"desired_wrench must be 5 finite numbers [fx, fy, fz, mx, my], got {self.desired_wrench!r}"
+            )
         object.__setattr__(self, "desired_wrench", tuple(float(x) for x in w))
 
 

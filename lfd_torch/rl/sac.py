@@ -419,7 +419,9 @@ class SACAgent:
     episodes every ``config.eval_every`` training episodes (between episodes, after the updates).
     """
 
-    def __init__(self, config: SACConfig | Mapping[str, Any] | None = None, *, seed: int = 0, name: str = "sac"):
+    def __init__(
+        self, config: SACConfig | Mapping[str, Any] | None = None, *, seed: int = 0, name: str = "sac"
+    ):
         if config is None or isinstance(config, Mapping):
             config = SACConfig.from_mapping(config)
         elif not isinstance(config, SACConfig):
@@ -445,7 +447,9 @@ class SACAgent:
         ``Monitor``); also sets :attr:`model` and :attr:`tracker`."""
         torch.set_num_threads(self.config.torch_threads)
         self.tracker = EpisodeTracker(env, seed=self.seed)
-        self.model = SAC("MlpPolicy", Monitor(self.tracker), seed=self.seed, verbose=0, **self.config.sb3_kwargs())
+        self.model = SAC(
+            "MlpPolicy", Monitor(self.tracker), seed=self.seed, verbose=0, **self.config.sb3_kwargs()
+        )
         if self.config.log_dir is not None:
             self.model.set_logger(configure(str(self.config.log_dir), list(self.config.log_formats)))
         return self.model
@@ -554,7 +558,9 @@ class SACAgent:
                 "seed": self.seed,
                 "config": json.dumps(asdict(self.config)),
                 "records": json.dumps(self.records),
-                "updates": {k: torch.tensor(v, dtype=torch.float64) for k, v in self.model.update_history.items()},
+                "updates": {
+                    k: torch.tensor(v, dtype=torch.float64) for k, v in self.model.update_history.items()
+                },
             },
         }
         return save_checkpoint(path, state)
@@ -566,7 +572,9 @@ class SACAgent:
         ag = state["agent"]
         if int(ag["seed"]) != self.seed:
             raise ValueError(f"checkpoint {path} is of seed {ag['seed']}, this agent has seed {self.seed}")
-        saved = SACConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(ag["config"]).items()})
+        saved = SACConfig(
+            **{k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(ag["config"]).items()}
+        )
         if _hyper(saved) != _hyper(self.config):
             raise ValueError(f"checkpoint {path} was written with other hyper-parameters: {_hyper(saved)}")
         if self.model is None:
@@ -583,6 +591,13 @@ class SACAgent:
 
 def _hyper(cfg: SACConfig) -> dict[str, Any]:
     """The settings that change training (not logging, progress or paths)."""
-    skip = {"log_dir", "log_formats", "progress", "checkpoint_dir", "checkpoint_every", "resume", "eval_every"}
+    skip = {
+        "log_dir",
+        "log_formats",
+        "progress",
+        "checkpoint_dir",
+        "checkpoint_every",
+        "resume",
+        "eval_every",
+    }
     return {k: v for k, v in asdict(cfg).items() if k not in skip}
-

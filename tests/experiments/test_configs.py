@@ -32,7 +32,15 @@ def test_configs_ship_inside_the_package():
     assert CONF.joinpath("config.yaml").is_file()
     for g in GROUPS:
         assert _options(g), g
-    assert set(_options("method")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic", "custom", "sac", "impedance"}
+    assert set(_options("method")) == {
+        "two_phase",
+        "tpgmm_k8",
+        "tpgmm_k13",
+        "tpgmm_bic",
+        "custom",
+        "sac",
+        "impedance",
+    }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
     )

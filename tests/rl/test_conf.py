@@ -48,6 +48,8 @@ def test_peg_env_yaml_builds_the_default_task():
     )
     ref = PegInHoleEnv()
     assert env.n_max == ref.n_max == 60 and env.workspace == PegWorkspace() == ref.workspace
-    assert env.peg == ref.peg and env.goal_depth == ref.goal_depth and env.cfg.force_limit == ref.cfg.force_limit
+    assert (
+        env.peg == ref.peg and env.goal_depth == ref.goal_depth and env.cfg.force_limit == ref.cfg.force_limit
+    )
     env.close()
     ref.close()

@@ -41,7 +41,13 @@ def _short_env():
 
 def test_config_defaults_are_seed003_table1_and_reach_sb3():
     cfg = SACConfig()
-    assert (cfg.batch_size, cfg.learning_rate, cfg.tau, cfg.buffer_size, cfg.gamma) == (64, 3e-4, 0.005, 3000, 0.99)
+    assert (cfg.batch_size, cfg.learning_rate, cfg.tau, cfg.buffer_size, cfg.gamma) == (
+        64,
+        3e-4,
+        0.005,
+        3000,
+        0.99,
+    )
     assert cfg.hidden_sizes == (32, 32) and cfg.target_entropy == -7.0 and cfg.gradient_steps == 50
     agent = SACAgent(seed=0)
     env = PegInHoleEnv()
@@ -138,7 +144,9 @@ def test_checkpoint_is_weights_only_and_round_trips(tmp_path):
     other = SACAgent({**_SMALL, "checkpoint_dir": str(tmp_path)}, seed=4)
     env = _short_env()
     other.load_checkpoint(tmp_path / "last.pt", env=env)
-    for (k, a), (_, b) in zip(agent.model.policy.state_dict().items(), other.model.policy.state_dict().items()):
+    for (k, a), (_, b) in zip(
+        agent.model.policy.state_dict().items(), other.model.policy.state_dict().items(), strict=True
+    ):
         assert torch.equal(a, b), k
     rb_a, rb_b = agent.model.replay_buffer, other.model.replay_buffer
     assert rb_a.pos == rb_b.pos and np.array_equal(rb_a.observations, rb_b.observations)

@@ -150,7 +150,9 @@ class PegInHoleEnv(AssemblyEnv):
         if isinstance(workspace, Mapping):
             workspace = PegWorkspace(**workspace)
         elif workspace is not None and not isinstance(workspace, PegWorkspace):
-            raise TypeError(f"workspace must be a PegWorkspace, a mapping or None, got {type(workspace).__name__}")
+            raise TypeError(
+                f"workspace must be a PegWorkspace, a mapping or None, got {type(workspace).__name__}"
+            )
         self.workspace: PegWorkspace | None = workspace
         if not 0.0 < self.goal_depth <= spec.depth:
             raise ValueError(f"goal_depth must be in (0, bore depth {spec.depth}] m, got {self.goal_depth}")
@@ -207,7 +209,9 @@ class PegInHoleEnv(AssemblyEnv):
             return None
         r = quat_to_mat(quat)
         axis = r[:, 2]  # the peg axis (EE z, root -> tip)
-        tip = self.fixture_rot.T @ (np.asarray(pos, float) + r @ self.spec_scene.part_offset - self.fixture_pos)
+        tip = self.fixture_rot.T @ (
+            np.asarray(pos, float) + r @ self.spec_scene.part_offset - self.fixture_pos
+        )
         lat = math.hypot(tip[0], tip[1])
         if lat > ws.lateral:
             return f"commanded tip {lat * 1e3:.2f} mm off the hole axis (limit {ws.lateral * 1e3:g} mm)"
@@ -237,7 +241,11 @@ class PegInHoleEnv(AssemblyEnv):
     def _monitor(self, i: int) -> bool:
         stop = super()._monitor(i)
         adm = self.driver.admittance if self.cfg.action_mode == "force" else None
-        if adm is not None and adm.violation is not None and self.failure != FailureReason.PHYSICS_INSTABILITY:
+        if (
+            adm is not None
+            and adm.violation is not None
+            and self.failure != FailureReason.PHYSICS_INSTABILITY
+        ):
             # the controller refused a command in this physics step (before its contact forces were
             # read): the envelope is the cause, whatever else this step's monitor saw
             self.failure = FailureReason.LEFT_WORKSPACE

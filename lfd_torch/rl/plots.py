@@ -1,0 +1,207 @@
+"""Plots of the RL experiments (seed 003): learning curves over seeds (Fig. 6), critic losses (Fig. 7),
+one episode's force / moment / depth traces (Fig. 10).
+
+Inputs are what the agents and the runner produce: training records (schema-2 dicts as written to
+``results.json`` -- ``"return"``, ``"success"``, ``"stage"`` -- or ``EpisodeRecord`` objects with
+``episode_return``), :attr:`lfd_torch.rl.sac.SAC.update_history` (per gradient step), and an episode
+trace (:attr:`lfd_torch.rl.episodes.EpisodeTracker.last_trace`: ``time`` (T+1,), ``wrench`` (T+1, 6),
+``depth`` (T+1,) [m], ``action`` (T, 5), ``reward`` (T,)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = [
+    "learning_curves",
+    "plot_learning_curves",
+    "plot_critic_losses",
+    "plot_episode_traces",
+    "moving_average",
+]
+
+
+def _get(rec: Any, key: str) -> Any:
+    if isinstance(rec, Mapping):
+        return rec[key]
+    return getattr(rec, "episode_return" if key == "return" else key)
+
+
+def moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over the last ``window`` values (fewer at the start), same length as ``x`` (T,)."""
+    x = np.asarray(x, dtype=np.float64)
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
+    c = np.cumsum(np.concatenate([[0.0], x]))
+    idx = np.arange(1, len(x) + 1)
+    lo = np.maximum(0, idx - window)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def learning_curves(records_by_seed: Mapping[Any, Sequence[Any]], window: int = 10) -> dict[str, np.ndarray]:
+    """Episode return and success rate against training episodes, mean and spread over seeds.
+
+    :param records_by_seed: per seed, its records in the order they happened (``stage != "train"``
+        records are skipped).
+    :param window: success rate = fraction of successes over the last ``window`` training episodes.
+    :returns: ``episode`` (E,) 1-based; ``return_mean`` / ``return_std`` / ``return_min`` /
+        ``return_max`` (E,); ``success_mean`` / ``success_std`` (E,); ``n_seeds`` (E,) how many seeds
+        reached that episode; ``returns`` / ``success_rate`` (S, E) per seed (NaN past a seed's end).
+    """
+    if not records_by_seed:
+        raise ValueError("learning_curves needs the records of at least one seed")
+    per_ret, per_succ = [], []
+    for seed, recs in records_by_seed.items():
+        train = [r for r in recs if _get(r, "stage") == "train"]
+        if not train:
+            raise ValueError(f"seed {seed!r} has no training records")
+        per_ret.append(np.array([float(_get(r, "return")) for r in train]))
+        per_succ.append(moving_average(np.array([float(bool(_get(r, "success"))) for r in train]), window))
+    e = max(len(r) for r in per_ret)
+    ret = np.full((len(per_ret), e), np.nan)
+    suc = np.full((len(per_ret), e), np.nan)
+    for i, (r, s) in enumerate(zip(per_ret, per_succ, strict=True)):
+        ret[i, : len(r)] = r
+        suc[i, : len(s)] = s
+    with np.errstate(invalid="ignore"):
+        return {
+            "episode": np.arange(1, e + 1),
+            "return_mean": np.nanmean(ret, axis=0),
+            "return_std": np.nanstd(ret, axis=0),
+            "return_min": np.nanmin(ret, axis=0),
+            "return_max": np.nanmax(ret, axis=0),
+            "success_mean": np.nanmean(suc, axis=0),
+            "success_std": np.nanstd(suc, axis=0),
+            "n_seeds": np.sum(~np.isnan(ret), axis=0),
+            "returns": ret,
+            "success_rate": suc,
+        }
+
+
+def _save(fig: plt.Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_learning_curves(
+    runs: Mapping[str, Mapping[Any, Sequence[Any]]],
+    path: str | Path,
+    *,
+    window: int = 10,
+    title: str = "",
+) -> Path:
+    """Seed 003 Fig. 6: episode reward (top) and success rate (bottom) against training episodes; per
+    method the mean over seeds with a +-1 std band, each seed as a thin line.
+
+    :param runs: ``{method: {seed: records}}``.
+    """
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    colors = plt.cm.tab10(np.arange(max(len(runs), 1)) % 10)
+    for (method, by_seed), c in zip(runs.items(), colors, strict=False):
+        lc = learning_curves(by_seed, window)
+        x = lc["episode"]
+        n = len(by_seed)
+        for r in lc["returns"]:
+            ax1.plot(x, r, color=c, lw=0.5, alpha=0.35)
+        ax1.plot(x, lc["return_mean"], color=c, lw=1.6, label=f"{method} (mean of {n} seed{'s' * (n > 1)})")
+        ax1.fill_between(
+            x, lc["return_mean"] - lc["return_std"], lc["return_mean"] + lc["return_std"], color=c, alpha=0.2
+        )
+        ax2.plot(x, lc["success_mean"], color=c, lw=1.6, label=method)
+        ax2.fill_between(
+            x,
+            np.clip(lc["success_mean"] - lc["success_std"], 0, 1),
+            np.clip(lc["success_mean"] + lc["success_std"], 0, 1),
+            color=c,
+            alpha=0.2,
+        )
+    ax1.set_ylabel("episode reward")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    ax2.set_ylabel(f"success rate (last {window} episodes)")
+    ax2.set_xlabel("training episode")
+    ax2.set_ylim(-0.02, 1.02)
+    ax2.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_critic_losses(
+    histories: Mapping[str, Mapping[str, Sequence[float]]],
+    path: str | Path,
+    *,
+    smooth: int = 50,
+    title: str = "",
+) -> Path:
+    """Seed 003 Fig. 7: the Q1 and Q2 losses against gradient steps (log scale, trailing mean over
+    ``smooth`` steps; the raw values faint).
+
+    :param histories: ``{label: update_history}`` with ``q1_loss`` / ``q2_loss`` lists per gradient step
+        (``0.5 * MSE`` is the critic loss, eq. 15: these are the two MSE terms).
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    colors = plt.cm.tab10(np.arange(max(len(histories), 1)) % 10)
+    for (label, h), c in zip(histories.items(), colors, strict=False):
+        for ax, key in zip(axes, ("q1_loss", "q2_loss"), strict=True):
+            y = np.asarray(h[key], dtype=np.float64)
+            if y.size == 0:
+                continue
+            x = np.arange(1, y.size + 1)
+            ax.plot(x, y, color=c, lw=0.4, alpha=0.25)
+            ax.plot(x, moving_average(y, smooth), color=c, lw=1.4, label=label)
+    for ax, name in zip(axes, ("Q1", "Q2"), strict=True):
+        ax.set_yscale("log")
+        ax.set_xlabel("training step")
+        ax.set_title(f"{name} loss")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("MSE to the target")
+    axes[0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_episode_traces(trace: Mapping[str, Any], path: str | Path, *, title: str = "") -> Path:
+    """Seed 003 Fig. 10: one episode's contact force (a), moment (b), insertion depth (c) and its
+    increment per step (d) against policy steps.
+
+    :param trace: ``wrench`` (T+1, 6) [N, Nm] (hole frame, environment on part), ``depth`` (T+1,) [m].
+    """
+    w = np.asarray(trace["wrench"], dtype=np.float64)
+    d = np.asarray(trace["depth"], dtype=np.float64)
+    if w.ndim != 2 or w.shape[1] < 5 or d.shape != (w.shape[0],):
+        raise ValueError(f"trace needs wrench (T+1, 6) and depth (T+1,), got {w.shape} and {d.shape}")
+    k = np.arange(w.shape[0])
+    fig, ax = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    for i, n in enumerate(("f_x", "f_y", "f_z")):
+        ax[0, 0].plot(k, w[:, i], label=n)
+    for i, n in zip((3, 4), ("m_x", "m_y"), strict=True):
+        ax[0, 1].plot(k, w[:, i], label=n)
+    ax[1, 0].plot(k, d * 1e3, color="k")
+    ax[1, 1].bar(k[1:], np.diff(d) * 1e3, color="C0")
+    ax[0, 0].set_ylabel("force [N]")
+    ax[0, 1].set_ylabel("moment [Nm]")
+    ax[1, 0].set_ylabel("z: insertion depth [mm]")
+    ax[1, 1].set_ylabel("z increment per step [mm]")
+    for a in ax.ravel():
+        a.grid(alpha=0.3)
+    for a in ax[1]:
+        a.set_xlabel("policy step")
+    ax[0, 0].legend(fontsize=8)
+    ax[0, 1].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)

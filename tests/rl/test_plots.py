@@ -1,0 +1,75 @@
+"""RL plots: learning-curve statistics over seeds and the three figures (real records of a short run)."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+import torch
+
+from lfd_torch.rl._interface import Budget, training_record
+from lfd_torch.rl.plots import (
+    learning_curves,
+    moving_average,
+    plot_critic_losses,
+    plot_episode_traces,
+    plot_learning_curves,
+)
+from lfd_torch.rl.sac import SACAgent
+from lfd_torch.sim.tasks import PegInHoleEnv
+
+
+def _rec(ep, ret, ok, stage="train"):
+    r = training_record(
+        method="sac",
+        seed=0,
+        episode=ep,
+        success=ok,
+        failure_reason="none" if ok else "timeout",
+        episode_return=ret,
+        n_steps=5,
+        executed_path_length=0.0,
+        duration_s=1.0,
+        peak_force=1.0,
+    )
+    r["stage"] = stage
+    return r
+
+
+def test_moving_average_is_a_trailing_mean():
+    np.testing.assert_allclose(moving_average(np.array([1.0, 0.0, 1.0, 1.0]), 2), [1.0, 0.5, 0.5, 1.0])
+    with pytest.raises(ValueError):
+        moving_average(np.ones(3), 0)
+
+
+def test_learning_curves_mean_and_spread_over_seeds():
+    runs = {
+        0: [_rec(0, 1.0, True), _rec(1, 3.0, True), _rec(0, 9.0, True, stage="eval")],
+        1: [_rec(0, -1.0, False), _rec(1, 1.0, True), _rec(2, 2.0, True)],
+    }
+    lc = learning_curves(runs, window=2)
+    np.testing.assert_array_equal(lc["episode"], [1, 2, 3])
+    np.testing.assert_allclose(lc["return_mean"], [0.0, 2.0, 2.0])
+    np.testing.assert_allclose(lc["return_std"], [1.0, 1.0, 0.0])
+    np.testing.assert_array_equal(lc["n_seeds"], [2, 2, 1])
+    np.testing.assert_allclose(lc["success_mean"], [0.5, 0.75, 1.0])
+    with pytest.raises(ValueError, match="no training records"):
+        learning_curves({0: [_rec(0, 1.0, True, stage="eval")]})
+
+
+def test_figures_from_a_short_training_run(tmp_path):
+    torch.set_num_threads(1)
+    logging.disable(logging.WARNING)
+    agent = SACAgent({"gradient_steps": 3, "learning_starts": 5, "batch_size": 8, "progress": False}, seed=0)
+    records = agent.learn(lambda: PegInHoleEnv(max_episode_time=2.0), None, Budget(episodes=3))
+    logging.disable(logging.NOTSET)
+    p6 = plot_learning_curves({"sac": {0: records, 1: records[:2]}}, tmp_path / "fig6.png", window=2)
+    p7 = plot_critic_losses({"sac seed 0": agent.model.update_history}, tmp_path / "fig7.png", smooth=2)
+    trace = agent.last_trace
+    assert trace["wrench"].shape == (records[-1]["n_steps"] + 1, 6) and trace["action"].shape[1] == 5
+    p10 = plot_episode_traces(trace, tmp_path / "fig10.png")
+    for p in (p6, p7, p10):
+        assert p.exists() and p.stat().st_size > 10_000
+    with pytest.raises(ValueError, match="wrench"):
+        plot_episode_traces({"wrench": np.zeros((3, 2)), "depth": np.zeros(3)}, tmp_path / "x.png")
