@@ -2,8 +2,9 @@
 
 The experiment interface (``lfd_torch.eval.method``: ``Method``, ``EnvRequirements``, ``Budget``,
 ``EpisodeContext``, ``Observation``) is written on another branch. The agents here implement it by
-duck typing (same method names and signatures) and take its value classes from that module when it
-exists; before the merge they fall back to the two small value classes below, with the same fields.
+duck typing (same method names and signatures), derive from its ``Method`` and take its value classes
+from that module when it exists; before the merge they derive from ``object`` and fall back to the two
+small value classes below, with the same fields.
 At the merge this module reduces to the import (the lead deletes the fallback).
 
 Training records are plain dicts in the serialised form of the schema-2 ``EpisodeRecord``
@@ -19,7 +20,11 @@ from typing import Any
 
 try:  # the interface branch (issue 11)
     from lfd_torch.eval.method import Budget, EnvRequirements  # type: ignore[import-not-found]
+    from lfd_torch.eval.method import Method as MethodBase  # type: ignore[import-not-found]
 except ImportError:  # pragma: no cover - exercised only before the merge
+    #: the agents' base class: ``lfd_torch.eval.method.Method`` after the merge (the runner's
+    #: ``build_method`` checks ``isinstance(method, Method)``), plain ``object`` before it
+    MethodBase = object  # type: ignore[misc,assignment]
 
     @dataclass(frozen=True)
     class EnvRequirements:  # type: ignore[no-redef]
@@ -43,7 +48,7 @@ except ImportError:  # pragma: no cover - exercised only before the merge
                     raise ValueError(f"Budget.{name} must be >= 0 or None, got {v!r}")
 
 
-__all__ = ["Budget", "EnvRequirements", "training_record"]
+__all__ = ["Budget", "EnvRequirements", "MethodBase", "training_record"]
 
 
 def training_record(

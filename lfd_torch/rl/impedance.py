@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from lfd_torch.rl._interface import Budget, EnvRequirements
+from lfd_torch.rl._interface import Budget, EnvRequirements, MethodBase
 
 __all__ = ["ImpedanceConfig", "ImpedanceBaseline"]
 
@@ -39,7 +39,7 @@ class ImpedanceConfig:
         object.__setattr__(self, "desired_wrench", tuple(float(x) for x in w))
 
 
-class ImpedanceBaseline:
+class ImpedanceBaseline(MethodBase):
     """Constant desired force (see the module docstring).
 
     :param config: :class:`ImpedanceConfig` or a mapping of its fields.

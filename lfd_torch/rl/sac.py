@@ -59,7 +59,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.type_aliases import ReplayBufferSamples, RolloutReturn
 from stable_baselines3.common.utils import polyak_update
 
-from lfd_torch.rl._interface import Budget, EnvRequirements, training_record
+from lfd_torch.rl._interface import Budget, EnvRequirements, MethodBase, training_record
 from lfd_torch.rl.checkpoint import algorithm_state, load_algorithm_state, load_checkpoint, save_checkpoint
 from lfd_torch.rl.episodes import EpisodeTracker
 
@@ -404,7 +404,7 @@ class _EpisodeCallback(BaseCallback):
             self._bar.close()
 
 
-class SACAgent:
+class SACAgent(MethodBase):
     """SAC as an experiment method (issue 11's interface, duck-typed; see the module docstring).
 
     :param config: :class:`SACConfig` or a mapping of its fields (partial overrides keep defaults).
