@@ -14,6 +14,8 @@ containers:
 * ``extra``: whatever the agent adds (its training records, update history), same rules.
 
 Written atomically (temp file renamed over the target): a kill leaves the previous checkpoint intact.
+A resumed run repeats an uninterrupted one exactly on the CPU (the agents' default device: the networks
+are 32 x 2); on a CUDA device the CUDA generator is not saved, so a resume there is not bit-exact.
 """
 
 from __future__ import annotations
