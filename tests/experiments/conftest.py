@@ -34,10 +34,17 @@ def tiny_replay() -> list[str]:
 
 @pytest.fixture
 def run_cli(tmp_path):
-    """``run_cli(*overrides, timeout=...)`` -> CompletedProcess of experiments/run.py in ``tmp_path``."""
+    """``run_cli(*overrides, timeout=..., env=...)`` -> CompletedProcess of experiments/run.py in
+    ``tmp_path``; ``env`` adds / replaces environment variables of the subprocess."""
 
-    def run(*overrides: str, timeout: float = 300.0, cwd: Path | None = None) -> subprocess.CompletedProcess:
-        env = dict(os.environ)
+    def run(
+        *overrides: str,
+        timeout: float = 300.0,
+        cwd: Path | None = None,
+        env: dict[str, str] | None = None,
+    ) -> subprocess.CompletedProcess:
+        extra = env or {}
+        env = {**os.environ, **extra}
         env["PYTHONPATH"] = os.pathsep.join([str(EVAL_TESTS), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
         env.setdefault("HF_HUB_OFFLINE", "1")
         env["RAY_USAGE_STATS_ENABLED"] = "0"
