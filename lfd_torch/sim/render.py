@@ -9,6 +9,11 @@ context wins. Setting ``MUJOCO_GL`` before ``import mujoco`` is the most reliabl
 imported without it (GLFW default, which needs a display), this module swaps in the headless context
 class before creating the renderer.
 
+Both backends load Mesa's ``libLLVM`` into the global symbol scope (OSMesa at ``import mujoco``, EGL at
+the first context), which crashed a later ``import torch._dynamo`` (triton's own LLVM); ``import
+lfd_torch`` with ``MUJOCO_GL`` set, and :func:`select_backend` in any case, import triton first
+(:mod:`lfd_torch._gl`), so rendering and ``torch.compile`` work in one process under either backend.
+
 PNG and GIF files are written with Pillow (a dependency of matplotlib).
 """
 
@@ -23,6 +28,8 @@ from types import TracebackType
 import mujoco
 import numpy as np
 
+from lfd_torch._gl import load_triton_first
+
 __all__ = [
     "select_backend",
     "OffscreenRenderer",
@@ -36,6 +43,7 @@ _BACKEND: str | None = None
 
 
 def _context_class(name: str) -> type:
+    load_triton_first()  # before the GL library brings Mesa's LLVM in (lfd_torch/_gl.py)
     if name == "egl":
         from mujoco.egl import GLContext
     elif name == "osmesa":

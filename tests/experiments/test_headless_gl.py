@@ -40,7 +40,9 @@ assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 import torch._dynamo  # what torch.compile and many libraries import; loads triton's LLVM
 import torch
 
-print("rendered", r._BACKEND, int(img.std()), torch.compile(lambda x: x + 1) is not None)
+y = torch.compile(lambda x: torch.sin(x) + 1.0)(torch.zeros(4))  # compiles and runs a kernel
+assert torch.equal(y, torch.ones(4)), y
+print("rendered", r._BACKEND, int(img.std()))
 """
 
 
