@@ -21,6 +21,7 @@ from lfd_torch.sim.tasks import (
     TaskConfig,
     euler_xyz_from_mat,
 )
+from lfd_torch.sim.tasks.base import TASK_CONFIG_DEFAULTS
 from lfd_torch.sim.tasks.base import quat_to_mat
 
 
@@ -320,7 +321,8 @@ def test_floating_robot_variant_runs():
         SnapFitEnv(robot="floating")  # default joint-offset actions need the robot
     with pytest.raises(ValueError):
         PegInHoleEnv(action_mode="nope")
-    assert TaskConfig().robot == "panda"
+    assert TaskConfig().robot is None  # None = the task's default
+    assert PegInHoleEnv().cfg.robot == TASK_CONFIG_DEFAULTS["robot"] == "panda"
 
 
 def _fixed_force_episode(angle_deg: float, max_time: float) -> dict:

@@ -23,12 +23,16 @@ Every task env is a :class:`AssemblyEnv`:
 
 from __future__ import annotations
 
+import dataclasses
 import enum
+import inspect
 import logging
 import math
 from abc import ABC, abstractmethod
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import mujoco
@@ -44,7 +48,11 @@ __all__ = [
     "FailureReason",
     "CollisionEvent",
     "TaskConfig",
+    "TASK_CONFIG_DEFAULTS",
     "AssemblyEnv",
+    "option_vector",
+    "pose_option",
+    "goal_option",
     "quat_mul",
     "quat_conj",
     "quat_to_mat",
@@ -98,9 +106,39 @@ class CollisionEvent:
 _OTHER, _PART, _ROBOT, _TARGET, _OBSTACLE = 0, 1, 2, 3, 4
 
 
-@dataclass
+#: Common defaults of the :class:`TaskConfig` fields: a field left ``None`` takes the task's own default
+#: (:attr:`AssemblyEnv.config_defaults`), else this value.
+TASK_CONFIG_DEFAULTS: Mapping[str, Any] = MappingProxyType(
+    {
+        "robot": "panda",
+        "policy_rate": 10.0,
+        "controller_rate": 1000.0,
+        "max_episode_time": 20.0,
+        "force_limit": 70.0,
+        "torque_limit": 4.0,
+        "abort_on_collision": False,
+        "max_velocity": 50.0,
+        "action_mode": "pose",
+        "observation_mode": "default",
+        "randomize_goal": False,
+        "max_collision_events": 32,
+        "terminate_on_success": True,
+        "force_filter_time": 0.01,
+        "success_check_every": 10,
+        "extra": MappingProxyType({}),
+    }
+)
+
+
+@dataclass(frozen=True)
 class TaskConfig:
-    """Options common to all task envs.
+    """Options common to all task envs: a value (frozen; :meth:`replace` makes a changed copy).
+
+    Every field defaults to ``None``, which means "the task's default": an env fills it from its own
+    :attr:`~AssemblyEnv.config_defaults` (e.g. the peg env's ``"force"`` actions at 2 Hz), then from
+    :data:`TASK_CONFIG_DEFAULTS`. So ``PegInHoleEnv(config=TaskConfig(policy_rate=5.0))`` changes the
+    rate only, and keyword overrides (``PegInHoleEnv(config=cfg, policy_rate=5.0)``) build a new config
+    and leave ``cfg`` as it was. ``env.cfg`` is the complete (resolved) config of an env.
 
     :param robot: ``"panda"`` (torque-controlled Panda, default) or ``"floating"`` (robot-free
         carrier; Cartesian actions only, zeros for joint readings).
@@ -122,24 +160,57 @@ class TaskConfig:
         0 checks the raw per-step wrench. ``max_force`` / ``max_moment`` report the filtered values.
     :param success_check_every: physics steps between success checks inside an env step (the episode
         ends as soon as the goal is reached, not only at the end of the env step).
+    :param extra: free-form task options (read-only mapping once resolved).
     """
 
-    robot: str = "panda"
-    policy_rate: float = 10.0
-    controller_rate: float = 1000.0
-    max_episode_time: float = 20.0
-    force_limit: float = 70.0
-    torque_limit: float = 4.0
-    abort_on_collision: bool = False
-    max_velocity: float = 50.0
-    action_mode: str = "pose"
-    observation_mode: str = "default"
-    randomize_goal: bool = False
-    max_collision_events: int = 32
-    terminate_on_success: bool = True
-    force_filter_time: float = 0.01
-    success_check_every: int = 10
-    extra: dict[str, Any] = field(default_factory=dict)
+    robot: str | None = None
+    policy_rate: float | None = None
+    controller_rate: float | None = None
+    max_episode_time: float | None = None
+    force_limit: float | None = None
+    torque_limit: float | None = None
+    abort_on_collision: bool | None = None
+    max_velocity: float | None = None
+    action_mode: str | None = None
+    observation_mode: str | None = None
+    randomize_goal: bool | None = None
+    max_collision_events: int | None = None
+    terminate_on_success: bool | None = None
+    force_filter_time: float | None = None
+    success_check_every: int | None = None
+    extra: Mapping[str, Any] | None = None
+
+    def replace(self, **changes: Any) -> TaskConfig:
+        """A copy with ``changes`` applied (``None`` = back to the task's default).
+
+        :raises TypeError: for a name that is not a field (the message names it).
+        """
+        unknown = sorted(set(changes) - _TASK_CONFIG_FIELDS)
+        if unknown:
+            raise TypeError(
+                f"unknown TaskConfig option(s) {unknown}; the fields are {sorted(_TASK_CONFIG_FIELDS)}"
+            )
+        return dataclasses.replace(self, **changes)
+
+    def resolved(self, task_defaults: Mapping[str, Any] | None = None) -> TaskConfig:
+        """The complete config: this config's fields, then ``task_defaults``, then
+        :data:`TASK_CONFIG_DEFAULTS` for the fields still ``None``."""
+        task = dict(task_defaults or {})
+        unknown = sorted(set(task) - _TASK_CONFIG_FIELDS)
+        if unknown:
+            raise TypeError(f"unknown TaskConfig option(s) {unknown} in the task defaults")
+        values: dict[str, Any] = {}
+        for name in _TASK_CONFIG_FIELDS:
+            v = getattr(self, name)
+            if v is None:
+                v = task.get(name, TASK_CONFIG_DEFAULTS[name])
+            values[name] = v
+        values["extra"] = MappingProxyType(dict(values["extra"]))
+        return TaskConfig(**values)
+
+
+_TASK_CONFIG_FIELDS = frozenset(f.name for f in dataclasses.fields(TaskConfig))
+assert _TASK_CONFIG_FIELDS == set(TASK_CONFIG_DEFAULTS), "TASK_CONFIG_DEFAULTS must cover every field"
 
 
 # ---------------------------------------------------------------------------------------------- math
@@ -195,6 +266,46 @@ def euler_xyz_from_mat(m: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
+# ------------------------------------------------------------------------------------- reset options
+def option_vector(value: Any, name: str, size: int) -> np.ndarray:
+    """``value`` as a finite float64 vector of shape ``(size,)``; ``ValueError`` naming ``name``."""
+    try:
+        v = np.array(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be {size} numbers, got {value!r}") from err
+    if v.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be finite, got {v.tolist()}")
+    return v
+
+
+def _option_pair(value: Any, name: str, what: str) -> tuple[Any, Any]:
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ValueError(f"reset option {name!r} must be a pair {what}, got {value!r}")
+    return value[0], value[1]
+
+
+def pose_option(value: Any, name: str = "initial_pose") -> tuple[np.ndarray, np.ndarray]:
+    """A ``(position (3,), quaternion (4,) w-x-y-z)`` reset option, checked: finite, non-zero
+    quaternion (it is normalised where it is used). ``ValueError`` naming the option otherwise."""
+    p, q = _option_pair(value, name, "(position (3,), quaternion (4,))")
+    pos = option_vector(p, f"reset option {name!r} position", 3)
+    quat = option_vector(q, f"reset option {name!r} quaternion", 4)
+    if not np.linalg.norm(quat) > 1e-9:
+        raise ValueError(f"reset option {name!r} quaternion must be non-zero, got {quat.tolist()}")
+    return pos, quat
+
+
+def goal_option(value: Any, name: str = "goal") -> tuple[np.ndarray, float]:
+    """A ``(fixture position (3,), yaw [rad])`` reset option, checked (finite); ``ValueError`` naming
+    the option otherwise."""
+    p, yaw = _option_pair(value, name, "(fixture position (3,), yaw [rad])")
+    pos = option_vector(p, f"reset option {name!r} position", 3)
+    y = option_vector([yaw] if np.ndim(yaw) == 0 else yaw, f"reset option {name!r} yaw", 1)
+    return pos, float(y[0])
+
+
 # ----------------------------------------------------------------------------------------------- env
 class AssemblyEnv(gym.Env, ABC):
     """Base class of the assembly envs (see the module docstring). Subclasses implement the task."""
@@ -206,15 +317,25 @@ class AssemblyEnv(gym.Env, ABC):
     #: "delta" action scale: max translation [m] / rotation [rad] per env step
     delta_scale: tuple[float, float] = (0.005, np.radians(3.0))
 
+    #: the task's own defaults of :class:`TaskConfig` fields (a partial config keeps them)
+    config_defaults: ClassVar[Mapping[str, Any]] = MappingProxyType({})
+    #: the keys :meth:`reset` accepts in ``options`` (tasks extend; any other key is an error)
+    reset_options: ClassVar[tuple[str, ...]] = ("goal", "initial_pose")
+
     def __init__(
         self, config: TaskConfig | None = None, render_mode: str | None = None, **kwargs: Any
     ) -> None:
-        cfg = config or TaskConfig()
-        for k, v in kwargs.items():
-            if not hasattr(cfg, k):
-                raise TypeError(f"unknown option {k!r} for {type(self).__name__}")
-            setattr(cfg, k, v)
-        self.cfg = cfg
+        """:param config: a (partial) :class:`TaskConfig`; never modified.
+        :param kwargs: :class:`TaskConfig` fields that override ``config``'s."""
+        if config is not None and not isinstance(config, TaskConfig):
+            raise TypeError(f"config must be a TaskConfig, got {type(config).__name__}")
+        base = config if config is not None else TaskConfig()
+        try:
+            base = base.replace(**kwargs)
+        except TypeError as err:
+            raise TypeError(f"{type(self).__name__}: {err}") from None
+        cfg = base.resolved(self._config_defaults())
+        self.cfg: TaskConfig = cfg
         if cfg.action_mode not in self.action_modes:
             raise ValueError(f"action_mode must be one of {self.action_modes}, got {cfg.action_mode!r}")
         if cfg.observation_mode not in self.observation_modes:
@@ -250,6 +371,13 @@ class AssemblyEnv(gym.Env, ABC):
         self.action_space = self._make_action_space()
         self.observation_space = self._make_observation_space()
         self._reset_bookkeeping()
+        #: why step() must refuse until a reset succeeds ("" once one has)
+        self._needs_reset = "step() called before reset()"
+
+    def _config_defaults(self) -> Mapping[str, Any]:
+        """The task's :class:`TaskConfig` defaults for this instance (:attr:`config_defaults`; a task
+        whose defaults depend on its constructor arguments overrides this)."""
+        return self.config_defaults
 
     # ------------------------------------------------------------------ to implement per task
     @abstractmethod
@@ -554,8 +682,13 @@ class AssemblyEnv(gym.Env, ABC):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict]:
+        """Start an episode. ``options`` keys: :attr:`reset_options` (``"goal"``: ``(fixture
+        position (3,), yaw [rad])``, ``"initial_pose"``: ``(EE position (3,), quaternion (4,))``, and
+        the task's own); an unknown key or a bad value raises ``ValueError`` naming it, before any
+        state changes. Until a reset succeeds, :meth:`step` raises."""
+        self._needs_reset = "the last reset() raised"
+        options = self._validated_options(options)
         super().reset(seed=seed)
-        options = dict(options or {})
         self._reset_bookkeeping()
         pos, yaw = self._sample_goal(options)
         mujoco.mj_resetData(self.model, self.data)
@@ -579,12 +712,45 @@ class AssemblyEnv(gym.Env, ABC):
         self._prev_depth = self._insertion_depth()
         info = self._info(False)
         info["ik_converged"] = ok
-        return self._get_obs(), info
+        obs = self._get_obs()
+        self._needs_reset = ""
+        return obs, info
+
+    def _validated_options(self, options: Mapping[str, Any] | None) -> dict[str, Any]:
+        """Check ``reset(options=...)``: known keys only, well-formed values (see :meth:`reset`)."""
+        if options is None:
+            return {}
+        if not isinstance(options, Mapping):
+            raise TypeError(f"reset options must be a dict, got {type(options).__name__}")
+        opts = dict(options)
+        unknown = sorted(str(k) for k in set(opts) - set(self.reset_options))
+        if unknown:
+            ctor = inspect.signature(type(self).__init__).parameters
+            hint = [
+                f"{k!r} is an argument of {type(self).__name__}(...), not a reset option"
+                for k in unknown
+                if k in ctor or k in _TASK_CONFIG_FIELDS
+            ]
+            raise ValueError(
+                f"{type(self).__name__}.reset: unknown option(s) {unknown}; the options are "
+                f"{list(self.reset_options)}" + ("".join(f"; {h}" for h in hint))
+            )
+        if "goal" in opts:
+            opts["goal"] = goal_option(opts["goal"])
+        if "initial_pose" in opts:
+            opts["initial_pose"] = pose_option(opts["initial_pose"])
+        return self._validated_task_options(opts)
+
+    def _validated_task_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        """Hook: check the task's own reset options (keys beyond ``goal`` / ``initial_pose``)."""
+        return options
 
     def _reset_task(self, options: dict[str, Any]) -> None:
         """Hook for task state after the robot is placed (latches, action state ...)."""
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._needs_reset:
+            raise RuntimeError(f"{self._needs_reset}: call reset() (until it succeeds) before step()")
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset()")
         a = np.asarray(action, dtype=np.float64)

@@ -20,6 +20,7 @@ them (an unexpected collision, with time and geom pair in ``info``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -61,6 +62,9 @@ class PCBInsertionEnv(AssemblyEnv):
 
     action_modes = ("pose", "delta")
     observation_modes = ("default",)
+    config_defaults = MappingProxyType(
+        {"policy_rate": 50.0, "max_episode_time": 30.0, "action_mode": "pose", "force_limit": 60.0}
+    )
 
     goal_offset_range = 0.02
     goal_yaw_range_deg = 15.0
@@ -79,10 +83,7 @@ class PCBInsertionEnv(AssemblyEnv):
         self.pcb = pcb or PCBSpec(clearance=float(clearance))
         self.contact = contact
         self.pre_assembly_height = float(pre_assembly_height)
-        cfg = config or TaskConfig(
-            policy_rate=50.0, max_episode_time=30.0, action_mode="pose", force_limit=60.0
-        )
-        super().__init__(cfg, render_mode, **kwargs)
+        super().__init__(config, render_mode, **kwargs)
 
     def _make_scene(self) -> SceneSpec:
         return pcb_insertion_scene(self.pcb, self.contact)
@@ -98,10 +99,6 @@ class PCBInsertionEnv(AssemblyEnv):
         return self.fixture_to_ee_pose(self.pre_assembly_point())
 
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-        if "initial_pose" in options:
-            p, q = options["initial_pose"]
-            q = np.asarray(q, float)
-            return np.asarray(p, float), q / np.linalg.norm(q)
         rng = self.np_random
         post = self.fixture_pos[:2] + np.array([-0.09, 0.19])
         for _ in range(100):

@@ -26,7 +26,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import replace
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
@@ -40,6 +42,7 @@ from lfd_torch.sim.tasks.base import (
     AssemblyEnv,
     FailureReason,
     TaskConfig,
+    option_vector,
     quat_from_axis_angle,
     quat_mul,
 )
@@ -66,6 +69,14 @@ class PegInHoleEnv(AssemblyEnv):
 
     action_modes = ("force", "pose", "delta")
     observation_modes = ("hole_state", "default")
+    config_defaults = MappingProxyType(
+        {
+            "policy_rate": 2.0,
+            "max_episode_time": 30.0,
+            "action_mode": "force",
+            "observation_mode": "hole_state",
+        }
+    )
 
     def __init__(
         self,
@@ -90,16 +101,40 @@ class PegInHoleEnv(AssemblyEnv):
         self.start_height = float(start_height)
         self.lateral_error = float(lateral_error)
         self.angular_error_deg = float(angular_error_deg)
-        cfg = config or TaskConfig(
-            policy_rate=2.0, max_episode_time=30.0, action_mode="force", observation_mode="hole_state"
-        )
-        super().__init__(cfg, render_mode, **kwargs)
+        super().__init__(config, render_mode, **kwargs)
         self.n_max = self.max_policy_steps
 
     def _make_scene(self) -> SceneSpec:
         return peg_in_hole_scene(self.peg, self.contact)
 
+    reset_options = (*AssemblyEnv.reset_options, "initial_error")
+    _INITIAL_ERROR_KEYS = ("lateral", "angle_deg", "axis_deg")
+
     # ------------------------------------------------------------------ episode set-up
+    def _validated_task_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        err = options.get("initial_error")
+        if err is None:
+            return options
+        if not isinstance(err, Mapping):
+            raise ValueError(
+                f"reset option 'initial_error' must be a dict with keys {list(self._INITIAL_ERROR_KEYS)}, "
+                f"got {type(err).__name__}"
+            )
+        unknown = sorted(str(k) for k in set(err) - set(self._INITIAL_ERROR_KEYS))
+        if unknown:
+            raise ValueError(
+                f"reset option 'initial_error': unknown key(s) {unknown}; the keys are "
+                f"{list(self._INITIAL_ERROR_KEYS)}"
+            )
+        checked: dict[str, Any] = {}
+        if "lateral" in err:
+            lateral = option_vector(err["lateral"], "reset option 'initial_error' lateral", 2)
+            checked["lateral"] = (float(lateral[0]), float(lateral[1]))
+        for k in ("angle_deg", "axis_deg"):
+            if k in err:
+                checked[k] = float(option_vector([err[k]], f"reset option 'initial_error' {k}", 1)[0])
+        return {**options, "initial_error": checked}
+
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         err = options.get("initial_error")
         rng = self.np_random

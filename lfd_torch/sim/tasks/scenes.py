@@ -23,6 +23,7 @@ tests use.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,6 +61,16 @@ _TABLE = (
     '<light name="key" pos="0.4 -0.6 1.5" dir="0 0.4 -1" diffuse="0.8 0.8 0.8" castshadow="true"/>\n'
     '<light name="fill" pos="0.6 0.6 1.2" dir="-0.2 -0.4 -1" diffuse="0.4 0.4 0.4" castshadow="false"/>\n'
 )
+
+
+def _check_clearance(owner: str, clearance: float) -> None:
+    """A clearance is a finite gap >= 0 [m]; anything else is an error naming it."""
+    try:
+        ok = math.isfinite(float(clearance)) and float(clearance) >= 0.0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{owner}.clearance must be a finite gap >= 0 [m], got {clearance!r}")
 
 
 @dataclass
@@ -137,6 +148,9 @@ class PegSpec:
     chamfer: float = 0.001
     n_segments: int = 32
     material: str = "steel"
+
+    def __post_init__(self) -> None:
+        _check_clearance("PegSpec", self.clearance)
 
 
 #: Seed 003's first task: 15 mm steel peg, 0.1 mm diametral clearance (the tightest the stiff contacts
@@ -234,6 +248,9 @@ class PCBSpec:
     lead_in: float = 0.0015
     mass: float = 0.03
     stem: float = 0.018
+
+    def __post_init__(self) -> None:
+        _check_clearance("PCBSpec", self.clearance)
 
 
 def _board_boxes(spec: PCBSpec, rgba: str) -> list[str]:
@@ -451,6 +468,9 @@ class SnapFitSpec:
     latch_width: float = 0.012
     mass: float = 0.02
     handle: float = 0.014
+
+    def __post_init__(self) -> None:
+        _check_clearance("SnapFitSpec", self.clearance)
 
 
 def _latch_xml(sgn: float, spec: SnapFitSpec, x_face: float) -> str:

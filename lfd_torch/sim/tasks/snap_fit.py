@@ -26,6 +26,7 @@ through them) and a reflected inertia (``armature``) on their joints.
 
 from __future__ import annotations
 
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
@@ -37,6 +38,7 @@ from lfd_torch.sim.tasks.base import (
     FailureReason,
     TaskConfig,
     euler_xyz_from_mat,
+    option_vector,
     quat_from_axis_angle,
 )
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
@@ -60,6 +62,11 @@ class SnapFitEnv(AssemblyEnv):
 
     action_modes = ("joint_delta", "pose", "delta")
     observation_modes = ("multimodal26", "default")
+    reset_options = (*AssemblyEnv.reset_options, "initial_offset")
+    #: and, per instance, ``max_episode_time = step_max / 2`` and ``force_limit = force_band[1]``
+    config_defaults = MappingProxyType(
+        {"policy_rate": 2.0, "action_mode": "joint_delta", "observation_mode": "multimodal26"}
+    )
 
     goal_offset_range = 0.03
     goal_yaw_range_deg = 20.0
@@ -88,14 +95,8 @@ class SnapFitEnv(AssemblyEnv):
         self.max_joint_offset = float(max_joint_offset)
         self.start_offset = start_offset
         self.start_height = float(start_height)
-        cfg = config or TaskConfig(
-            policy_rate=2.0,
-            max_episode_time=step_max / 2.0,
-            action_mode="joint_delta",
-            observation_mode="multimodal26",
-            force_limit=self.force_band[1],
-        )
-        super().__init__(cfg, render_mode, **kwargs)
+        self._step_max_default = int(step_max)
+        super().__init__(config, render_mode, **kwargs)
         self.step_max = self.max_policy_steps
         m = self.model
         self._latch_q = [
@@ -104,16 +105,26 @@ class SnapFitEnv(AssemblyEnv):
         ]
         self._cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "base_cam")
 
+    def _config_defaults(self) -> dict[str, Any]:
+        # seed 002: ``step_max`` env steps at 2 Hz; the excessive-force limit is the band's top
+        return {
+            **self.config_defaults,
+            "max_episode_time": self._step_max_default / 2.0,
+            "force_limit": self.force_band[1],
+        }
+
     def _make_scene(self) -> SceneSpec:
         return snap_fit_scene(self.snap, self.contact)
 
     # ------------------------------------------------------------------ poses
 
+    def _validated_task_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        if "initial_offset" in options:
+            v = option_vector(options["initial_offset"], "reset option 'initial_offset' (dx, dy, yaw_deg)", 3)
+            options = {**options, "initial_offset": tuple(float(x) for x in v)}
+        return options
+
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-        if "initial_pose" in options:
-            p, q = options["initial_pose"]
-            q = np.asarray(q, float)
-            return np.asarray(p, float), q / np.linalg.norm(q)
         rng = self.np_random
         if "initial_offset" in options:
             dx, dy, yaw_deg = options["initial_offset"]
