@@ -66,9 +66,16 @@ def test_reproducible_with_seed(demo_points: torch.Tensor) -> None:
 
 
 def test_n_init_keeps_best(demo_points: torch.Tensor) -> None:
-    single = [float(GMM(8, seed=s, n_init=1).fit(demo_points).lower_bound_) for s in range(4)]
-    multi = float(GMM(8, seed=0, n_init=4).fit(demo_points).lower_bound_)
-    assert multi >= min(single) - 1e-9
+    """``n_init = R`` keeps the best of its own R restarts. Those restarts are the members of a batch
+    fit of R copies of the data with the same seed (one k-means++ draw per member / restart), so the
+    batch fit gives each restart's log-likelihood; the multi-start fit must be no worse than the best."""
+    r = 4
+    restarts = GMM(8, seed=0, n_init=1).fit(demo_points.expand(r, -1, -1).contiguous()).lower_bound_
+    assert restarts.shape == (r,) and float(restarts.max() - restarts.min()) > 1e-3  # distinct restarts
+    multi = GMM(8, seed=0, n_init=r).fit(demo_points)
+    best = float(restarts.max())
+    assert float(multi.lower_bound_) >= best - 1e-9
+    assert float(multi.score(demo_points)) >= best - 1e-6  # the kept parameters are that restart's
 
 
 def test_variance_scaled_floor_keeps_submillimetre_structure() -> None:

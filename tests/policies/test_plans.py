@@ -40,9 +40,13 @@ def test_retrieval_close_to_demos(
 def test_two_phase_ends_tighter_than_k8(
     two_phase: TwoPhasePolicy, tpgmm_k8: SingleTPGMMPolicy, pcb_demos: DemonstrationSet
 ) -> None:
-    d = pcb_demos[0]
-    e2 = float((two_phase.plan(_frames(d)).positions[-1] - d.goal_pose.position.double()).norm())
-    assert e2 < 1e-3
+    """For every retrieval frame the two-phase plan ends closer to the goal than the K = 8 baseline's."""
+    for d in pcb_demos:
+        goal = d.goal_pose.position.double()
+        e2 = float((two_phase.plan(_frames(d)).positions[-1] - goal).norm())
+        e8 = float((tpgmm_k8.plan(_frames(d)).positions[-1] - goal).norm())
+        assert e2 < 1e-3, e2
+        assert e2 < e8, (e2, e8)
 
 
 def test_novel_goal_moves_the_assembly_with_it(

@@ -21,8 +21,7 @@ from lfd_torch.sim.tasks import (
     TaskConfig,
     euler_xyz_from_mat,
 )
-from lfd_torch.sim.tasks.base import TASK_CONFIG_DEFAULTS
-from lfd_torch.sim.tasks.base import quat_to_mat
+from lfd_torch.sim.tasks.base import TASK_CONFIG_DEFAULTS, quat_to_mat
 
 
 def _pose_action(env, p, q, phase=1.0, ff=None):
@@ -84,12 +83,16 @@ def test_importing_sim_does_not_import_lerobot():
 
 
 def test_rates_are_configurable():
-    env = PegInHoleEnv(policy_rate=5.0, controller_rate=500.0)
+    # terminate_on_success=False: a step always runs its full 1 / policy_rate (no early end on success)
+    env = PegInHoleEnv(policy_rate=5.0, controller_rate=500.0, terminate_on_success=False)
     assert env.n_substeps == 200 and env.controller_every == 2
     env.reset(seed=0, options={"initial_error": {"angle_deg": 0.0}})
-    t0 = env.data.time
-    env.step(np.array([0, 0, 25.0, 0, 0]))
-    assert env.data.time - t0 == pytest.approx(0.2, abs=1.5e-3) or env.unwrapped._reached
+    for k in range(1, 4):
+        t0 = env.data.time
+        _, _, terminated, truncated, info = env.step(np.array([0, 0, 25.0, 0, 0]))
+        assert info["failure_reason"] == "none" and not terminated and not truncated
+        assert env.data.time - t0 == pytest.approx(0.2, abs=1e-9)  # 200 steps of 1 ms physics
+        assert info["time"] == pytest.approx(0.2 * k, abs=1e-9)
     with pytest.raises(ValueError):
         PegInHoleEnv(policy_rate=3.0)
 
