@@ -10,12 +10,13 @@ impedance controller inside the env step)::
             stop if cmd.stop_reason; settle for ``settle_time`` then stop if cmd.done
             env.step([cmd.position, cmd.quaternion, cmd.wrench_ff, gain phase])
 
-Gains: the env's ``"pose"`` action carries an impedance *phase* in [0, 1] that interpolates every
-gain linearly between seed 000's approaching (K_pos 6000 N/m) and assembling (3000 N/m) sets, so
-``Command.k_pos`` maps to ``phase = (6000 - k_pos) / 3000``: exactly the paper's sets at 6000 and
-3000 N/m. Explicit ``Command.gains`` are checked against what the env applies at that phase; a
-``k_pos`` outside [3000, 6000] or gains the env cannot apply raise ``ValueError`` rather than being
-silently changed.
+Gains: the env's ``"pose"`` action carries an impedance *phase* in [0, 1] that moves ``k_pos``
+linearly from seed 000's approaching (6000 N/m) to its assembling (3000 N/m) stiffness and derives
+the other gains by the seed 000 rule (``k_ori = sqrt(k_pos)``, ``d_pos = 100``, ``d_ori = 10``; one
+rule, :mod:`lfd_torch.impedance`), so ``Command.k_pos`` maps to ``phase = (6000 - k_pos) / 3000`` and
+the controller runs with ``seed000_gains(k_pos)`` at every stiffness in [3000, 6000] N/m. Explicit
+``Command.gains`` are checked against those; a ``k_pos`` outside [3000, 6000] or gains the env
+cannot apply raise ``ValueError`` rather than being silently changed.
 
 The observation's wrench is the env's ``wrench_mean`` (mean over the last step's physics steps, the
 anti-aliased reading the demonstrations were recorded with).
@@ -34,13 +35,13 @@ import torch
 from lfd_torch.data import Pose
 from lfd_torch.eval.conditions import EpisodeSpec
 from lfd_torch.eval.results import EpisodeRecord
+from lfd_torch.impedance import K_APPROACHING, K_ASSEMBLING, phase_gains, stiffness_phase
 from lfd_torch.policies.base import Command, EpisodeFrames, Observation, Plan, Policy
-from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 
 __all__ = ["EpisodeTrace", "run_episode", "command_to_action", "K_APPROACH", "K_ASSEMBLE"]
 
 #: seed 000 sec. 3.2 stiffness of the approaching / assembling phase [N/m] (the env's phase 0 / 1)
-K_APPROACH, K_ASSEMBLE = 6000.0, 3000.0
+K_APPROACH, K_ASSEMBLE = K_APPROACHING, K_ASSEMBLING
 
 
 @dataclass
@@ -60,34 +61,27 @@ def _np(x: Any) -> np.ndarray:
     return np.asarray(x, dtype=np.float64)
 
 
-def _env_gains(phase: float) -> dict[str, float]:
-    """The gains the env's pose action applies at ``phase`` (linear between seed 000's two sets)."""
-    ka, kb = ImpedanceGains.approaching(), ImpedanceGains.assembling()
-    return {
-        n: (1 - phase) * getattr(ka, n) + phase * getattr(kb, n) for n in ("k_pos", "k_ori", "d_pos", "d_ori")
-    }
-
-
-def command_to_action(cmd: Command, rtol: float = 0.01) -> np.ndarray:
+def command_to_action(cmd: Command, rtol: float = 1e-9) -> np.ndarray:
     """The env's 14-d ``"pose"`` action ``[p (3), q (4), w_ff (6), gain phase (1)]`` for a command.
 
-    :param rtol: explicit ``cmd.gains`` must match the env's gains at the mapped phase within this
-        relative tolerance (they do exactly at 6000 and 3000 N/m with the seed 000 rule).
-    :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply.
+    The phase is :func:`lfd_torch.impedance.stiffness_phase` of ``cmd.k_pos``; the env then applies
+    :func:`lfd_torch.impedance.phase_gains` of it, i.e. ``seed000_gains(k_pos)`` exactly.
+
+    :param rtol: explicit ``cmd.gains`` must match those gains within this relative tolerance.
+    :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply (e.g. a
+        ``d_pos`` other than 100 N s/m, or ``k_ori`` off the ``sqrt(k_pos)`` rule).
     """
     k = float(cmd.k_pos)
-    if not (K_ASSEMBLE - 1e-6 <= k <= K_APPROACH + 1e-6):
-        raise ValueError(f"k_pos must lie in [{K_ASSEMBLE}, {K_APPROACH}] N/m, got {k}")
-    phase = float(np.clip((K_APPROACH - k) / (K_APPROACH - K_ASSEMBLE), 0.0, 1.0))
+    phase = stiffness_phase(k)
     if cmd.gains is not None:
-        env_g = _env_gains(phase)
+        env_g = phase_gains(phase)
         for name, v in cmd.gains.items():
             ref = env_g.get(name)
-            if ref is None or abs(float(v) - ref) > rtol * abs(ref):
+            if ref is None or abs(float(v) - ref) > rtol * max(abs(ref), 1.0):
                 raise ValueError(
-                    f"Command.gains[{name!r}] = {v} cannot be applied: the PCB env's pose action sets "
-                    f"{ref} at k_pos = {k} (gains interpolate between seed 000's approaching and "
-                    "assembling sets)"
+                    f"Command.gains[{name!r}] = {v} cannot be applied: the env's pose action sets "
+                    f"{ref} at k_pos = {k} (k_pos linear in the impedance phase, the other gains by the "
+                    "seed 000 rule, lfd_torch.impedance)"
                 )
     q = _np(cmd.quaternion)
     q = q / max(float(np.linalg.norm(q)), 1e-12)

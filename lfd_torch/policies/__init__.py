@@ -9,6 +9,7 @@
   :func:`switch_trajectories` (sec. 2.2.1), :class:`PointTracker` (sec. 3.2).
 """
 
+from lfd_torch.impedance import seed000_gains
 from lfd_torch.policies.base import Command, EpisodeFrames, Observation, Plan, Policy
 from lfd_torch.policies.config import (
     AlignmentConfig,
@@ -29,7 +30,7 @@ from lfd_torch.policies.orientation import OrientationModel
 from lfd_torch.policies.position import TrajectoryModel
 from lfd_torch.policies.registry import METHOD_NAMES, POLICY_CONFIGS, default_config, make_policy
 from lfd_torch.policies.tpgmm_baseline import SingleTPGMMPolicy
-from lfd_torch.policies.tracking import PointTracker, TrackingPolicy, seed000_gains
+from lfd_torch.policies.tracking import PointTracker, TrackingPolicy
 from lfd_torch.policies.two_phase import SwitchResult, TwoPhasePolicy, switch_trajectories
 from lfd_torch.policies.wrench import BandCheck, WrenchModel, wrench_band
 

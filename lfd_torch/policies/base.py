@@ -58,15 +58,17 @@ class Command:
     """What the controller gets: a Cartesian impedance target, gains and a feed-forward wrench.
 
     :ivar position: (3,) target position.  :ivar quaternion: (4,) target orientation.
-    :ivar k_pos: translational stiffness [N/m]; the rotational gains follow seed 000 sec. 3.2
-        (``K_ori = sqrt(K_pos)``, ``D_pos = 100``, ``D_ori = 10``) unless ``gains`` says otherwise.
+    :ivar k_pos: translational stiffness [N/m]; the other gains follow seed 000 sec. 3.2
+        (``K_ori = sqrt(K_pos)``, ``D_pos = 100``, ``D_ori = 10``: :func:`lfd_torch.impedance.seed000_gains`,
+        the one rule the envs' controllers apply too).
     :ivar wrench_ff: (6,) feed-forward wrench (module convention), zeros for none.
     :ivar phase: name of the phase the command belongs to (e.g. ``"approaching"``).
     :ivar waypoint: index of the plan point being tracked.
     :ivar done: the plan is finished (last point reached or timed out).
     :ivar stop_reason: set when the policy stops the motion (e.g. ``"wrench_band"``).
-    :ivar gains: ``{"k_pos", "k_ori", "d_pos", "d_ori"}`` when the policy sets all four (the LfD
-        policies always do, by the seed 000 sec. 3.2 rule).
+    :ivar gains: ``{"k_pos", "k_ori", "d_pos", "d_ori"}`` when the policy sets them (the LfD
+        policies always do, ``seed000_gains(k_pos, d_pos)``); gains the env cannot apply make
+        :func:`lfd_torch.eval.rollout.command_to_action` raise ``ValueError``.
     :ivar info: diagnostics for logs and results (added for the LfD policies; empty by default), e.g.
         ``band_active``, ``band_ratio`` (largest ``|v_i^T (w - w_hat)| / (beta sqrt(lambda_i))``, > 1 =
         outside the wrench band), ``n_timeouts`` (plan points advanced by the tracker's timeout).

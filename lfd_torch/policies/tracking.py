@@ -8,8 +8,8 @@ The plan is done when its last point is reached or times out.
 
 :class:`TrackingPolicy` is the :class:`~lfd_torch.policies.base.Policy` base that executes a
 :class:`~lfd_torch.policies.base.Plan` with it: per-phase stiffness (``Command.k_pos`` and
-``Command.gains`` with ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``), orientation from the plan or
-re-queried online from the measured position (eq. 7), and, while the wrench policy is active, the
+``Command.gains`` by the seed 000 rule, :func:`lfd_torch.impedance.seed000_gains`), orientation from
+the plan or re-queried online from the measured position (eq. 7), and, while the wrench policy is active, the
 feed-forward wrench and the safety band (eq. 8; :func:`lfd_torch.policies.wrench.wrench_band`), with
 ``stop_reason="wrench_band"`` when the band is left. Query cost: one 1-point GMR per command for the
 wrench (when active) and for online orientation (when enabled), throttled by the configs' periods.
@@ -26,21 +26,12 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data import Pose
+from lfd_torch.impedance import seed000_gains
 from lfd_torch.policies.base import Command, Observation, Plan, Policy
 from lfd_torch.policies.config import PolicyCommonConfig, TrackingConfig, WrenchBandConfig
 from lfd_torch.policies.wrench import WrenchModel, wrench_band
 
 __all__ = ["PointTracker", "TrackingPolicy", "seed000_gains"]
-
-
-def seed000_gains(k_pos: float, d_pos: float = 100.0) -> dict[str, float]:
-    """Seed 000 sec. 3.2 gains: ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``."""
-    return {
-        "k_pos": float(k_pos),
-        "k_ori": math.sqrt(k_pos),
-        "d_pos": float(d_pos),
-        "d_ori": math.sqrt(d_pos),
-    }
 
 
 @dataclass

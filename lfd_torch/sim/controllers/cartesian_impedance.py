@@ -30,6 +30,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
+from lfd_torch.impedance import D_POS, K_APPROACHING, K_ASSEMBLING, phase_gains, seed000_gains
 from lfd_torch.sim.controllers.base import TorqueController, as_gain_matrix, quat_log_error
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import Q_HOME
@@ -51,19 +52,27 @@ class ImpedanceGains:
     d_ori: float
 
     @classmethod
-    def seed000(cls, k_pos: float, d_pos: float = 100.0) -> ImpedanceGains:
-        """Seed 000 sec. 3.2 rule: ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``."""
-        return cls(k_pos, math.sqrt(k_pos), d_pos, math.sqrt(d_pos))
+    def seed000(cls, k_pos: float, d_pos: float = D_POS) -> ImpedanceGains:
+        """Seed 000 sec. 3.2 rule: ``k_ori = sqrt(k_pos)``, ``d_ori = sqrt(d_pos)``
+        (:func:`lfd_torch.impedance.seed000_gains`)."""
+        return cls(**seed000_gains(k_pos, d_pos))
+
+    @classmethod
+    def at_phase(cls, phase: float) -> ImpedanceGains:
+        """The envs' ``"pose"``-action gains at impedance phase ``phase`` in [0, 1]: ``k_pos`` linear
+        from 6000 (approaching) to 3000 N/m (assembling), the rest by the seed 000 rule
+        (:func:`lfd_torch.impedance.phase_gains`)."""
+        return cls(**phase_gains(phase))
 
     @classmethod
     def approaching(cls) -> ImpedanceGains:
         """Seed 000 approaching phase: K_pos 6000 N/m, K_ori 77.5 Nm/rad, D 100 / 10."""
-        return cls.seed000(6000.0)
+        return cls.seed000(K_APPROACHING)
 
     @classmethod
     def assembling(cls) -> ImpedanceGains:
         """Seed 000 assembling phase: K_pos 3000 N/m, K_ori 54.8 Nm/rad, D 100 / 10."""
-        return cls.seed000(3000.0)
+        return cls.seed000(K_ASSEMBLING)
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """``(K, D)``, each shape (6, 6)."""

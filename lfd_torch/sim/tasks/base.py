@@ -884,15 +884,8 @@ class AssemblyEnv(gym.Env, ABC):
             n = np.linalg.norm(q)
             q = self._target_quat if n < 1e-6 else q / n
             self._target_pos, self._target_quat = a[:3].copy(), q
-            phase = float(a[13])
-            ka, kb = ImpedanceGains.approaching(), ImpedanceGains.assembling()
-            g = ImpedanceGains(
-                (1 - phase) * ka.k_pos + phase * kb.k_pos,
-                (1 - phase) * ka.k_ori + phase * kb.k_ori,
-                (1 - phase) * ka.d_pos + phase * kb.d_pos,
-                (1 - phase) * ka.d_ori + phase * kb.d_ori,
-            )
-            self.driver.set_gains(g)
+            # k_pos linear in the phase, the other gains by the seed 000 rule (lfd_torch.impedance)
+            self.driver.set_gains(ImpedanceGains.at_phase(float(a[13])))
             self.driver.set_target(self._target_pos, q, a[7:13])
         elif mode == "delta":
             dp = a[:3] * self.delta_scale[0]

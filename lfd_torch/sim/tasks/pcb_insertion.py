@@ -11,7 +11,8 @@ them (an unexpected collision, with time and geom pair in ``info``).
 * Frames: fixture frame = goal of the board's bottom centre (see :mod:`~lfd_torch.sim.tasks.scenes`);
   :meth:`PCBInsertionEnv.pre_assembly_pose` and ``goal_pos`` / ``goal_quat`` give the EE poses.
 * Actions: ``"pose"`` (default, 14-d: EE position, quaternion, feed-forward wrench in the project
-  convention, impedance phase 0 = approaching 6000 N/m ... 1 = assembling 3000 N/m) or ``"delta"``.
+  convention, impedance phase 0 = approaching 6000 N/m ... 1 = assembling 3000 N/m: ``k_pos`` linear
+  in the phase, the other gains by the seed 000 rule of :mod:`lfd_torch.impedance`) or ``"delta"``.
 * Success: board bottom within 0.3 mm of the seat, centred within the pin clearance, tilt < 1 deg.
 * ``randomize_goal=True`` moves the case +-2 cm in x / y and +-15 deg in yaw at each reset;
   ``reset(options={"goal": (pos, yaw)})`` sets it; ``options={"initial_pose": (pos, quat)}`` the start.
