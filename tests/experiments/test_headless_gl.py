@@ -77,6 +77,9 @@ def test_render_png_then_dynamo_in_subprocess(backend: str, first: str, tmp_path
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_quick_experiment_in_subprocess(backend: str, run_cli, tiny_replay, tmp_path: Path) -> None:
     """The quick experiment (tiny replay variant) runs to completion under ``MUJOCO_GL=<backend>``."""
-    proc = run_cli("experiment=two_phase_vs_tpgmm_quick", *tiny_replay, env={"MUJOCO_GL": backend})
+    # PYOPENGL_PLATFORM too: an in-process EGL render earlier in the session (mujoco.egl) sets it to
+    # "egl" in this process's environment, and mujoco.osmesa refuses to load under that
+    gl = {"MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
+    proc = run_cli("experiment=two_phase_vs_tpgmm_quick", *tiny_replay, env=gl)
     assert proc.returncode == 0
     assert list((tmp_path / "out").rglob("results.json")), "no results.json written"
