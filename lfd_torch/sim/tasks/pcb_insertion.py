@@ -11,7 +11,8 @@ them (an unexpected collision, with time and geom pair in ``info``).
 * Frames: fixture frame = goal of the board's bottom centre (see :mod:`~lfd_torch.sim.tasks.scenes`);
   :meth:`PCBInsertionEnv.pre_assembly_pose` and ``goal_pos`` / ``goal_quat`` give the EE poses.
 * Actions: ``"pose"`` (default, 14-d: EE position, quaternion, feed-forward wrench in the project
-  convention, impedance phase 0 = approaching 6000 N/m ... 1 = assembling 3000 N/m) or ``"delta"``.
+  convention, impedance phase 0 = approaching 6000 N/m ... 1 = assembling 3000 N/m: ``k_pos`` linear
+  in the phase, the other gains by the seed 000 rule of :mod:`lfd_torch.impedance`) or ``"delta"``.
 * Success: board bottom within 0.3 mm of the seat, centred within the pin clearance, tilt < 1 deg.
 * ``randomize_goal=True`` moves the case +-2 cm in x / y and +-15 deg in yaw at each reset;
   ``reset(options={"goal": (pos, yaw)})`` sets it; ``options={"initial_pose": (pos, quat)}`` the start.
@@ -20,6 +21,7 @@ them (an unexpected collision, with time and geom pair in ``info``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -61,6 +63,9 @@ class PCBInsertionEnv(AssemblyEnv):
 
     action_modes = ("pose", "delta")
     observation_modes = ("default",)
+    config_defaults = MappingProxyType(
+        {"policy_rate": 50.0, "max_episode_time": 30.0, "action_mode": "pose", "force_limit": 60.0}
+    )
 
     goal_offset_range = 0.02
     goal_yaw_range_deg = 15.0
@@ -79,10 +84,7 @@ class PCBInsertionEnv(AssemblyEnv):
         self.pcb = pcb or PCBSpec(clearance=float(clearance))
         self.contact = contact
         self.pre_assembly_height = float(pre_assembly_height)
-        cfg = config or TaskConfig(
-            policy_rate=50.0, max_episode_time=30.0, action_mode="pose", force_limit=60.0
-        )
-        super().__init__(cfg, render_mode, **kwargs)
+        super().__init__(config, render_mode, **kwargs)
 
     def _make_scene(self) -> SceneSpec:
         return pcb_insertion_scene(self.pcb, self.contact)
@@ -98,10 +100,6 @@ class PCBInsertionEnv(AssemblyEnv):
         return self.fixture_to_ee_pose(self.pre_assembly_point())
 
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-        if "initial_pose" in options:
-            p, q = options["initial_pose"]
-            q = np.asarray(q, float)
-            return np.asarray(p, float), q / np.linalg.norm(q)
         rng = self.np_random
         post = self.fixture_pos[:2] + np.array([-0.09, 0.19])
         for _ in range(100):

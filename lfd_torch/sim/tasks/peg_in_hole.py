@@ -47,6 +47,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
@@ -60,6 +61,7 @@ from lfd_torch.sim.tasks.base import (
     AssemblyEnv,
     FailureReason,
     TaskConfig,
+    option_vector,
     quat_from_axis_angle,
     quat_mul,
     quat_to_mat,
@@ -122,6 +124,14 @@ class PegInHoleEnv(AssemblyEnv):
 
     action_modes = ("force", "pose", "delta")
     observation_modes = ("hole_state", "default")
+    config_defaults = MappingProxyType(
+        {
+            "policy_rate": 2.0,
+            "max_episode_time": 30.0,
+            "action_mode": "force",
+            "observation_mode": "hole_state",
+        }
+    )
 
     def __init__(
         self,
@@ -156,17 +166,41 @@ class PegInHoleEnv(AssemblyEnv):
         self.workspace: PegWorkspace | None = workspace
         if not 0.0 < self.goal_depth <= spec.depth:
             raise ValueError(f"goal_depth must be in (0, bore depth {spec.depth}] m, got {self.goal_depth}")
-        cfg = config or TaskConfig(
-            policy_rate=2.0, max_episode_time=30.0, action_mode="force", observation_mode="hole_state"
-        )
-        super().__init__(cfg, render_mode, **kwargs)
+        super().__init__(config, render_mode, **kwargs)
         self.n_max = self.max_policy_steps
         self._bore_radius = spec.radius + spec.clearance / 2
 
     def _make_scene(self) -> SceneSpec:
         return peg_in_hole_scene(self.peg, self.contact)
 
+    reset_options = (*AssemblyEnv.reset_options, "initial_error")
+    _INITIAL_ERROR_KEYS = ("lateral", "angle_deg", "axis_deg")
+
     # ------------------------------------------------------------------ episode set-up
+    def _validated_task_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        err = options.get("initial_error")
+        if err is None:
+            return options
+        if not isinstance(err, Mapping):
+            raise ValueError(
+                f"reset option 'initial_error' must be a dict with keys {list(self._INITIAL_ERROR_KEYS)}, "
+                f"got {type(err).__name__}"
+            )
+        unknown = sorted(str(k) for k in set(err) - set(self._INITIAL_ERROR_KEYS))
+        if unknown:
+            raise ValueError(
+                f"reset option 'initial_error': unknown key(s) {unknown}; the keys are "
+                f"{list(self._INITIAL_ERROR_KEYS)}"
+            )
+        checked: dict[str, Any] = {}
+        if "lateral" in err:
+            lateral = option_vector(err["lateral"], "reset option 'initial_error' lateral", 2)
+            checked["lateral"] = (float(lateral[0]), float(lateral[1]))
+        for k in ("angle_deg", "axis_deg"):
+            if k in err:
+                checked[k] = float(option_vector([err[k]], f"reset option 'initial_error' {k}", 1)[0])
+        return {**options, "initial_error": checked}
+
     def _sample_start(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         err = options.get("initial_error")
         rng = self.np_random
