@@ -1,13 +1,15 @@
-"""Task-env rollouts: env steps/s with the controller in the loop vs raw ``mj_step``, and parallel
-rollouts across processes (scaling from 1 to 2 worker processes).
+"""Task-env rollouts: env physics steps/s vs raw ``mj_step`` for every registered env in its default
+action mode (holding and random actions, free space and contact; issue 12's >= 0.3x target), and
+parallel rollouts across processes (Gymnasium ``AsyncVectorEnv`` and a process pool, 1 vs 2).
 
-Run: ``.venv/bin/python benchmarks/bench_sim_rollouts.py [--episodes 8] [--workers 1 2]``.
+Run: ``.venv/bin/python benchmarks/bench_sim_rollouts.py [--steps 3000 --rounds 5] [--skip-parallel]``.
 Numbers go to stdout as a markdown section (paste into ``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import multiprocessing as mp
 import os
 import platform
@@ -15,6 +17,9 @@ import time
 
 import mujoco
 import numpy as np
+
+
+logging.disable(logging.WARNING)  # episodes ended by random actions log a warning each
 
 
 def _one_thread() -> None:
@@ -58,41 +63,150 @@ def _policy_rollout(args: tuple[str, int]) -> tuple[int, float]:
     return steps, time.process_time() - t0
 
 
-def steps_per_second(task: str, n_steps: int = 5000, contact: bool = False) -> dict[str, float]:
-    """Env physics steps/s (controller + monitoring in the loop) vs raw mj_step on the same scene.
+ENV_IDS = {
+    "pcb_insertion": "lfd_torch/PCBInsertion-v0",
+    "peg_in_hole": "lfd_torch/PegInHole-v0",
+    "snap_fit": "lfd_torch/SnapFit-v0",
+}
 
-    ``contact=False``: the Panda holds the part in free space (demo env, Cartesian impedance);
-    ``contact=True`` (peg only): the peg jammed at 7 deg under the 25 N fixed-force admittance.
-    """
-    from lfd_torch.sim.demonstrators import make_demo_env
-    from lfd_torch.sim.tasks import PegInHoleEnv
 
-    if contact:
-        env = PegInHoleEnv(max_episode_time=1000.0)
-        env.reset(seed=0, options={"initial_error": {"angle_deg": 7.0}})
-        a = np.array([0.0, 0.0, 25.0, 0.0, 0.0])
-        for _ in range(4):  # reach the jam
-            env.step(a)
-    else:
-        env = make_demo_env(task, 100.0)
-        env.reset(seed=0)
+def holding_action(env) -> np.ndarray:
+    """The env's action that keeps the current pose (``pose``), the 25 N press (``force``) or the joint
+    target (``joint_delta`` / ``delta``: zeros)."""
+    mode = env.cfg.action_mode
+    if mode == "pose":
         p, q = env.driver.ee_pose()
-        a = np.concatenate([p, q, np.zeros(6), [0.0]])
-        env.step(a)
-    t0 = time.process_time()
-    n = 0
-    while n < n_steps:
-        *_, term, trunc, _ = env.step(a)
-        n += env.n_substeps
-        if term or trunc:
-            env.reset(seed=n)
-    t_env = time.process_time() - t0
-    m, d = env.model, env.data
-    t0 = time.process_time()
+        return np.concatenate([p, q, np.zeros(6), [0.0]])
+    if mode == "force":
+        return np.array([0.0, 0.0, 25.0, 0.0, 0.0])
+    return np.zeros(env.action_space.shape)
+
+
+class _Stop(Exception):
+    pass
+
+
+def _demo_contact_state(task: str, k: int = 20) -> tuple[np.ndarray, dict]:
+    """MuJoCo state and controller state at the ``k``-th demo step (100 Hz) with contacts (the
+    teacher's final press, recorded past the goal)."""
+    from lfd_torch.sim.demonstrators import ScriptedDemonstrator, make_demo_env
+
+    demo = ScriptedDemonstrator(task, make_demo_env(task, terminate_on_success=False), replay=False)
+    env = demo.env
+    step, seen, out = env.step, [0], {}
+
+    def spy(a):
+        r = step(a)
+        if env.data.ncon > 0:
+            seen[0] += 1
+            if seen[0] == k:
+                out["snap"] = env.snapshot()
+                raise _Stop
+        return r
+
+    env.step = spy
+    try:
+        demo.demonstrate(0)
+    except _Stop:
+        pass
+    if "snap" not in out:
+        raise RuntimeError(f"{task}: the demonstration made fewer than {k} steps in contact")
+    return out["snap"]["_state"], out["snap"]["_control"]
+
+
+def bench_env(task: str, scene: str) -> tuple:
+    """The task's default env at the benchmark state of ``scene`` ("free" / "contact"), its snapshot."""
+    import gymnasium as gym
+
+    import lfd_torch.sim  # noqa: F401
+
+    kwargs: dict = {"max_episode_time": 1000.0}
+    if task == "peg_in_hole" and scene == "free":
+        kwargs["start_height"] = 0.15  # 15 cm above the bore: 2 s of free-space admittance motion
+    env = gym.make(ENV_IDS[task], **kwargs).unwrapped
+    if task == "peg_in_hole":
+        opts = {"initial_error": {"angle_deg": 7.0 if scene == "contact" else 0.0}}
+        env.reset(seed=0, options=opts)
+        for _ in range(4 if scene == "contact" else 1):  # contact: jammed at 7 deg under 25 N
+            env.step(holding_action(env))
+    else:
+        env.reset(seed=0)
+        if scene == "contact":  # the scripted teacher's state in the assembly phase
+            state, control = _demo_contact_state(task)
+            mujoco.mj_setState(env.model, env.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+            mujoco.mj_forward(env.model, env.data)
+            env.driver.set_control_state(control)
+        env.step(holding_action(env))
+    if (env.data.ncon > 0) != (scene == "contact"):
+        raise RuntimeError(f"{task} {scene}: {env.data.ncon} contacts at the benchmark state")
+    return env, env.snapshot()
+
+
+def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -> dict[str, float]:
+    """Env physics steps/s (controller + monitor + env step) vs raw ``mj_step`` from the same state.
+
+    Per round: from the snapshot, env steps with the holding action or ``action_space.sample()``
+    (episodes that end are restored to the snapshot, untimed) until ``n_steps`` physics steps; then,
+    from the same snapshot, ``n_steps`` raw ``mj_step`` with the controller's last ``ctrl`` held.
+    Process CPU time, back to back; the median ratio over rounds.
+    """
+    env, snap = bench_env(task, scene)
+    env.action_space.seed(0)
+    ratios, rates, raws, ncon = [], [], [], []
+    for _ in range(rounds):
+        env.restore(snap)
+        hold = holding_action(env)
+        n, t_env = 0, 0.0
+        while n < n_steps:
+            a = hold if actions == "hold" else env.action_space.sample()
+            k0 = env._physics_steps
+            t0 = time.process_time()
+            *_, term, trunc, _ = env.step(a)
+            t_env += time.process_time() - t0
+            n += env._physics_steps - k0
+            ncon.append(env.data.ncon)
+            if term or trunc:
+                env.restore(snap)
+        env.restore(snap)
+        m, d = env.model, env.data
+        t0 = time.process_time()
+        for _ in range(n_steps):
+            mujoco.mj_step(m, d)
+        t_raw = time.process_time() - t0
+        rates.append(n / t_env)
+        raws.append(n_steps / t_raw)
+        ratios.append((t_raw / n_steps) / (t_env / n))
+    return {
+        "env": float(np.median(rates)),
+        "raw": float(np.median(raws)),
+        "ratio": float(np.median(ratios)),
+        "contact_share": float(np.mean(np.asarray(ncon) > 0)),
+    }
+
+
+def vector_scaling(task: str, n_steps: int, workers: int) -> float:
+    """Env steps/s of ``workers`` copies of the default env in Gymnasium's ``AsyncVectorEnv`` (one
+    process and one thread each; random actions, autoreset), wall clock."""
+    import gymnasium as gym
+
+    import lfd_torch.sim  # noqa: F401
+
+    def make():
+        _one_thread()
+
+        return gym.make(ENV_IDS[task])
+
+    envs = gym.vector.AsyncVectorEnv([make] * workers, context="fork")
+    envs.reset(seed=0)
+    envs.action_space.seed(0)
+    for _ in range(2):  # warm-up (kernels, first episode)
+        envs.step(envs.action_space.sample())
+    t0 = time.perf_counter()
     for _ in range(n_steps):
-        mujoco.mj_step(m, d)
-    t_raw = time.process_time() - t0
-    return {"env": n / t_env, "raw": n_steps / t_raw, "ncon": float(d.ncon)}
+        envs.step(envs.action_space.sample())
+    dt = time.perf_counter() - t0
+    envs.close()
+    return workers * n_steps / dt
 
 
 def parallel(task: str, episodes: int, workers: int) -> tuple[float, int]:
@@ -114,6 +228,10 @@ def main() -> None:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--tasks", nargs="+", default=["pcb_insertion", "peg_in_hole", "snap_fit"])
+    ap.add_argument("--steps", type=int, default=3000, help="physics steps per ratio measurement")
+    ap.add_argument("--rounds", type=int, default=5, help="back-to-back rounds (median ratio)")
+    ap.add_argument("--vector-steps", type=int, default=20, help="AsyncVectorEnv steps per measurement")
+    ap.add_argument("--skip-parallel", action="store_true", help="only the ratio table")
     args = ap.parse_args()
     _one_thread()
     print("## Task-env rollouts (`benchmarks/bench_sim_rollouts.py`)\n")
@@ -121,15 +239,29 @@ def main() -> None:
         f"{time.strftime('%Y-%m-%d')}, {platform.machine()}, {os.cpu_count()} cores, load average "
         f"{os.getloadavg()[0]:.1f} at start, mujoco {mujoco.__version__}, one thread per process.\n"
     )
-    print("| task / scene | env physics steps/s (controller + monitor) | raw `mj_step`/s | ratio |")
-    print("|---|---|---|---|")
-    cases = [(t, False) for t in args.tasks] + (
-        [("peg_in_hole", True)] if "peg_in_hole" in args.tasks else []
+    print(
+        "| env (default action mode) | scene | actions | env physics steps/s | raw `mj_step`/s "
+        "| ratio (median) | steps in contact |"
     )
-    for t, c in cases:
-        s = steps_per_second(t, contact=c)
-        label = f"{t}, {'jammed in the hole (admittance)' if c else 'free space (impedance)'}"
-        print(f"| {label} | {s['env']:.0f} | {s['raw']:.0f} | {s['env'] / s['raw']:.2f} |", flush=True)
+    print("|---|---|---|---:|---:|---:|---:|")
+    for t in args.tasks:
+        for scene in ("free", "contact"):
+            for acts in ("hold", "random"):
+                r = env_vs_raw(t, scene, acts, args.steps, args.rounds)
+                print(
+                    f"| {ENV_IDS[t]} | {scene} | {acts} | {r['env']:.0f} | {r['raw']:.0f} | "
+                    f"**{r['ratio']:.2f}** | {100 * r['contact_share']:.0f} % |",
+                    flush=True,
+                )
+    if args.skip_parallel:
+        return
+    print("\nGymnasium `AsyncVectorEnv`, default env, random actions, env steps/s (wall clock):\n")
+    print("| env | 1 process | 2 processes | scaling |")
+    print("|---|---:|---:|---:|")
+    for t in args.tasks:
+        n = args.vector_steps
+        one, two = vector_scaling(t, n, 1), vector_scaling(t, n, 2)
+        print(f"| {ENV_IDS[t]} | {one:.1f} | {two:.1f} | {two / one:.2f}x |", flush=True)
     print(
         f"\nParallel rollouts, {args.episodes} episodes per task (peg: fixed-force baseline, 0-6 deg; "
         f"pcb / snap: scripted demonstrator incl. replay), best of {args.repeats} wall times:\n"

@@ -13,7 +13,7 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data.demonstration import Demonstration, DemonstrationSet, Pose
-from lfd_torch.geometry.quaternion import quat_make_continuous, quat_mul, quat_slerp
+from lfd_torch.geometry.quaternion import axis_angle_to_quat, quat_make_continuous, quat_mul, quat_slerp
 
 __all__ = ["synthetic_demonstration", "synthetic_set"]
 
@@ -22,11 +22,6 @@ PHASE_NAMES = ("approaching", "assembling")
 
 def _min_jerk(s: Tensor) -> Tensor:
     return 10 * s**3 - 15 * s**4 + 6 * s**5
-
-
-def _axis_angle_quat(axis: Tensor, angle: Tensor) -> Tensor:
-    axis = axis / axis.norm()
-    return torch.cat([torch.cos(angle / 2).reshape(1), torch.sin(angle / 2) * axis])
 
 
 def synthetic_demonstration(
@@ -55,7 +50,7 @@ def synthetic_demonstration(
     start_pos = (
         goal_pos + torch.tensor([0.0, 0.0, 0.25], dtype=f64) + 0.08 * torch.randn(3, generator=g, dtype=f64)
     )
-    tilt = _axis_angle_quat(
+    tilt = axis_angle_to_quat(
         torch.randn(3, generator=g, dtype=f64), 0.3 * torch.rand((), generator=g, dtype=f64)
     )
     start_q = quat_mul(tilt, goal_q)

@@ -12,6 +12,7 @@ from lfd_torch.geometry.frames import (
 )
 from lfd_torch.geometry.quaternion import (
     TangentForm,
+    axis_angle_to_quat,
     exp_map,
     log_map,
     matrix_to_quat,
@@ -35,12 +36,14 @@ from lfd_torch.geometry.quaternion import (
     quat_to_rotvec,
     quat_to_xyzw,
     random_quat,
+    rotation_error,
     rotvec_to_quat,
 )
 
 __all__ = [
     "TangentForm",
     "TaskFrames",
+    "axis_angle_to_quat",
     "block_diag_frames",
     "exp_map",
     "frames_from_poses",
@@ -69,5 +72,6 @@ __all__ = [
     "quat_to_rotvec",
     "quat_to_xyzw",
     "random_quat",
+    "rotation_error",
     "rotvec_to_quat",
 ]

@@ -59,6 +59,7 @@ _SERIES_SQ = 1e-6
 
 __all__ = [
     "TangentForm",
+    "axis_angle_to_quat",
     "exp_map",
     "log_map",
     "matrix_to_quat",
@@ -82,6 +83,7 @@ __all__ = [
     "quat_to_rotvec",
     "quat_to_xyzw",
     "random_quat",
+    "rotation_error",
     "rotvec_to_quat",
 ]
 
@@ -282,6 +284,21 @@ def rotvec_to_quat(rotvec: ArrayLike, *, validate: bool = True) -> torch.Tensor:
     return quat_exp(as_tensor(rotvec, "rotvec") / 2.0, validate=validate)
 
 
+def axis_angle_to_quat(axis: ArrayLike, angle: ArrayLike) -> torch.Tensor:
+    """Unit quaternion of a rotation by ``angle`` [rad] ``(...)`` about ``axis`` ``(..., 3)``
+    (normalised here): ``(cos(angle / 2), sin(angle / 2) axis / |axis|)``, ``(..., 4)``."""
+    axis = as_tensor(axis, "axis")
+    check_last_dims(axis, "axis", (3,), "(..., 3)")
+    angle = as_tensor(angle, "angle", like=axis)
+    n = axis.norm(dim=-1, keepdim=True)
+    if n.numel() and bool((n <= 0).any()):
+        raise ValueError("axis must be non-zero (a rotation needs a direction)")
+    half = angle[..., None] / 2
+    c, s = torch.cos(half), torch.sin(half)
+    v = s * (axis / n)
+    return torch.cat((c.expand(*v.shape[:-1], 1), v), dim=-1)
+
+
 def _check_form(form: str) -> None:
     if form not in ("world", "frame"):
         raise ValueError(
@@ -339,6 +356,32 @@ def exp_map(
         return e
     q_a = check_quat(q_a, "q_a", like=e) if validate else as_tensor(q_a, "q_a", like=e)
     return quat_mul(e, q_a) if form == "world" else quat_mul(q_a, e)
+
+
+def rotation_error(q_d: ArrayLike, q: ArrayLike, full_angle: bool = True) -> torch.Tensor:
+    """Orientation error ``log(q_d * conj(q))`` in world axes on the shortest path, ``(..., 3)``.
+
+    ``q_d`` is negated where ``q_d . q < 0`` before the log; ``full_angle`` -> the rotation vector
+    (``= 2 log``, the controllers' convention), else the half-angle log of seed 000 eq. 5. The torch
+    twin of :func:`lfd_torch.geometry.quat_np.rotation_error` (batched, differentiable away from 0).
+
+    :param q_d: ``(..., 4)``; :param q: ``(..., 4)`` broadcastable. No unit-norm check.
+    """
+    q_d = as_tensor(q_d, "q_d")
+    q = as_tensor(q, "q", like=q_d)
+    check_last_dims(q_d, "q_d", (4,), "(..., 4) with components (w, x, y, z)")
+    check_last_dims(q, "q", (4,), "(..., 4) with components (w, x, y, z)")
+    dot = (q_d * q).sum(-1, keepdim=True)
+    qd = torch.where(dot < 0, -q_d, q_d)
+    w1, v1 = qd[..., :1], qd[..., 1:]
+    w2, v2 = q[..., :1], q[..., 1:]
+    w = w1 * w2 + (v1 * v2).sum(-1, keepdim=True)
+    v = w2 * v1 - w1 * v2 - torch.linalg.cross(v1, v2, dim=-1)
+    n = v.norm(dim=-1, keepdim=True)
+    scale = 2.0 if full_angle else 1.0
+    safe = n.clamp_min(1e-12)
+    f = torch.where(n > 1e-12, scale * torch.atan2(n, w) / safe, torch.full_like(n, scale))
+    return f * v
 
 
 def quat_angle(p: ArrayLike, q: ArrayLike, *, validate: bool = True) -> torch.Tensor:

@@ -45,7 +45,7 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data import DemonstrationSet, Pose
-from lfd_torch.geometry import quat_align, quat_conj, quat_exp, quat_log, quat_make_continuous, quat_mul
+from lfd_torch.geometry import quat_align, quat_make_continuous, quat_slerp
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import TwoPhaseConfig, build_config
 from lfd_torch.policies.frames import PreAssemblyFrame, episode_frames, to_f64_pose
@@ -55,7 +55,7 @@ from lfd_torch.policies.prep import align_segments, phase_segments, prepare_set
 from lfd_torch.policies.tracking import TrackingPolicy
 from lfd_torch.policies.wrench import WrenchModel
 
-__all__ = ["SwitchResult", "switch_trajectories", "slerp", "TwoPhasePolicy"]
+__all__ = ["SwitchResult", "switch_trajectories", "TwoPhasePolicy"]
 
 PHASES = ("approaching", "assembling")
 
@@ -114,14 +114,6 @@ def switch_trajectories(
         ]
     )
     return SwitchResult(pos, src, ia, ib, nb, s)
-
-
-def slerp(q0: Tensor, q1: Tensor, s: Tensor) -> Tensor:
-    """Spherical interpolation ``q0 (..., 4) -> q1`` at ``s (...)`` on the shortest path."""
-    q1 = quat_align(q1, q0)
-    rel = quat_mul(quat_conj(q0), q1)
-    out = quat_mul(q0, quat_exp(quat_log(rel) * s[..., None]))
-    return out / out.norm(dim=-1, keepdim=True)
 
 
 class TwoPhasePolicy(TrackingPolicy):
@@ -220,7 +212,7 @@ class TwoPhasePolicy(TrackingPolicy):
         if sw.n_bridge:
             qa, _ = self.orientation_approach.query(bridge, pre)
             qb, _ = self.orientation_assembly.query(bridge, goal)
-            q_parts.append(slerp(qa, qb, sw.bridge_s))
+            q_parts.append(quat_slerp(qa, qb, sw.bridge_s))
         q_parts.append(q_ass[sw.cut_assembly :])
         quats = quat_make_continuous(torch.cat(q_parts))  # sign continuity along the plan
         phase = (sw.source == 2).to(torch.int64)
@@ -266,5 +258,5 @@ class TwoPhasePolicy(TrackingPolicy):
             s = ex["bridge_s"][index - ex["bridge"][0]].reshape(1)
             qa, _ = self.orientation_approach.query(p, ex["pre_assembly_pose"])
             qb, _ = self.orientation_assembly.query(p, ex["goal_pose"])
-            q = slerp(qa, qb, s)
+            q = quat_slerp(qa, qb, s)
         return quat_align(q[0], plan.quaternions[index].to(torch.float64))

@@ -40,6 +40,7 @@ import torch
 from tqdm.auto import tqdm
 
 from lfd_torch.data.demonstration import Demonstration, DemonstrationSet, Pose
+from lfd_torch.geometry.quat_np import quat_slerp
 from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
 from lfd_torch.sim.tasks.pcb_insertion import PCBInsertionEnv
 from lfd_torch.sim.tasks.peg_in_hole import PegInHoleEnv
@@ -102,18 +103,6 @@ class Waypoint:
     ff: np.ndarray | None = None  # feed-forward wrench from here on (project convention)
 
 
-def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    if float(np.dot(q0, q1)) < 0:
-        q1 = -q1
-    d = float(np.clip(np.dot(q0, q1), -1.0, 1.0))
-    if d > 0.9995:
-        q = q0 + s * (q1 - q0)
-    else:
-        th = np.arccos(d)
-        q = (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)
-    return q / np.linalg.norm(q)
-
-
 class Reference:
     """Piecewise cubic-Hermite position + slerp orientation through :class:`Waypoint` s."""
 
@@ -140,7 +129,7 @@ class Reference:
         h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
         p = h00 * a.p + h10 * h * va + h01 * b.p + h11 * h * vb
         sm = s * s * (3 - 2 * s)
-        q = _slerp(a.q, b.q, sm)
+        q = quat_slerp(a.q, b.q, sm)
         ff_a = np.zeros(6) if a.ff is None else a.ff
         ff_b = np.zeros(6) if b.ff is None else b.ff
         return p, q, b.phase, ff_a + sm * (ff_b - ff_a)
@@ -252,7 +241,7 @@ class ScriptedDemonstrator:
         side = np.cross(u, np.array([0, 0, 1.0]))
         side = side / max(np.linalg.norm(side), 1e-9)
         via = p0 + 0.55 * d + np.array([0, 0, rng.uniform(0.015, 0.045)]) + side * rng.uniform(-0.025, 0.025)
-        q_via = _slerp(q0, q_pre, 0.9)
+        q_via = quat_slerp(q0, q_pre, 0.9)
         wps = [Waypoint(0.0, p0, q0)]
         t = 0.0
         t += max(0.35, 0.55 * dist / speed * rng.uniform(0.8, 1.25))

@@ -16,32 +16,10 @@ from __future__ import annotations
 import pytorch_kinematics as pk
 import torch
 
+from lfd_torch.geometry.quaternion import matrix_to_quat, rotation_error
 from lfd_torch.sim.robot.panda import EE_SITE, JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, Q_HOME, build_scene_xml
 
-__all__ = ["PandaKinematics", "matrix_to_quat", "quat_error_batch"]
-
-
-def matrix_to_quat(rot: torch.Tensor) -> torch.Tensor:
-    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) (w, x, y, z) with w >= 0."""
-    q = pk.matrix_to_quaternion(rot)
-    return torch.where(q[..., :1] < 0, -q, q)
-
-
-def quat_error_batch(quat_d: torch.Tensor, quat: torch.Tensor) -> torch.Tensor:
-    """Rotation vector (axis * full angle, world axes) from ``quat`` to ``quat_d``, shape (..., 3).
-
-    ``2 log(q_d * conj(q))`` with the shortest-path sign; same convention as the controllers' default.
-    """
-    dot = (quat_d * quat).sum(-1, keepdim=True)
-    qd = torch.where(dot < 0, -quat_d, quat_d)
-    w1, v1 = qd[..., :1], qd[..., 1:]
-    w2, v2 = quat[..., :1], quat[..., 1:]
-    w = w1 * w2 + (v1 * v2).sum(-1, keepdim=True)
-    v = w2 * v1 - w1 * v2 - torch.linalg.cross(v1, v2, dim=-1)
-    n = v.norm(dim=-1, keepdim=True)
-    safe = n.clamp_min(1e-12)
-    scale = torch.where(n > 1e-12, 2.0 * torch.atan2(n, w) / safe, torch.full_like(n, 2.0))
-    return scale * v
+__all__ = ["PandaKinematics"]
 
 
 class PandaKinematics:
@@ -101,7 +79,7 @@ class PandaKinematics:
     def forward(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """End-frame position (..., 3) [m] and quaternion (..., 4) (w, x, y, z; w >= 0), world frame."""
         m = self.forward_matrix(q)
-        return m[..., :3, 3], matrix_to_quat(m[..., :3, :3])
+        return m[..., :3, 3], matrix_to_quat(m[..., :3, :3], validate=False)
 
     def jacobian(self, q: torch.Tensor) -> torch.Tensor:
         """Geometric Jacobian ``[J_v; J_w]`` (..., 6, 7) in world axes at the end-frame origin."""
@@ -129,7 +107,7 @@ class PandaKinematics:
         eye7 = torch.eye(7, dtype=self.dtype, device=self.device)
         for _ in range(iters):
             p, qq = self.forward(q)
-            e = torch.cat([pos - p, quat_error_batch(quat, qq)], dim=-1)
+            e = torch.cat([pos - p, rotation_error(quat, qq)], dim=-1)
             done = (e[:, :3].norm(dim=-1) <= pos_tol) & (e[:, 3:].norm(dim=-1) <= rot_tol)
             if bool(done.all()):
                 break
@@ -142,7 +120,7 @@ class PandaKinematics:
             dq = torch.where(done.unsqueeze(-1), torch.zeros_like(dq), dq * scale)
             q = torch.minimum(torch.maximum(q + dq, self.lower), self.upper)
         p, qq = self.forward(q)
-        return q, (pos - p).norm(dim=-1), quat_error_batch(quat, qq).norm(dim=-1)
+        return q, (pos - p).norm(dim=-1), rotation_error(quat, qq).norm(dim=-1)
 
     def inverse_kinematics(
         self,

@@ -9,12 +9,12 @@ import mujoco
 import numpy as np
 import pytest
 
+from lfd_torch.geometry.quat_np import rotation_error
 from lfd_torch.sim.controllers import (
     AdmittanceController,
     CartesianImpedanceController,
     ImpedanceGains,
     JointImpedanceController,
-    quat_log_error,
 )
 from lfd_torch.sim.robot import (
     Q_HOME,
@@ -23,7 +23,6 @@ from lfd_torch.sim.robot import (
     contact_wrench_from_contacts,
     ee_pose,
     load_scene,
-    quat_error,
     set_joint_state,
     solve_ik,
 )
@@ -67,7 +66,7 @@ def test_impedance_tracks_pose_sub_mm_with_gravity_compensation() -> None:
     mujoco.mj_forward(m, d)
     p, q = ee_pose(m, d)
     assert np.linalg.norm(p - target_p) < 1e-3  # sub-mm
-    assert np.linalg.norm(quat_error(target_q, q)) < 1e-3
+    assert np.linalg.norm(rotation_error(target_q, q)) < 1e-3
     # without gravity compensation the arm sags by several mm
     m2, d2 = _robot_at(FLOOR, np.array([0.4, 0.0, 0.4]))
     c2 = CartesianImpedanceController(m2, gravity_compensation=False)
@@ -119,9 +118,9 @@ def test_orientation_log_convention_and_shortest_path() -> None:
     rz = np.array([math.cos(0.1), 0.0, 0.0, math.sin(0.1)])  # 0.2 rad about z
     qd = np.empty(4)
     mujoco.mju_mulQuat(qd, rz, q)
-    assert np.allclose(quat_log_error(qd, q), [0, 0, 0.2], atol=1e-12)
-    assert np.allclose(quat_log_error(qd, q, full_angle=False), [0, 0, 0.1], atol=1e-12)  # seed 000 eq. 5
-    assert np.allclose(quat_log_error(-qd, q), [0, 0, 0.2], atol=1e-12)  # double cover
+    assert np.allclose(rotation_error(qd, q), [0, 0, 0.2], atol=1e-12)
+    assert np.allclose(rotation_error(qd, q, full_angle=False), [0, 0, 0.1], atol=1e-12)  # seed 000 eq. 5
+    assert np.allclose(rotation_error(-qd, q), [0, 0, 0.2], atol=1e-12)  # double cover
     m, d = _robot_at(FLOOR, np.array([0.4, 0.0, 0.4]))
     full = CartesianImpedanceController(m)
     half = CartesianImpedanceController(m, orientation_log="half")
@@ -130,7 +129,7 @@ def test_orientation_log_convention_and_shortest_path() -> None:
     e_full, e_half = full.orientation_error(d), half.orientation_error(d)
     assert np.allclose(e_full, 2 * e_half) and np.allclose(e_full, [0, 0, 0.2], atol=1e-6)
     full.set_target(d.site("ee_site").xpos.copy(), -qd)  # sign flip of the target changes nothing
-    t1 = full.compute(d)
+    t1 = full.compute(d).copy()  # compute returns its internal buffer
     full.set_target(d.site("ee_site").xpos.copy(), qd)
     assert np.allclose(t1, full.compute(d))
 
@@ -203,7 +202,7 @@ def test_admittance_reaches_desired_force_against_wall() -> None:
     c.set_desired_wrench(np.array([0.0, 0.0, 0.0, -0.05, 0.0]))
     c.step(d, 600)  # omega = 0.05 / 3.3 rad/s -> about 9 mrad
     _, q = ee_pose(m, d)
-    r = quat_error(q, DOWN)  # rotation from start to now, world axes
+    r = rotation_error(q, DOWN)  # rotation from start to now, world axes
     assert r[0] > 0.005 and r[0] < 0.012 and abs(r[1]) < 0.2 * r[0] and abs(r[2]) < 0.2 * r[0]
 
 
@@ -293,7 +292,7 @@ def test_null_space_posture_moves_elbow_not_ee(period: int) -> None:
     c.step(d, 3000)
     mujoco.mj_forward(m, d)
     p, q = ee_pose(m, d)
-    assert np.linalg.norm(p - pos) < 1e-3 and np.linalg.norm(quat_error(DOWN, q)) < 2e-3
+    assert np.linalg.norm(p - pos) < 1e-3 and np.linalg.norm(rotation_error(DOWN, q)) < 2e-3
     assert np.linalg.norm(d.qpos[:7] - q_post) < 0.5 * before
 
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from lfd_torch.sim.kinematics import PandaKinematics, quat_error_batch
+from lfd_torch.geometry import rotation_error
+from lfd_torch.sim.kinematics import PandaKinematics
 from lfd_torch.sim.robot import JOINT_LOWER, JOINT_UPPER, PandaHandles, build_scene_xml
 
 # a non-trivial base placement so that world-frame parity is really tested
@@ -71,7 +72,7 @@ def test_batched_ik_reaches_poses_near_home(kin: PandaKinematics) -> None:
     assert ok.all(), (pe.max(), re.max())
     p2, q2 = kin.forward(q)
     assert (p2 - pos).norm(dim=-1).max() < 1e-5
-    assert quat_error_batch(quat, q2).norm(dim=-1).max() < 1e-4
+    assert rotation_error(quat, q2).norm(dim=-1).max() < 1e-4
 
 
 def test_bad_inputs(kin: PandaKinematics) -> None:

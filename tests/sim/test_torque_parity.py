@@ -134,7 +134,7 @@ def test_torques_match_recorded_reference(name: str) -> None:
         ncon = int(row["contacts"][0])
         assert d.ncon == ncon, f"{name} sample {i}: {d.ncon} contacts, recorded {ncon}"
         want = [int(x) for x in row["contacts"][1:] if x >= 0]
-        assert env._unexpected_contacts() == want, f"{name} sample {i}: unexpected contacts differ"
+        assert env.monitor.unexpected_contacts() == want, f"{name} sample {i}: unexpected contacts differ"
         n_contact += ncon > 0
     if kind == "demo" or "force" in name:
         assert n_contact > 0, f"{name}: no contact state was recorded"

@@ -19,7 +19,7 @@ from lfd_torch.sim.controllers.admittance import (
     SEED003_MASS,
     AdmittanceController,
 )
-from lfd_torch.sim.controllers.base import TorqueController, quat_exp_rotvec, quat_log_error, quat_mul
+from lfd_torch.sim.controllers.base import TorqueController
 from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceController, ImpedanceGains
 from lfd_torch.sim.controllers.joint_impedance import (
     DEFAULT_JOINT_DAMPING,
@@ -39,7 +39,4 @@ __all__ = [
     "SEED003_DAMPING",
     "SEED003_MASS",
     "TorqueController",
-    "quat_exp_rotvec",
-    "quat_log_error",
-    "quat_mul",
 ]

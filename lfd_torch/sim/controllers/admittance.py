@@ -34,10 +34,10 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from lfd_torch.sim.controllers.base import quat_exp_rotvec
+from lfd_torch.geometry.quat_np import rotvec_to_quat
 from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceController, ImpedanceGains
 from lfd_torch.sim.robot.handles import PandaHandles
-from lfd_torch.sim.robot.wrench import contact_wrench
+from lfd_torch.sim.robot.wrench import FTReader, contact_wrench
 
 __all__ = [
     "AdmittanceController",
@@ -145,6 +145,7 @@ class AdmittanceController:
         self._ft_slice = slice(h.force_adr, h.force_adr + 6) if h.torque_adr == h.force_adr + 3 else None
         self._sd_data: mujoco.MjData | None = None
         self._sd_view = np.zeros(6)
+        self._ft: FTReader | None = None
         self._ready = False
 
     @property
@@ -271,7 +272,7 @@ class AdmittanceController:
             dp, dr = self._rot @ step[:3], self._rot @ step[3:]
         self.inner.pos_d = self.inner.pos_d + dp
         q = np.empty(4)
-        mujoco.mju_mulQuat(q, quat_exp_rotvec(dr), self.inner.quat_d)  # world increment: exp(dr) * q_c
+        mujoco.mju_mulQuat(q, rotvec_to_quat(dr), self.inner.quat_d)  # world increment: exp(dr) * q_c
         mujoco.mju_normalize4(q)
         self.inner.quat_d = q
 
@@ -304,7 +305,9 @@ class AdmittanceController:
                 raw = self._acc / max(self._nacc, 1)
                 self._acc[:] = 0.0
                 self._nacc = 0
-                f_e = self._to_task(contact_wrench(self.model, data, h, raw=raw))
+                if self._ft is None or self._ft.data is not data:
+                    self._ft = FTReader(self.model, data, h)
+                f_e = self._to_task(self._ft.read(raw=raw))
             else:
                 f_e = self.measured_wrench(data)
             self.last_wrench = f_e

@@ -1,8 +1,7 @@
-"""Shared pieces of the torque controllers: robot addresses, torque output, quaternion helpers."""
+"""Shared pieces of the torque controllers: robot addresses, data views, torque output, gain checks."""
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -12,56 +11,7 @@ import numpy as np
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import TORQUE_LIMITS
 
-__all__ = ["DataViews", "TorqueController", "quat_log_error", "quat_mul", "quat_exp_rotvec", "as_gain_matrix"]
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of (w, x, y, z) quaternions, shape (4,)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
-    )
-
-
-def quat_exp_rotvec(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of the rotation vector ``r`` (axis * full angle), shape (4,)."""
-    angle = math.sqrt(float(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]))
-    if angle < 1e-12:
-        return np.array([1.0, 0.5 * r[0], 0.5 * r[1], 0.5 * r[2]])
-    s = math.sin(0.5 * angle) / angle
-    return np.array([math.cos(0.5 * angle), s * r[0], s * r[1], s * r[2]])
-
-
-def quat_log_error(qd: np.ndarray, q: np.ndarray, full_angle: bool = True) -> np.ndarray:
-    """Orientation error ``log(q_d * conj(q))`` in world axes, shortest path, shape (3,).
-
-    The sign of ``q_d`` is flipped when ``q_d . q < 0`` (double cover) before the log.
-
-    :param full_angle: True -> rotation vector ``axis * theta`` (= 2 x seed 000 eq. 5's log), so a
-        rotational stiffness acts on the full angle [Nm/rad]; False -> seed 000 eq. 5's half-angle
-        log ``arccos(w) u / |u| = axis * theta / 2``.
-    """
-    qw, qx, qy, qz = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-    dw, dx, dy, dz = float(qd[0]), float(qd[1]), float(qd[2]), float(qd[3])
-    if dw * qw + dx * qx + dy * qy + dz * qz < 0.0:
-        dw, dx, dy, dz = -dw, -dx, -dy, -dz
-    # e = q_d * conj(q)
-    ew = dw * qw + dx * qx + dy * qy + dz * qz
-    ex = -dw * qx + dx * qw - dy * qz + dz * qy
-    ey = -dw * qy + dx * qz + dy * qw - dz * qx
-    ez = -dw * qz - dx * qy + dy * qx + dz * qw
-    n = math.sqrt(ex * ex + ey * ey + ez * ez)
-    scale = 2.0 if full_angle else 1.0
-    if n < 1e-12:
-        return np.array([scale * ex, scale * ey, scale * ez])
-    s = scale * math.atan2(n, ew) / n
-    return np.array([s * ex, s * ey, s * ez])
+__all__ = ["DataViews", "TorqueController", "as_gain_matrix"]
 
 
 def as_gain_matrix(gain: float | np.ndarray, dim: int, name: str) -> np.ndarray:
@@ -112,8 +62,8 @@ class TorqueController(ABC):
     ) -> None:
         self.model = model
         self.handles = handles or PandaHandles.from_model(model)
-        self.gravity_compensation = bool(gravity_compensation)
-        self.clip_torque = bool(clip_torque)
+        self._grav = bool(gravity_compensation)
+        self._clip = bool(clip_torque)
         self._dof = self.handles.dof_adr
         self._qadr = self.handles.qpos_adr
         self._act = self.handles.actuator_ids
@@ -129,8 +79,34 @@ class TorqueController(ABC):
         self._tau_max = TORQUE_LIMITS.copy()
         self._neg_tau_max = -self._tau_max
         self.last_tau = np.zeros(7)
+        self._flags = 0
+        self._update_flags()
         self._vdata: mujoco.MjData | None = None
         self._v: DataViews | None = None
+
+    @property
+    def gravity_compensation(self) -> bool:
+        """Whether ``qfrc_bias`` is added to the torques."""
+        return self._grav
+
+    @gravity_compensation.setter
+    def gravity_compensation(self, on: bool) -> None:
+        self._grav = bool(on)
+        self._update_flags()
+
+    @property
+    def clip_torque(self) -> bool:
+        """Whether the torques are clipped to Franka's limits."""
+        return self._clip
+
+    @clip_torque.setter
+    def clip_torque(self, on: bool) -> None:
+        self._clip = bool(on)
+        self._update_flags()
+
+    def _update_flags(self) -> None:
+        """Kernel flags (:mod:`lfd_torch.sim._kernels`): 4 gravity compensation, 8 clipping."""
+        self._flags = 4 * int(self._grav) | 8 * int(self._clip)
 
     def views(self, data: mujoco.MjData) -> DataViews:
         """Numpy views of ``data`` at the robot's entries (cached per ``MjData`` when contiguous)."""
@@ -152,14 +128,6 @@ class TorqueController(ABC):
     @abstractmethod
     def compute(self, data: mujoco.MjData) -> np.ndarray:
         """Joint torques [Nm], shape (7,), for the current ``data`` state (positions, ``qfrc_bias``)."""
-
-    def _finish(self, tau: np.ndarray, data: mujoco.MjData) -> np.ndarray:
-        if self.gravity_compensation:
-            tau = tau + self.views(data).bias
-        if self.clip_torque:
-            tau = np.minimum(np.maximum(tau, self._neg_tau_max), self._tau_max)
-        self.last_tau = tau
-        return tau
 
     def __call__(self, data: mujoco.MjData) -> np.ndarray:
         """Compute torques and write them to ``data.ctrl`` at the Panda actuators; returns them (7,)."""

@@ -30,7 +30,9 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from lfd_torch.sim.controllers.base import TorqueController, as_gain_matrix, quat_log_error
+from lfd_torch.geometry.quat_np import as_quat, as_vector, rotation_error
+from lfd_torch.sim import _kernels as _k
+from lfd_torch.sim.controllers.base import DataViews, TorqueController, as_gain_matrix
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import Q_HOME
 
@@ -128,6 +130,7 @@ class CartesianImpedanceController(TorqueController):
         self._D = np.zeros((6, 6))
         self._KD = np.zeros((6, 12))
         self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
+        self._gains: ImpedanceGains | None = None  # the ImpedanceGains now in force (None: K, D given)
         self.set_gains(ImpedanceGains.approaching() if gains is None else gains)
         kn = np.broadcast_to(np.asarray(null_stiffness, dtype=np.float64), (7,)).copy()
         if np.any(kn < 0):
@@ -142,7 +145,8 @@ class CartesianImpedanceController(TorqueController):
         if self.q_null.shape != (7,):
             raise ValueError(f"q_null must have shape (7,), got {self.q_null.shape}")
         self._use_null = bool(np.any(kn > 0) or np.any(self.null_damping > 0))
-        self._lam2_eye = (pinv_damping**2) * np.eye(6)
+        self._lam2 = float(pinv_damping) ** 2
+        self._lam2_eye = self._lam2 * np.eye(6)
         if int(null_space_period) < 1:
             raise ValueError("null_space_period must be >= 1")
         self.null_space_period = int(null_space_period)
@@ -153,6 +157,14 @@ class CartesianImpedanceController(TorqueController):
         self.quat_d: np.ndarray | None = None
         self.wrench_ff = np.zeros(6)
         self._has_ff = False
+        self._tau = np.zeros(7)
+        self._work = np.zeros(64)
+        self._update_flags()
+
+    def _update_flags(self) -> None:
+        """Kernel flags: 1 feed-forward, 2 null space, 4 gravity compensation, 8 clipping."""
+        super()._update_flags()
+        self._flags |= int(getattr(self, "_has_ff", False)) | 2 * int(getattr(self, "_use_null", False))
 
     # ------------------------------------------------------------------ configuration
     @property
@@ -177,6 +189,8 @@ class CartesianImpedanceController(TorqueController):
             (0 = switch at the next call).
         """
         if isinstance(gains, ImpedanceGains):
+            if ramp_steps == 0 and self._ramp is None and gains == self._gains:
+                return  # the same gains again (the envs set them at every policy step)
             k, d = gains.matrices()
         else:
             if len(gains) != 2:
@@ -187,6 +201,7 @@ class CartesianImpedanceController(TorqueController):
         if ramp_steps == 0:
             self._store_gains(k, d)
             self._ramp = None
+            self._gains = gains if isinstance(gains, ImpedanceGains) else None
         else:
             self._ramp = (self._K.copy(), self._D.copy(), k, d, 0, int(ramp_steps))
 
@@ -203,26 +218,18 @@ class CartesianImpedanceController(TorqueController):
         :param wrench_ff: feed-forward ``w_ff`` (6,), project convention (environment on part, world
             axes, moment about the EE site); None leaves it unchanged, use zeros to clear it.
         """
-        p = np.asarray(pos, dtype=np.float64)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"pos must be a finite (3,) array, got {p!r}")
-        self.pos_d = p.copy()
+        self.pos_d = as_vector(pos, 3, "pos")
         if quat is not None:
-            q = np.asarray(quat, dtype=np.float64)
-            n = float(np.linalg.norm(q)) if q.shape == (4,) else 0.0
-            if q.shape != (4,) or not math.isfinite(n) or n < 1e-9:
-                raise ValueError(f"quat must be a finite non-zero (4,) array, got {q!r}")
-            self.quat_d = q / n
+            self.quat_d = as_quat(quat, "quat")
         if wrench_ff is not None:
             self.set_feedforward(wrench_ff)
 
     def set_feedforward(self, wrench_ff: np.ndarray) -> None:
         """Feed-forward wrench ``w_ff`` (6,) of eq. 10 (environment-on-part convention)."""
-        w = np.asarray(wrench_ff, dtype=np.float64)
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise ValueError(f"wrench_ff must be a finite (6,) array, got {w!r}")
-        self.wrench_ff = w.copy()
-        self._has_ff = bool(np.any(w != 0.0))
+        w = as_vector(wrench_ff, 6, "wrench_ff")
+        self.wrench_ff = w
+        self._has_ff = bool(w.any())
+        self._update_flags()
 
     def hold_current_pose(self, data: mujoco.MjData) -> None:
         """Set the target to the EE pose in ``data`` (after ``mj_forward``)."""
@@ -247,59 +254,66 @@ class CartesianImpedanceController(TorqueController):
         """
         if self.quat_d is None:
             raise RuntimeError("no target orientation: call set_target or hold_current_pose first")
-        return quat_log_error(self.quat_d, self._site_quat(data), self.full_angle)
+        return rotation_error(self.quat_d, self._site_quat(data), self.full_angle)
 
     def _site_quat(self, data: mujoco.MjData) -> np.ndarray:
         mujoco.mju_mat2Quat(self._quat, data.site_xmat[self._sid])
         return self._quat
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:
-        """Joint torques of eq. 10 (+ null-space posture), shape (7,); see the module docstring."""
+        """Joint torques of eq. 10 (+ null-space posture), shape (7,); see the module docstring.
+
+        Returns an internal buffer (also :attr:`last_tau`) that the next call overwrites: copy it to
+        keep it. One ``mj_jacSite`` into preallocated buffers, MuJoCo's quaternion functions for
+        ``e_o`` and one compiled kernel (:func:`lfd_torch.sim._kernels.impedance_torque`) for the
+        rest: no allocation per call.
+        """
         if self.pos_d is None or self.quat_d is None:
             self.hold_current_pose(data)
         if self._ramp is not None:
             self._advance_ramp()
         v = self._v if data is self._vdata else self.views(data)
         jac = self.jacobian(data)
-        qd = v.qvel
-        x = self._x  # [e_p; e_o; v; w]: pose error and EE twist, (12,)
         # e_o: q_d = q * exp(r_body) (mju_subQuat, wrapped to the shortest path), world axes = R r_body
         mujoco.mju_mat2Quat(self._quat, v.site_xmat)
         mujoco.mju_subQuat(self._rb, self.quat_d, self._quat)
         mujoco.mju_rotVecQuat(self._x_r, self._rb, self._quat)
         if not self.full_angle:
             self._x_r *= 0.5
+        tau = self._tau
+        if self.null_space_period == 1 or not self._use_null:
+            _k.impedance_torque(
+                jac, self.pos_d, v.site_xpos, v.qpos, v.qvel, v.bias, self._KD, self.wrench_ff,
+                self.null_stiffness, self.null_damping, self.q_null, self._lam2, self._flags,
+                self._tau_max, self._x, self._work, tau,
+            )  # fmt: skip
+        else:
+            self._compute_periodic_null(jac, v, tau)
+        self.last_tau = tau
+        return tau
+
+    def _compute_periodic_null(self, jac: np.ndarray, v: DataViews, tau: np.ndarray) -> None:
+        """``null_space_period > 1``: the projector ``N`` is refreshed every that many calls."""
+        qd = v.qvel
         np.subtract(self.pos_d, v.site_xpos, out=self._x_p)
         np.dot(jac, qd, out=self._x_v)
-        wrench = self._KD @ x  # K e - D [v; w]
+        wrench = self._KD @ self._x  # K e - D [v; w]
         if self._has_ff:
             wrench -= self.wrench_ff
-        tau = jac.T @ wrench
-        if self._use_null:
-            # N = I - J^T (J J^T + lambda^2 I)^-1 J (damped pseudo-inverse projector), refreshed every
-            # ``null_space_period`` calls; the posture torque t0 itself is evaluated at every call.
-            t0 = self.null_stiffness * (self.q_null - v.qpos) - self.null_damping * qd
-            if self.null_space_period == 1:  # exact every call: N t0 = t0 - J^T (J J^T + l^2 I)^-1 J t0
-                a = jac @ jac.T
-                a += self._lam2_eye
-                mujoco.mju_cholFactor(a, 0.0)
-                mujoco.mju_cholSolve(self._y, a, jac @ t0)
-                tau += t0 - jac.T @ self._y
-            else:
-                self._null_count -= 1
-                if self._null_count <= 0:
-                    self._null_count = self.null_space_period
-                    a = jac @ jac.T
-                    a += self._lam2_eye
-                    self._null_proj = self._eye7 - jac.T @ np.linalg.solve(a, jac)
-                tau += self._null_proj @ t0
+        tau[:] = jac.T @ wrench
+        t0 = self.null_stiffness * (self.q_null - v.qpos) - self.null_damping * qd
+        self._null_count -= 1
+        if self._null_count <= 0:
+            self._null_count = self.null_space_period
+            a = jac @ jac.T
+            a += self._lam2_eye
+            self._null_proj = self._eye7 - jac.T @ np.linalg.solve(a, jac)
+        tau += self._null_proj @ t0
         if self.gravity_compensation:
             tau += v.bias
         if self.clip_torque:
             np.maximum(tau, self._neg_tau_max, out=tau)
             np.minimum(tau, self._tau_max, out=tau)
-        self.last_tau = tau
-        return tau
 
     @property
     def last_error(self) -> np.ndarray:
@@ -315,5 +329,6 @@ class CartesianImpedanceController(TorqueController):
         self._ramp = None if i >= n else (k0, d0, k1, d1, i, n)
 
     def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
+        self._gains = None
         self._K, self._D = k, d
         self._KD = np.hstack([k, -d])  # (6, 12): wrench = [K, -D] [e; twist]

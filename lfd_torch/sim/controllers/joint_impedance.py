@@ -11,6 +11,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from lfd_torch.geometry.quat_np import as_vector
+from lfd_torch.sim import _kernels as _k
 from lfd_torch.sim.controllers.base import TorqueController
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import JOINT_LOWER, JOINT_UPPER
@@ -55,6 +57,7 @@ class JointImpedanceController(TorqueController):
             raise ValueError("max_offset must be > 0")
         self.max_offset = mo
         self.q_d: np.ndarray | None = None
+        self._tau = np.zeros(7)
 
     def set_gains(self, stiffness: float | np.ndarray, damping: float | np.ndarray) -> None:
         """Set ``K_j`` and ``D_j`` (scalars or (7,), >= 0); takes effect at the next call."""
@@ -66,10 +69,7 @@ class JointImpedanceController(TorqueController):
 
     def set_target(self, q_d: np.ndarray) -> None:
         """Joint target [rad], shape (7,), clipped to the joint limits."""
-        q = np.asarray(q_d, dtype=np.float64)
-        if q.shape != (7,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q_d must be a finite (7,) array, got {q!r}")
-        self.q_d = np.clip(q, JOINT_LOWER, JOINT_UPPER)
+        self.q_d = np.clip(as_vector(q_d, 7, "q_d"), JOINT_LOWER, JOINT_UPPER)
 
     def hold_current(self, data: mujoco.MjData) -> None:
         """Set the target to the current joint angles."""
@@ -82,9 +82,7 @@ class JointImpedanceController(TorqueController):
         :param data: used to initialise ``q_d`` from the current joints when no target exists yet.
         :returns: the new target ``q_d`` (7,).
         """
-        a = np.asarray(delta, dtype=np.float64)
-        if a.shape != (7,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"delta must be a finite (7,) array of joint offsets, got {a!r}")
+        a = as_vector(delta, 7, "delta (joint offsets)")
         if self.q_d is None:
             if data is None:
                 raise RuntimeError("no joint target yet: pass data or call set_target / hold_current")
@@ -94,9 +92,15 @@ class JointImpedanceController(TorqueController):
         return self.q_d.copy()
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:
-        """``K_j (q_d - q) - D_j qd + qfrc_bias``, clipped, shape (7,)."""
+        """``K_j (q_d - q) - D_j qd + qfrc_bias``, clipped, shape (7,) (an internal buffer, also
+        :attr:`last_tau`, overwritten by the next call)."""
         if self.q_d is None:
             self.hold_current(data)
         assert self.q_d is not None
-        tau = self.stiffness * (self.q_d - data.qpos[self._qsl]) - self.damping * data.qvel[self._dsl]
-        return self._finish(tau, data)
+        v = self._v if data is self._vdata else self.views(data)
+        tau = self._tau
+        _k.joint_torque(
+            self.q_d, v.qpos, v.qvel, v.bias, self.stiffness, self.damping, self._flags, self._tau_max, tau
+        )
+        self.last_tau = tau
+        return tau

@@ -79,7 +79,7 @@ nothing here needs re-exporting, but feel free to.
 """
 
 from lfd_torch.sim.robot.handles import PandaHandles, ee_pose, ee_velocity, set_joint_state
-from lfd_torch.sim.robot.ik import IKResult, quat_error, solve_ik
+from lfd_torch.sim.robot.ik import IKResult, solve_ik
 from lfd_torch.sim.robot.panda import (
     ACTUATOR_NAMES,
     DEFAULT_OPTION_XML,
@@ -142,7 +142,6 @@ __all__ = [
     "ee_velocity",
     "load_scene",
     "panda_body_xml",
-    "quat_error",
     "raw_ft_reading",
     "set_joint_state",
     "solve_ik",

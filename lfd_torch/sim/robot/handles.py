@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from lfd_torch.geometry.quat_np import as_vector
 from lfd_torch.sim.robot.panda import (
     ACTUATOR_NAMES,
     EE_SITE,
@@ -123,9 +124,7 @@ def set_joint_state(
     :raises ValueError: on a wrong shape, non-finite values or angles outside the limits.
     """
     h = handles or PandaHandles.from_model(model)
-    q = np.asarray(q, dtype=np.float64)
-    if q.shape != (7,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"q must be a finite array of shape (7,), got shape {q.shape}")
+    q = as_vector(q, 7, "q")
     if np.any(q < JOINT_LOWER - 1e-9) or np.any(q > JOINT_UPPER + 1e-9):
         raise ValueError(f"q outside the Franka joint limits: {q}")
     data.qpos[h.qpos_adr] = q

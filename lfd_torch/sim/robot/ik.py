@@ -7,10 +7,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from lfd_torch.geometry.quat_np import as_quat, as_vector, rotation_error
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import JOINT_LOWER, JOINT_UPPER, Q_HOME
 
-__all__ = ["IKResult", "solve_ik", "quat_error"]
+__all__ = ["IKResult", "solve_ik"]
 
 
 @dataclass(frozen=True)
@@ -28,25 +29,6 @@ class IKResult:
     pos_error: float
     rot_error: float
     iterations: int
-
-
-def quat_error(quat_desired: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * full angle, world axes) from ``quat`` to ``quat_desired``, shape (3,).
-
-    ``2 log(q_d * conj(q))`` with the shortest-path sign (``q_d . q >= 0``); equals twice seed 000
-    eq. 5's half-angle log. Quaternions are (w, x, y, z).
-    """
-    qd = np.asarray(quat_desired, dtype=np.float64)
-    q = np.asarray(quat, dtype=np.float64)
-    if qd @ q < 0.0:
-        qd = -qd
-    # q_d * conj(q)
-    w = qd[0] * q[0] + qd[1:] @ q[1:]
-    v = q[0] * qd[1:] - qd[0] * q[1:] - np.cross(qd[1:], q[1:])
-    n = np.linalg.norm(v)
-    if n < 1e-12:
-        return 2.0 * v  # small-angle limit of 2 * atan2(n, w) * v / n with w -> 1
-    return 2.0 * np.arctan2(n, w) * v / n
 
 
 def solve_ik(
@@ -85,18 +67,8 @@ def solve_ik(
     :raises ValueError: on wrong shapes / non-finite targets.
     """
     h = PandaHandles.from_model(model)
-    pos = np.asarray(pos, dtype=np.float64)
-    quat = np.asarray(quat, dtype=np.float64)
-    if (
-        pos.shape != (3,)
-        or quat.shape != (4,)
-        or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)))
-    ):
-        raise ValueError(f"pos must be finite (3,) and quat finite (4,), got {pos.shape}, {quat.shape}")
-    nq = np.linalg.norm(quat)
-    if nq < 1e-9:
-        raise ValueError("quat must be non-zero")
-    quat = quat / nq
+    pos = as_vector(pos, 3, "pos")
+    quat = as_quat(quat, "quat")
     q0 = (
         Q_HOME.copy()
         if q_init is None
@@ -123,7 +95,7 @@ def solve_ik(
             mujoco.mj_kinematics(model, d)
             mujoco.mj_comPos(model, d)
             mujoco.mju_mat2Quat(site_quat, d.site_xmat[sid])
-            e = np.concatenate([pos - d.site_xpos[sid], quat_error(quat, site_quat)])
+            e = np.concatenate([pos - d.site_xpos[sid], rotation_error(quat, site_quat)])
             pe, re = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
             if pe <= pos_tol and re <= rot_tol:
                 break
@@ -141,7 +113,7 @@ def solve_ik(
         mujoco.mj_kinematics(model, d)
         mujoco.mju_mat2Quat(site_quat, d.site_xmat[sid])
         pe = float(np.linalg.norm(pos - d.site_xpos[sid]))
-        re = float(np.linalg.norm(quat_error(quat, site_quat)))
+        re = float(np.linalg.norm(rotation_error(quat, site_quat)))
         ok = pe <= pos_tol and re <= rot_tol
         cand = IKResult(q=q.copy(), success=ok, pos_error=pe, rot_error=re, iterations=total)
         if (

@@ -36,6 +36,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from lfd_torch.geometry.quat_np import axis_angle_to_quat
+
 __all__ = [
     "DH_PARAMS",
     "FLANGE_D",
@@ -187,15 +189,12 @@ _LINK_GEOMS: tuple[tuple[tuple[str, str], ...], ...] = (
     ),
     (("cylinder", 'fromto="0 0 -0.04 0 0 0.095" size="0.045"'),),
 )
+_X_AXIS = np.array([1.0, 0.0, 0.0])
 _LINK_RGBA = ("0.95 0.95 0.95 1", "0.3 0.3 0.32 1")
 
 
 def _fmt(x: Sequence[float] | np.ndarray) -> str:
     return " ".join(f"{float(v):.10g}" for v in x)
-
-
-def _rotx_quat(alpha: float) -> tuple[float, float, float, float]:
-    return (math.cos(alpha / 2), math.sin(alpha / 2), 0.0, 0.0)
 
 
 def _link_body_open(i: int) -> str:
@@ -204,7 +203,7 @@ def _link_body_open(i: int) -> str:
     pos = (a, -math.sin(alpha) * d, math.cos(alpha) * d)
     mass, com, inertia = LINK_INERTIALS[i]
     lines = [
-        f'<body name="panda_link{i}" pos="{_fmt(pos)}" quat="{_fmt(_rotx_quat(alpha))}">',
+        f'<body name="panda_link{i}" pos="{_fmt(pos)}" quat="{_fmt(axis_angle_to_quat(_X_AXIS, alpha))}">',
         f'  <inertial pos="{_fmt(com)}" mass="{mass}" fullinertia="{_fmt(inertia)}"/>',
         f'  <joint name="panda_joint{i}" class="panda" range="{JOINT_LOWER[i - 1]} {JOINT_UPPER[i - 1]}" '
         f'damping="{JOINT_DAMPING[i - 1]}" armature="{JOINT_ARMATURE[i - 1]}" '

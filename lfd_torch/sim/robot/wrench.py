@@ -29,9 +29,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from lfd_torch.sim import _kernels as _k
 from lfd_torch.sim.robot.handles import PandaHandles
 
 __all__ = [
+    "FTReader",
     "raw_ft_reading",
     "contact_wrench",
     "contact_wrench_from_contacts",
@@ -59,12 +61,10 @@ def contact_wrench(
 ) -> np.ndarray:
     """Convert the F/T sensor reading into the project convention (module docstring).
 
-    Written with scalar cross products: it runs at every physics step of the task envs.
-
     :param raw: a raw reading ``[F; M]`` (site frame, shape (6,)) taken at the current kinematic state;
         defaults to ``data.sensordata``.
     :returns: environment-on-part wrench ``[f; m]``, world axes, moment about ``ee_site``, weight
-        removed, shape (6,).
+        removed, shape (6,). (At every physics step use :class:`FTReader`, which caches the views.)
     """
     h = handles or PandaHandles.from_model(model)
     if raw is None:
@@ -75,23 +75,55 @@ def contact_wrench(
         if r.shape != (6,):
             raise ValueError(f"raw F/T reading must have shape (6,), got {r.shape}")
         force, torque = r[:3], r[3:]
-    rot = data.site_xmat[h.ft_site_id].reshape(3, 3)
-    w = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
-    f = -(rot @ force) - w
-    mo = -(rot @ torque)
-    ps = data.site_xpos[h.ft_site_id]
-    pe = data.site_xpos[h.ee_site_id]
-    c = data.subtree_com[h.ft_body_id]
-    # m_site = -R M - (c - p_site) x (m g);  m_ee = m_site + (p_site - p_ee) x f
-    a0, a1, a2 = c[0] - ps[0], c[1] - ps[1], c[2] - ps[2]
-    mo[0] -= a1 * w[2] - a2 * w[1]
-    mo[1] -= a2 * w[0] - a0 * w[2]
-    mo[2] -= a0 * w[1] - a1 * w[0]
-    b0, b1, b2 = ps[0] - pe[0], ps[1] - pe[1], ps[2] - pe[2]
-    mo[0] += b1 * f[2] - b2 * f[1]
-    mo[1] += b2 * f[0] - b0 * f[2]
-    mo[2] += b0 * f[1] - b1 * f[0]
-    return np.concatenate([f, mo])
+    out = np.empty(6)
+    _k.ft_wrench(
+        np.ascontiguousarray(force),
+        np.ascontiguousarray(torque),
+        data.site_xmat[h.ft_site_id],
+        data.site_xpos[h.ft_site_id],
+        data.site_xpos[h.ee_site_id],
+        data.subtree_com[h.ft_body_id],
+        model.body_subtreemass[h.ft_body_id] * model.opt.gravity,
+        out,
+    )
+    return out
+
+
+class FTReader:
+    """:func:`contact_wrench` of one ``(model, data)`` pair with its views cached, for the 1 kHz loop.
+
+    The sensor subtree's weight ``m g`` is read from the model at construction (masses and gravity
+    are constant during an episode).
+
+    :param model / data: a compiled Panda scene and its data.
+    :param handles: the scene's :class:`PandaHandles` (looked up when None).
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, handles: PandaHandles | None = None
+    ) -> None:
+        h = handles or PandaHandles.from_model(model)
+        self.data = data
+        self._force = data.sensordata[h.force_adr : h.force_adr + 3]
+        self._torque = data.sensordata[h.torque_adr : h.torque_adr + 3]
+        self._xmat = data.site_xmat[h.ft_site_id]
+        self._ps = data.site_xpos[h.ft_site_id]
+        self._pe = data.site_xpos[h.ee_site_id]
+        self._com = data.subtree_com[h.ft_body_id]
+        self._weight = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
+
+    def read(self, out: np.ndarray | None = None, raw: np.ndarray | None = None) -> np.ndarray:
+        """The wrench ``[f; m]`` (6,) into ``out`` (a new array when None).
+
+        :param raw: a raw ``[F; M]`` (6,) reading to convert instead of ``data.sensordata``.
+        """
+        out = np.empty(6) if out is None else out
+        if raw is None:
+            f, t = self._force, self._torque
+        else:
+            f, t = raw[:3], raw[3:]
+        _k.ft_wrench(f, t, self._xmat, self._ps, self._pe, self._com, self._weight, out)
+        return out
 
 
 def subtree_geom_mask(model: mujoco.MjModel, root: int) -> np.ndarray:

@@ -23,11 +23,9 @@ Every task env is a :class:`AssemblyEnv`:
 
 from __future__ import annotations
 
-import enum
 import logging
-import math
 from abc import ABC, abstractmethod
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -35,9 +33,11 @@ import mujoco
 import numpy as np
 import torch
 
-from lfd_torch.geometry import quat_to_matrix
+from lfd_torch.geometry import quat_to_matrix as quat_to_matrix_torch
+from lfd_torch.geometry.quat_np import axis_angle_to_quat, quat_conj, quat_mul, quat_to_matrix
 from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 from lfd_torch.sim.tasks.drivers import Driver, make_driver
+from lfd_torch.sim.tasks.monitor import CollisionEvent, FailureReason, TaskMonitor, geom_categories
 from lfd_torch.sim.tasks.scenes import FIXTURE_BODY, PART_SITE, SceneSpec
 
 __all__ = [
@@ -48,54 +48,15 @@ __all__ = [
     "quat_mul",
     "quat_conj",
     "quat_to_mat",
-    "mat_to_quat",
     "quat_from_axis_angle",
     "euler_xyz_from_mat",
     "EE_DOWN",
 ]
 
 logger = logging.getLogger(__name__)
-_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 #: EE orientation pointing straight down with x = world x (w, x, y, z): pi about world x.
 EE_DOWN = np.array([0.0, 1.0, 0.0, 0.0])
-
-
-class FailureReason(enum.StrEnum):
-    """Why an episode failed (``info["failure_reason"]`` holds the string value)."""
-
-    NONE = "none"
-    UNEXPECTED_COLLISION = "unexpected_collision"
-    EXCESSIVE_FORCE = "excessive_force"
-    TIMEOUT = "timeout"
-    PHYSICS_INSTABILITY = "physics_instability"
-
-
-@dataclass
-class CollisionEvent:
-    """One unexpected contact.
-
-    :ivar physics_step: physics step index since reset; :ivar policy_step: env step index (0-based)
-    :ivar time: simulation time [s]; :ivar geom1 / geom2: geom names; :ivar body1 / body2: body names
-    :ivar position: contact point (3,) [m] world; :ivar penetration: penetration depth [m] (>= 0)
-    """
-
-    physics_step: int
-    policy_step: int
-    time: float
-    geom1: str
-    geom2: str
-    body1: str
-    body2: str
-    position: tuple[float, float, float]
-    penetration: float
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-# geom categories for the collision classifier
-_OTHER, _PART, _ROBOT, _TARGET, _OBSTACLE = 0, 1, 2, 3, 4
 
 
 @dataclass
@@ -143,38 +104,10 @@ class TaskConfig:
 
 
 # ---------------------------------------------------------------------------------------------- math
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (w, x, y, z) quaternions."""
-    out = np.zeros(4)
-    mujoco.mju_mulQuat(out, np.asarray(a, float), np.asarray(b, float))
-    return out
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    """Conjugate (inverse of a unit quaternion)."""
-    q = np.asarray(q, float)
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a (w, x, y, z) quaternion."""
-    m = np.zeros(9)
-    mujoco.mju_quat2Mat(m, np.asarray(q, float))
-    return m.reshape(3, 3)
-
-
-def mat_to_quat(m: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w >= 0) of a rotation matrix."""
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.asarray(m, float).reshape(9))
-    return -q if q[0] < 0 else q
-
-
-def quat_from_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Unit quaternion of a rotation by ``angle`` [rad] about ``axis``."""
-    a = np.asarray(axis, float)
-    a = a / np.linalg.norm(a)
-    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * a])
+# The quaternion helpers live in :mod:`lfd_torch.geometry.quat_np`; these names are kept for callers
+# that import them from here.
+quat_to_mat = quat_to_matrix
+quat_from_axis_angle = axis_angle_to_quat
 
 
 def euler_xyz_from_mat(m: np.ndarray) -> np.ndarray:
@@ -193,6 +126,13 @@ def euler_xyz_from_mat(m: np.ndarray) -> np.ndarray:
         roll = 0.0
         yaw = np.arctan2(-r[0, 1], r[1, 1])
     return np.array([roll, pitch, yaw])
+
+
+def _monitor_field(name: str, doc: str) -> property:
+    """An env attribute that reads and writes ``env.monitor.<name>``."""
+    return property(
+        lambda self: getattr(self.monitor, name), lambda self, v: setattr(self.monitor, name, v), doc=doc
+    )
 
 
 # ----------------------------------------------------------------------------------------------- env
@@ -245,7 +185,11 @@ class AssemblyEnv(gym.Env, ABC):
         self._part_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, PART_SITE)
         self._fixture_pos0 = m.body_pos[self._fixture].copy()
         self._fixture_quat0 = m.body_quat[self._fixture].copy()
-        self._geom_cat = self._classify_geoms()
+        self._geom_cat = geom_categories(m, self.spec_scene, self.driver.robot_geoms, self.driver.part_geoms)
+        self.monitor = TaskMonitor(
+            m, self.driver.data, self.driver, self._geom_cat, cfg,
+            self._is_success, self._in_assembly_zone, self.part_in_fixture,
+        )  # fmt: skip
         self._renderer: mujoco.Renderer | None = None
         self.action_space = self._make_action_space()
         self.observation_space = self._make_observation_space()
@@ -347,12 +291,12 @@ class AssemblyEnv(gym.Env, ABC):
         """Move the fixture (and so the goal) to ``pos`` with ``yaw`` about world z; runs mj_forward."""
         m = self.model
         m.body_pos[self._fixture] = pos
-        m.body_quat[self._fixture] = quat_from_axis_angle(np.array([0, 0, 1.0]), yaw)
+        m.body_quat[self._fixture] = axis_angle_to_quat(np.array([0, 0, 1.0]), yaw)
         mujoco.mj_forward(m, self.data)
         self.fixture_pos = np.asarray(pos, float).copy()
-        self.fixture_rot = quat_to_mat(m.body_quat[self._fixture])
+        self.fixture_rot = quat_to_matrix(m.body_quat[self._fixture])
         self.goal_quat = quat_mul(m.body_quat[self._fixture], EE_DOWN)
-        r_goal = self.goal_rot = quat_to_mat(self.goal_quat)
+        r_goal = self.goal_rot = quat_to_matrix(self.goal_quat)
         self.goal_pos = (
             self.fixture_pos + self.fixture_rot @ self._goal_point() - r_goal @ self.spec_scene.part_offset
         )
@@ -372,7 +316,7 @@ class AssemblyEnv(gym.Env, ABC):
         qf = self.model.body_quat[self._fixture]
         q_goal = quat_mul(qf, EE_DOWN)
         q = q_goal if q_rel is None else quat_mul(quat_mul(qf, q_rel), EE_DOWN)
-        r = quat_to_mat(q)
+        r = quat_to_matrix(q)
         p_part = self.fixture_pos + self.fixture_rot @ np.asarray(p_fix, float)
         return p_part - r @ self.spec_scene.part_offset, q
 
@@ -386,7 +330,7 @@ class AssemblyEnv(gym.Env, ABC):
         q = np.atleast_2d(np.asarray(q_ee, float))
         if p.shape[-1] != 3 or q.shape[-1] != 4 or p.shape[0] != q.shape[0]:
             raise ValueError(f"need p_ee (N, 3) and q_ee (N, 4), got {p.shape} and {q.shape}")
-        r = quat_to_matrix(torch.as_tensor(q / np.linalg.norm(q, axis=-1, keepdims=True))).numpy()
+        r = quat_to_matrix_torch(torch.as_tensor(q / np.linalg.norm(q, axis=-1, keepdims=True))).numpy()
         off = np.asarray(self.spec_scene.part_offset, float)
         part = p + r @ off
         return (part - self.fixture_pos) @ self.fixture_rot
@@ -400,155 +344,35 @@ class AssemblyEnv(gym.Env, ABC):
         r_ee = self.data.site_xmat[self.driver.ee_site].reshape(3, 3)
         return self.fixture_rot.T @ (r_ee @ self.goal_rot.T) @ self.fixture_rot
 
-    # ------------------------------------------------------------------ collisions
-    def _classify_geoms(self) -> np.ndarray:
-        m = self.driver.model
-        cat = np.full(m.ngeom, _OTHER, dtype=np.int8)
-        for g in range(m.ngeom):
-            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
-            if any(name.startswith(p) for p in self.spec_scene.target_prefixes):
-                cat[g] = _TARGET
-            elif any(name.startswith(p) for p in self.spec_scene.obstacle_prefixes):
-                cat[g] = _OBSTACLE
-        cat[self.driver.robot_geoms] = _ROBOT
-        cat[self.driver.part_geoms] = _PART
-        return cat
+    # ------------------------------------------------------------------ monitoring
+    # The episode's monitoring state lives in ``self.monitor`` (:class:`TaskMonitor`); these
+    # properties keep the env's names for it.
+    failure = _monitor_field("failure", "failure reason of the episode (:class:`FailureReason`)")
+    failure_detail = _monitor_field("failure_detail", "what failed, when")
+    max_force = _monitor_field("max_force", "largest low-passed |f| so far [N]")
+    max_moment = _monitor_field("max_moment", "largest low-passed |m| so far [Nm]")
+    collisions = _monitor_field("collisions", "logged :class:`CollisionEvent` s")
+    first_collision = _monitor_field("first_collision", "the first unexpected contact or None")
+    _physics_steps = _monitor_field("physics_steps", "physics steps since reset")
+    _policy_steps = _monitor_field("policy_steps", "env steps since reset")
+    _reached = _monitor_field("reached", "whether the goal was reached inside an env step")
+    _wsum = _monitor_field("wsum", "sum of the wrench over this env step's physics steps in contact (6,)")
+    _wn = _monitor_field("wn", "physics steps counted in this env step's wrench mean")
+    _badqacc0 = _monitor_field("badqacc0", "MuJoCo's bad-qacc warning count at reset")
 
     def _unexpected_contacts(self) -> list[int]:
-        d = self.data
-        n = d.ncon
-        if n == 0:
-            return []
-        geoms = d.contact.geom[:n]
-        c = self._geom_cat[geoms]
-        c1, c2 = c[:, 0], c[:, 1]
-        robot = ((c1 == _ROBOT) & (c2 != _ROBOT)) | ((c2 == _ROBOT) & (c1 != _ROBOT))
-        part = (c1 == _PART) | (c2 == _PART)
-        other = np.where(c1 == _PART, c2, c1)
-        bad = robot | (part & ((other == _OBSTACLE) | (other == _OTHER)))
-        touching_target = part & (other == _TARGET)
-        if touching_target.any() and not self._in_assembly_zone(self.part_in_fixture()):
-            bad |= touching_target
-        if not bad.any():
-            return []
-        return [int(i) for i in np.flatnonzero(bad)]
+        """Indices of the current unexpected contacts (:meth:`TaskMonitor.unexpected_contacts`)."""
+        return self.monitor.unexpected_contacts()
 
-    def _record_collision(self, i: int) -> CollisionEvent:
-        m, d = self.model, self.data
-        con = d.contact[i]
-        g1, g2 = int(con.geom1), int(con.geom2)
-        b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
-
-        def nm(obj: mujoco.mjtObj, k: int) -> str:
-            return mujoco.mj_id2name(m, obj, k) or f"#{k}"
-
-        return CollisionEvent(
-            physics_step=self._physics_steps,
-            policy_step=self._policy_steps,
-            time=float(d.time),
-            geom1=nm(mujoco.mjtObj.mjOBJ_GEOM, g1),
-            geom2=nm(mujoco.mjtObj.mjOBJ_GEOM, g2),
-            body1=nm(mujoco.mjtObj.mjOBJ_BODY, b1),
-            body2=nm(mujoco.mjtObj.mjOBJ_BODY, b2),
-            position=tuple(float(x) for x in con.pos),
-            penetration=float(max(0.0, -con.dist)),
-        )
-
-    # ------------------------------------------------------------------ monitoring
     def _reset_bookkeeping(self) -> None:
-        self._physics_steps = 0
-        self._policy_steps = 0
-        self.collisions: list[CollisionEvent] = []
-        self.first_collision: CollisionEvent | None = None
-        self.failure = FailureReason.NONE
-        self.failure_detail = ""
-        self.max_force = 0.0
-        self.max_moment = 0.0
+        self.monitor.reset()
         self.last_wrench = np.zeros(6)
-        self._wf = np.zeros(6)
-        self._wf_active = False
-        tau = self.cfg.force_filter_time
-        self._alpha = 1.0 if tau <= 0 else min(1.0, self.driver.model.opt.timestep / tau)
-        self._active_pairs: set[tuple[int, int]] = set()
-        self._wsum = np.zeros(6)
-        self._wn = 0
-        self._reached = False
         self._prev_depth = 0.0
         self._done = False
-        self._badqacc0 = 0
 
     def _monitor(self, _i: int) -> bool:
         """Called after every physics step; returns True to stop the episode now."""
-        self._physics_steps += 1
-        d = self.driver.data
-        # physics blow-up: non-finite state, exploding speeds or MuJoCo's own bad-qacc reset
-        qv = d.qvel
-        vmax = max(float(qv.max()), -float(qv.min())) if qv.size else 0.0
-        if (
-            not math.isfinite(vmax)
-            or vmax > self.cfg.max_velocity
-            or d.warning[_BADQACC].number > self._badqacc0
-        ):
-            self.failure = FailureReason.PHYSICS_INSTABILITY
-            self.failure_detail = f"max |qvel| = {vmax:.3g} at t = {d.time:.4f} s"
-            return True
-        every = self.cfg.success_check_every
-        if (
-            every > 0
-            and self.cfg.terminate_on_success
-            and self._physics_steps % every == 0
-            and self._is_success()
-        ):
-            self._reached = True
-            return True
-        self._wn += 1
-        if d.ncon == 0:
-            if self._wf_active:
-                self._wf *= 1.0 - self._alpha
-                if float(np.abs(self._wf).max()) < 1e-6:
-                    self._wf[:] = 0.0
-                    self._wf_active = False
-            return False
-        w = self.driver.wrench()
-        if not np.all(np.isfinite(w)):
-            self.failure = FailureReason.PHYSICS_INSTABILITY
-            self.failure_detail = f"non-finite wrench at t = {d.time:.4f} s"
-            return True
-        self._wf += self._alpha * (w - self._wf)
-        self._wf_active = True
-        self._wsum += w
-        wf = self._wf
-        f, mo = float(np.linalg.norm(wf[:3])), float(np.linalg.norm(wf[3:]))
-        self.max_force = max(self.max_force, f)
-        self.max_moment = max(self.max_moment, mo)
-        if f > self.cfg.force_limit or mo > self.cfg.torque_limit:
-            self.failure = FailureReason.EXCESSIVE_FORCE
-            self.failure_detail = f"|f| = {f:.1f} N, |m| = {mo:.2f} Nm at t = {d.time:.4f} s"
-            return True
-        bad = self._unexpected_contacts()
-        if not bad:
-            self._active_pairs = set()
-            return False
-        geoms = self.data.contact.geom
-        pairs = {(int(geoms[i, 0]), int(geoms[i, 1])): i for i in bad}
-        if pairs.keys() - self._active_pairs:
-            # an event when a pair starts touching (not at every step of a sustained contact)
-            for pair, i in pairs.items():
-                if pair in self._active_pairs:
-                    continue
-                ev = self._record_collision(i)
-                if self.first_collision is None:
-                    self.first_collision = ev
-                if len(self.collisions) < self.cfg.max_collision_events:
-                    self.collisions.append(ev)
-        self._active_pairs = set(pairs)
-        if self.cfg.abort_on_collision:
-            self.failure = FailureReason.UNEXPECTED_COLLISION
-            ev = self.first_collision
-            assert ev is not None
-            self.failure_detail = f"{ev.geom1} / {ev.geom2} at t = {ev.time:.4f} s (step {ev.policy_step})"
-            return True
-        return False
+        return self.monitor.after_step(_i)
 
     # ------------------------------------------------------------------ gym API
     def reset(
@@ -626,7 +450,7 @@ class AssemblyEnv(gym.Env, ABC):
         """Run ``n`` monitored physics steps; True when the episode must stop (failure)."""
         drv = self.driver
         if self.controller_every == 1:
-            drv.step(n, monitor=self._monitor)
+            drv.step(n, monitor=self.monitor.after_step)
             return self._sanitize() or self.failure != FailureReason.NONE
         # controller at a lower rate: hold torques between updates
         done = 0
@@ -666,20 +490,8 @@ class AssemblyEnv(gym.Env, ABC):
         return False
 
     # ------------------------------------------------------------------ snapshots
-    _SNAP_ATTRS = (
-        "_physics_steps",
-        "_policy_steps",
-        "first_collision",
-        "failure",
-        "failure_detail",
-        "max_force",
-        "max_moment",
-        "_prev_depth",
-        "_done",
-        "_reached",
-        "_target_pos",
-        "_target_quat",
-    )
+    #: the env's own episode fields in a snapshot (the monitor snapshots its state itself)
+    _SNAP_ATTRS = ("_prev_depth", "_done", "_target_pos", "_target_quat")
 
     def snapshot(self) -> dict[str, Any]:
         """Copy of the full simulation + controller + episode state (for replays, see demonstrators)."""
@@ -688,10 +500,7 @@ class AssemblyEnv(gym.Env, ABC):
         state = np.empty(mujoco.mj_stateSize(m, spec))
         mujoco.mj_getState(m, d, state, spec)
         snap: dict[str, Any] = {k: getattr(self, k) for k in self._SNAP_ATTRS}
-        snap["_wf"] = self._wf.copy()
-        snap["_wf_active"] = self._wf_active
-        snap["collisions"] = list(self.collisions)
-        snap["_active_pairs"] = set(self._active_pairs)
+        snap["_monitor"] = self.monitor.snapshot()
         snap["_state"] = state
         snap["_control"] = self.driver.control_state()
         return snap
@@ -704,10 +513,7 @@ class AssemblyEnv(gym.Env, ABC):
         for k in self._SNAP_ATTRS:
             v = snap[k]
             setattr(self, k, v.copy() if isinstance(v, np.ndarray) else v)
-        self._wf = snap["_wf"].copy()
-        self._wf_active = snap["_wf_active"]
-        self.collisions = list(snap["collisions"])
-        self._active_pairs = set(snap["_active_pairs"])
+        self.monitor.restore(snap["_monitor"])
         self.driver.set_control_state(snap["_control"])
 
     # ------------------------------------------------------------------ actions

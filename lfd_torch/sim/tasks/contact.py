@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfd_torch.sim.controllers.base import quat_mul
+from lfd_torch.geometry.quat_np import axis_angle_to_quat, quat_mul
 
 __all__ = [
     "ContactParams",
@@ -32,7 +32,6 @@ __all__ = [
     "ring_of_boxes",
     "chamfer_ring",
     "rect_frame",
-    "quat_z",
     "fmt",
 ]
 
@@ -91,9 +90,7 @@ def mjcf_header(params: ContactParams = STIFF_CONTACT, *, gravity: float = -9.81
     )
 
 
-def quat_z(angle: float) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation by ``angle`` [rad] about z."""
-    return np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)])
+_Z_AXIS = np.array([0.0, 0.0, 1.0])
 
 
 def box(
@@ -158,7 +155,16 @@ def ring_of_boxes(
         a = 2 * np.pi * i / n_segments
         c = inner_radius + wall / 2
         pos = (center[0] + c * np.cos(a), center[1] + c * np.sin(a), zc)
-        geoms.append(box(f"{prefix}{i}", (wall / 2, half_t, half_z), pos, quat_z(a), rgba=rgba, extra=extra))
+        geoms.append(
+            box(
+                f"{prefix}{i}",
+                (wall / 2, half_t, half_z),
+                pos,
+                axis_angle_to_quat(_Z_AXIS, a),
+                rgba=rgba,
+                extra=extra,
+            )
+        )
     return geoms
 
 
@@ -194,7 +200,7 @@ def chamfer_ring(
         r_mid = inner_radius + s / 2 * np.sqrt(0.5)
         z_mid = z_top + s / 2 * np.sqrt(0.5)
         cr, cz = r_mid + n_r * half_n, z_mid + n_z * half_n
-        q = quat_mul(quat_z(a), q_tilt)
+        q = quat_mul(axis_angle_to_quat(_Z_AXIS, a), q_tilt)
         pos = (center[0] + cr * np.cos(a), center[1] + cr * np.sin(a), cz)
         geoms.append(box(f"{prefix}{i}", (half_n, half_t, s / 2), pos, q, rgba=rgba, extra=extra))
     return geoms

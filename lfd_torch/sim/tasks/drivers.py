@@ -20,14 +20,14 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from lfd_torch.geometry.quat_np import rotation_error
 from lfd_torch.sim.controllers.admittance import AdmittanceController
-from lfd_torch.sim.controllers.base import quat_log_error
 from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceController, ImpedanceGains
 from lfd_torch.sim.controllers.joint_impedance import JointImpedanceController
 from lfd_torch.sim.robot.handles import PandaHandles, set_joint_state
 from lfd_torch.sim.robot.ik import solve_ik
 from lfd_torch.sim.robot.panda import Q_HOME, build_scene_xml
-from lfd_torch.sim.robot.wrench import contact_wrench, contact_wrench_on_geoms
+from lfd_torch.sim.robot.wrench import FTReader, contact_wrench_on_geoms
 from lfd_torch.sim.tasks.scenes import SceneSpec, floating_scene_xml
 
 __all__ = ["Driver", "PandaDriver", "FloatingDriver", "ImpedanceGains", "make_driver"]
@@ -124,6 +124,7 @@ class PandaDriver(Driver):
         self._qsl = h.qpos_adr
         self._asl = h.actuator_ids
         self.q_init = Q_HOME.copy()
+        self._ft = FTReader(self.model, self.data, self.handles)
 
     def reset(
         self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0
@@ -210,7 +211,11 @@ class PandaDriver(Driver):
 
     def wrench(self) -> np.ndarray:
         """F/T reading in the project convention (environment on part, world axes, about ee_site)."""
-        return contact_wrench(self.model, self.data, self.handles)
+        return self._ft.read()
+
+    def wrench_into(self, out: np.ndarray) -> np.ndarray:
+        """:meth:`wrench` into ``out`` (6,) (the monitor's per-step reading); returns ``out``."""
+        return self._ft.read(out)
 
     def control_state(self) -> dict:
         """Copy of the controllers' targets and gains (see :meth:`AssemblyEnv.snapshot`)."""
@@ -349,7 +354,7 @@ class FloatingDriver(Driver):
         mujoco.mju_mat2Quat(self._quat, d.site_xmat[self.ee_site])
         f = g.k_pos * (self.pos_d - p) - g.d_pos * v - self.wrench_ff[:3]
         f[2] += self.mass * 9.81
-        t = g.k_ori * quat_log_error(self.quat_d, self._quat) - g.d_ori * w - self.wrench_ff[3:]
+        t = g.k_ori * rotation_error(self.quat_d, self._quat) - g.d_ori * w - self.wrench_ff[3:]
         com = d.xipos[self.body]
         # xfrc_applied acts at the centre of mass: move the moment from the EE site to the com
         d.xfrc_applied[self.body, :3] = f
@@ -376,6 +381,11 @@ class FloatingDriver(Driver):
         return contact_wrench_on_geoms(
             self.model, self.data, self._part_geom_mask, self.data.site_xpos[self.ee_site]
         )
+
+    def wrench_into(self, out: np.ndarray) -> np.ndarray:
+        """:meth:`wrench` into ``out`` (6,); returns ``out``."""
+        out[:] = self.wrench()
+        return out
 
 
 def make_driver(robot: str, spec: SceneSpec, gains: ImpedanceGains | None = None) -> Driver:

@@ -85,7 +85,9 @@ def capture_panda(drv) -> dict[str, np.ndarray]:
         "K": c.stiffness.ravel(),
         "D": c.damping.ravel(),
         "q_null": c.q_null.copy(),
-        "jq_d": drv.joint_controller.q_d.copy() if drv.joint_controller.q_d is not None else np.full(7, np.nan),
+        "jq_d": drv.joint_controller.q_d.copy()
+        if drv.joint_controller.q_d is not None
+        else np.full(7, np.nan),
     }
     a = drv.admittance
     if a is not None and drv.mode == "admittance":
@@ -153,7 +155,7 @@ class Recorder:
         }
 
     def _contacts(self) -> np.ndarray:
-        bad = self.env._unexpected_contacts()
+        bad = self.env._unexpected_contacts()  # 27830a0: AssemblyEnv._unexpected_contacts
         out = np.full(MAX_CONTACTS + 1, -1.0)
         out[0] = self.env.data.ncon
         out[1 : 1 + len(bad)] = bad

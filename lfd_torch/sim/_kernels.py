@@ -1,0 +1,265 @@
+"""Compiled (numba) arithmetic of the 1 kHz loop: the control laws' linear algebra and the task
+monitor's per-step checks, each one call per physics step.
+
+Why compiled: at 1 kHz every numpy call on a 6- or 7-vector costs 0.3-1.5 us of interpreter and
+dispatch overhead for nanoseconds of arithmetic; the Cartesian impedance law took ~20 of them per
+step (13-20 us) against a 5-7 us ``mj_step`` in free space. One ``numba.njit`` call costs ~1.5 us.
+MuJoCo still does everything it has a function for (``mj_jacSite``, ``mju_mat2Quat``,
+``mju_subQuat``, ``mju_rotVecQuat``, the physics); these kernels only do the products, the
+damped null-space solve, clipping, the F/T conversion and the monitor's reductions. They compute the
+same expressions as the numpy code they replace (torque parity to 1e-10 N m per step:
+``tests/sim/test_torque_parity.py``); only the order of floating-point sums may differ.
+
+Kernels are compiled on first use and cached on disk (``cache=True``, next to this file or in
+``NUMBA_CACHE_DIR``); float64 only, no fast-math.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = [
+    "impedance_torque",
+    "joint_torque",
+    "abs_max",
+    "ft_wrench",
+    "filter_wrench",
+    "decay_filter",
+    "classify_contacts",
+]
+
+_jit = numba.njit(cache=True, nogil=True, fastmath=False, boundscheck=False)
+
+
+@_jit
+def impedance_torque(
+    jac: np.ndarray,
+    pos_d: np.ndarray,
+    site_xpos: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    bias: np.ndarray,
+    kd: np.ndarray,
+    wrench_ff: np.ndarray,
+    null_k: np.ndarray,
+    null_d: np.ndarray,
+    q_null: np.ndarray,
+    lam2: float,
+    flags: int,
+    tau_max: np.ndarray,
+    x: np.ndarray,
+    work: np.ndarray,
+    tau: np.ndarray,
+) -> None:
+    """Seed 000 eq. 10 with the exact damped null-space posture term, into ``tau`` (7,).
+
+    ``x`` (12,) holds ``[e_p; e_o; v; w]`` with ``e_o`` (``x[3:6]``) already filled by the caller;
+    this fills ``e_p = pos_d - site_xpos`` and the twist ``J qvel``. Then
+    ``tau = J^T (KD x - w_ff - y) + t0 (+ bias)``, clipped, with ``t0 = k_n (q_n - q) - d_n qd`` and
+    ``y = (J J^T + lambda^2 I)^-1 J t0`` (so that ``J^T y`` removes ``t0``'s task-space part:
+    ``N t0 = t0 - J^T y``). ``flags``: 1 feed-forward, 2 null-space term, 4 gravity compensation,
+    8 clip. ``work`` (64,) is scratch (A (36), t0 (7), J t0 (6), wrench (6), y (6)).
+    """
+    nr, nc = 6, 7
+    for i in range(3):
+        x[i] = pos_d[i] - site_xpos[i]
+    for i in range(nr):
+        s = 0.0
+        for j in range(nc):
+            s += jac[i, j] * qvel[j]
+        x[6 + i] = s
+    wr = work[49:55]
+    for i in range(nr):
+        s = 0.0
+        for j in range(12):
+            s += kd[i, j] * x[j]
+        wr[i] = s
+    if flags & 1:
+        for i in range(nr):
+            wr[i] -= wrench_ff[i]
+    t0 = work[36:43]
+    if flags & 2:
+        a = work[0:36]
+        jt = work[43:49]
+        y = work[55:61]
+        for j in range(nc):
+            t0[j] = null_k[j] * (q_null[j] - qpos[j]) - null_d[j] * qvel[j]
+        for i in range(nr):
+            s = 0.0
+            for k in range(nc):
+                s += jac[i, k] * t0[k]
+            jt[i] = s
+            for j in range(i + 1):
+                s = 0.0
+                for k in range(nc):
+                    s += jac[i, k] * jac[j, k]
+                a[i * nr + j] = s
+        for i in range(nr):
+            a[i * nr + i] += lam2
+        # Cholesky A = L L^T (lower triangle in place), then L L^T y = J t0
+        for j in range(nr):
+            s = a[j * nr + j]
+            for k in range(j):
+                s -= a[j * nr + k] * a[j * nr + k]
+            ljj = math.sqrt(s)
+            a[j * nr + j] = ljj
+            for i in range(j + 1, nr):
+                s = a[i * nr + j]
+                for k in range(j):
+                    s -= a[i * nr + k] * a[j * nr + k]
+                a[i * nr + j] = s / ljj
+        for i in range(nr):
+            s = jt[i]
+            for k in range(i):
+                s -= a[i * nr + k] * y[k]
+            y[i] = s / a[i * nr + i]
+        for i in range(nr - 1, -1, -1):
+            s = y[i]
+            for k in range(i + 1, nr):
+                s -= a[k * nr + i] * y[k]
+            y[i] = s / a[i * nr + i]
+        for i in range(nr):
+            wr[i] -= y[i]
+    for j in range(nc):
+        s = 0.0
+        for i in range(nr):
+            s += jac[i, j] * wr[i]
+        if flags & 2:
+            s += t0[j]
+        if flags & 4:
+            s += bias[j]
+        if flags & 8:
+            if s > tau_max[j]:
+                s = tau_max[j]
+            elif s < -tau_max[j]:
+                s = -tau_max[j]
+        tau[j] = s
+
+
+@_jit
+def joint_torque(
+    q_d: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    bias: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    flags: int,
+    tau_max: np.ndarray,
+    tau: np.ndarray,
+) -> None:
+    """Joint impedance ``K_j (q_d - q) - D_j qd (+ bias)``, clipped, into ``tau`` (7,); ``flags``
+    as :func:`impedance_torque` (4 gravity compensation, 8 clip)."""
+    for j in range(7):
+        s = stiffness[j] * (q_d[j] - qpos[j]) - damping[j] * qvel[j]
+        if flags & 4:
+            s += bias[j]
+        if flags & 8:
+            if s > tau_max[j]:
+                s = tau_max[j]
+            elif s < -tau_max[j]:
+                s = -tau_max[j]
+        tau[j] = s
+
+
+@_jit
+def abs_max(v: np.ndarray) -> float:
+    """``max |v_i|`` (NaN if any entry is NaN; 0 for an empty vector)."""
+    m = 0.0
+    for i in range(v.shape[0]):
+        a = abs(v[i])
+        if a != a:
+            return a
+        if a > m:
+            m = a
+    return m
+
+
+@_jit
+def ft_wrench(
+    force: np.ndarray,
+    torque: np.ndarray,
+    ft_xmat: np.ndarray,
+    ft_xpos: np.ndarray,
+    ee_xpos: np.ndarray,
+    com: np.ndarray,
+    weight: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The F/T reading in the project convention (:func:`lfd_torch.sim.robot.wrench.contact_wrench`).
+
+    ``f = -R F - m g``, ``m_site = -R M - (c - p_site) x (m g)``, ``m_ee = m_site + (p_site - p_ee) x f``
+    with ``R`` the sensor site's rotation (``ft_xmat``, (9,) row-major) and ``weight = m g`` (3,).
+    """
+    for i in range(3):
+        f = 0.0
+        t = 0.0
+        for k in range(3):
+            f += ft_xmat[3 * i + k] * force[k]
+            t += ft_xmat[3 * i + k] * torque[k]
+        out[i] = -f - weight[i]
+        out[3 + i] = -t
+    a0, a1, a2 = com[0] - ft_xpos[0], com[1] - ft_xpos[1], com[2] - ft_xpos[2]
+    out[3] -= a1 * weight[2] - a2 * weight[1]
+    out[4] -= a2 * weight[0] - a0 * weight[2]
+    out[5] -= a0 * weight[1] - a1 * weight[0]
+    b0, b1, b2 = ft_xpos[0] - ee_xpos[0], ft_xpos[1] - ee_xpos[1], ft_xpos[2] - ee_xpos[2]
+    out[3] += b1 * out[2] - b2 * out[1]
+    out[4] += b2 * out[0] - b0 * out[2]
+    out[5] += b0 * out[1] - b1 * out[0]
+
+
+@_jit
+def filter_wrench(w: np.ndarray, wf: np.ndarray, wsum: np.ndarray, alpha: float, stats: np.ndarray) -> bool:
+    """One step of the monitor's force filter: ``wf += alpha (w - wf)``, ``wsum += w``.
+
+    :returns: False (and leaves ``wf`` / ``wsum`` alone) when ``w`` is not finite; else True with
+        ``stats[0] = |wf[:3]|``, ``stats[1] = |wf[3:]|``.
+    """
+    for i in range(6):
+        if not math.isfinite(w[i]):
+            return False
+    for i in range(6):
+        wf[i] += alpha * (w[i] - wf[i])
+        wsum[i] += w[i]
+    stats[0] = math.sqrt(wf[0] * wf[0] + wf[1] * wf[1] + wf[2] * wf[2])
+    stats[1] = math.sqrt(wf[3] * wf[3] + wf[4] * wf[4] + wf[5] * wf[5])
+    return True
+
+
+@_jit
+def decay_filter(wf: np.ndarray, alpha: float) -> bool:
+    """Contact-free step of the force filter: ``wf *= 1 - alpha``; zeroes it and returns False once
+    ``max |wf| < 1e-6`` (the filter is then inactive), else True."""
+    m = 0.0
+    for i in range(6):
+        wf[i] *= 1.0 - alpha
+        a = abs(wf[i])
+        if a > m:
+            m = a
+    if m < 1e-6:
+        for i in range(6):
+            wf[i] = 0.0
+        return False
+    return True
+
+
+@_jit
+def classify_contacts(geom: np.ndarray, pair_code: np.ndarray, out: np.ndarray) -> int:
+    """Per contact ``i`` (geom pairs (ncon, 2)), ``out[i] = pair_code[g1, g2]`` (0 expected, 1
+    unexpected, 2 part on a target feature: unexpected outside the assembly zone).
+
+    :returns: bit 1 set if any contact is unexpected, bit 2 if any touches a target feature.
+    """
+    flags = 0
+    for i in range(geom.shape[0]):
+        c = pair_code[geom[i, 0], geom[i, 1]]
+        out[i] = c
+        if c == 1:
+            flags |= 1
+        elif c == 2:
+            flags |= 2
+    return flags
