@@ -18,7 +18,6 @@ import time
 import mujoco
 import numpy as np
 
-
 logging.disable(logging.WARNING)  # episodes ended by random actions log a warning each
 
 

@@ -34,59 +34,69 @@ __all__ = [
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, boundscheck=False)
 
 
+#: layout of :func:`impedance_torque`'s parameter vector ``p``: ``[K, -D]`` (6 x 12, row-major), the
+#: posture stiffness and damping (7 each), the torque limits (7), ``lambda^2``
+P_KD, P_KN, P_DN, P_TMAX, P_LAM2, P_SIZE = 0, 72, 79, 86, 93, 94
+#: layout of its work vector ``w``: ``x = [e_p; e_o; v; w]`` (12), the body-frame rotation error ``r``
+#: (3, filled by the caller), the torques (7), scratch (64)
+W_X, W_RB, W_TAU, W_SCRATCH, W_SIZE = 0, 12, 15, 22, 86
+
+
 @_jit
 def impedance_torque(
     jac: np.ndarray,
     pos_d: np.ndarray,
     site_xpos: np.ndarray,
+    site_xmat: np.ndarray,
     qpos: np.ndarray,
     qvel: np.ndarray,
     bias: np.ndarray,
-    kd: np.ndarray,
     wrench_ff: np.ndarray,
-    null_k: np.ndarray,
-    null_d: np.ndarray,
     q_null: np.ndarray,
-    lam2: float,
+    p: np.ndarray,
     flags: int,
-    tau_max: np.ndarray,
-    x: np.ndarray,
-    work: np.ndarray,
-    tau: np.ndarray,
+    w: np.ndarray,
 ) -> None:
-    """Seed 000 eq. 10 with the exact damped null-space posture term, into ``tau`` (7,).
+    """Seed 000 eq. 10 with the exact damped null-space posture term; torques into ``w[W_TAU:]`` (7).
 
-    ``x`` (12,) holds ``[e_p; e_o; v; w]`` with ``e_o`` (``x[3:6]``) already filled by the caller;
-    this fills ``e_p = pos_d - site_xpos`` and the twist ``J qvel``. Then
+    Fills ``x`` with ``[e_p; e_o; v; w]``: ``e_p = pos_d - site_xpos``, ``e_o = R r`` (the caller's
+    ``mju_subQuat`` rotation ``r`` in the site frame, rotated into world axes by the site's ``R`` =
+    ``site_xmat`` (9,) row-major; halved with flag 16) and the twist ``J qvel``. Then
     ``tau = J^T (KD x - w_ff - y) + t0 (+ bias)``, clipped, with ``t0 = k_n (q_n - q) - d_n qd`` and
     ``y = (J J^T + lambda^2 I)^-1 J t0`` (so that ``J^T y`` removes ``t0``'s task-space part:
     ``N t0 = t0 - J^T y``). ``flags``: 1 feed-forward, 2 null-space term, 4 gravity compensation,
-    8 clip. ``work`` (64,) is scratch (A (36), t0 (7), J t0 (6), wrench (6), y (6)).
+    8 clip, 16 half-angle ``e_o``. Few arguments on purpose: each costs ~0.1 us to pass.
     """
     nr, nc = 6, 7
+    x = w[W_X : W_X + 12]
+    rb = w[W_RB : W_RB + 3]
+    tau = w[W_TAU : W_TAU + 7]
+    a = w[W_SCRATCH : W_SCRATCH + 36]
+    t0 = w[W_SCRATCH + 36 : W_SCRATCH + 43]
+    jt = w[W_SCRATCH + 43 : W_SCRATCH + 49]
+    wr = w[W_SCRATCH + 49 : W_SCRATCH + 55]
+    y = w[W_SCRATCH + 55 : W_SCRATCH + 61]
+    scale = 0.5 if flags & 16 else 1.0
     for i in range(3):
         x[i] = pos_d[i] - site_xpos[i]
+        r = site_xmat[3 * i] * rb[0] + site_xmat[3 * i + 1] * rb[1]
+        x[3 + i] = scale * (r + site_xmat[3 * i + 2] * rb[2])
     for i in range(nr):
         s = 0.0
         for j in range(nc):
             s += jac[i, j] * qvel[j]
         x[6 + i] = s
-    wr = work[49:55]
     for i in range(nr):
         s = 0.0
         for j in range(12):
-            s += kd[i, j] * x[j]
+            s += p[P_KD + 12 * i + j] * x[j]
         wr[i] = s
     if flags & 1:
         for i in range(nr):
             wr[i] -= wrench_ff[i]
-    t0 = work[36:43]
     if flags & 2:
-        a = work[0:36]
-        jt = work[43:49]
-        y = work[55:61]
         for j in range(nc):
-            t0[j] = null_k[j] * (q_null[j] - qpos[j]) - null_d[j] * qvel[j]
+            t0[j] = p[P_KN + j] * (q_null[j] - qpos[j]) - p[P_DN + j] * qvel[j]
         for i in range(nr):
             s = 0.0
             for k in range(nc):
@@ -98,7 +108,7 @@ def impedance_torque(
                     s += jac[i, k] * jac[j, k]
                 a[i * nr + j] = s
         for i in range(nr):
-            a[i * nr + i] += lam2
+            a[i * nr + i] += p[P_LAM2]
         # Cholesky A = L L^T (lower triangle in place), then L L^T y = J t0
         for j in range(nr):
             s = a[j * nr + j]
@@ -132,10 +142,11 @@ def impedance_torque(
         if flags & 4:
             s += bias[j]
         if flags & 8:
-            if s > tau_max[j]:
-                s = tau_max[j]
-            elif s < -tau_max[j]:
-                s = -tau_max[j]
+            tmax = p[P_TMAX + j]
+            if s > tmax:
+                s = tmax
+            elif s < -tmax:
+                s = -tmax
         tau[j] = s
 
 

@@ -65,7 +65,8 @@ def test_agreement_holds_at_the_edge_cases() -> None:
         _close(quat_np.quat_slerp(a, b, 0.3), qt.quat_slerp(_t(a), _t(b), _t(np.asarray(0.3))))
     for rv in (np.zeros(3), np.array([1e-13, 0, 0]), np.array([1e-4, 0, 0]), np.array([np.pi, 0, 0])):
         _close(quat_np.rotvec_to_quat(rv), qt.rotvec_to_quat(_t(rv)))
-    for rot in (np.eye(3), np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0])):
+    flips = (np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]))
+    for rot in (np.eye(3), *flips):
         _close(quat_np.matrix_to_quat(rot), qt.matrix_to_quat(_t(rot)))
 
 

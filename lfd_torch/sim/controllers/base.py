@@ -41,6 +41,8 @@ class DataViews:
     ctrl: np.ndarray | None
     site_xpos: np.ndarray
     site_xmat: np.ndarray
+    #: the EE site's quaternion: ``data.xquat`` of its body when the site is not rotated on it, else None
+    site_quat: np.ndarray | None = None
 
 
 class TorqueController(ABC):
@@ -81,6 +83,10 @@ class TorqueController(ABC):
         self.last_tau = np.zeros(7)
         self._flags = 0
         self._update_flags()
+        sid = self.handles.ee_site_id
+        # an EE site not rotated on its body has that body's xquat as its orientation (no mat -> quat)
+        unrotated = np.array_equal(model.site_quat[sid], [1.0, 0.0, 0.0, 0.0])
+        self._site_body = int(model.site_bodyid[sid]) if unrotated else -1
         self._vdata: mujoco.MjData | None = None
         self._v: DataViews | None = None
 
@@ -120,6 +126,7 @@ class TorqueController(ABC):
             ctrl=data.ctrl[self._asl] if self._contiguous else None,
             site_xpos=data.site_xpos[sid],
             site_xmat=data.site_xmat[sid],
+            site_quat=data.xquat[self._site_body] if self._site_body >= 0 else None,
         )
         if self._contiguous:  # real views stay valid for the lifetime of ``data``
             self._vdata, self._v = data, v

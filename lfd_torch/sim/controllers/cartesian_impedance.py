@@ -115,37 +115,42 @@ class CartesianImpedanceController(TorqueController):
         )
         if orientation_log not in ("full", "half"):
             raise ValueError(f"orientation_log must be 'full' or 'half', got {orientation_log!r}")
-        self.full_angle = orientation_log == "full"
+        self._full_angle = orientation_log == "full"
         self._sid = self.handles.ee_site_id
         self._jfull = np.zeros((6, model.nv))
         self._jacp, self._jacr = self._jfull[:3], self._jfull[3:]
         self._jac_is_full = model.nv == 7 and isinstance(self._dsl, slice) and self._dsl.start == 0
         self._jac = np.zeros((6, 7))
         self._quat = np.zeros(4)
-        self._rb = np.zeros(3)
+        # kernel buffers (lfd_torch.sim._kernels.impedance_torque): parameters and work, views into them
+        self._p = np.zeros(_k.P_SIZE)
+        self._w = np.zeros(_k.W_SIZE)
+        self._p[_k.P_TMAX : _k.P_TMAX + 7] = self._tau_max
+        self._rb = self._w[_k.W_RB : _k.W_RB + 3]
         self._y = np.zeros(6)
-        self._x = np.zeros(12)
+        self._x = self._w[_k.W_X : _k.W_X + 12]
         self._x_p, self._x_r, self._x_v = self._x[:3], self._x[3:6], self._x[6:]
         self._K = np.zeros((6, 6))
         self._D = np.zeros((6, 6))
-        self._KD = np.zeros((6, 12))
+        self._KD = self._p[_k.P_KD : _k.P_KD + 72].reshape(6, 12)
         self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
         self._gains: ImpedanceGains | None = None  # the ImpedanceGains now in force (None: K, D given)
         self.set_gains(ImpedanceGains.approaching() if gains is None else gains)
         kn = np.broadcast_to(np.asarray(null_stiffness, dtype=np.float64), (7,)).copy()
         if np.any(kn < 0):
             raise ValueError("null_stiffness must be >= 0")
-        self.null_stiffness = kn
-        self.null_damping = (
+        self._p[_k.P_KN : _k.P_KN + 7] = kn
+        self._p[_k.P_DN : _k.P_DN + 7] = (
             2.0 * np.sqrt(kn)
             if null_damping is None
-            else np.broadcast_to(np.asarray(null_damping, dtype=np.float64), (7,)).copy()
+            else np.broadcast_to(np.asarray(null_damping, dtype=np.float64), (7,))
         )
         self.q_null = Q_HOME.copy() if q_null is None else np.asarray(q_null, dtype=np.float64).copy()
         if self.q_null.shape != (7,):
             raise ValueError(f"q_null must have shape (7,), got {self.q_null.shape}")
         self._use_null = bool(np.any(kn > 0) or np.any(self.null_damping > 0))
         self._lam2 = float(pinv_damping) ** 2
+        self._p[_k.P_LAM2] = self._lam2
         self._lam2_eye = self._lam2 * np.eye(6)
         if int(null_space_period) < 1:
             raise ValueError("null_space_period must be >= 1")
@@ -157,16 +162,47 @@ class CartesianImpedanceController(TorqueController):
         self.quat_d: np.ndarray | None = None
         self.wrench_ff = np.zeros(6)
         self._has_ff = False
-        self._tau = np.zeros(7)
-        self._work = np.zeros(64)
+        self._tau = self._w[_k.W_TAU : _k.W_TAU + 7]
         self._update_flags()
 
     def _update_flags(self) -> None:
         """Kernel flags: 1 feed-forward, 2 null space, 4 gravity compensation, 8 clipping."""
         super()._update_flags()
-        self._flags |= int(getattr(self, "_has_ff", False)) | 2 * int(getattr(self, "_use_null", False))
+        self._flags |= (
+            int(getattr(self, "_has_ff", False))
+            | 2 * int(getattr(self, "_use_null", False))
+            | 16 * int(not getattr(self, "_full_angle", True))
+        )
 
     # ------------------------------------------------------------------ configuration
+    @property
+    def null_stiffness(self) -> np.ndarray:
+        """Posture stiffness ``k_n`` (7,) [Nm/rad] (a view: in-place edits take effect)."""
+        return self._p[_k.P_KN : _k.P_KN + 7]
+
+    @null_stiffness.setter
+    def null_stiffness(self, k: np.ndarray) -> None:
+        self._p[_k.P_KN : _k.P_KN + 7] = np.broadcast_to(np.asarray(k, dtype=np.float64), (7,))
+
+    @property
+    def null_damping(self) -> np.ndarray:
+        """Posture damping ``d_n`` (7,) [Nm s/rad] (a view: in-place edits take effect)."""
+        return self._p[_k.P_DN : _k.P_DN + 7]
+
+    @null_damping.setter
+    def null_damping(self, d: np.ndarray) -> None:
+        self._p[_k.P_DN : _k.P_DN + 7] = np.broadcast_to(np.asarray(d, dtype=np.float64), (7,))
+
+    @property
+    def full_angle(self) -> bool:
+        """Whether ``e_o`` is the full-angle rotation vector (else seed 000 eq. 5's half-angle log)."""
+        return self._full_angle
+
+    @full_angle.setter
+    def full_angle(self, on: bool) -> None:
+        self._full_angle = bool(on)
+        self._update_flags()
+
     @property
     def stiffness(self) -> np.ndarray:
         """Current ``K``, shape (6, 6) (a copy)."""
@@ -275,17 +311,16 @@ class CartesianImpedanceController(TorqueController):
         v = self._v if data is self._vdata else self.views(data)
         jac = self.jacobian(data)
         # e_o: q_d = q * exp(r_body) (mju_subQuat, wrapped to the shortest path), world axes = R r_body
-        mujoco.mju_mat2Quat(self._quat, v.site_xmat)
-        mujoco.mju_subQuat(self._rb, self.quat_d, self._quat)
-        mujoco.mju_rotVecQuat(self._x_r, self._rb, self._quat)
-        if not self.full_angle:
-            self._x_r *= 0.5
+        q = v.site_quat
+        if q is None:
+            q = self._quat
+            mujoco.mju_mat2Quat(q, v.site_xmat)
+        mujoco.mju_subQuat(self._rb, self.quat_d, q)
         tau = self._tau
         if self.null_space_period == 1 or not self._use_null:
             _k.impedance_torque(
-                jac, self.pos_d, v.site_xpos, v.qpos, v.qvel, v.bias, self._KD, self.wrench_ff,
-                self.null_stiffness, self.null_damping, self.q_null, self._lam2, self._flags,
-                self._tau_max, self._x, self._work, tau,
+                jac, self.pos_d, v.site_xpos, v.site_xmat, v.qpos, v.qvel, v.bias, self.wrench_ff,
+                self.q_null, self._p, self._flags, self._w,
             )  # fmt: skip
         else:
             self._compute_periodic_null(jac, v, tau)
@@ -295,6 +330,9 @@ class CartesianImpedanceController(TorqueController):
     def _compute_periodic_null(self, jac: np.ndarray, v: DataViews, tau: np.ndarray) -> None:
         """``null_space_period > 1``: the projector ``N`` is refreshed every that many calls."""
         qd = v.qvel
+        self._x_r[:] = v.site_xmat.reshape(3, 3) @ self._rb
+        if not self.full_angle:
+            self._x_r *= 0.5
         np.subtract(self.pos_d, v.site_xpos, out=self._x_p)
         np.dot(jac, qd, out=self._x_v)
         wrench = self._KD @ self._x  # K e - D [v; w]
@@ -331,4 +369,5 @@ class CartesianImpedanceController(TorqueController):
     def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
         self._gains = None
         self._K, self._D = k, d
-        self._KD = np.hstack([k, -d])  # (6, 12): wrench = [K, -D] [e; twist]
+        self._KD[:, :6] = k  # (6, 12): wrench = [K, -D] [e; twist]
+        self._KD[:, 6:] = -d

@@ -183,6 +183,9 @@ class AssemblyEnv(gym.Env, ABC):
         self.max_policy_steps = int(round(cfg.max_episode_time * cfg.policy_rate))
         self._fixture = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, FIXTURE_BODY)
         self._part_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, PART_SITE)
+        # views into MjData (valid for its lifetime): read at every success / zone check
+        self._part_xpos = self.driver.data.site_xpos[self._part_site]
+        self._ee_xmat = self.driver.data.site_xmat[self.driver.ee_site].reshape(3, 3)
         self._fixture_pos0 = m.body_pos[self._fixture].copy()
         self._fixture_quat0 = m.body_quat[self._fixture].copy()
         self._geom_cat = geom_categories(m, self.spec_scene, self.driver.robot_geoms, self.driver.part_geoms)
@@ -337,12 +340,11 @@ class AssemblyEnv(gym.Env, ABC):
 
     def part_in_fixture(self) -> np.ndarray:
         """Part-site position in the fixture frame (3,)."""
-        return self.fixture_rot.T @ (self.data.site_xpos[self._part_site] - self.fixture_pos)
+        return self.fixture_rot.T @ (self._part_xpos - self.fixture_pos)
 
     def part_rotation_in_fixture(self) -> np.ndarray:
         """Rotation of the part relative to its goal orientation, in the fixture frame (3, 3)."""
-        r_ee = self.data.site_xmat[self.driver.ee_site].reshape(3, 3)
-        return self.fixture_rot.T @ (r_ee @ self.goal_rot.T) @ self.fixture_rot
+        return self.fixture_rot.T @ (self._ee_xmat @ self.goal_rot.T) @ self.fixture_rot
 
     # ------------------------------------------------------------------ monitoring
     # The episode's monitoring state lives in ``self.monitor`` (:class:`TaskMonitor`); these

@@ -19,6 +19,7 @@ them (an unexpected collision, with time and geom pair in ``info``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -160,8 +161,8 @@ class PCBInsertionEnv(AssemblyEnv):
     def seated(self) -> bool:
         """Board on its standoffs, over the pins, level."""
         p = self.part_in_fixture()
-        r = self.part_rotation_in_fixture()
-        tilt = np.degrees(np.arccos(np.clip(r[2, 2], -1, 1)))
+        r22 = float(self.part_rotation_in_fixture()[2, 2])
+        tilt = math.degrees(math.acos(min(1.0, max(-1.0, r22))))
         c = self.pcb.clearance
         return bool(p[2] < 3e-4 and abs(p[0]) < c / 2 + 2e-4 and abs(p[1]) < c / 2 + 2e-4 and tilt < 1.0)
 
