@@ -119,7 +119,8 @@ def bench_env(task: str, scene: str) -> tuple:
 
     import lfd_torch.sim  # noqa: F401
 
-    kwargs: dict = {"max_episode_time": 1000.0}
+    # no end at the goal: the contact states are the final press on the seat
+    kwargs: dict = {"max_episode_time": 1000.0, "terminate_on_success": False}
     if task == "peg_in_hole" and scene == "free":
         kwargs["start_height"] = 0.15  # 15 cm above the bore: 2 s of free-space admittance motion
     env = gym.make(ENV_IDS[task], **kwargs).unwrapped
@@ -142,39 +143,48 @@ def bench_env(task: str, scene: str) -> tuple:
 
 
 def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -> dict[str, float]:
-    """Env physics steps/s (controller + monitor + env step) vs raw ``mj_step`` from the same state.
+    """Env physics steps/s (controller + monitor + env step) vs raw ``mj_step`` on the same states.
 
     Per round: from the snapshot, env steps with the holding action or ``action_space.sample()``
-    (episodes that end are restored to the snapshot, untimed) until ``n_steps`` physics steps; then,
-    from the same snapshot, ``n_steps`` raw ``mj_step`` with the controller's last ``ctrl`` held.
-    Process CPU time, back to back; the median ratio over rounds.
+    (episodes that end are restored to the snapshot, untimed) until ``n_steps`` physics steps, the
+    MuJoCo state kept (untimed) at the start of every env step; then, from each kept state, as many
+    raw ``mj_step`` as the env step ran, with that state's ``ctrl`` held. Process CPU time, back to
+    back; the median ratio over rounds.
     """
     env, snap = bench_env(task, scene)
     env.action_space.seed(0)
+    m, d = env.model, env.data
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    size = mujoco.mj_stateSize(m, spec)
     ratios, rates, raws, ncon = [], [], [], []
     for _ in range(rounds):
         env.restore(snap)
         hold = holding_action(env)
-        n, t_env = 0, 0.0
+        n, t_env, kept = 0, 0.0, []
         while n < n_steps:
             a = hold if actions == "hold" else env.action_space.sample()
+            state = np.empty(size)
+            mujoco.mj_getState(m, d, state, spec)
             k0 = env._physics_steps
             t0 = time.process_time()
             *_, term, trunc, _ = env.step(a)
             t_env += time.process_time() - t0
-            n += env._physics_steps - k0
-            ncon.append(env.data.ncon)
+            k = env._physics_steps - k0
+            n += k
+            kept.append((state, k))
+            ncon.append(d.ncon)
             if term or trunc:
                 env.restore(snap)
-        env.restore(snap)
-        m, d = env.model, env.data
-        t0 = time.process_time()
-        for _ in range(n_steps):
-            mujoco.mj_step(m, d)
-        t_raw = time.process_time() - t0
+        t_raw = 0.0
+        for state, k in kept:
+            mujoco.mj_setState(m, d, state, spec)
+            t0 = time.process_time()
+            for _ in range(k):
+                mujoco.mj_step(m, d)
+            t_raw += time.process_time() - t0
         rates.append(n / t_env)
-        raws.append(n_steps / t_raw)
-        ratios.append((t_raw / n_steps) / (t_env / n))
+        raws.append(n / t_raw)
+        ratios.append(t_raw / t_env)
     return {
         "env": float(np.median(rates)),
         "raw": float(np.median(raws)),

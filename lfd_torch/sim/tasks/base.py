@@ -585,7 +585,7 @@ class AssemblyEnv(gym.Env, ABC):
             "failure_reason": self.failure.value,
             "failure_detail": self.failure_detail,
             "insertion_depth": float(self._insertion_depth()),
-            "collisions": [c.as_dict() for c in self.collisions],
+            "collisions": self.monitor.collision_dicts(),
             "first_collision": None if fc is None else fc.as_dict(),
             "collision_step": None if fc is None else fc.policy_step,
             "collided": fc is not None,

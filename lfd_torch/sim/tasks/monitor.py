@@ -174,6 +174,7 @@ class TaskMonitor:
         self._warnings = data.warning.number
         self._w = np.zeros(6)
         self._stats = np.zeros(2)
+        self._dicts: dict[int, tuple[CollisionEvent, dict[str, Any]]] = {}
         self._code_buf = np.zeros(64, dtype=np.int8)
         self.reset()
 
@@ -183,6 +184,8 @@ class TaskMonitor:
         self.physics_steps = 0
         self.policy_steps = 0
         self.collisions: list[CollisionEvent] = []
+        if len(getattr(self, "_dicts", ())) > 4096:
+            self._dicts.clear()
         self.first_collision: CollisionEvent | None = None
         self.failure = FailureReason.NONE
         self.failure_detail = ""
@@ -262,6 +265,17 @@ class TaskMonitor:
         if not flags & 1:
             return []
         return [int(i) for i in np.flatnonzero(codes[:n] == 1)]
+
+    def collision_dicts(self) -> list[dict[str, Any]]:
+        """``[e.as_dict() for e in collisions]`` as new dicts (``asdict`` runs once per event: the envs
+        report every event in every step's ``info``)."""
+        out = []
+        for e in self.collisions:
+            hit = self._dicts.get(id(e))
+            if hit is None or hit[0] is not e:
+                hit = self._dicts[id(e)] = (e, e.as_dict())
+            out.append(dict(hit[1]))
+        return out
 
     def _codes(self, n: int) -> np.ndarray:
         if n > self._code_buf.shape[0]:

@@ -1,0 +1,192 @@
+"""Where the wall time of an RL training episode goes: stable-baselines3 SAC on lfd_torch/PegInHole-v0.
+
+Seed 003 Table 1 settings: batch 64, learning rate 3e-4, tau 0.005, replay buffer 3000, two hidden
+layers of 32, gamma 0.99, entropy target -7, 50 gradient steps after each episode
+(``train_freq=(1, "episode")``, ``gradient_steps=50``), ``learning_starts=0``. After every training
+episode one deterministic evaluation episode on a second env; SB3's logger writes a CSV and stdout
+record at the end of each episode. Per episode the split is:
+
+* ``env``: ``reset`` + ``step`` of the training env (simulation, controller, monitor, observations);
+* ``gradient updates``: ``SAC.train`` (50 updates of actor, critics, temperature);
+* ``evaluation``: the evaluation episode (its env steps and policy queries);
+* ``logging``: ``Logger.dump``;
+* ``other``: the rest (policy queries for actions, replay buffer, SB3's loop).
+
+Run on two versions of the code back to back (``PYTHONPATH`` picks the version) and compare the
+shares and the env time per training episode. One torch thread.
+
+Run: ``python benchmarks/bench_rl_episode.py [--episodes 4] [--seed 0]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import tempfile
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+logging.disable(logging.WARNING)  # failed episodes log a warning each
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+
+class TimedEnv(gym.Wrapper):
+    """Accumulates the wall time of ``reset`` and ``step`` in ``seconds``."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.seconds = 0.0
+
+    def reset(self, **kwargs):
+        t = time.perf_counter()
+        out = self.env.reset(**kwargs)
+        self.seconds += time.perf_counter() - t
+        return out
+
+    def step(self, action):
+        t = time.perf_counter()
+        out = self.env.step(action)
+        self.seconds += time.perf_counter() - t
+        return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=4, help="training episodes (the first is warm-up)")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import configure
+
+    import lfd_torch.sim  # noqa: F401  (registers the envs)
+
+    train_env = TimedEnv(gym.make("lfd_torch/PegInHole-v0"))
+    eval_env = gym.make("lfd_torch/PegInHole-v0")
+    model = SAC(
+        "MlpPolicy",
+        train_env,
+        learning_rate=3e-4,
+        buffer_size=3000,
+        learning_starts=0,
+        batch_size=64,
+        tau=0.005,
+        gamma=0.99,
+        train_freq=(1, "episode"),
+        gradient_steps=50,
+        target_entropy=-7.0,
+        policy_kwargs={"net_arch": [32, 32]},
+        seed=args.seed,
+        device="cpu",
+        verbose=0,
+    )
+    model.set_logger(configure(tempfile.mkdtemp(prefix="sac_bench_"), ["csv", "stdout"]))
+    t_train = [0.0]
+    t_log = [0.0]
+    orig_train, orig_dump = model.train, model.logger.dump
+
+    def timed_train(*a, **k):
+        t = time.perf_counter()
+        orig_train(*a, **k)
+        t_train[0] += time.perf_counter() - t
+
+    def timed_dump(*a, **k):
+        t = time.perf_counter()
+        orig_dump(*a, **k)
+        t_log[0] += time.perf_counter() - t
+
+    model.train = timed_train
+    model.logger.dump = timed_dump
+    rows: list[dict[str, float]] = []
+
+    class PerEpisode(BaseCallback):
+        """At each episode end: one evaluation episode, a logger record, the time split."""
+
+        def _on_training_start(self) -> None:
+            self.t0 = time.perf_counter()
+            self.marks = (0.0, 0.0, 0.0)
+            self.n_steps = 0
+
+        def _on_step(self) -> bool:
+            self.n_steps += 1
+            if not self.locals["dones"][0]:
+                return True
+            t = time.perf_counter()
+            obs, _ = eval_env.reset(seed=10_000 + len(rows))
+            done, ev_steps = False, 0
+            while not done:
+                a, _ = self.model.predict(obs, deterministic=True)
+                obs, _, term, trunc, info = eval_env.step(a)
+                done, ev_steps = term or trunc, ev_steps + 1
+            t_eval = time.perf_counter() - t
+            self.logger.record("bench/eval_steps", ev_steps)
+            self.logger.record("bench/eval_success", float(info["success"]))
+            self.logger.dump(self.num_timesteps)
+            now = time.perf_counter()
+            env0, tr0, lg0 = self.marks
+            rows.append(
+                {
+                    "wall": now - self.t0,
+                    "env": train_env.seconds - env0,
+                    "train": t_train[0] - tr0,
+                    "eval": t_eval,
+                    "log": t_log[0] - lg0,
+                    "steps": self.n_steps,
+                    "eval_steps": ev_steps,
+                }
+            )
+            self.t0, self.marks, self.n_steps = (
+                time.perf_counter(),
+                (train_env.seconds, t_train[0], t_log[0]),
+                0,
+            )
+            return True
+
+    class StopAfter(BaseCallback):
+        """Ends ``learn`` at the end of training episode ``n``."""
+
+        def __init__(self, n: int) -> None:
+            super().__init__()
+            self.n, self.done = n, 0
+
+        def _on_step(self) -> bool:
+            self.done += int(self.locals["dones"][0])
+            return self.done < self.n
+
+    # SB3 runs the 50 updates between an episode and the next one: a row's "gradient updates" are
+    # those after the previous episode (the per-episode mean over rows 1.. is unaffected)
+    model.learn(total_timesteps=10**9, callback=[PerEpisode(), StopAfter(args.episodes + 1)])
+    print(
+        f"\n# SAC on lfd_torch/PegInHole-v0, {len(rows)} training episodes, lfd_torch at {lfd_torch.__file__}"
+    )
+    print(
+        "| episode | policy steps | wall [s] | env | gradient updates | evaluation (steps) "
+        "| logging | other |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for i, r in enumerate(rows):
+        other = r["wall"] - r["env"] - r["train"] - r["eval"] - r["log"]
+        print(
+            f"| {i} | {r['steps']} | {r['wall']:.2f} | {r['env']:.2f} | {r['train']:.2f} | "
+            f"{r['eval']:.2f} ({r['eval_steps']}) | {r['log']:.3f} | {other:.2f} |"
+        )
+    keep = rows[1:] or rows  # the first episode includes one-off costs (kernels, first scene)
+    tot = {k: float(np.sum([r[k] for r in keep])) for k in ("wall", "env", "train", "eval", "log")}
+    other = tot["wall"] - tot["env"] - tot["train"] - tot["eval"] - tot["log"]
+    pct = {k: 100 * v / tot["wall"] for k, v in tot.items()}
+    print(
+        f"\nshares over episodes 1..{len(rows) - 1}: env {pct['env']:.0f} %, gradient updates "
+        f"{pct['train']:.0f} %, evaluation {pct['eval']:.0f} %, logging {pct['log']:.1f} %, "
+        f"other {100 * other / tot['wall']:.0f} %; "
+        f"wall per episode {tot['wall'] / len(keep):.2f} s, env per policy step "
+        f"{1e3 * tot['env'] / sum(r['steps'] for r in keep):.1f} ms"
+    )
+
+
+if __name__ == "__main__":
+    main()
