@@ -106,6 +106,13 @@ def rotvec_to_quat(rotvec: object) -> np.ndarray:
     """Unit quaternion of a rotation vector ``theta n`` (full angle), ``(..., 3) -> (..., 4)``;
     ``(1, r / 2)`` below ``|r| < 1e-12`` (its first-order limit)."""
     r = _v3(rotvec, "rotvec")
+    if r.ndim == 1:  # one vector (the admittance's 125 Hz update): scalar math, no array temporaries
+        x, y, z = float(r[0]), float(r[1]), float(r[2])
+        a = math.sqrt(x * x + y * y + z * z)
+        if a < 1e-12:
+            return np.array([1.0, 0.5 * x, 0.5 * y, 0.5 * z])
+        s = math.sin(0.5 * a) / a
+        return np.array([math.cos(0.5 * a), s * x, s * y, s * z])
     ang = np.sqrt((r * r).sum(-1, keepdims=True))
     small = ang < 1e-12
     safe = np.where(small, 1.0, ang)

@@ -24,6 +24,7 @@ Every task env is a :class:`AssemblyEnv`:
 from __future__ import annotations
 
 import logging
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,6 +36,7 @@ import torch
 
 from lfd_torch.geometry import quat_to_matrix as quat_to_matrix_torch
 from lfd_torch.geometry.quat_np import axis_angle_to_quat, quat_conj, quat_mul, quat_to_matrix
+from lfd_torch.sim._kernels import abs_max
 from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 from lfd_torch.sim.tasks.drivers import Driver, make_driver
 from lfd_torch.sim.tasks.monitor import CollisionEvent, FailureReason, TaskMonitor, geom_categories
@@ -476,7 +478,7 @@ class AssemblyEnv(gym.Env, ABC):
         """After a blow-up, reset the state to something finite so readers never see NaN."""
         d = self.data
         if self.failure == FailureReason.PHYSICS_INSTABILITY or not (
-            np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+            math.isfinite(abs_max(d.qpos)) and math.isfinite(abs_max(d.qvel))
         ):
             if self.failure != FailureReason.PHYSICS_INSTABILITY:
                 self.failure = FailureReason.PHYSICS_INSTABILITY

@@ -258,7 +258,9 @@ class TaskMonitor:
         n = self.data.ncon
         if n == 0:
             return []
-        codes = self._codes(n)
+        codes = self._code_buf
+        if n > codes.shape[0]:
+            codes = self._code_buf = np.zeros(2 * n, dtype=np.int8)
         flags = _k.classify_contacts(self.data.contact.geom, self.codes, codes)
         if flags & 2 and not self._in_zone(self._part_in_fixture()):
             return [int(i) for i in np.flatnonzero(codes[:n])]
@@ -276,11 +278,6 @@ class TaskMonitor:
                 hit = self._dicts[id(e)] = (e, e.as_dict())
             out.append(dict(hit[1]))
         return out
-
-    def _codes(self, n: int) -> np.ndarray:
-        if n > self._code_buf.shape[0]:
-            self._code_buf = np.zeros(2 * n, dtype=np.int8)
-        return self._code_buf
 
     def _log_collisions(self, bad: list[int]) -> bool:
         geoms = self.data.contact.geom
