@@ -69,18 +69,6 @@ ENV_IDS = {
 }
 
 
-def holding_action(env) -> np.ndarray:
-    """The env's action that keeps the current pose (``pose``), the 25 N press (``force``) or the joint
-    target (``joint_delta`` / ``delta``: zeros)."""
-    mode = env.cfg.action_mode
-    if mode == "pose":
-        p, q = env.driver.ee_pose()
-        return np.concatenate([p, q, np.zeros(6), [0.0]])
-    if mode == "force":
-        return np.array([0.0, 0.0, 25.0, 0.0, 0.0])
-    return np.zeros(env.action_space.shape)
-
-
 class _Stop(Exception):
     pass
 
@@ -128,7 +116,7 @@ def bench_env(task: str, scene: str) -> tuple:
         opts = {"initial_error": {"angle_deg": 7.0 if scene == "contact" else 0.0}}
         env.reset(seed=0, options=opts)
         for _ in range(4 if scene == "contact" else 1):  # contact: jammed at 7 deg under 25 N
-            env.step(holding_action(env))
+            env.step(env.holding_action())
     else:
         env.reset(seed=0)
         if scene == "contact":  # the scripted teacher's state in the assembly phase
@@ -136,7 +124,7 @@ def bench_env(task: str, scene: str) -> tuple:
             mujoco.mj_setState(env.model, env.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
             mujoco.mj_forward(env.model, env.data)
             env.driver.set_control_state(control)
-        env.step(holding_action(env))
+        env.step(env.holding_action())
     if (env.data.ncon > 0) != (scene == "contact"):
         raise RuntimeError(f"{task} {scene}: {env.data.ncon} contacts at the benchmark state")
     return env, env.snapshot()
@@ -159,7 +147,7 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
     ratios, rates, raws, ncon = [], [], [], []
     for _ in range(rounds):
         env.restore(snap)
-        hold = holding_action(env)
+        hold = env.holding_action()
         n, t_env, kept = 0, 0.0, []
         while n < n_steps:
             a = hold if actions == "hold" else env.action_space.sample()

@@ -15,23 +15,9 @@ import io
 import os
 import pstats
 
-import numpy as np
-
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 ENV_IDS = ("lfd_torch/PCBInsertion-v0", "lfd_torch/PegInHole-v0", "lfd_torch/SnapFit-v0")
-
-
-def holding_action(env) -> np.ndarray:
-    """Keep the current pose (pose mode), press 25 N (force mode) or keep the joint target."""
-    u = env.unwrapped
-    mode = u.cfg.action_mode
-    if mode == "pose":
-        p, q = u.driver.ee_pose()
-        return np.concatenate([p, q, np.zeros(6), [0.0]])
-    if mode == "force":
-        return np.array([0.0, 0.0, 25.0, 0.0, 0.0])
-    return np.zeros(env.action_space.shape)
 
 
 def make(env_id: str, seconds: float):
@@ -46,7 +32,7 @@ def make(env_id: str, seconds: float):
 def episode(env) -> int:
     """One episode (to its end) with the holding action; returns the physics steps."""
     env.reset(seed=0)
-    a = holding_action(env)
+    a = env.unwrapped.holding_action()
     while True:
         *_, term, trunc, _ = env.step(a)
         if term or trunc:

@@ -521,6 +521,18 @@ class AssemblyEnv(gym.Env, ABC):
         self.driver.set_control_state(snap["_control"])
 
     # ------------------------------------------------------------------ actions
+    def holding_action(self) -> np.ndarray:
+        """The action that keeps the current state: the current EE pose (``pose``, approaching gains,
+        no feed-forward), zeros (``delta`` / ``joint_delta``), or the 25 N press into the part's
+        insertion direction of seed 003's fixed-force baseline (``force``). Shape of the action space."""
+        mode = self.cfg.action_mode
+        if mode == "pose":
+            p, q = self.driver.ee_pose()
+            return np.concatenate([p, q, np.zeros(6), [0.0]])
+        if mode == "force":
+            return np.array([0.0, 0.0, 25.0, 0.0, 0.0])
+        return np.zeros(self.action_space.shape)
+
     def _apply_action(self, a: np.ndarray) -> None:
         mode = self.cfg.action_mode
         if mode == "pose":
