@@ -1,5 +1,6 @@
 """Golden episode records: the seed 000 quick experiment on PCB task v0 reproduces the records made
-at commit a4b3350 (before the one-interface change of issue 11), episode by episode.
+at commit a4b3350 (before the one-interface change of issue 11) and regenerated at 3bd7151 (the shared
+numpy slerp in the scripted teacher, see ``tests/golden/CHANGES.md``), episode by episode.
 
 Discrete values (success, failure reason, steps) must be equal; floats equal to 1e-9 relative (bitwise
 on the machine that made them; the tolerance only admits last-bit BLAS differences between CPUs, far
