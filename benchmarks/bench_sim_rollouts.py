@@ -1,6 +1,6 @@
 """Task-env rollouts: env physics steps/s vs raw ``mj_step`` for every registered env in its default
 action mode (holding and random actions, free space and contact; issue 12's >= 0.3x target), and
-parallel rollouts across processes (Gymnasium ``AsyncVectorEnv`` and a process pool, 1 vs 2).
+parallel rollouts across processes (SB3 ``SubprocVecEnv`` and a process pool, 1 vs 2).
 
 Run: ``.venv/bin/python benchmarks/bench_sim_rollouts.py [--steps 3000 --rounds 5] [--skip-parallel]``.
 Numbers go to stdout as a markdown section (paste into ``benchmarks/RESULTS.md``).
@@ -181,26 +181,40 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
     }
 
 
-def vector_scaling(task: str, n_steps: int, workers: int) -> float:
-    """Env steps/s of ``workers`` copies of the default env in Gymnasium's ``AsyncVectorEnv`` (one
-    process and one thread each; random actions, autoreset), wall clock."""
-    import gymnasium as gym
-
-    import lfd_torch.sim  # noqa: F401
+def _make_env(task: str):
+    """An env factory for a worker process (one thread)."""
 
     def make():
         _one_thread()
+        import gymnasium as gym
+
+        import lfd_torch.sim  # noqa: F401
 
         return gym.make(ENV_IDS[task])
 
-    envs = gym.vector.AsyncVectorEnv([make] * workers, context="fork")
-    envs.reset(seed=0)
-    envs.action_space.seed(0)
+    return make
+
+
+def vector_scaling(task: str, n_steps: int, workers: int) -> float:
+    """Env steps/s of ``workers`` copies of the default env in SB3's ``SubprocVecEnv`` (one process
+    and one thread each; random actions, autoreset), wall clock. (Gymnasium's ``AsyncVectorEnv`` cannot
+    merge these envs' ``info`` dicts: ``first_collision`` is a dict in one step and None in another.)"""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    envs = SubprocVecEnv([_make_env(task) for _ in range(workers)], start_method="fork")
+    envs.seed(0)
+    envs.reset()
+    rng = np.random.default_rng(0)
+    space = envs.action_space
+
+    def sample() -> np.ndarray:
+        return rng.uniform(space.low, space.high, size=(workers, *space.shape))
+
     for _ in range(2):  # warm-up (kernels, first episode)
-        envs.step(envs.action_space.sample())
+        envs.step(sample())
     t0 = time.perf_counter()
     for _ in range(n_steps):
-        envs.step(envs.action_space.sample())
+        envs.step(sample())
     dt = time.perf_counter() - t0
     envs.close()
     return workers * n_steps / dt
@@ -227,8 +241,9 @@ def main() -> None:
     ap.add_argument("--tasks", nargs="+", default=["pcb_insertion", "peg_in_hole", "snap_fit"])
     ap.add_argument("--steps", type=int, default=3000, help="physics steps per ratio measurement")
     ap.add_argument("--rounds", type=int, default=5, help="back-to-back rounds (median ratio)")
-    ap.add_argument("--vector-steps", type=int, default=20, help="AsyncVectorEnv steps per measurement")
+    ap.add_argument("--vector-steps", type=int, default=20, help="SubprocVecEnv steps per measurement")
     ap.add_argument("--skip-parallel", action="store_true", help="only the ratio table")
+    ap.add_argument("--skip-ratios", action="store_true", help="only the parallel tables")
     args = ap.parse_args()
     _one_thread()
     print("## Task-env rollouts (`benchmarks/bench_sim_rollouts.py`)\n")
@@ -236,12 +251,13 @@ def main() -> None:
         f"{time.strftime('%Y-%m-%d')}, {platform.machine()}, {os.cpu_count()} cores, load average "
         f"{os.getloadavg()[0]:.1f} at start, mujoco {mujoco.__version__}, one thread per process.\n"
     )
+    tasks_ratio = [] if args.skip_ratios else args.tasks
     print(
         "| env (default action mode) | scene | actions | env physics steps/s | raw `mj_step`/s "
         "| ratio (median) | steps in contact |"
     )
     print("|---|---|---|---:|---:|---:|---:|")
-    for t in args.tasks:
+    for t in tasks_ratio:
         for scene in ("free", "contact"):
             for acts in ("hold", "random"):
                 r = env_vs_raw(t, scene, acts, args.steps, args.rounds)
@@ -252,7 +268,7 @@ def main() -> None:
                 )
     if args.skip_parallel:
         return
-    print("\nGymnasium `AsyncVectorEnv`, default env, random actions, env steps/s (wall clock):\n")
+    print("\nSB3 `SubprocVecEnv`, default env, random actions, env steps/s (wall clock):\n")
     print("| env | 1 process | 2 processes | scaling |")
     print("|---|---:|---:|---:|")
     for t in args.tasks:
