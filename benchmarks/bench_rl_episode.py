@@ -109,7 +109,8 @@ def main() -> None:
 
         def _on_training_start(self) -> None:
             self.t0 = time.perf_counter()
-            self.marks = (0.0, 0.0, 0.0)
+            # (the first reset ran in SB3's set-up, before this: not part of episode 0's row)
+            self.marks = (train_env.seconds, t_train[0], t_log[0])
             self.n_steps = 0
 
         def _on_step(self) -> bool:

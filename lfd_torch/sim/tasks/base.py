@@ -5,10 +5,12 @@ Every task env is a :class:`AssemblyEnv`:
 * physics at 1 kHz (the scene's ``timestep``); the torque controller runs at every physics step (or
   every ``physics_rate / controller_rate`` steps with the torque held in between); the policy acts
   at ``policy_rate`` (one :meth:`step` = ``physics_rate / policy_rate`` physics steps);
-* every physics step is monitored: physics instability (non-finite state, exploding velocities,
-  MuJoCo's bad-``qacc`` warning), excessive contact force / moment on the held part, unexpected
-  collisions (robot touching anything, the part touching an obstacle, or touching the fixture
-  outside the assembly zone). Each is recorded with the physics step, time and geom pair;
+* every physics step is monitored (:class:`~lfd_torch.sim.tasks.monitor.TaskMonitor`,
+  ``env.monitor``, which owns the monitoring state and its snapshot): physics instability
+  (non-finite state, exploding velocities, MuJoCo's bad-``qacc`` warning), excessive contact
+  force / moment on the held part, unexpected collisions (robot touching anything, the part
+  touching an obstacle, or touching the fixture outside the assembly zone). Each is recorded with
+  the physics step, time and geom pair;
 * ``terminated`` on success or a failure (instability, excessive force, and -- with
   ``abort_on_collision=True`` -- the first unexpected collision); ``truncated`` at the time limit
   (``failure_reason = "timeout"``). A blow-up never raises: the episode ends and ``info`` says why;

@@ -119,7 +119,8 @@ class TaskMonitor:
     :param model / data: the env's MuJoCo model and data.
     :param driver: the env's driver (``wrench_into(out)`` fills the F/T wrench, project convention).
     :param cat: geom categories (:func:`geom_categories`).
-    :param cfg: the env's :class:`~lfd_torch.sim.tasks.base.TaskConfig` (limits, filter, events).
+    :param cfg: the env's :class:`~lfd_torch.sim.tasks.base.TaskConfig` (limits, filter, events; read
+        once here, as the env reads its rates once).
     :param is_success: the task's success predicate.
     :param in_zone: whether the part is in the assembly zone (part site in the fixture frame, (3,)).
     :param part_in_fixture: the part site in the fixture frame, (3,).
