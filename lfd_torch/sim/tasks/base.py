@@ -576,17 +576,7 @@ class AssemblyEnv(gym.Env, ABC):
         """``[ee_pos (3), ee_quat (4), ee_twist (6), wrench (6), q (7), qd (7)]`` (33,)."""
         if probe:
             return np.zeros(33)
-        p, q = self.driver.ee_pose()
-        return np.concatenate(
-            [
-                p,
-                q,
-                self.driver.ee_velocity(),
-                self.driver.wrench(),
-                self.driver.joint_positions(),
-                self.driver.joint_velocities(),
-            ]
-        )
+        return self.driver.state_into(np.empty(33))
 
     def _task_observation(self, probe: bool = False) -> np.ndarray:  # pragma: no cover - overridden
         raise ValueError(self.cfg.observation_mode)

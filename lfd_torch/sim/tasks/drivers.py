@@ -68,6 +68,17 @@ class Driver:
             q = -q
         return self.data.site_xpos[self.ee_site].copy(), q
 
+    def state_into(self, out: np.ndarray) -> np.ndarray:
+        """``[ee_pos (3), ee_quat (4), ee_twist (6), wrench (6), q (7), qd (7)]`` into ``out`` (33,)
+        (the env's default observation: the readers below, without temporaries); returns ``out``."""
+        p, q = self.ee_pose()
+        out[0:3], out[3:7] = p, q
+        out[7:13] = self.ee_velocity()
+        out[13:19] = self.wrench()
+        out[19:26] = self.joint_positions()
+        out[26:33] = self.joint_velocities()
+        return out
+
     def joint_positions(self) -> np.ndarray:
         """Joint angles (7,) [rad] (zeros without a robot)."""
         return np.zeros(7)
@@ -208,6 +219,20 @@ class PandaDriver(Driver):
         """EE twist [v; w] (6,), world axes."""
         jac = self.controller.jacobian(self.data)
         return jac @ self.data.qvel[self._dsl]
+
+    def state_into(self, out: np.ndarray) -> np.ndarray:
+        d, sid = self.data, self.ee_site
+        out[0:3] = d.site_xpos[sid]
+        q = out[3:7]
+        mujoco.mju_mat2Quat(q, d.site_xmat[sid])
+        if q[0] < 0:
+            q *= -1.0
+        qv = d.qvel[self._dsl]
+        np.dot(self.controller.jacobian(d), qv, out=out[7:13])
+        self._ft.read(out[13:19])
+        out[19:26] = d.qpos[self._qsl]
+        out[26:33] = qv
+        return out
 
     def wrench(self) -> np.ndarray:
         """F/T reading in the project convention (environment on part, world axes, about ee_site)."""
