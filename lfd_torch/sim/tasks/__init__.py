@@ -33,10 +33,10 @@ Measured on this machine (2026-12-14, mujoco 3.3.7, stiff contacts ``solref (0.0
 * Demonstrations (``record_demonstrations``, 20 per task, one process, CPU time over several runs):
   PCB 11 s, peg-in-hole 14 s, snap-fit 8 s; 20/20 successful each.
 * Env physics steps/s with controller + monitor vs raw ``mj_step`` on the same states (2026-12-15,
-  default action modes, ``benchmarks/bench_sim_rollouts.py``): 0.29-0.37x in free space for the PCB
-  and peg envs, 0.6-0.7x for the snap-fit, 0.50-0.69x in contact; PCB with random pose actions in
-  contact 0.22x (episodes end after ~4 physics steps, the env step's own work dominates). Before
-  the compiled per-step kernels of issue 12: 0.16-0.20x free, 0.36-0.41x in contact.
+  default action modes, ``benchmarks/bench_sim_rollouts.py``): 0.37-0.42x in free space for the PCB
+  and peg envs, 0.68-0.72x for the snap-fit, 0.52-0.76x in contact; PCB with random pose actions in
+  contact 0.26-0.30x (episodes end after ~4 physics steps, the env step's own work dominates).
+  Before the compiled per-step kernels of issue 12: 0.16-0.20x free, 0.36-0.41x in contact.
 """
 
 from lfd_torch.sim.tasks.base import (
