@@ -23,15 +23,16 @@ them and :meth:`CartesianImpedanceController.set_gains` switches online (optiona
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
 import mujoco
 import numpy as np
 
+from lfd_torch.geometry.quat_np import as_quat, as_vector, rotation_error
 from lfd_torch.impedance import D_POS, K_APPROACHING, K_ASSEMBLING, phase_gains, seed000_gains
-from lfd_torch.sim.controllers.base import TorqueController, as_gain_matrix, quat_log_error
+from lfd_torch.sim import _kernels as _k
+from lfd_torch.sim.controllers.base import DataViews, TorqueController, as_gain_matrix
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import Q_HOME
 
@@ -122,36 +123,43 @@ class CartesianImpedanceController(TorqueController):
         )
         if orientation_log not in ("full", "half"):
             raise ValueError(f"orientation_log must be 'full' or 'half', got {orientation_log!r}")
-        self.full_angle = orientation_log == "full"
+        self._full_angle = orientation_log == "full"
         self._sid = self.handles.ee_site_id
         self._jfull = np.zeros((6, model.nv))
         self._jacp, self._jacr = self._jfull[:3], self._jfull[3:]
         self._jac_is_full = model.nv == 7 and isinstance(self._dsl, slice) and self._dsl.start == 0
         self._jac = np.zeros((6, 7))
         self._quat = np.zeros(4)
-        self._rb = np.zeros(3)
+        # kernel buffers (lfd_torch.sim._kernels.impedance_torque): parameters and work, views into them
+        self._p = np.zeros(_k.P_SIZE)
+        self._w = np.zeros(_k.W_SIZE)
+        self._p[_k.P_TMAX : _k.P_TMAX + 7] = self._tau_max
+        self._rb = self._w[_k.W_RB : _k.W_RB + 3]
         self._y = np.zeros(6)
-        self._x = np.zeros(12)
+        self._x = self._w[_k.W_X : _k.W_X + 12]
         self._x_p, self._x_r, self._x_v = self._x[:3], self._x[3:6], self._x[6:]
         self._K = np.zeros((6, 6))
         self._D = np.zeros((6, 6))
-        self._KD = np.zeros((6, 12))
+        self._KD = self._p[_k.P_KD : _k.P_KD + 72].reshape(6, 12)
         self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
+        self._gains: ImpedanceGains | None = None  # the ImpedanceGains now in force (None: K, D given)
         self.set_gains(ImpedanceGains.approaching() if gains is None else gains)
         kn = np.broadcast_to(np.asarray(null_stiffness, dtype=np.float64), (7,)).copy()
         if np.any(kn < 0):
             raise ValueError("null_stiffness must be >= 0")
-        self.null_stiffness = kn
-        self.null_damping = (
+        self._p[_k.P_KN : _k.P_KN + 7] = kn
+        self._p[_k.P_DN : _k.P_DN + 7] = (
             2.0 * np.sqrt(kn)
             if null_damping is None
-            else np.broadcast_to(np.asarray(null_damping, dtype=np.float64), (7,)).copy()
+            else np.broadcast_to(np.asarray(null_damping, dtype=np.float64), (7,))
         )
         self.q_null = Q_HOME.copy() if q_null is None else np.asarray(q_null, dtype=np.float64).copy()
         if self.q_null.shape != (7,):
             raise ValueError(f"q_null must have shape (7,), got {self.q_null.shape}")
         self._use_null = bool(np.any(kn > 0) or np.any(self.null_damping > 0))
-        self._lam2_eye = (pinv_damping**2) * np.eye(6)
+        self._lam2 = float(pinv_damping) ** 2
+        self._p[_k.P_LAM2] = self._lam2
+        self._lam2_eye = self._lam2 * np.eye(6)
         if int(null_space_period) < 1:
             raise ValueError("null_space_period must be >= 1")
         self.null_space_period = int(null_space_period)
@@ -162,8 +170,47 @@ class CartesianImpedanceController(TorqueController):
         self.quat_d: np.ndarray | None = None
         self.wrench_ff = np.zeros(6)
         self._has_ff = False
+        self._tau = self._w[_k.W_TAU : _k.W_TAU + 7]
+        self._update_flags()
+
+    def _update_flags(self) -> None:
+        """Kernel flags: 1 feed-forward, 2 null space, 4 gravity compensation, 8 clipping."""
+        super()._update_flags()
+        self._flags |= (
+            int(getattr(self, "_has_ff", False))
+            | 2 * int(getattr(self, "_use_null", False))
+            | 16 * int(not getattr(self, "_full_angle", True))
+        )
 
     # ------------------------------------------------------------------ configuration
+    @property
+    def null_stiffness(self) -> np.ndarray:
+        """Posture stiffness ``k_n`` (7,) [Nm/rad] (a view: in-place edits take effect)."""
+        return self._p[_k.P_KN : _k.P_KN + 7]
+
+    @null_stiffness.setter
+    def null_stiffness(self, k: np.ndarray) -> None:
+        self._p[_k.P_KN : _k.P_KN + 7] = np.broadcast_to(np.asarray(k, dtype=np.float64), (7,))
+
+    @property
+    def null_damping(self) -> np.ndarray:
+        """Posture damping ``d_n`` (7,) [Nm s/rad] (a view: in-place edits take effect)."""
+        return self._p[_k.P_DN : _k.P_DN + 7]
+
+    @null_damping.setter
+    def null_damping(self, d: np.ndarray) -> None:
+        self._p[_k.P_DN : _k.P_DN + 7] = np.broadcast_to(np.asarray(d, dtype=np.float64), (7,))
+
+    @property
+    def full_angle(self) -> bool:
+        """Whether ``e_o`` is the full-angle rotation vector (else seed 000 eq. 5's half-angle log)."""
+        return self._full_angle
+
+    @full_angle.setter
+    def full_angle(self, on: bool) -> None:
+        self._full_angle = bool(on)
+        self._update_flags()
+
     @property
     def stiffness(self) -> np.ndarray:
         """Current ``K``, shape (6, 6) (a copy)."""
@@ -186,6 +233,8 @@ class CartesianImpedanceController(TorqueController):
             (0 = switch at the next call).
         """
         if isinstance(gains, ImpedanceGains):
+            if ramp_steps == 0 and self._ramp is None and gains == self._gains:
+                return  # the same gains again (the envs set them at every policy step)
             k, d = gains.matrices()
         else:
             if len(gains) != 2:
@@ -196,6 +245,7 @@ class CartesianImpedanceController(TorqueController):
         if ramp_steps == 0:
             self._store_gains(k, d)
             self._ramp = None
+            self._gains = gains if isinstance(gains, ImpedanceGains) else None
         else:
             self._ramp = (self._K.copy(), self._D.copy(), k, d, 0, int(ramp_steps))
 
@@ -212,26 +262,18 @@ class CartesianImpedanceController(TorqueController):
         :param wrench_ff: feed-forward ``w_ff`` (6,), project convention (environment on part, world
             axes, moment about the EE site); None leaves it unchanged, use zeros to clear it.
         """
-        p = np.asarray(pos, dtype=np.float64)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"pos must be a finite (3,) array, got {p!r}")
-        self.pos_d = p.copy()
+        self.pos_d = as_vector(pos, 3, "pos")
         if quat is not None:
-            q = np.asarray(quat, dtype=np.float64)
-            n = float(np.linalg.norm(q)) if q.shape == (4,) else 0.0
-            if q.shape != (4,) or not math.isfinite(n) or n < 1e-9:
-                raise ValueError(f"quat must be a finite non-zero (4,) array, got {q!r}")
-            self.quat_d = q / n
+            self.quat_d = as_quat(quat, "quat")
         if wrench_ff is not None:
             self.set_feedforward(wrench_ff)
 
     def set_feedforward(self, wrench_ff: np.ndarray) -> None:
         """Feed-forward wrench ``w_ff`` (6,) of eq. 10 (environment-on-part convention)."""
-        w = np.asarray(wrench_ff, dtype=np.float64)
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise ValueError(f"wrench_ff must be a finite (6,) array, got {w!r}")
-        self.wrench_ff = w.copy()
-        self._has_ff = bool(np.any(w != 0.0))
+        w = as_vector(wrench_ff, 6, "wrench_ff")
+        self.wrench_ff = w
+        self._has_ff = bool(w.any())
+        self._update_flags()
 
     def hold_current_pose(self, data: mujoco.MjData) -> None:
         """Set the target to the EE pose in ``data`` (after ``mj_forward``)."""
@@ -256,59 +298,68 @@ class CartesianImpedanceController(TorqueController):
         """
         if self.quat_d is None:
             raise RuntimeError("no target orientation: call set_target or hold_current_pose first")
-        return quat_log_error(self.quat_d, self._site_quat(data), self.full_angle)
+        return rotation_error(self.quat_d, self._site_quat(data), self.full_angle)
 
     def _site_quat(self, data: mujoco.MjData) -> np.ndarray:
         mujoco.mju_mat2Quat(self._quat, data.site_xmat[self._sid])
         return self._quat
 
     def compute(self, data: mujoco.MjData) -> np.ndarray:
-        """Joint torques of eq. 10 (+ null-space posture), shape (7,); see the module docstring."""
+        """Joint torques of eq. 10 (+ null-space posture), shape (7,); see the module docstring.
+
+        Returns an internal buffer (also :attr:`last_tau`) that the next call overwrites: copy it to
+        keep it. One ``mj_jacSite`` into preallocated buffers, MuJoCo's quaternion functions for
+        ``e_o`` and one compiled kernel (:func:`lfd_torch.sim._kernels.impedance_torque`) for the
+        rest: no allocation per call.
+        """
         if self.pos_d is None or self.quat_d is None:
             self.hold_current_pose(data)
         if self._ramp is not None:
             self._advance_ramp()
         v = self._v if data is self._vdata else self.views(data)
         jac = self.jacobian(data)
-        qd = v.qvel
-        x = self._x  # [e_p; e_o; v; w]: pose error and EE twist, (12,)
         # e_o: q_d = q * exp(r_body) (mju_subQuat, wrapped to the shortest path), world axes = R r_body
-        mujoco.mju_mat2Quat(self._quat, v.site_xmat)
-        mujoco.mju_subQuat(self._rb, self.quat_d, self._quat)
-        mujoco.mju_rotVecQuat(self._x_r, self._rb, self._quat)
+        q = v.site_quat
+        if q is None:
+            q = self._quat
+            mujoco.mju_mat2Quat(q, v.site_xmat)
+        mujoco.mju_subQuat(self._rb, self.quat_d, q)
+        tau = self._tau
+        if self.null_space_period == 1 or not self._use_null:
+            _k.impedance_torque(
+                jac, self.pos_d, v.site_xpos, v.site_xmat, v.qpos, v.qvel, v.bias, self.wrench_ff,
+                self.q_null, self._p, self._flags, self._w,
+            )  # fmt: skip
+        else:
+            self._compute_periodic_null(jac, v, tau)
+        self.last_tau = tau
+        return tau
+
+    def _compute_periodic_null(self, jac: np.ndarray, v: DataViews, tau: np.ndarray) -> None:
+        """``null_space_period > 1``: the projector ``N`` is refreshed every that many calls."""
+        qd = v.qvel
+        self._x_r[:] = v.site_xmat.reshape(3, 3) @ self._rb
         if not self.full_angle:
             self._x_r *= 0.5
         np.subtract(self.pos_d, v.site_xpos, out=self._x_p)
         np.dot(jac, qd, out=self._x_v)
-        wrench = self._KD @ x  # K e - D [v; w]
+        wrench = self._KD @ self._x  # K e - D [v; w]
         if self._has_ff:
             wrench -= self.wrench_ff
-        tau = jac.T @ wrench
-        if self._use_null:
-            # N = I - J^T (J J^T + lambda^2 I)^-1 J (damped pseudo-inverse projector), refreshed every
-            # ``null_space_period`` calls; the posture torque t0 itself is evaluated at every call.
-            t0 = self.null_stiffness * (self.q_null - v.qpos) - self.null_damping * qd
-            if self.null_space_period == 1:  # exact every call: N t0 = t0 - J^T (J J^T + l^2 I)^-1 J t0
-                a = jac @ jac.T
-                a += self._lam2_eye
-                mujoco.mju_cholFactor(a, 0.0)
-                mujoco.mju_cholSolve(self._y, a, jac @ t0)
-                tau += t0 - jac.T @ self._y
-            else:
-                self._null_count -= 1
-                if self._null_count <= 0:
-                    self._null_count = self.null_space_period
-                    a = jac @ jac.T
-                    a += self._lam2_eye
-                    self._null_proj = self._eye7 - jac.T @ np.linalg.solve(a, jac)
-                tau += self._null_proj @ t0
+        tau[:] = jac.T @ wrench
+        t0 = self.null_stiffness * (self.q_null - v.qpos) - self.null_damping * qd
+        self._null_count -= 1
+        if self._null_count <= 0:
+            self._null_count = self.null_space_period
+            a = jac @ jac.T
+            a += self._lam2_eye
+            self._null_proj = self._eye7 - jac.T @ np.linalg.solve(a, jac)
+        tau += self._null_proj @ t0
         if self.gravity_compensation:
             tau += v.bias
         if self.clip_torque:
             np.maximum(tau, self._neg_tau_max, out=tau)
             np.minimum(tau, self._tau_max, out=tau)
-        self.last_tau = tau
-        return tau
 
     @property
     def last_error(self) -> np.ndarray:
@@ -324,5 +375,7 @@ class CartesianImpedanceController(TorqueController):
         self._ramp = None if i >= n else (k0, d0, k1, d1, i, n)
 
     def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
+        self._gains = None
         self._K, self._D = k, d
-        self._KD = np.hstack([k, -d])  # (6, 12): wrench = [K, -D] [e; twist]
+        self._KD[:, :6] = k  # (6, 12): wrench = [K, -D] [e; twist]
+        self._KD[:, 6:] = -d
