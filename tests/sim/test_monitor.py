@@ -70,12 +70,17 @@ def test_restore_replays_the_episode_exactly() -> None:
     runs = []
     for _ in range(2):
         env.restore(snap)
-        infos = [env.step(a)[4] for a in actions]
+        infos = []
+        for a in actions:  # up to the end of the episode (random actions may leave the safety envelope)
+            *_, terminated, truncated, info = env.step(a)
+            infos.append(info)
+            if terminated or truncated:
+                break
         runs.append(infos)
     for i0, i1 in zip(*runs, strict=True):
         assert np.array_equal(i0["wrench_mean"], i1["wrench_mean"])
         assert i0["max_force"] == i1["max_force"] and i0["collisions"] == i1["collisions"]
-        assert i0["time"] == i1["time"]
+        assert i0["time"] == i1["time"] and i0["failure_reason"] == i1["failure_reason"]
 
 
 @pytest.mark.parametrize("seed", range(3))

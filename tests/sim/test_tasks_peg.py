@@ -2,8 +2,14 @@
 
 The recorded episodes (``tests/sim/data/peg_sac_exploration_blowups.json``) are training episodes of
 stable-baselines3's SAC with its default settings on the env before the envelope existed; replayed open
-loop they reproduced the recorded outcomes exactly (686.9 N with ``panda_link7`` on the table and the
-peg tip 257 mm above the bore; 148.4 N; a "success" 71 mm beside the hole).
+loop on the control code of that time they reproduced the recorded outcomes exactly (686.9 N with
+``panda_link7`` on the table and the peg tip 257 mm above the bore; 148.4 N; a "success" 71 mm beside the
+hole). The faster control code of issue 12 gives the same torques to 1e-10 N m per physics step, but over
+these 25 s episodes of unbounded drift the rounding differences grow (episode 23 no longer reaches the
+table without the envelope), so the tests below do not depend on the exact replay of a blow-up: with the
+envelope the episodes end within a few steps, and the reward bound without it is tested on a blow-up
+that follows from the control law itself (eq. 2 with K_p = 0: a desired lateral force without contact
+makes the commanded pose drift until the arm hits something).
 """
 
 from __future__ import annotations
@@ -70,15 +76,28 @@ def test_success_requires_the_tip_inside_the_bore():
     env.close()
 
 
-def test_reward_of_recorded_blowup_stays_in_seed003_range_without_the_envelope():
-    """The bound comes from the depth definition alone: replay with the envelope switched off."""
-    ep = _EPISODES[23]
+def test_reward_of_a_blowup_stays_in_seed003_range_without_the_envelope():
+    """The bound comes from the depth definition alone: with the envelope switched off, a constant
+    desired lateral force (no contact to balance it) drives the commanded pose away until the force
+    limit ends the episode; every reward stays in [-1/N_max - 2, -1/N_max + 2]."""
     env = PegInHoleEnv(workspace=None)
-    rewards, infos, obs = _replay(env, 23, ep["actions"])
-    assert infos[-1]["failure_reason"] == "excessive_force" and infos[-1]["max_force"] > 600  # as recorded
+    env.reset(seed=0)
+    rewards, obs = [], []
+    for _ in range(env.n_max):
+        o, r, term, trunc, info = env.step(np.array([5.0, 0.0, 20.0, 0.0, 0.0]))
+        rewards.append(r)
+        obs.append(o)
+        if term or trunc:
+            break
+    assert info["failure_reason"] == "excessive_force" and info["max_force"] > env.cfg.force_limit
     lo, hi = -1.0 / env.n_max - 2.0, -1.0 / env.n_max + 2.0
-    assert rewards.min() >= lo and rewards.max() <= hi
-    assert np.all(np.abs(obs[:, 6]) <= env.goal_depth + 1e-15)
+    assert min(rewards) >= lo and max(rewards) <= hi
+    assert np.all(np.abs(np.array(obs)[:, 6]) <= env.goal_depth + 1e-15)
+    # the recorded SAC episodes replayed without the envelope stay in the range as well, however they end
+    for seed, ep in _EPISODES.items():
+        rew, _, o = _replay(env, seed, ep["actions"])
+        assert rew.min() >= lo and rew.max() <= hi, seed
+        assert np.all(np.abs(o[:, 6]) <= env.goal_depth + 1e-15), seed
     env.close()
 
 
