@@ -20,13 +20,14 @@ import json
 import logging
 import time
 from collections import Counter
-from types import SimpleNamespace
 
 import numpy as np
 import torch
 
+from lfd_torch.eval.conditions import EpisodeSpec
+from lfd_torch.eval.rollout import run_episode
 from lfd_torch.rl import ImpedanceBaseline, SACAgent
-from lfd_torch.rl._interface import Budget
+from lfd_torch.eval.method import Budget
 from lfd_torch.sim.tasks import PegInHoleEnv
 
 
@@ -44,17 +45,17 @@ def bench_sac(episodes: int, seed: int, checkpoint_dir: str | None) -> dict:
         "wall_s": wall,
         "split_s": tot,
         "other_s": wall - sum(tot.values()),
-        "env_steps": int(sum(r["n_steps"] for r in records)),
+        "env_steps": int(sum(r.n_steps for r in records)),
         "gradient_steps": int(n_updates),
-        "ms_per_env_step": 1e3 * tot["env_s"] / max(1, sum(r["n_steps"] for r in records)),
+        "ms_per_env_step": 1e3 * tot["env_s"] / max(1, sum(r.n_steps for r in records)),
         "ms_per_gradient_step": 1e3 * tot["update_s"] / max(1, n_updates),
-        "success_rate": float(np.mean([r["success"] for r in records])),
-        "failure_reasons": dict(Counter(r["failure_reason"] for r in records)),
+        "success_rate": float(np.mean([r.success for r in records])),
+        "failure_reasons": dict(Counter(r.failure_reason for r in records)),
         "per_episode": [
-            {**{k: round(t[k], 4) for k in keys}, "n_steps": r["n_steps"], "why": r["failure_reason"]}
+            {**{k: round(t[k], 4) for k in keys}, "n_steps": r.n_steps, "why": r.failure_reason}
             for t, r in zip(agent.timing, records, strict=True)
         ],
-        "returns": [round(r["return"], 3) for r in records],
+        "returns": [round(r.episode_return, 3) for r in records],
     }
     return out
 
@@ -77,19 +78,13 @@ def bench_clearance(trials: int, angles: list[float], seed: int) -> dict:
                     "axis_deg": rng.uniform(0, 360),
                 }
                 t0 = time.perf_counter()
-                obs, info = env.reset(seed=int(rng.integers(1 << 30)), options={"initial_error": err})
-                method.reset(SimpleNamespace(env=env))
-                n = 0
-                while True:  # a plain loop over env.step (no runner on this branch)
-                    obs, _, term, trunc, info = env.step(method.act(obs))
-                    n += 1
-                    if term or trunc:
-                        break
+                spec = EpisodeSpec("clearance", len(wall), int(rng.integers(1 << 30)), {"initial_error": err})
+                rec = run_episode(env, method, spec, seed=seed, settle_time=0.0).record
                 wall.append(time.perf_counter() - t0)
-                succ.append(bool(info["success"]))
-                depth.append(float(info["insertion_depth"]))
-                steps.append(n)
-                why.append(info["failure_reason"])
+                succ.append(rec.success)
+                depth.append(float(rec.extras["insertion_depth"]))
+                steps.append(rec.n_steps)
+                why.append(rec.failure_reason)
             rows[str(ang)] = {
                 "success_rate": float(np.mean(succ)),
                 "depth_mm": [round(1e3 * d, 2) for d in depth],

@@ -9,6 +9,11 @@ runs; schema 1 and 2, :meth:`~lfd_torch.eval.results.EpisodeRecord.from_dict`).
   ``corrections_used``, ...; NaN = not defined for that episode, skipped) -- then the mean and the
   sample standard deviation of those per-seed values over seeds (``±`` 0 for one seed). Sample sizes
   stand beside every rate: seeds and episodes. Paper numbers (seed 000 Tables 1-2) sit beside ours.
+  A condition whose records carry a ``group`` in their extras (e.g. the peg's ``angular_error``:
+  ``"4 deg"``) has one row per group, ``<condition> (<group>)``, in the order the episodes were written.
+* Evaluation during training (``stage="eval"`` records with ``extras["train_episodes"]``, the
+  runner's periodic evaluation): not in the table above; per method and training-episode count, the
+  success rate and return over seeds (:func:`summarize_periodic`).
 * Training (``stage="train"`` records, in the order each run wrote them), per method: the learning
   curve (return and success against the training episode, :func:`learning_curves`) and the episodes
   until the success criterion is first met (:func:`episodes_to_success`: the success rate over the
@@ -37,7 +42,9 @@ __all__ = [
     "episodes_to_success",
     "learning_curves",
     "summarize",
+    "summarize_periodic",
     "summarize_training",
+    "periodic_markdown",
     "to_markdown",
     "training_markdown",
     "training_runs",
@@ -152,19 +159,31 @@ def _mean_std(values: list[float]) -> tuple[float, float]:
     return statistics.mean(vals), statistics.stdev(vals)
 
 
-def _order(key: tuple[str, str]) -> tuple[int, str, int, str]:
+def _order(key: tuple[str, str]) -> tuple[int, str, int]:
+    """Sort key of a (method, condition) row: known methods and conditions first; rows that tie (e.g.
+    the groups of one condition) keep the order their episodes were written in (stable sort)."""
     m, c = key
     mi = METHOD_ORDER.index(m) if m in METHOD_ORDER else len(METHOD_ORDER)
-    ci = CONDITIONS.index(c) if c in CONDITIONS else len(CONDITIONS)
-    return (mi, m, ci, c)
+    base = c.split(" (", 1)[0]
+    ci = CONDITIONS.index(base) if base in CONDITIONS else len(CONDITIONS)
+    return (mi, m, ci)
+
+
+def _periodic(e: dict[str, Any]) -> bool:
+    return "train_episodes" in (e.get("extras") or {})
+
+
+def _condition_label(e: dict[str, Any]) -> str:
+    group = (e.get("extras") or {}).get("group")
+    return str(e["condition"]) if group in (None, "") else f"{e['condition']} ({group})"
 
 
 def summarize(episodes: list[dict[str, Any]]) -> list[SummaryRow]:
     """Per (method, condition) mean and spread over seeds of the evaluation records (module docstring)."""
-    evals = [e for e in episodes if e.get("stage", "eval") == "eval"]
+    evals = [e for e in episodes if e.get("stage", "eval") == "eval" and not _periodic(e)]
     groups: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for e in evals:
-        groups[(str(e["method"]), str(e["condition"]))][int(e["seed"])].append(e)
+        groups[(str(e["method"]), _condition_label(e))][int(e["seed"])].append(e)
     names = _number_names(evals)
     rows = []
     for key in sorted(groups, key=_order):
@@ -195,6 +214,49 @@ def summarize(episodes: list[dict[str, Any]]) -> list[SummaryRow]:
             )
         )
     return rows
+
+
+def summarize_periodic(episodes: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The evaluation-during-training records per (method, condition, training episodes): ``seeds``,
+    ``episodes``, ``success`` and ``return`` as (mean, sd) over the seeds' means (module docstring)."""
+    groups: dict[tuple[str, str, int], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for e in episodes:
+        if e.get("stage", "eval") == "eval" and _periodic(e):
+            key = (str(e["method"]), str(e["condition"]), int(e["extras"]["train_episodes"]))
+            groups[key][int(e["seed"])].append(e)
+    rows = []
+    for key in sorted(groups, key=lambda k: (_order((k[0], k[1])), k[1], k[2])):
+        per_seed = groups[key]
+        rows.append(
+            {
+                "method": key[0],
+                "condition": key[1],
+                "train_episodes": key[2],
+                "seeds": len(per_seed),
+                "episodes": sum(len(v) for v in per_seed.values()),
+                "success": _mean_std([statistics.mean(float(bool(e["success"])) for e in v) for v in per_seed.values()]),
+                "return": _mean_std([statistics.mean(float(e["return"]) for e in v) for v in per_seed.values()]),
+            }
+        )
+    return rows
+
+
+def periodic_markdown(rows: list[dict[str, Any]]) -> str:
+    """The evaluation-during-training table (markdown); empty string for no rows."""
+    if not rows:
+        return ""
+    lines = [
+        "| method | condition | after training episodes | seeds | episodes | success (mean ± sd over seeds) | return |",
+        "|" + "---|" * 7,
+    ]
+    for r in rows:
+        m, sd = r["success"]
+        rate = f"{100 * m:.1f}%" + (f" ± {100 * sd:.1f}" if r["seeds"] > 1 else "")
+        lines.append(
+            f"| {r['method']} | {r['condition']} | {r['train_episodes']} | {r['seeds']} | {r['episodes']} "
+            f"| {rate} | {_fmt(r['return'], 3, r['seeds'])} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def training_runs(episodes: list[dict[str, Any]]) -> dict[str, dict[int, list[dict[str, Any]]]]:
@@ -380,6 +442,9 @@ def compare_dir(
     train_rows = summarize_training(episodes, window, threshold)
     if train_rows:
         md += ("\n" if md else "") + "Training\n\n" + training_markdown(train_rows)
+    periodic_rows = summarize_periodic(episodes)
+    if periodic_rows:
+        md += ("\n" if md else "") + "Evaluation during training\n\n" + periodic_markdown(periodic_rows)
     out = Path(out or root)
     out.mkdir(parents=True, exist_ok=True)
     n_inc = sum(not r["complete"] for r in runs)

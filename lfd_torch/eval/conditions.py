@@ -27,6 +27,20 @@ The PCB task's conditions (seed 000), registered here:
   [-0.13, 0.13] m, z in [0.10, 0.22] m (re-drawn within 7 cm of the camera post), yaw uniform in
   +-30 deg, tilt uniform in [0, 12] deg about a random horizontal axis; seeds
   ``novel_seed + 10_000 * run_seed + i`` (disjoint from the demonstrator's seeds).
+The peg-in-hole's conditions (seed 003 sec. 5.1-5.2), registered here too:
+
+* ``angular_error`` -- the initial angular error on a grid (seed 003's success against the initial
+  angular error, 0-6 deg): for each of ``angles_deg`` (default 0..6 deg), ``episodes_per_angle``
+  episodes (default 20) tilted by that angle about a random horizontal axis, with a random lateral
+  start error uniform in the disc of radius ``lateral_error`` (default 0.1 mm, sec. 5.1; the env's own
+  start distribution); seeds ``novel_seed + 10_000 * run_seed + 100 * angle index + i``. The records
+  carry ``angle_deg`` / ``axis_deg`` / ``lateral`` and the group ``"<angle> deg"`` in their extras.
+* ``peg_start`` -- ``n_episodes`` (default 10) starts drawn from the env's own start distribution
+  (+-0.1 mm lateral, +-4 deg; the training distribution), seeds ``novel_seed + 10_000 * run_seed + 50_000 + i``.
+
+A spec whose ``description`` has a ``"group"`` (e.g. ``"4 deg"``) is shown by the compare step as its
+own row, ``<condition> (<group>)``.
+
 * ``novel_goal`` -- the case moved uniformly by +-``goal_offset_xy`` (2 cm) in x and y and rotated by
   +-``goal_yaw_deg`` (15 deg) about z (the env's ``randomize_goal`` ranges), with an initial pose
   drawn as above relative to the moved case.
@@ -240,3 +254,50 @@ def _novel_goal(req: ConditionRequest) -> list[EpisodeSpec]:
         fpos = fpos0 + np.array([off[0], off[1], 0.0])
         specs.append(_pcb_spec("novel_goal", i, base + 5000 + i, fpos, yaw))
     return specs
+
+
+@register_condition("angular_error")
+def _angular_error(req: ConditionRequest) -> list[EpisodeSpec]:
+    """The peg started at a grid of initial angular errors (module docstring).
+
+    :raises ValueError: an angle outside [0, 90) deg, fewer than 1 episode per angle, or a negative
+        ``lateral_error``.
+    """
+    s = req.settings
+    angles = [float(a) for a in s.get("angles_deg", (0, 1, 2, 3, 4, 5, 6))]
+    n = int(s.get("episodes_per_angle", 20))
+    lateral = float(s.get("lateral_error", 1e-4))
+    novel_seed = int(s.get("novel_seed", 100_000))
+    if not angles or any(not 0.0 <= a < 90.0 for a in angles):
+        raise ValueError(f"eval.condition_params.angular_error.angles_deg must be in [0, 90) deg, got {angles}")
+    if n < 1:
+        raise ValueError(f"eval.condition_params.angular_error.episodes_per_angle must be >= 1, got {n}")
+    if not lateral >= 0.0:
+        raise ValueError(f"eval.condition_params.angular_error.lateral_error must be >= 0 m, got {lateral}")
+    base = novel_seed + 10_000 * req.run_seed
+    specs = []
+    for j, angle in enumerate(angles):
+        rng = np.random.default_rng([base, j])
+        for i in range(n):
+            r = lateral * np.sqrt(rng.uniform())
+            phi = rng.uniform(0.0, 2.0 * np.pi)
+            err = {
+                "lateral": (float(r * np.cos(phi)), float(r * np.sin(phi))),
+                "angle_deg": angle,
+                "axis_deg": float(rng.uniform(0.0, 360.0)),
+            }
+            desc = {**err, "lateral": list(err["lateral"]), "group": f"{angle:g} deg"}
+            specs.append(
+                EpisodeSpec("angular_error", len(specs), base + 100 * j + i, {"initial_error": err}, desc)
+            )
+    return specs
+
+
+@register_condition("peg_start")
+def _peg_start(req: ConditionRequest) -> list[EpisodeSpec]:
+    """Starts from the peg env's own start distribution (module docstring)."""
+    n = int(req.settings.get("n_episodes", 10))
+    if n < 1:
+        raise ValueError(f"eval.condition_params.peg_start.n_episodes must be >= 1, got {n}")
+    base = int(req.settings.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 50_000
+    return [EpisodeSpec("peg_start", i, base + i) for i in range(n)]

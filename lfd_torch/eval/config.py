@@ -31,6 +31,7 @@ __all__ = [
     "DatasetConfig",
     "MethodConfig",
     "EvalConfig",
+    "PeriodicEvalConfig",
     "BudgetConfig",
     "RuntimeConfig",
     "PathsConfig",
@@ -135,6 +136,29 @@ class MethodConfig:
 
 
 @dataclass
+class PeriodicEvalConfig:
+    """Evaluation episodes during training (:class:`lfd_torch.eval.method.RunContext`'s ``evaluate``).
+
+    :ivar condition: a registered condition rolled out each time the method asks (None: none).
+    :ivar params: its settings (on top of the ``eval`` fields; not ``eval.condition_params``, so the
+        final evaluation and the one during training can differ in size).
+    :ivar every: training episodes between two evaluations (the method calls ``evaluate`` then).
+    """
+
+    condition: str | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    every: int = 10
+
+    def __post_init__(self) -> None:
+        require(self.every >= 1, "eval.periodic.every", ">= 1", self.every)
+        if self.condition is not None:
+            from lfd_torch.eval.conditions import registered_conditions
+
+            known = list(registered_conditions())
+            require(self.condition in known, "eval.periodic.condition", f"one of {known} or null", self.condition)
+
+
+@dataclass
 class EvalConfig:
     """Conditions and their episode distributions (documented in ``lfd_torch.eval.conditions``).
 
@@ -151,6 +175,7 @@ class EvalConfig:
     :ivar plot_episodes: how many generated trajectories per condition the plots draw.
     :ivar condition_params: per condition name, settings passed to its builder on top of the fields
         above (conditions registered by other tasks, :func:`lfd_torch.eval.conditions.register_condition`).
+    :ivar periodic: evaluation episodes during training (:class:`PeriodicEvalConfig`).
     """
 
     conditions: list[str] = field(default_factory=lambda: list(CONDITIONS))
@@ -164,6 +189,7 @@ class EvalConfig:
     plots: bool = True
     plot_episodes: int = 9
     condition_params: dict[str, Any] = field(default_factory=dict)
+    periodic: PeriodicEvalConfig = field(default_factory=PeriodicEvalConfig)
 
     def __post_init__(self) -> None:
         from lfd_torch.eval.conditions import registered_conditions

@@ -4,6 +4,7 @@ The experiment runner (:mod:`lfd_torch.eval.pipeline`) and the episode runner
 (:func:`lfd_torch.eval.rollout.run_episode`) know a method only through this class::
 
     method.env_requirements()                                 # -> EnvRequirements: the env is built from it
+    method.begin_run(RunContext(output_dir, seed, evaluate, every))  # artefact folder; periodic eval
     method.learn(env_factory, demonstrations, budget, callbacks)   # LfD: fit; corrections: roll out ->
                                                               # operator -> re-plan; RL: interact, update
     method.reset(context) ; method.act(observation) -> action # one run_episode for all of them
@@ -48,6 +49,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -65,6 +67,7 @@ __all__ = [
     "Method",
     "Observation",
     "RecordCallback",
+    "RunContext",
     "Transition",
 ]
 
@@ -137,6 +140,25 @@ class Transition:
 
 
 @dataclass(frozen=True)
+class RunContext:
+    """What :meth:`Method.begin_run` gets from the experiment runner.
+
+    :ivar output_dir: the run directory (Hydra's ``runtime.output_dir``); a method writes its own
+        artefacts below it (e.g. ``output_dir / "logs"``, ``output_dir / "checkpoints"``).
+    :ivar seed: the run seed.
+    :ivar evaluate: ``evaluate(n_train_episodes)`` rolls out the run's evaluation-during-training
+        episodes with the method as it is now and returns their records (``stage="eval"``); None when
+        the experiment configures none (``eval.periodic.condition`` unset).
+    :ivar evaluate_every: call ``evaluate`` after every this many training episodes.
+    """
+
+    output_dir: Path
+    seed: int
+    evaluate: Callable[[int], list[EpisodeRecord]] | None = None
+    evaluate_every: int = 10
+
+
+@dataclass(frozen=True)
 class Budget:
     """A learning budget; None = unlimited. A method stops learning when any limit is reached.
 
@@ -166,6 +188,9 @@ class Method(abc.ABC):
     def env_requirements(self) -> EnvRequirements:
         """The env this method runs in (default: the task's default action / observation mode)."""
         return EnvRequirements()
+
+    def begin_run(self, run: RunContext) -> None:  # noqa: B027 - a no-op default by design
+        """Called by the runner before :meth:`learn` (see the module docstring; default: nothing)."""
 
     def learn(
         self,
@@ -226,4 +251,18 @@ class Method(abc.ABC):
     def episode_trace(self) -> dict[str, Any]:
         """Arrays of the episode that just ended for the run's plots (kept in memory, not written),
         e.g. ``{"generated": (T, 3) planned positions}`` of an LfD plan."""
+        return {}
+
+    def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
+        """Write the method's own plots of the run into ``output_dir`` (default: none).
+
+        :param traces: per evaluation condition, the :class:`~lfd_torch.eval.rollout.EpisodeTrace` s
+            the runner kept (``.record``, ``.data`` = :meth:`episode_trace`).
+        :returns: the files written.
+        """
+        return []
+
+    def run_extensions(self) -> dict[str, Any]:
+        """Run-level JSON-able data for ``results.json``'s ``extensions["method"]`` (default: none),
+        e.g. an RL agent's per-episode losses and wall-time split."""
         return {}

@@ -45,7 +45,7 @@ from lfd_torch.data import DemonstrationSet
 from lfd_torch.eval.compare import summarize, to_markdown
 from lfd_torch.eval.conditions import make_episode_specs
 from lfd_torch.eval.config import validate_config
-from lfd_torch.eval.method import Budget, EnvRequirements, Method
+from lfd_torch.eval.method import Budget, EnvRequirements, Method, RunContext
 from lfd_torch.eval.results import EpisodeRecord, PartialEpisodes, RunResults, config_hash, provenance
 from lfd_torch.eval.rollout import EpisodeTrace, run_episode
 
@@ -241,6 +241,78 @@ def _plots(
     return notes
 
 
+class _PeriodicEvaluation:
+    """``evaluate(n_train_episodes)`` of :class:`~lfd_torch.eval.method.RunContext`: rolls out
+    ``eval.periodic.condition`` with ``eval.periodic.params`` through :func:`run_episode` (one env for
+    all rounds, built on first use). Record ``i`` of the round after ``n`` training episodes has the
+    condition ``"<condition>@training"`` (its own rows, apart from the final evaluation),
+    ``episode = n * n_specs + i`` and ``extras["train_episodes"] = n``; each is logged for resuming,
+    and a round an interrupted run already logged is not rolled out again."""
+
+    def __init__(self, cfg, method, requirements, demos, settings, partial, done) -> None:
+        self.cfg, self.method, self.requirements, self.demos = cfg, method, requirements, demos
+        self.settings, self.partial = settings, partial
+        per = cfg.eval.periodic
+        self.condition = None if per.condition is None else str(per.condition)
+        self.params = OmegaConf.to_container(per.params, resolve=True) or {}
+        self.label = f"{self.condition}@training"
+        self._done = {k: r for k, r in done.items() if k[0] == "eval" and k[1] == self.label}
+        self._new: dict[tuple[str, str, int], EpisodeRecord] = {}
+        self._env: Any = None
+        self._specs: list[Any] | None = None
+        self.wall_s = 0.0
+
+    def __call__(self, n_train_episodes: int) -> list[EpisodeRecord]:
+        from dataclasses import replace
+
+        t0 = time.perf_counter()
+        if self._env is None:
+            self._env = make_env(self.cfg, self.requirements)
+            self._specs = make_episode_specs(
+                str(self.condition),
+                env=self._env,
+                demos=self.demos,
+                run_seed=int(self.cfg.seed),
+                **{**self.settings, **self.params},
+            )
+        assert self._specs is not None
+        n = int(n_train_episodes)
+        out = []
+        for spec in self._specs:
+            key = ("eval", self.label, n * len(self._specs) + spec.episode)
+            rec = self._done.get(key) or self._new.get(key)
+            if rec is None:
+                rec = run_episode(
+                    self._env,
+                    self.method,
+                    replace(
+                        spec,
+                        condition=self.label,
+                        episode=key[2],
+                        description={**spec.description, "train_episodes": n},
+                    ),
+                    seed=int(self.cfg.seed),
+                    name=str(self.cfg.method.name),
+                    settle_time=float(self.cfg.env.settle_time),
+                ).record
+                self.partial.append(rec)
+            self._new[key] = rec
+            out.append(rec)
+        self.wall_s += time.perf_counter() - t0
+        return out
+
+    def records(self, max_train_episodes: int) -> list[EpisodeRecord]:
+        """Every round's records (logged before an interruption or new), in the order of training."""
+        allrec = {**self._done, **self._new}
+        keep = [r for r in allrec.values() if int(r.extras.get("train_episodes", -1)) <= max_train_episodes]
+        return sorted(keep, key=lambda r: r.episode)
+
+    def close(self) -> None:
+        if self._env is not None:
+            self._env.close()
+            self._env = None
+
+
 def run_experiment(
     cfg: DictConfig,
     output_dir: str | Path,
@@ -308,23 +380,33 @@ def run_experiment(
     name, seed = str(cfg.method.name), int(cfg.seed)
     requirements = method.env_requirements()
 
-    t0 = time.perf_counter()
-    budget = Budget(**OmegaConf.to_container(cfg.budget, resolve=True))  # type: ignore[arg-type]
-    train = method.learn(lambda: make_env(cfg, requirements), demos, budget, callbacks=[partial.append])
-    for rec in train:
-        if rec.stage != "train":
-            raise ValueError(f"{name}.learn returned a record with stage={rec.stage!r} (must be 'train')")
-    res.episodes.extend(train)
-    res.timing["learn_s"] = time.perf_counter() - t0
-
-    env = make_env(cfg, requirements)
-    t0 = time.perf_counter()
-    traces: dict[str, list[EpisodeTrace]] = {}
     ev = cfg.eval
     settings = {
         k: ev[k] for k in ("n_retrieval", "n_novel_initial", "n_novel_goal", "goal_offset_xy", "goal_yaw_deg")
     }
     settings["novel_seed"] = int(ev.novel_seed)
+
+    t0 = time.perf_counter()
+    periodic = _PeriodicEvaluation(cfg, method, requirements, demos, settings, partial, done)
+    method.begin_run(
+        RunContext(out, seed, periodic if periodic.condition else None, int(cfg.eval.periodic.every))
+    )
+    budget = Budget(**OmegaConf.to_container(cfg.budget, resolve=True))  # type: ignore[arg-type]
+    try:
+        train = method.learn(lambda: make_env(cfg, requirements), demos, budget, callbacks=[partial.append])
+    finally:
+        periodic.close()
+    for rec in train:
+        if rec.stage != "train":
+            raise ValueError(f"{name}.learn returned a record with stage={rec.stage!r} (must be 'train')")
+    res.episodes.extend(train)
+    res.episodes.extend(periodic.records(max_train_episodes=len(train)))
+    res.timing["learn_s"] = time.perf_counter() - t0
+    res.timing["periodic_eval_s"] = periodic.wall_s
+
+    env = make_env(cfg, requirements)
+    t0 = time.perf_counter()
+    traces: dict[str, list[EpisodeTrace]] = {}
 
     def roll(spec) -> EpisodeTrace:
         return run_episode(env, method, spec, seed=seed, name=name, settle_time=float(cfg.env.settle_time))
@@ -360,9 +442,13 @@ def run_experiment(
     if ev.plots:
         t0 = time.perf_counter()
         notes = _plots(method, demos, traces, train, cfg, out)
+        method.run_plots(out, traces)
         res.timing["plots_s"] = time.perf_counter() - t0
         if notes:
             res.extensions["notes"] = notes
+    ext = method.run_extensions()
+    if ext:
+        res.extensions["method"] = ext
     res.timing["total_s"] = time.perf_counter() - t_start
     res.provenance["finished_at"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     res.complete = True

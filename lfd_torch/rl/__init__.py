@@ -5,12 +5,13 @@
   :class:`SACAgent` (the experiment method);
 * :mod:`lfd_torch.rl.impedance` -- seed 003's "pure impedance control" baseline (fixed desired force);
 * :mod:`lfd_torch.rl.checkpoint` -- tensor-only checkpoints of SB3 off-policy agents (weights-only load);
-* :mod:`lfd_torch.rl.episodes` -- seeded training resets, per-episode summaries and traces;
+* :mod:`lfd_torch.rl.episodes` -- seeded training resets, per-episode summaries and traces, the one
+  builder of training records (:func:`~lfd_torch.rl.episodes.training_record`);
 * :mod:`lfd_torch.rl.plots` -- seed 003 Fig. 6 (reward / success vs episodes over seeds), Fig. 7
   (critic losses), Fig. 10 (one episode's force / moment / depth traces).
 
-The agents implement issue 11's method interface (``env_requirements``, ``learn``, ``reset``, ``act``,
-``observe``, ``end_episode``, ...) by duck typing; see :mod:`lfd_torch.rl._interface`.
+The agents are :class:`lfd_torch.eval.method.Method` s: the experiment runner
+(:func:`lfd_torch.eval.pipeline.run_experiment`) trains and evaluates them like every other method.
 """
 
 from lfd_torch.rl.impedance import ImpedanceBaseline, ImpedanceConfig

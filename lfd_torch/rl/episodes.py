@@ -7,6 +7,12 @@ puts an ``info["episode_summary"]`` (return, steps, success, failure reason, exe
 simulated duration, peak force, final insertion depth) that a callback turns into the training record.
 It also keeps the per-step traces of the episode that just ended (:attr:`last_trace`: wrench, depth,
 actions -- seed 003 Fig. 10).
+
+:func:`training_record` is the one place that turns such a summary into a training
+:class:`~lfd_torch.eval.results.EpisodeRecord` (``stage="train"``); :class:`TraceRecorder` is the one
+per-step trace of the wrench / depth / actions, used by the tracker (training episodes inside SB3's
+loop) and by the agents' ``observe`` hook (evaluation episodes through
+:func:`~lfd_torch.eval.rollout.run_episode`).
 """
 
 from __future__ import annotations
@@ -14,10 +20,76 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from collections.abc import Mapping
+
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["EpisodeTracker", "episode_seed"]
+from lfd_torch.eval.results import EpisodeRecord
+
+__all__ = ["EpisodeTracker", "TraceRecorder", "episode_seed", "training_record"]
+
+
+def training_record(
+    summary: Mapping[str, Any], *, method: str, seed: int, condition: str = "train"
+) -> EpisodeRecord:
+    """One training episode's :class:`~lfd_torch.eval.results.EpisodeRecord` (``stage="train"``) from
+    an :class:`EpisodeTracker` summary (``info["episode_summary"]``).
+
+    ``metrics``: ``final_depth`` [m] and ``peak_moment`` [Nm]; ``extras``: ``failure_detail``.
+    """
+    return EpisodeRecord(
+        method=str(method),
+        condition=str(condition),
+        seed=int(seed),
+        episode=int(summary["episode"]),
+        success=bool(summary["success"]),
+        failure_reason=str(summary["failure_reason"]),
+        executed_path_length=float(summary["executed_path_length"]),
+        duration_s=float(summary["duration_s"]),
+        peak_force=float(summary["peak_force"]),
+        stage="train",
+        episode_return=float(summary["return"]),
+        n_steps=int(summary["n_steps"]),
+        metrics={"final_depth": float(summary["final_depth"]), "peak_moment": float(summary["peak_moment"])},
+        extras={"failure_detail": str(summary.get("failure_detail", ""))},
+    )
+
+
+def _hole_wrench(env: gym.Env, info: Mapping[str, Any]) -> np.ndarray:
+    """The contact wrench (6,) in the hole frame when the task has one, else ``info["wrench"]``."""
+    u = env.unwrapped
+    if hasattr(u, "hole_wrench"):
+        return np.asarray(u.hole_wrench(), float)
+    return np.asarray(info.get("wrench", np.full(6, np.nan)), float)
+
+
+class TraceRecorder:
+    """Per-step traces of one episode (seed 003 Fig. 10): ``time`` (T+1,) [s], ``wrench`` (T+1, 6)
+    [N, Nm], ``depth`` (T+1,) [m] (``info["insertion_depth"]``), ``action`` (T, A), ``reward`` (T,)."""
+
+    def __init__(self) -> None:
+        self._tr: dict[str, list] = {k: [] for k in ("time", "wrench", "depth", "action", "reward")}
+
+    def start(self, env: gym.Env, info: Mapping[str, Any]) -> None:
+        """Begin an episode at its reset (``info`` of the reset)."""
+        self._tr = {k: [] for k in ("time", "wrench", "depth", "action", "reward")}
+        self._point(env, info)
+
+    def _point(self, env: gym.Env, info: Mapping[str, Any]) -> None:
+        self._tr["time"].append(float(info.get("time", 0.0 if not self._tr["time"] else np.nan)))
+        self._tr["wrench"].append(_hole_wrench(env, info))
+        self._tr["depth"].append(float(info.get("insertion_depth", np.nan)))
+
+    def step(self, env: gym.Env, action: Any, reward: float, info: Mapping[str, Any]) -> None:
+        """Record one env step (after ``env.step``)."""
+        self._point(env, info)
+        self._tr["action"].append(np.asarray(action, float))
+        self._tr["reward"].append(float(reward))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The traces so far as arrays."""
+        return {k: np.asarray(v) for k, v in self._tr.items()}
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -55,21 +127,13 @@ class EpisodeTracker(gym.Wrapper):
         self._n = 0
         self._path = 0.0
         self._p_prev = self._ee_position()
-        self._trace: dict[str, list] = {"time": [], "wrench": [], "depth": [], "action": [], "reward": []}
+        self._trace = TraceRecorder()
         if obs is not None:
-            self._trace["time"].append(float(info.get("time", 0.0)))
-            self._trace["wrench"].append(self._wrench(info))
-            self._trace["depth"].append(float(info.get("insertion_depth", np.nan)))
+            self._trace.start(self.env, info)
 
     def _ee_position(self) -> np.ndarray | None:
         drv = getattr(self.env.unwrapped, "driver", None)
         return None if drv is None else drv.ee_pose()[0]
-
-    def _wrench(self, info: dict[str, Any]) -> np.ndarray:
-        u = self.env.unwrapped
-        if hasattr(u, "hole_wrench"):
-            return np.asarray(u.hole_wrench(), float)
-        return np.asarray(info.get("wrench", np.full(6, np.nan)), float)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset episode :attr:`next_episode` with its own seed (the ``seed`` argument is ignored:
@@ -94,12 +158,7 @@ class EpisodeTracker(gym.Wrapper):
         if p is not None and self._p_prev is not None:
             self._path += float(np.linalg.norm(p - self._p_prev))
         self._p_prev = p
-        tr = self._trace
-        tr["time"].append(float(info.get("time", np.nan)))
-        tr["wrench"].append(self._wrench(info))
-        tr["depth"].append(float(info.get("insertion_depth", np.nan)))
-        tr["action"].append(np.asarray(action, float))
-        tr["reward"].append(float(reward))
+        self._trace.step(self.env, action, reward, info)
         if terminated or truncated:
             info = dict(info)
             info["episode_summary"] = {
@@ -115,5 +174,5 @@ class EpisodeTracker(gym.Wrapper):
                 "peak_moment": float(info.get("max_moment", np.nan)),
                 "final_depth": float(info.get("insertion_depth", np.nan)),
             }
-            self.last_trace = {k: np.asarray(v) for k, v in tr.items()}
+            self.last_trace = self._trace.arrays()
         return obs, reward, terminated, truncated, info

@@ -7,18 +7,22 @@ lateral force or moment (the middle of seed 003's ``f_z`` range [20, 30] N).
 
 It lives with the RL agents (not under :mod:`lfd_torch.policies`, the LfD policies that plan from
 demonstrations) because it is the RL comparison's baseline on the same MDP: same env requirements,
-same action space, no plan, no demonstrations. It implements issue 11's method interface by duck typing.
+same action space, no plan, no demonstrations. It is a :class:`lfd_torch.eval.method.Method`: nothing to
+learn, every episode through :func:`~lfd_torch.eval.rollout.run_episode`; it keeps each episode's
+wrench / depth traces (:meth:`episode_trace`) for seed 003 Fig. 10 (:meth:`run_plots`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lfd_torch.rl._interface import Budget, EnvRequirements, MethodBase
+from lfd_torch.eval.method import EnvRequirements, EpisodeContext, Method, Observation, Transition
+from lfd_torch.rl.episodes import TraceRecorder
 
 __all__ = ["ImpedanceConfig", "ImpedanceBaseline"]
 
@@ -39,7 +43,7 @@ class ImpedanceConfig:
         object.__setattr__(self, "desired_wrench", tuple(float(x) for x in w))
 
 
-class ImpedanceBaseline(MethodBase):
+class ImpedanceBaseline(Method):
     """Constant desired force (see the module docstring).
 
     :param config: :class:`ImpedanceConfig` or a mapping of its fields.
@@ -56,51 +60,42 @@ class ImpedanceBaseline(MethodBase):
         self.config = config
         self.name = str(name)
         self._action = np.asarray(config.desired_wrench, dtype=np.float64)
+        self._trace = TraceRecorder()
+        self._env: Any = None
 
     def env_requirements(self) -> EnvRequirements:
         """Seed 003's MDP: desired-wrench actions, the 7-d hole-frame state."""
         return EnvRequirements(action_mode="force", env_kwargs={"observation_mode": "hole_state"})
 
-    def learn(
-        self,
-        env_factory: Callable[[], Any],
-        demonstrations: Any = None,
-        budget: Budget | None = None,
-        callbacks: Sequence[Callable[[Any], None]] = (),
-    ) -> list[dict[str, Any]]:
-        """Nothing to learn: no training records."""
-        return []
+    def reset(self, context: EpisodeContext) -> None:
+        """Check that the fixed wrench is an action of the episode's env; start the episode's traces.
 
-    def reset(self, context: Any) -> None:
-        """Check that the fixed wrench is an action of the episode's env."""
-        env = getattr(context, "env", None)
-        space = getattr(env, "action_space", None)
-        if space is not None and not space.contains(self._action):
+        :raises ValueError: ``desired_wrench`` lies outside ``context.env.action_space``.
+        """
+        space = context.env.action_space
+        if not space.contains(self._action):
             raise ValueError(
                 f"desired_wrench {self.config.desired_wrench} is outside the env's action space "
                 f"[{space.low.tolist()}, {space.high.tolist()}]"
             )
+        self._env = context.env
+        self._trace.start(context.env, context.observation.info)
 
-    def act(self, observation: Any) -> np.ndarray:
+    def act(self, observation: Observation) -> np.ndarray:
         """The constant desired wrench (5,)."""
         return self._action.copy()
 
-    @property
-    def done(self) -> bool:
-        return False
+    def observe(self, transition: Transition) -> None:
+        """Record the step's wrench and depth (Fig. 10)."""
+        if self._env is not None:
+            self._trace.step(self._env, transition.action, transition.reward, transition.next_observation.info)
 
-    @property
-    def stop_reason(self) -> str | None:
-        return None
+    def episode_trace(self) -> dict[str, Any]:
+        """The last episode's traces (:class:`~lfd_torch.rl.episodes.TraceRecorder`)."""
+        return self._trace.arrays()
 
-    def diagnostics(self) -> dict[str, float]:
-        return {}
+    def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
+        """``episode_traces.png``: one evaluation episode's force / moment / depth (seed 003 Fig. 10)."""
+        from lfd_torch.rl.plots import plot_evaluation_traces
 
-    def observe(self, transition: Any) -> None:
-        """No-op."""
-
-    def end_episode(self, record: Any) -> None:
-        """No-op."""
-
-    def episode_metrics(self) -> dict[str, float]:
-        return {}
+        return plot_evaluation_traces(traces, Path(output_dir) / "episode_traces.png", self.name)

@@ -25,6 +25,7 @@ __all__ = [
     "plot_learning_curves",
     "plot_critic_losses",
     "plot_episode_traces",
+    "plot_evaluation_traces",
     "moving_average",
 ]
 
@@ -205,3 +206,23 @@ def plot_episode_traces(trace: Mapping[str, Any], path: str | Path, *, title: st
     if title:
         fig.suptitle(title)
     return _save(fig, path)
+
+
+def plot_evaluation_traces(traces: Mapping[str, Sequence[Any]], path: str | Path, method: str) -> list[Path]:
+    """Fig. 10 of one evaluation episode of a run: the first kept episode (of the last condition) whose
+    trace has ``wrench`` / ``depth``; ``[]`` when none has.
+
+    :param traces: per condition, the runner's :class:`~lfd_torch.eval.rollout.EpisodeTrace` s.
+    """
+    for cond in reversed(list(traces)):
+        for tr in traces[cond]:
+            data = getattr(tr, "data", {}) or {}
+            if "wrench" in data and "depth" in data and len(data["depth"]) > 1:
+                r = tr.record
+                title = (
+                    f"{method}, seed {r.seed}, {r.condition} episode {r.episode}"
+                    + (f" ({r.extras['group']})" if r.extras.get("group") else "")
+                    + f": {'success' if r.success else r.failure_reason}"
+                )
+                return [plot_episode_traces(data, path, title=title)]
+    return []

@@ -12,11 +12,14 @@
   entropy losses go to :attr:`SAC.update_history` (seed 003 Fig. 7) and SB3's logger.
 * :class:`SACConfig`: seed 003 Table 1 as the defaults (every SB3 setting that differs from SB3's
   defaults is set explicitly).
-* :class:`SACAgent`: the experiment method (issue 11's interface, duck-typed): ``learn`` runs SB3's
-  own loop (``collect_rollouts``, one episode, then ``gradient_steps`` updates) and turns each
-  finished training episode into one record (``stage="train"``); ``act`` is the deterministic actor
-  (the tanh-squashed mean). Progress bar over episodes, SB3 logger to CSV + TensorBoard, a periodic
-  evaluation hook, tensor-only checkpoints (:mod:`lfd_torch.rl.checkpoint`) and resume.
+* :class:`SACAgent`: the experiment method (a :class:`lfd_torch.eval.method.Method`): ``learn`` runs
+  SB3's own loop (``collect_rollouts``, one episode, then ``gradient_steps`` updates) and turns each
+  finished training episode into one :class:`~lfd_torch.eval.results.EpisodeRecord`
+  (``stage="train"``, :func:`lfd_torch.rl.episodes.training_record`); ``act`` is the deterministic
+  actor (the tanh-squashed mean). Progress bar over episodes, SB3 logger to CSV + TensorBoard, a
+  periodic evaluation hook (the runner's ``evaluate``, through ``run_episode``), tensor-only checkpoints
+  (:mod:`lfd_torch.rl.checkpoint`) and resume; in an experiment, logs and checkpoints go to the run
+  directory (:meth:`SACAgent.begin_run`).
 
 Why these settings (seed 003 Table 1 and sec. 5.1; SB3's default in brackets):
 
@@ -59,9 +62,19 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.type_aliases import ReplayBufferSamples, RolloutReturn
 from stable_baselines3.common.utils import polyak_update
 
-from lfd_torch.rl._interface import Budget, EnvRequirements, MethodBase, training_record
+from lfd_torch.eval.method import (
+    Budget,
+    EnvRequirements,
+    EpisodeContext,
+    Method,
+    Observation,
+    RecordCallback,
+    RunContext,
+    Transition,
+)
+from lfd_torch.eval.results import EpisodeRecord
 from lfd_torch.rl.checkpoint import algorithm_state, load_algorithm_state, load_checkpoint, save_checkpoint
-from lfd_torch.rl.episodes import EpisodeTracker
+from lfd_torch.rl.episodes import EpisodeTracker, TraceRecorder, training_record
 
 __all__ = ["SAC", "SACConfig", "SACAgent", "UPDATE_KEYS"]
 
@@ -299,7 +312,7 @@ class SACConfig:
 class _EpisodeCallback(BaseCallback):
     """Turns each finished training episode into a record; budget, logging, progress, boundaries."""
 
-    def __init__(self, agent: SACAgent, budget: Budget, callbacks: Sequence[Callable[[Any], None]]) -> None:
+    def __init__(self, agent: SACAgent, budget: Budget, callbacks: Sequence[RecordCallback]) -> None:
         super().__init__()
         self.agent = agent
         self.budget = budget
@@ -327,31 +340,18 @@ class _EpisodeCallback(BaseCallback):
             return True
         a = self.agent
         summ = self.locals["infos"][0]["episode_summary"]
-        rec = training_record(
-            method=a.name,
-            seed=a.seed,
-            episode=summ["episode"],
-            success=summ["success"],
-            failure_reason=summ["failure_reason"],
-            episode_return=summ["return"],
-            n_steps=summ["n_steps"],
-            executed_path_length=summ["executed_path_length"],
-            duration_s=summ["duration_s"],
-            peak_force=summ["peak_force"],
-            metrics={"final_depth": summ["final_depth"], "peak_moment": summ["peak_moment"]},
-            extras={"failure_detail": summ["failure_detail"]},
-        )
+        rec = training_record(summ, method=a.name, seed=a.seed)
         a.records.append(rec)
         a.last_trace = dict(a.tracker.last_trace)
         for cb in self.user_callbacks:
             cb(rec)
-        self.logger.record("episode/return", rec["return"])
-        self.logger.record("episode/success", float(rec["success"]))
-        self.logger.record("episode/n_steps", rec["n_steps"])
-        self.logger.record("episode/peak_force", rec["peak_force"])
+        self.logger.record("episode/return", rec.episode_return)
+        self.logger.record("episode/success", float(rec.success))
+        self.logger.record("episode/n_steps", rec.n_steps)
+        self.logger.record("episode/peak_force", rec.peak_force)
         if self._bar is not None:
             self._bar.update(1)
-            self._bar.set_postfix(ret=f"{rec['return']:.2f}", ok=rec["success"], why=rec["failure_reason"])
+            self._bar.set_postfix(ret=f"{rec.episode_return:.2f}", ok=rec.success, why=rec.failure_reason)
         n = len(a.records)
         b = self.budget
         if (
@@ -404,8 +404,8 @@ class _EpisodeCallback(BaseCallback):
             self._bar.close()
 
 
-class SACAgent(MethodBase):
-    """SAC as an experiment method (issue 11's interface, duck-typed; see the module docstring).
+class SACAgent(Method):
+    """SAC as an experiment method (see the module docstring).
 
     :param config: :class:`SACConfig` or a mapping of its fields (partial overrides keep defaults).
     :param seed: run seed (SB3's seed; training episode ``k`` is reset with
@@ -415,8 +415,10 @@ class SACAgent(MethodBase):
     After :meth:`learn`: :attr:`model` (the SB3 :class:`SAC`), :attr:`records` (training records),
     :attr:`timing` (per-episode wall-time split: env, policy, logging, update, evaluation,
     checkpoint [s]), :attr:`last_trace` (traces of the last training episode), and
-    :attr:`evaluation_hook` -- a callable ``(agent, episodes_done)`` the runner sets to run evaluation
-    episodes every ``config.eval_every`` training episodes (between episodes, after the updates).
+    :attr:`evaluation_hook` -- a callable ``(agent, episodes_done)`` called every ``config.eval_every``
+    training episodes (between episodes, after the updates); :meth:`begin_run` sets it to the runner's
+    ``evaluate`` (evaluation episodes through ``run_episode``), whose success rate and return also go
+    to the logger (``eval/success``, ``eval/return``).
     """
 
     def __init__(
@@ -431,13 +433,40 @@ class SACAgent(MethodBase):
         self.name = str(name)
         self.model: SAC | None = None
         self.tracker: EpisodeTracker | None = None  # type: ignore[assignment]
-        self.records: list[dict[str, Any]] = []
+        self.records: list[EpisodeRecord] = []
         self.timing: list[dict[str, float]] = []
         self.last_trace: dict[str, np.ndarray] = {}
         self.evaluation_hook: Callable[[SACAgent, int], None] | None = None
         self.resumed_from: int | None = None
+        self._trace = TraceRecorder()
+        self._env: Any = None
 
     # ------------------------------------------------------------------ interface
+    def begin_run(self, run: RunContext) -> None:
+        """In an experiment: SB3's CSV / TensorBoard logs go to ``<run dir>/logs`` and the checkpoints
+        to ``<run dir>/checkpoints`` unless the config names other folders (so rerunning the same
+        command resumes from the last checkpoint), and the runner's ``evaluate`` becomes the
+        :attr:`evaluation_hook`, called every ``run.evaluate_every`` training episodes
+        (``config.eval_every``)."""
+        out = Path(run.output_dir)
+        cfg = self.config
+        self.config = replace(
+            cfg,
+            log_dir=cfg.log_dir if cfg.log_dir is not None else str(out / "logs"),
+            checkpoint_dir=cfg.checkpoint_dir if cfg.checkpoint_dir is not None else str(out / "checkpoints"),
+        )
+        if run.evaluate is not None:
+            evaluate = run.evaluate
+            self.config = replace(self.config, eval_every=int(run.evaluate_every))
+
+            def hook(agent: SACAgent, n_done: int) -> None:
+                recs = evaluate(n_done)
+                if recs and agent.model is not None:
+                    agent.model.logger.record("eval/success", float(np.mean([r.success for r in recs])))
+                    agent.model.logger.record("eval/return", float(np.mean([r.episode_return for r in recs])))
+
+            self.evaluation_hook = hook
+
     def env_requirements(self) -> EnvRequirements:
         """Seed 003's MDP: desired-wrench actions, the 7-d hole-frame state."""
         return EnvRequirements(action_mode="force", env_kwargs={"observation_mode": "hole_state"})
@@ -454,6 +483,22 @@ class SACAgent(MethodBase):
             self.model.set_logger(configure(str(self.config.log_dir), list(self.config.log_formats)))
         return self.model
 
+    def _continue_logs(self, n_done: int) -> None:
+        """After a resume: SB3's CSV writer truncates ``progress.csv``, so the resumed part of the run
+        logs to ``progress_from_episode_<n>.csv`` (TensorBoard adds a new event file either way)."""
+        if self.config.log_dir is None or self.model is None:
+            return
+        from stable_baselines3.common.logger import Logger, make_output_format
+
+        old = getattr(self.model, "_logger", None)
+        if old is not None:
+            old.close()
+        formats = [
+            make_output_format(f, str(self.config.log_dir), f"_from_episode_{n_done}" if f == "csv" else "")
+            for f in self.config.log_formats
+        ]
+        self.model.set_logger(Logger(str(self.config.log_dir), formats))
+
     @property
     def checkpoint_path(self) -> Path | None:
         """``checkpoint_dir/last.pt`` (None without a checkpoint folder)."""
@@ -465,8 +510,8 @@ class SACAgent(MethodBase):
         env_factory: Callable[[], gym.Env],
         demonstrations: Any = None,
         budget: Budget | None = None,
-        callbacks: Sequence[Callable[[Any], None]] = (),
-    ) -> list[dict[str, Any]]:
+        callbacks: Sequence[RecordCallback] = (),
+    ) -> list[EpisodeRecord]:
         """Train in SB3's loop until the budget is spent; returns the ordered training records.
 
         :param env_factory: builds the training env (the agent closes it).
@@ -482,12 +527,17 @@ class SACAgent(MethodBase):
             raise ValueError("SACAgent.learn needs a finite budget (episodes, env_steps or wall_s)")
         env = env_factory()
         try:
-            model = self.build(env)
-            resumed = False
             ck = self.checkpoint_path
-            if ck is not None and self.config.resume and ck.exists():
+            resumed = ck is not None and self.config.resume and ck.exists()
+            log_dir = self.config.log_dir
+            if resumed:  # keep the first part's progress.csv (SB3's CSV writer truncates on open)
+                self.config = replace(self.config, log_dir=None)
+            model = self.build(env)
+            if resumed:
+                assert ck is not None
                 self.load_checkpoint(ck)
-                resumed = True
+                self.config = replace(self.config, log_dir=log_dir)
+                self._continue_logs(len(self.records))
             n = len(self.records)
             if budget.episodes is not None and n >= budget.episodes:
                 model.stop_requested = True
@@ -505,12 +555,14 @@ class SACAgent(MethodBase):
             env.close()
         return list(self.records)
 
-    def reset(self, context: Any) -> None:
-        """Nothing to plan: SAC acts from the current state."""
+    def reset(self, context: EpisodeContext) -> None:
+        """Nothing to plan: SAC acts from the current state (the episode's traces start here)."""
         if self.model is None:
             raise RuntimeError("SACAgent.reset: no trained model (call learn() or load_checkpoint() first)")
+        self._env = context.env
+        self._trace.start(context.env, context.observation.info)
 
-    def act(self, observation: Any) -> np.ndarray:
+    def act(self, observation: Observation | np.ndarray) -> np.ndarray:
         """The deterministic actor's action (tanh of the Gaussian mean, in the env's action units)."""
         if self.model is None:
             raise RuntimeError("SACAgent.act: no trained model (call learn() or load_checkpoint() first)")
@@ -518,30 +570,43 @@ class SACAgent(MethodBase):
         action, _ = self.model.predict(np.asarray(obs, dtype=np.float64), deterministic=True)
         return np.asarray(action, dtype=np.float64)
 
-    @property
-    def done(self) -> bool:
-        return False
+    def observe(self, transition: Transition) -> None:
+        """Record an evaluation step's wrench and depth (Fig. 10); training transitions reach the
+        replay buffer inside SB3's loop, not here."""
+        if self._env is not None:
+            self._trace.step(self._env, transition.action, transition.reward, transition.next_observation.info)
 
-    @property
-    def stop_reason(self) -> str | None:
-        return None
+    def episode_trace(self) -> dict[str, Any]:
+        """The last evaluation episode's traces (:class:`~lfd_torch.rl.episodes.TraceRecorder`)."""
+        return self._trace.arrays()
 
-    def diagnostics(self) -> dict[str, float]:
-        return {}
+    def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
+        """``critic_losses.png`` (seed 003 Fig. 7, every gradient step of the run) and
+        ``episode_traces.png`` (Fig. 10, one evaluation episode)."""
+        from lfd_torch.rl.plots import plot_critic_losses, plot_evaluation_traces
 
-    def observe(self, transition: Any) -> None:
-        """No-op: training transitions reach the replay buffer inside SB3's loop."""
-
-    def end_episode(self, record: Any) -> None:
-        """No-op."""
-
-    def episode_metrics(self) -> dict[str, float]:
-        return {}
+        out = Path(output_dir)
+        paths = plot_evaluation_traces(traces, out / "episode_traces.png", self.name)
+        if self.model is not None and self.model.update_history["q1_loss"]:
+            paths.append(
+                plot_critic_losses(
+                    {f"{self.name} seed {self.seed}": self.model.update_history},
+                    out / "critic_losses.png",
+                    title=f"{self.name}, seed {self.seed}: critic losses",
+                )
+            )
+        return paths
 
     def run_extensions(self) -> dict[str, Any]:
-        """Run-level data for ``results.json`` extensions: per-update losses and the timing split."""
-        hist = {} if self.model is None else {k: list(v) for k, v in self.model.update_history.items()}
-        return {"sac_updates": hist, "sac_timing": list(self.timing), "sac_config": asdict(self.config)}
+        """Run-level data for ``results.json``: the losses as means per update round (one round =
+        ``gradient_steps`` updates after an episode; every step's values are in the run's
+        TensorBoard / CSV logs and the checkpoint), the per-episode wall-time split and the config."""
+        rounds: dict[str, list[float]] = {}
+        if self.model is not None and self.config.gradient_steps > 0:
+            g = self.config.gradient_steps
+            for k, v in self.model.update_history.items():
+                rounds[k] = [float(np.mean(v[i : i + g])) for i in range(0, len(v), g)]
+        return {"sac_update_rounds": rounds, "sac_timing": list(self.timing), "sac_config": asdict(self.config)}
 
     # ------------------------------------------------------------------ checkpoints
     def save_checkpoint(self, path: str | Path | None = None) -> Path:
@@ -557,7 +622,7 @@ class SACAgent(MethodBase):
                 "name": self.name,
                 "seed": self.seed,
                 "config": json.dumps(asdict(self.config)),
-                "records": json.dumps(self.records),
+                "records": json.dumps([r.as_dict() for r in self.records]),
                 "updates": {
                     k: torch.tensor(v, dtype=torch.float64) for k, v in self.model.update_history.items()
                 },
@@ -583,7 +648,7 @@ class SACAgent(MethodBase):
             self.build(env)
         assert self.model is not None and self.tracker is not None
         load_algorithm_state(self.model, state["algorithm"])
-        self.records = json.loads(ag["records"])
+        self.records = [EpisodeRecord.from_dict(d) for d in json.loads(ag["records"])]
         self.model.update_history = {k: [float(x) for x in ag["updates"][k].tolist()] for k in UPDATE_KEYS}
         self.tracker.next_episode = len(self.records)
         self.resumed_from = len(self.records)

@@ -1,6 +1,7 @@
 """Every experiment config composes and a fast variant of it runs to completion (all its methods,
-every condition, one episode each), then ``compare`` aggregates the runs. The full quick experiment
-through the command line (the README's main job) is a slow test."""
+every condition, one episode each -- for the peg experiments: two training episodes, one evaluation
+episode per angle), then ``compare`` aggregates the runs. The quick experiments through the command
+line (the README's main jobs) are slow tests."""
 
 from __future__ import annotations
 
@@ -20,11 +21,32 @@ EXPERIMENTS = sorted(
     for p in resources.files("lfd_torch.conf").joinpath("experiment").iterdir()
     if p.name.endswith(".yaml")
 )
-#: in the default run: every method of the quick experiment, the full one's two_phase (the rest slow)
+#: in the default run: every method of the quick experiments, the full ones' first method (the rest slow)
 FAST_DEFAULT = {
     "two_phase_vs_tpgmm_quick": ("two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"),
     "two_phase_vs_tpgmm": ("two_phase",),
+    "sac_peg_quick": ("sac", "impedance"),
+    "sac_peg": ("sac",),
 }
+#: experiments on the peg-in-hole (seed 003): no demonstrations, a training stage, the angle grid
+PEG = ("sac_peg", "sac_peg_quick")
+#: the fast peg variant: 4-step episodes, 2 training episodes with 2 updates each, 0 and 6 deg
+PEG_FAST = [
+    "env.max_episode_time=2.0",
+    "budget.episodes=2",
+    "eval.condition_params.angular_error.angles_deg=[0,6]",
+    "eval.condition_params.angular_error.episodes_per_angle=1",
+    "eval.periodic.every=1",
+    "eval.periodic.params.n_episodes=1",
+    "eval.progress=false",
+    "eval.plot_episodes=1",
+]
+SAC_FAST = [
+    "method.params.config.gradient_steps=2",
+    "method.params.config.learning_starts=4",
+    "method.params.config.batch_size=4",
+    "method.params.config.progress=false",
+]
 
 
 def _methods(experiment: str) -> list[str]:
@@ -44,6 +66,11 @@ def small_dataset(tmp_path_factory):
 
 
 def _fast(experiment: str, method: str, dataset) -> object:
+    if experiment in PEG:
+        overrides = [f"experiment={experiment}", f"method={method}", *PEG_FAST]
+        overrides += SAC_FAST if method == "sac" else []
+        with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
+            return compose("config", overrides=overrides)
     overrides = [
         f"experiment={experiment}",
         f"method={method}",
@@ -69,9 +96,52 @@ CASES = [
 ]
 
 
+def _check_peg_run(res, method: str, out) -> None:
+    """A fast peg run: SAC's training and periodic evaluation records, both methods' angle grid."""
+    from lfd_torch.eval.results import EpisodeRecord, load_results
+
+    train = [e for e in res.episodes if e.stage == "train"]
+    periodic = [e for e in res.episodes if e.stage == "eval" and "train_episodes" in e.extras]
+    final = [e for e in res.episodes if e.stage == "eval" and "train_episodes" not in e.extras]
+    assert [e.extras["angle_deg"] for e in final] == [0.0, 6.0]
+    assert all(e.condition == "angular_error" and e.n_steps > 0 for e in final)
+    for e in final:
+        assert abs(e.extras["lateral"][0]) <= 1e-4 and abs(e.extras["lateral"][1]) <= 1e-4
+    if method == "sac":
+        assert [e.episode for e in train] == [0, 1] and all(e.condition == "train" for e in train)
+        # evaluated after each of the 2 training episodes (eval.periodic.every=1), through run_episode
+        assert [e.extras["train_episodes"] for e in periodic] == [1, 2]
+        assert all(e.condition == "peg_start@training" for e in periodic)
+        assert (out / "checkpoints" / "last.pt").exists() and (out / "logs" / "progress.csv").exists()
+        assert any(p.name.startswith("events.out.tfevents") for p in (out / "logs").iterdir())
+        assert (out / "critic_losses.png").exists() and (out / "learning_curve.png").exists()
+        assert res.extensions["method"]["sac_update_rounds"]["q1_loss"]
+    else:
+        assert not train and not periodic
+    assert (out / "episode_traces.png").exists()
+    # results.json is schema 2 and every record reads back
+    data = load_results(out / "results.json")
+    assert data["schema_version"] == 2 and data["complete"]
+    assert [EpisodeRecord.from_dict(e).as_dict() for e in data["episodes"]] == data["episodes"]
+
+
 @pytest.mark.parametrize("experiment, method", CASES)
-def test_fast_variant_runs_to_completion(experiment, method, small_dataset, tmp_path):
-    cfg = _fast(experiment, method, small_dataset)
+def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
+    # the PCB experiments read a small recorded dataset; the peg ones have no demonstrations
+    dataset = None if experiment in PEG else request.getfixturevalue("small_dataset")
+    cfg = _fast(experiment, method, dataset)
+    if experiment in PEG:
+        out = tmp_path / experiment / method / "seed_0"
+        res = run_experiment(cfg, out)
+        assert res.complete and res.method == method and res.experiment == experiment
+        _check_peg_run(res, method, out)
+        md, rows = compare_dir(tmp_path)
+        assert {(r.method, r.condition) for r in rows} == {
+            (method, "angular_error (0 deg)"),
+            (method, "angular_error (6 deg)"),
+        }
+        assert ("Evaluation during training" in md) == (method == "sac")
+        return
     out = tmp_path / experiment / method / "seed_0"
     res = run_experiment(cfg, out)
     assert res.complete and res.method == method and res.experiment == experiment

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import torch
 
-from lfd_torch.rl._interface import Budget
+from lfd_torch.eval.method import Budget
 from lfd_torch.rl.sac import SACAgent
 from lfd_torch.sim.tasks import PegInHoleEnv
 
@@ -26,7 +26,7 @@ def main(out: str, ckpt: str, episodes: int) -> None:
     records = agent.learn(lambda: PegInHoleEnv(max_episode_time=3.0), None, Budget(episodes=episodes))
     o = Path(out)
     o.mkdir(parents=True, exist_ok=True)
-    (o / "records.json").write_text(json.dumps(records))
+    (o / "records.json").write_text(json.dumps([r.as_dict() for r in records]))
     assert agent.model is not None
     torch.save({k: v.clone() for k, v in agent.model.policy.state_dict().items()}, o / "weights.pt")
     print("resumed_from", agent.resumed_from, flush=True)

@@ -3,34 +3,36 @@
 from __future__ import annotations
 
 import logging
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from lfd_torch.eval.conditions import EpisodeSpec
+from lfd_torch.eval.method import Method
+from lfd_torch.eval.rollout import run_episode
 from lfd_torch.rl.impedance import ImpedanceBaseline, ImpedanceConfig
 from lfd_torch.sim.tasks import PegInHoleEnv
 
 
 def _episode(method, env, angle_deg, seed=0):
-    """A plain loop over env.step (the experiment runner's run_episode does this in the experiments)."""
-    obs, info = env.reset(seed=seed, options={"initial_error": {"angle_deg": angle_deg, "axis_deg": 30.0}})
-    method.reset(SimpleNamespace(env=env))
-    while True:
-        obs, r, term, trunc, info = env.step(method.act(obs))
-        if term or trunc:
-            return info
+    """One episode through the experiments' run_episode."""
+    spec = EpisodeSpec("angle", 0, seed, {"initial_error": {"angle_deg": angle_deg, "axis_deg": 30.0}})
+    return run_episode(env, method, spec, seed=0, settle_time=0.0)
 
 
 def test_fixed_force_inserts_aligned_and_jams_beyond_the_threshold():
     logging.disable(logging.WARNING)
     m = ImpedanceBaseline()
-    assert m.learn(lambda: None) == [] and m.env_requirements().action_mode == "force"
+    assert isinstance(m, Method) and m.learn(lambda: None, None, None) == []
+    assert m.env_requirements().action_mode == "force"
     env = PegInHoleEnv()
-    assert _episode(m, env, 0.0)["success"]
-    info = _episode(m, env, 6.0)  # beyond the measured 3-3.5 deg jam threshold (0.1 mm clearance)
-    assert not info["success"] and info["failure_reason"] == "timeout"
-    assert 0.0 < info["insertion_depth"] < env.goal_depth
+    ok = _episode(m, env, 0.0)
+    assert ok.record.success and ok.record.failure_reason == "none"
+    # the episode's traces for Fig. 10: one point per step plus the reset's
+    assert ok.data["wrench"].shape == (ok.record.n_steps + 1, 6) and ok.data["depth"][-1] >= env.goal_depth
+    tr = _episode(m, env, 6.0)  # beyond the measured 3-3.5 deg jam threshold (0.1 mm clearance)
+    assert not tr.record.success and tr.record.failure_reason == "timeout"
+    assert 0.0 < tr.record.extras["insertion_depth"] < env.goal_depth
     env.close()
     logging.disable(logging.NOTSET)
 
@@ -43,7 +45,7 @@ def test_action_is_the_configured_constant_and_checked_against_the_env():
     assert m.act(None)[0] == 1.0  # callers cannot change the method's action
     env = PegInHoleEnv()
     with pytest.raises(ValueError, match="outside the env's action space"):
-        ImpedanceBaseline({"desired_wrench": [0, 0, 40.0, 0, 0]}).reset(SimpleNamespace(env=env))
+        _episode(ImpedanceBaseline({"desired_wrench": [0, 0, 40.0, 0, 0]}), env, 0.0)
     with pytest.raises(ValueError, match="5 finite numbers"):
         ImpedanceConfig(desired_wrench=(0.0, 25.0))
     env.close()

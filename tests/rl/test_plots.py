@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from lfd_torch.rl._interface import Budget, training_record
+from lfd_torch.eval.method import Budget
+from lfd_torch.rl.episodes import training_record
 from lfd_torch.rl.plots import (
     learning_curves,
     moving_average,
@@ -21,18 +22,19 @@ from lfd_torch.sim.tasks import PegInHoleEnv
 
 
 def _rec(ep, ret, ok, stage="train"):
-    r = training_record(
-        method="sac",
-        seed=0,
-        episode=ep,
-        success=ok,
-        failure_reason="none" if ok else "timeout",
-        episode_return=ret,
-        n_steps=5,
-        executed_path_length=0.0,
-        duration_s=1.0,
-        peak_force=1.0,
-    )
+    summary = {
+        "episode": ep,
+        "success": ok,
+        "failure_reason": "none" if ok else "timeout",
+        "return": ret,
+        "n_steps": 5,
+        "executed_path_length": 0.0,
+        "duration_s": 1.0,
+        "peak_force": 1.0,
+        "peak_moment": 0.1,
+        "final_depth": 0.01,
+    }
+    r = training_record(summary, method="sac", seed=0).as_dict()
     r["stage"] = stage
     return r
 
@@ -67,7 +69,7 @@ def test_figures_from_a_short_training_run(tmp_path):
     p6 = plot_learning_curves({"sac": {0: records, 1: records[:2]}}, tmp_path / "fig6.png", window=2)
     p7 = plot_critic_losses({"sac seed 0": agent.model.update_history}, tmp_path / "fig7.png", smooth=2)
     trace = agent.last_trace
-    assert trace["wrench"].shape == (records[-1]["n_steps"] + 1, 6) and trace["action"].shape[1] == 5
+    assert trace["wrench"].shape == (records[-1].n_steps + 1, 6) and trace["action"].shape[1] == 5
     p10 = plot_episode_traces(trace, tmp_path / "fig10.png")
     for p in (p6, p7, p10):
         assert p.exists() and p.stat().st_size > 10_000

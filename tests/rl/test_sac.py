@@ -17,7 +17,8 @@ import stable_baselines3
 import torch
 from stable_baselines3.common.monitor import Monitor
 
-from lfd_torch.rl._interface import Budget
+from lfd_torch.eval.method import Budget
+from lfd_torch.eval.results import EpisodeRecord
 from lfd_torch.rl.checkpoint import load_checkpoint
 from lfd_torch.rl.episodes import EpisodeTracker
 from lfd_torch.rl.sac import SAC, SACAgent, SACConfig
@@ -119,18 +120,19 @@ def test_training_records_one_per_episode_and_stop_after_last_update(tmp_path):
 
     agent.evaluation_hook = plain_loop_evaluation
     records = agent.learn(_short_env, None, Budget(episodes=4), callbacks=[seen.append])
-    assert [r["episode"] for r in records] == [0, 1, 2, 3] and seen == records
-    assert all(r["stage"] == "train" and r["condition"] == "train" and r["method"] == "sac" for r in records)
+    assert all(isinstance(r, EpisodeRecord) for r in records)
+    assert [r.episode for r in records] == [0, 1, 2, 3] and seen == records
+    assert all(r.stage == "train" and r.condition == "train" and r.method == "sac" for r in records)
     m = agent.model
-    assert sum(r["n_steps"] for r in records) == m.num_timesteps
+    assert sum(r.n_steps for r in records) == m.num_timesteps
     # every episode after the warm-up got its 4 updates, the last one included
-    steps = np.cumsum([r["n_steps"] for r in records])
+    steps = np.cumsum([r.n_steps for r in records])
     assert m._n_updates == 4 * int(np.sum(steps > 8))
     assert len(m.update_history["q1_loss"]) == m._n_updates
     assert [n for n, _ in evaluated] == [2, 4]
     for r in records:
-        assert r["failure_reason"] in {"none", "timeout", "excessive_force", "left_workspace"}
-        assert -1 / 60 * r["n_steps"] - 2 <= r["return"] <= 2
+        assert r.failure_reason in {"none", "timeout", "excessive_force", "left_workspace"}
+        assert -1 / 60 * r.n_steps - 2 <= r.episode_return <= 2
     assert len(agent.timing) == 4 and all(t["env_s"] > 0 for t in agent.timing)
     assert (tmp_path / "logs" / "progress.csv").exists()
     assert any(p.name.startswith("events.out.tfevents") for p in (tmp_path / "logs").iterdir())
@@ -151,7 +153,10 @@ def test_checkpoint_is_weights_only_and_round_trips(tmp_path):
     rb_a, rb_b = agent.model.replay_buffer, other.model.replay_buffer
     assert rb_a.pos == rb_b.pos and np.array_equal(rb_a.observations, rb_b.observations)
     assert np.array_equal(rb_a.actions, rb_b.actions) and np.array_equal(rb_a.rewards, rb_b.rewards)
-    assert other.records == agent.records
+    assert all(isinstance(r, EpisodeRecord) for r in other.records)
+    assert [r.as_dict() for r in other.records] == [r.as_dict() for r in agent.records]
+    # the checkpoint holds them in their serialised form
+    assert json.loads(state["agent"]["records"]) == [r.as_dict() for r in agent.records]
     assert other.model.update_history == agent.model.update_history
     obs, _ = env.reset(seed=0)
     np.testing.assert_array_equal(agent.act(obs), other.act(obs))
