@@ -69,8 +69,20 @@ def test_every_experiment_composes_as_a_sweep(experiment):
     assert cfg.name == experiment
     assert str(cfg.hydra.mode) == "RunMode.MULTIRUN"
     params = cfg.hydra.sweeper.params
-    assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
     assert "joblib" in cfg.hydra.launcher._target_
+    validate_config(_compose([f"experiment={experiment}"]))
+    if experiment.startswith("sac_peg"):
+        # seed 003: SAC against the pure impedance baseline, angle grid with the sec. 5.1 lateral noise
+        assert set(str(params.method).split(",")) == {"sac", "impedance"}
+        assert cfg.env.env_id == "lfd_torch/PegInHole-v0" and cfg.dataset.source == "none"
+        assert cfg.eval.conditions == ["angular_error"] and cfg.eval.periodic.condition == "peg_start"
+        ang = cfg.eval.condition_params.angular_error
+        assert min(ang.angles_deg) == 0 and max(ang.angles_deg) == 6 and ang.lateral_error == 1e-4
+        if experiment == "sac_peg":
+            assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
+            assert list(ang.angles_deg) == [0, 1, 2, 3, 4, 5, 6] and ang.episodes_per_angle >= 20
+        return
+    assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]
     assert cfg.dataset.n_demos == 9
     if experiment == "two_phase_vs_tpgmm":
@@ -128,8 +140,10 @@ def test_launcher_choice_reaches_hydra():
     ]:
         cfg = _compose([f"launcher={option}"], return_hydra=True)
         assert cfg.hydra.launcher._target_.endswith(target), (option, cfg.hydra.launcher._target_)
-    cfg = _compose(["experiment=two_phase_vs_tpgmm", "launcher=slurm"], return_hydra=True)
-    assert cfg.hydra.launcher._target_.endswith("SlurmLauncher")  # the command line wins
+    for experiment in ("two_phase_vs_tpgmm", "sac_peg"):
+        for option, target in (("slurm", "SlurmLauncher"), ("ray_cluster", "RayLauncher")):
+            cfg = _compose([f"experiment={experiment}", f"launcher={option}"], return_hydra=True)
+            assert cfg.hydra.launcher._target_.endswith(target)  # the command line wins
 
 
 def test_configs_are_found_outside_a_checkout(tmp_path):

@@ -182,3 +182,97 @@ def test_quick_experiment_command_line(run_cli, tmp_path):
         assert f"| {m} | retrieval | 1 | 9 |" in table
     assert "| two_phase | retrieval |" in proc.stdout  # printed at the end
     print(f"quick experiment: {wall:.0f} s")
+
+
+#: per-episode wall-clock figures (differ between any two runs); everything else must be identical
+_TIMING_EXTRAS = ("wall_time_s", "act_time_s", "reset_time_s")
+
+
+def _records_without_timing(path) -> list[dict]:
+    out = []
+    for e in json.loads(path.read_text())["episodes"]:
+        e = dict(e)
+        e["extras"] = {k: v for k, v in e["extras"].items() if k not in _TIMING_EXTRAS}
+        out.append(e)
+    return out
+
+
+def test_killed_sac_experiment_resumes_to_the_records_of_an_uninterrupted_run(tmp_path):
+    """A SAC job of the experiment killed (SIGKILL) between checkpoints, then started again with the
+    same command, ends with the same results.json records as a job that ran through."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from lfd_torch.rl.checkpoint import load_checkpoint
+
+    job = Path(__file__).parent / "sac_peg_job.py"
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+
+    def start(out):
+        return subprocess.Popen(
+            [sys.executable, str(job), str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+
+    full = start(tmp_path / "full")
+    killed = start(tmp_path / "killed")
+    ck = tmp_path / "killed" / "checkpoints" / "last.pt"
+    n_at_kill = 0
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and killed.poll() is None:
+        if ck.exists():
+            n_at_kill = len(json.loads(load_checkpoint(ck)["agent"]["records"]))
+            if n_at_kill >= 1:
+                break
+        time.sleep(0.02)
+    assert killed.poll() is None, "the job ended before it could be killed: " + killed.stderr.read()[-2000:]
+    os.kill(killed.pid, signal.SIGKILL)
+    killed.wait()
+    assert 1 <= n_at_kill < 4
+    partial = (tmp_path / "killed" / "episodes.partial.jsonl").read_text().splitlines()
+    assert partial and not (tmp_path / "killed" / "table.md").exists()
+    again = start(tmp_path / "killed")
+    _, err = again.communicate(timeout=600)
+    assert again.returncode == 0, err[-3000:]
+    _, err = full.communicate(timeout=600)
+    assert full.returncode == 0, err[-3000:]
+    rec_full = _records_without_timing(tmp_path / "full" / "results.json")
+    rec_res = _records_without_timing(tmp_path / "killed" / "results.json")
+    assert [e["stage"] for e in rec_full].count("train") == 4
+    assert sum("train_episodes" in e["extras"] for e in rec_full) == 2  # after 2 and 4 episodes
+    assert rec_res == rec_full
+    # the resumed job kept the first part's CSV log and wrote the rest beside it
+    logs = sorted(p.name for p in (tmp_path / "killed" / "logs").glob("progress*.csv"))
+    assert logs[0] == "progress.csv" and len(logs) == 2 and logs[1].startswith("progress_from_episode_")
+
+
+@pytest.mark.slow
+def test_sac_peg_quick_command_line(run_cli, tmp_path):
+    """The README's RL job: SAC and the impedance baseline over 2 seeds, the table per angle, the
+    learning curves and each run's plots."""
+    from lfd_torch.eval.results import EpisodeRecord
+
+    t0 = time.perf_counter()
+    proc = run_cli("experiment=sac_peg_quick", timeout=1800)
+    wall = time.perf_counter() - t0
+    sweep = tmp_path / "out" / "sac_peg_quick" / "multirun"
+    table = (sweep / "comparison.md").read_text()
+    for m in ("sac", "impedance"):
+        for seed in (0, 1):
+            (path,) = (sweep / m / f"seed_{seed}").rglob("results.json")
+            res = json.loads(path.read_text())
+            assert res["schema_version"] == 2 and res["complete"]
+            recs = [EpisodeRecord.from_dict(e) for e in res["episodes"]]
+            final = [r for r in recs if r.stage == "eval" and "train_episodes" not in r.extras]
+            assert [r.extras["angle_deg"] for r in final] == [0.0, 0.0, 3.0, 3.0, 6.0, 6.0]
+            assert sum(r.stage == "train" for r in recs) == (12 if m == "sac" else 0)
+            assert (path.parent / "episode_traces.png").exists()
+            if m == "sac":
+                assert (path.parent / "critic_losses.png").exists()
+        for a in (0, 3, 6):
+            assert f"| {m} | angular_error ({a} deg) | 2 | 4 |" in table
+    assert (sweep / "learning_curves.png").exists() and "Training" in table
+    assert "| sac | angular_error (0 deg) |" in proc.stdout  # printed at the end
+    print(f"sac_peg_quick: {wall:.0f} s")
