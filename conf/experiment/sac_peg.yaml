@@ -19,7 +19,7 @@ budget:
 
 eval:
   conditions: [angular_error]
-  plot_episodes: 3
+  plot_episodes: 7             # the first episode of each angle (plots)
   condition_params:
     angular_error:
       angles_deg: [0, 1, 2, 3, 4, 5, 6]

@@ -17,7 +17,7 @@ budget:
 
 eval:
   conditions: [angular_error]
-  plot_episodes: 2
+  plot_episodes: 3             # the first episode of each angle (plots)
   condition_params:
     angular_error:
       angles_deg: [0, 3, 6]

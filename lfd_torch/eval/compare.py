@@ -376,14 +376,16 @@ def _columns(rows: list[SummaryRow]) -> list[str]:
 
 
 def to_markdown(rows: list[SummaryRow]) -> str:
-    """The evaluation table (markdown): one column per number with a value in any row."""
+    """The evaluation table (markdown): one column per number with a value in any row; the paper
+    columns (seed 000 Tables 1-2) only when a row has a paper number."""
     cols = _columns(rows)
     heads = [LABELS.get(c, (c, 3))[0] for c in cols]
+    papers = [paper_summary(r.method, r.condition) for r in rows]
+    show_paper = any(v != "-" for p in papers for v in p.values())
     head = "| method | condition | seeds | episodes | success (mean ± sd over seeds) | " + " | ".join(heads)
-    head += (" | " if heads else "") + "failures | paper success | paper length [m] |"
-    lines = [head, "|" + "---|" * (8 + len(cols))]
-    for r in rows:
-        p = paper_summary(r.method, r.condition)
+    head += (" | " if heads else "") + "failures |" + (" paper success | paper length [m] |" if show_paper else "")
+    lines = [head, "|" + "---|" * (6 + len(cols) + 2 * show_paper)]
+    for r, p in zip(rows, papers, strict=True):
         fails = ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "-"
         inc = f" ({r.incomplete_runs} incomplete)" if r.incomplete_runs else ""
         n = r.n_seeds
@@ -395,7 +397,8 @@ def to_markdown(rows: list[SummaryRow]) -> str:
             f"| {r.method} | {r.condition} | {n}{inc} | {r.n_episodes} | "
             f"{rate} ({r.n_success}/{r.n_episodes}) | "
             + "".join(f"{x} | " for x in nums)
-            + f"{fails} | {p['paper_success']} | {p['paper_length']} |"
+            + f"{fails} |"
+            + (f" {p['paper_success']} | {p['paper_length']} |" if show_paper else "")
         )
     return "\n".join(lines) + "\n"
 

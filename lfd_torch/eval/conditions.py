@@ -33,8 +33,10 @@ The peg-in-hole's conditions (seed 003 sec. 5.1-5.2), registered here too:
   angular error, 0-6 deg): for each of ``angles_deg`` (default 0..6 deg), ``episodes_per_angle``
   episodes (default 20) tilted by that angle about a random horizontal axis, with a random lateral
   start error uniform in the disc of radius ``lateral_error`` (default 0.1 mm, sec. 5.1; the env's own
-  start distribution); seeds ``novel_seed + 10_000 * run_seed + 100 * angle index + i``. The records
-  carry ``angle_deg`` / ``axis_deg`` / ``lateral`` and the group ``"<angle> deg"`` in their extras.
+  start distribution); seeds ``novel_seed + 10_000 * run_seed + 100 * angle index + i``. The episodes
+  are interleaved (episode ``k`` has angle ``angles_deg[k % len(angles_deg)]``), so the first few that
+  a run keeps for its plots cover the angles. The records carry ``angle_deg`` / ``axis_deg`` /
+  ``lateral`` and the group ``"<angle> deg"`` in their extras.
 * ``peg_start`` -- ``n_episodes`` (default 10) starts drawn from the env's own start distribution
   (+-0.1 mm lateral, +-4 deg; the training distribution), seeds ``novel_seed + 10_000 * run_seed + 50_000 + i``.
 
@@ -275,10 +277,11 @@ def _angular_error(req: ConditionRequest) -> list[EpisodeSpec]:
     if not lateral >= 0.0:
         raise ValueError(f"eval.condition_params.angular_error.lateral_error must be >= 0 m, got {lateral}")
     base = novel_seed + 10_000 * req.run_seed
+    rngs = [np.random.default_rng([base, j]) for j in range(len(angles))]
     specs = []
-    for j, angle in enumerate(angles):
-        rng = np.random.default_rng([base, j])
-        for i in range(n):
+    for i in range(n):  # interleaved: episodes 0..A-1 are one per angle (the plots keep the first few)
+        for j, angle in enumerate(angles):
+            rng = rngs[j]
             r = lateral * np.sqrt(rng.uniform())
             phi = rng.uniform(0.0, 2.0 * np.pi)
             err = {

@@ -209,20 +209,25 @@ def plot_episode_traces(trace: Mapping[str, Any], path: str | Path, *, title: st
 
 
 def plot_evaluation_traces(traces: Mapping[str, Sequence[Any]], path: str | Path, method: str) -> list[Path]:
-    """Fig. 10 of one evaluation episode of a run: the first kept episode (of the last condition) whose
-    trace has ``wrench`` / ``depth``; ``[]`` when none has.
+    """Fig. 10 of one evaluation episode of a run: of the kept episodes whose trace has ``wrench`` /
+    ``depth``, the successful one with the most steps (seed 003 Fig. 10 shows a 5 deg insertion that
+    jams and recovers), else the longest; ``[]`` when none has a trace.
 
     :param traces: per condition, the runner's :class:`~lfd_torch.eval.rollout.EpisodeTrace` s.
     """
-    for cond in reversed(list(traces)):
-        for tr in traces[cond]:
-            data = getattr(tr, "data", {}) or {}
-            if "wrench" in data and "depth" in data and len(data["depth"]) > 1:
-                r = tr.record
-                title = (
-                    f"{method}, seed {r.seed}, {r.condition} episode {r.episode}"
-                    + (f" ({r.extras['group']})" if r.extras.get("group") else "")
-                    + f": {'success' if r.success else r.failure_reason}"
-                )
-                return [plot_episode_traces(data, path, title=title)]
-    return []
+    kept = [
+        tr
+        for trs in traces.values()
+        for tr in trs
+        if "wrench" in (getattr(tr, "data", {}) or {}) and len(tr.data.get("depth", ())) > 1
+    ]
+    if not kept:
+        return []
+    tr = max(kept, key=lambda t: (bool(t.record.success), int(t.record.n_steps)))
+    r = tr.record
+    title = (
+        f"{method}, seed {r.seed}, {r.condition} episode {r.episode}"
+        + (f" ({r.extras['group']})" if r.extras.get("group") else "")
+        + f": {'success' if r.success else r.failure_reason} after {r.n_steps} steps"
+    )
+    return [plot_episode_traces(tr.data, path, title=title)]

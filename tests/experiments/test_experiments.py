@@ -266,7 +266,7 @@ def test_sac_peg_quick_command_line(run_cli, tmp_path):
             assert res["schema_version"] == 2 and res["complete"]
             recs = [EpisodeRecord.from_dict(e) for e in res["episodes"]]
             final = [r for r in recs if r.stage == "eval" and "train_episodes" not in r.extras]
-            assert [r.extras["angle_deg"] for r in final] == [0.0, 0.0, 3.0, 3.0, 6.0, 6.0]
+            assert [r.extras["angle_deg"] for r in final] == [0.0, 3.0, 6.0, 0.0, 3.0, 6.0]
             assert sum(r.stage == "train" for r in recs) == (12 if m == "sac" else 0)
             assert (path.parent / "episode_traces.png").exists()
             if m == "sac":
