@@ -25,9 +25,9 @@ import numpy as np
 import torch
 
 from lfd_torch.eval.conditions import EpisodeSpec
+from lfd_torch.eval.method import Budget
 from lfd_torch.eval.rollout import run_episode
 from lfd_torch.rl import ImpedanceBaseline, SACAgent
-from lfd_torch.eval.method import Budget
 from lfd_torch.sim.tasks import PegInHoleEnv
 
 

@@ -219,7 +219,9 @@ def summarize(episodes: list[dict[str, Any]]) -> list[SummaryRow]:
 def summarize_periodic(episodes: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The evaluation-during-training records per (method, condition, training episodes): ``seeds``,
     ``episodes``, ``success`` and ``return`` as (mean, sd) over the seeds' means (module docstring)."""
-    groups: dict[tuple[str, str, int], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    groups: dict[tuple[str, str, int], dict[int, list[dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
     for e in episodes:
         if e.get("stage", "eval") == "eval" and _periodic(e):
             key = (str(e["method"]), str(e["condition"]), int(e["extras"]["train_episodes"]))
@@ -234,8 +236,12 @@ def summarize_periodic(episodes: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "train_episodes": key[2],
                 "seeds": len(per_seed),
                 "episodes": sum(len(v) for v in per_seed.values()),
-                "success": _mean_std([statistics.mean(float(bool(e["success"])) for e in v) for v in per_seed.values()]),
-                "return": _mean_std([statistics.mean(float(e["return"]) for e in v) for v in per_seed.values()]),
+                "success": _mean_std(
+                    [statistics.mean(float(bool(e["success"])) for e in v) for v in per_seed.values()]
+                ),
+                "return": _mean_std(
+                    [statistics.mean(float(e["return"]) for e in v) for v in per_seed.values()]
+                ),
             }
         )
     return rows
@@ -246,7 +252,8 @@ def periodic_markdown(rows: list[dict[str, Any]]) -> str:
     if not rows:
         return ""
     lines = [
-        "| method | condition | after training episodes | seeds | episodes | success (mean ± sd over seeds) | return |",
+        "| method | condition | after training episodes | seeds | episodes "
+        "| success (mean ± sd over seeds) | return |",
         "|" + "---|" * 7,
     ]
     for r in rows:
@@ -383,7 +390,11 @@ def to_markdown(rows: list[SummaryRow]) -> str:
     papers = [paper_summary(r.method, r.condition) for r in rows]
     show_paper = any(v != "-" for p in papers for v in p.values())
     head = "| method | condition | seeds | episodes | success (mean ± sd over seeds) | " + " | ".join(heads)
-    head += (" | " if heads else "") + "failures |" + (" paper success | paper length [m] |" if show_paper else "")
+    head += (
+        (" | " if heads else "")
+        + "failures |"
+        + (" paper success | paper length [m] |" if show_paper else "")
+    )
     lines = [head, "|" + "---|" * (6 + len(cols) + 2 * show_paper)]
     for r, p in zip(rows, papers, strict=True):
         fails = ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "-"

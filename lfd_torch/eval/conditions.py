@@ -38,7 +38,8 @@ The peg-in-hole's conditions (seed 003 sec. 5.1-5.2), registered here too:
   a run keeps for its plots cover the angles. The records carry ``angle_deg`` / ``axis_deg`` /
   ``lateral`` and the group ``"<angle> deg"`` in their extras.
 * ``peg_start`` -- ``n_episodes`` (default 10) starts drawn from the env's own start distribution
-  (+-0.1 mm lateral, +-4 deg; the training distribution), seeds ``novel_seed + 10_000 * run_seed + 50_000 + i``.
+  (+-0.1 mm lateral, +-4 deg; the training distribution), seeds
+  ``novel_seed + 10_000 * run_seed + 50_000 + i``.
 
 A spec whose ``description`` has a ``"group"`` (e.g. ``"4 deg"``) is shown by the compare step as its
 own row, ``<condition> (<group>)``.
@@ -271,7 +272,9 @@ def _angular_error(req: ConditionRequest) -> list[EpisodeSpec]:
     lateral = float(s.get("lateral_error", 1e-4))
     novel_seed = int(s.get("novel_seed", 100_000))
     if not angles or any(not 0.0 <= a < 90.0 for a in angles):
-        raise ValueError(f"eval.condition_params.angular_error.angles_deg must be in [0, 90) deg, got {angles}")
+        raise ValueError(
+            f"eval.condition_params.angular_error.angles_deg must be in [0, 90) deg, got {angles}"
+        )
     if n < 1:
         raise ValueError(f"eval.condition_params.angular_error.episodes_per_angle must be >= 1, got {n}")
     if not lateral >= 0.0:

@@ -155,7 +155,9 @@ class PeriodicEvalConfig:
             from lfd_torch.eval.conditions import registered_conditions
 
             known = list(registered_conditions())
-            require(self.condition in known, "eval.periodic.condition", f"one of {known} or null", self.condition)
+            require(
+                self.condition in known, "eval.periodic.condition", f"one of {known} or null", self.condition
+            )
 
 
 @dataclass

@@ -18,9 +18,8 @@ loop) and by the agents' ``observe`` hook (evaluation episodes through
 from __future__ import annotations
 
 import time
-from typing import Any
-
 from collections.abc import Mapping
+from typing import Any
 
 import gymnasium as gym
 import numpy as np

@@ -88,7 +88,9 @@ class ImpedanceBaseline(Method):
     def observe(self, transition: Transition) -> None:
         """Record the step's wrench and depth (Fig. 10)."""
         if self._env is not None:
-            self._trace.step(self._env, transition.action, transition.reward, transition.next_observation.info)
+            self._trace.step(
+                self._env, transition.action, transition.reward, transition.next_observation.info
+            )
 
     def episode_trace(self) -> dict[str, Any]:
         """The last episode's traces (:class:`~lfd_torch.rl.episodes.TraceRecorder`)."""

@@ -574,7 +574,9 @@ class SACAgent(Method):
         """Record an evaluation step's wrench and depth (Fig. 10); training transitions reach the
         replay buffer inside SB3's loop, not here."""
         if self._env is not None:
-            self._trace.step(self._env, transition.action, transition.reward, transition.next_observation.info)
+            self._trace.step(
+                self._env, transition.action, transition.reward, transition.next_observation.info
+            )
 
     def episode_trace(self) -> dict[str, Any]:
         """The last evaluation episode's traces (:class:`~lfd_torch.rl.episodes.TraceRecorder`)."""
@@ -606,7 +608,11 @@ class SACAgent(Method):
             g = self.config.gradient_steps
             for k, v in self.model.update_history.items():
                 rounds[k] = [float(np.mean(v[i : i + g])) for i in range(0, len(v), g)]
-        return {"sac_update_rounds": rounds, "sac_timing": list(self.timing), "sac_config": asdict(self.config)}
+        return {
+            "sac_update_rounds": rounds,
+            "sac_timing": list(self.timing),
+            "sac_config": asdict(self.config),
+        }
 
     # ------------------------------------------------------------------ checkpoints
     def save_checkpoint(self, path: str | Path | None = None) -> Path:

@@ -30,7 +30,9 @@ def test_angular_error_grid_with_lateral_start_noise():
     assert len({s.seed for s in specs}) == 12  # every episode its own reset seed
     # the same episodes for every method of a run seed; other seeds differ
     assert _specs(angles_deg=[0, 2, 6], episodes_per_angle=4) == specs
-    other = make_episode_specs("angular_error", env=None, run_seed=4, angles_deg=[0, 2, 6], episodes_per_angle=4)
+    other = make_episode_specs(
+        "angular_error", env=None, run_seed=4, angles_deg=[0, 2, 6], episodes_per_angle=4
+    )
     assert other[0].options != specs[0].options
     # defaults: 0..6 deg, 20 per angle (the full experiment)
     assert len(_specs()) == 7 * 20

@@ -213,7 +213,11 @@ def test_killed_sac_experiment_resumes_to_the_records_of_an_uninterrupted_run(tm
 
     def start(out):
         return subprocess.Popen(
-            [sys.executable, str(job), str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            [sys.executable, str(job), str(out)],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
         )
 
     full = start(tmp_path / "full")
