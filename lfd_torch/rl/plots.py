@@ -25,6 +25,7 @@ __all__ = [
     "plot_learning_curves",
     "plot_critic_losses",
     "plot_episode_traces",
+    "plot_evaluation_traces",
     "moving_average",
 ]
 
@@ -205,3 +206,28 @@ def plot_episode_traces(trace: Mapping[str, Any], path: str | Path, *, title: st
     if title:
         fig.suptitle(title)
     return _save(fig, path)
+
+
+def plot_evaluation_traces(traces: Mapping[str, Sequence[Any]], path: str | Path, method: str) -> list[Path]:
+    """Fig. 10 of one evaluation episode of a run: of the kept episodes whose trace has ``wrench`` /
+    ``depth``, the successful one with the most steps (seed 003 Fig. 10 shows a 5 deg insertion that
+    jams and recovers), else the longest; ``[]`` when none has a trace.
+
+    :param traces: per condition, the runner's :class:`~lfd_torch.eval.rollout.EpisodeTrace` s.
+    """
+    kept = [
+        tr
+        for trs in traces.values()
+        for tr in trs
+        if "wrench" in (getattr(tr, "data", {}) or {}) and len(tr.data.get("depth", ())) > 1
+    ]
+    if not kept:
+        return []
+    tr = max(kept, key=lambda t: (bool(t.record.success), int(t.record.n_steps)))
+    r = tr.record
+    title = (
+        f"{method}, seed {r.seed}, {r.condition} episode {r.episode}"
+        + (f" ({r.extras['group']})" if r.extras.get("group") else "")
+        + f": {'success' if r.success else r.failure_reason} after {r.n_steps} steps"
+    )
+    return [plot_episode_traces(tr.data, path, title=title)]
