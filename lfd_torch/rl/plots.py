@@ -1,5 +1,6 @@
-"""Plots of the RL experiments (seed 003): learning curves over seeds (Fig. 6), critic losses (Fig. 7),
-one episode's force / moment / depth traces (Fig. 10).
+"""Plots of the RL experiments (seed 003): critic losses (Fig. 7), one episode's force / moment / depth
+traces (Fig. 10). The learning curves over seeds (Fig. 6) are every method's, drawn by the compare step
+from the ordered training records (:func:`lfd_torch.eval.plots.plot_learning_curves`).
 
 Inputs are what the agents and the runner produce: training records (schema-2 dicts as written to
 ``results.json`` -- ``"return"``, ``"success"``, ``"stage"`` -- or ``EpisodeRecord`` objects with
@@ -21,19 +22,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 __all__ = [
-    "learning_curves",
-    "plot_learning_curves",
     "plot_critic_losses",
     "plot_episode_traces",
     "plot_evaluation_traces",
     "moving_average",
 ]
-
-
-def _get(rec: Any, key: str) -> Any:
-    if isinstance(rec, Mapping):
-        return rec[key]
-    return getattr(rec, "episode_return" if key == "return" else key)
 
 
 def moving_average(x: np.ndarray, window: int) -> np.ndarray:
@@ -47,46 +40,6 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def learning_curves(records_by_seed: Mapping[Any, Sequence[Any]], window: int = 10) -> dict[str, np.ndarray]:
-    """Episode return and success rate against training episodes, mean and spread over seeds.
-
-    :param records_by_seed: per seed, its records in the order they happened (``stage != "train"``
-        records are skipped).
-    :param window: success rate = fraction of successes over the last ``window`` training episodes.
-    :returns: ``episode`` (E,) 1-based; ``return_mean`` / ``return_std`` / ``return_min`` /
-        ``return_max`` (E,); ``success_mean`` / ``success_std`` (E,); ``n_seeds`` (E,) how many seeds
-        reached that episode; ``returns`` / ``success_rate`` (S, E) per seed (NaN past a seed's end).
-    """
-    if not records_by_seed:
-        raise ValueError("learning_curves needs the records of at least one seed")
-    per_ret, per_succ = [], []
-    for seed, recs in records_by_seed.items():
-        train = [r for r in recs if _get(r, "stage") == "train"]
-        if not train:
-            raise ValueError(f"seed {seed!r} has no training records")
-        per_ret.append(np.array([float(_get(r, "return")) for r in train]))
-        per_succ.append(moving_average(np.array([float(bool(_get(r, "success"))) for r in train]), window))
-    e = max(len(r) for r in per_ret)
-    ret = np.full((len(per_ret), e), np.nan)
-    suc = np.full((len(per_ret), e), np.nan)
-    for i, (r, s) in enumerate(zip(per_ret, per_succ, strict=True)):
-        ret[i, : len(r)] = r
-        suc[i, : len(s)] = s
-    with np.errstate(invalid="ignore"):
-        return {
-            "episode": np.arange(1, e + 1),
-            "return_mean": np.nanmean(ret, axis=0),
-            "return_std": np.nanstd(ret, axis=0),
-            "return_min": np.nanmin(ret, axis=0),
-            "return_max": np.nanmax(ret, axis=0),
-            "success_mean": np.nanmean(suc, axis=0),
-            "success_std": np.nanstd(suc, axis=0),
-            "n_seeds": np.sum(~np.isnan(ret), axis=0),
-            "returns": ret,
-            "success_rate": suc,
-        }
-
-
 def _save(fig: plt.Figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -94,50 +47,6 @@ def _save(fig: plt.Figure, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-def plot_learning_curves(
-    runs: Mapping[str, Mapping[Any, Sequence[Any]]],
-    path: str | Path,
-    *,
-    window: int = 10,
-    title: str = "",
-) -> Path:
-    """Seed 003 Fig. 6: episode reward (top) and success rate (bottom) against training episodes; per
-    method the mean over seeds with a +-1 std band, each seed as a thin line.
-
-    :param runs: ``{method: {seed: records}}``.
-    """
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    colors = plt.cm.tab10(np.arange(max(len(runs), 1)) % 10)
-    for (method, by_seed), c in zip(runs.items(), colors, strict=False):
-        lc = learning_curves(by_seed, window)
-        x = lc["episode"]
-        n = len(by_seed)
-        for r in lc["returns"]:
-            ax1.plot(x, r, color=c, lw=0.5, alpha=0.35)
-        ax1.plot(x, lc["return_mean"], color=c, lw=1.6, label=f"{method} (mean of {n} seed{'s' * (n > 1)})")
-        ax1.fill_between(
-            x, lc["return_mean"] - lc["return_std"], lc["return_mean"] + lc["return_std"], color=c, alpha=0.2
-        )
-        ax2.plot(x, lc["success_mean"], color=c, lw=1.6, label=method)
-        ax2.fill_between(
-            x,
-            np.clip(lc["success_mean"] - lc["success_std"], 0, 1),
-            np.clip(lc["success_mean"] + lc["success_std"], 0, 1),
-            color=c,
-            alpha=0.2,
-        )
-    ax1.set_ylabel("episode reward")
-    ax1.legend(fontsize=8)
-    ax1.grid(alpha=0.3)
-    ax2.set_ylabel(f"success rate (last {window} episodes)")
-    ax2.set_xlabel("training episode")
-    ax2.set_ylim(-0.02, 1.02)
-    ax2.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    return _save(fig, path)
 
 
 def plot_critic_losses(

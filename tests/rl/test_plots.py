@@ -8,15 +8,11 @@ import numpy as np
 import pytest
 import torch
 
+from lfd_torch.eval.compare import learning_curves
 from lfd_torch.eval.method import Budget
+from lfd_torch.eval.plots import plot_learning_curves
 from lfd_torch.rl.episodes import training_record
-from lfd_torch.rl.plots import (
-    learning_curves,
-    moving_average,
-    plot_critic_losses,
-    plot_episode_traces,
-    plot_learning_curves,
-)
+from lfd_torch.rl.plots import moving_average, plot_critic_losses, plot_episode_traces
 from lfd_torch.rl.sac import SACAgent
 from lfd_torch.sim.tasks import PegInHoleEnv
 
@@ -45,19 +41,17 @@ def test_moving_average_is_a_trailing_mean():
         moving_average(np.ones(3), 0)
 
 
-def test_learning_curves_mean_and_spread_over_seeds():
-    runs = {
-        0: [_rec(0, 1.0, True), _rec(1, 3.0, True), _rec(0, 9.0, True, stage="eval")],
-        1: [_rec(0, -1.0, False), _rec(1, 1.0, True), _rec(2, 2.0, True)],
-    }
-    lc = learning_curves(runs, window=2)
-    np.testing.assert_array_equal(lc["episode"], [1, 2, 3])
-    np.testing.assert_allclose(lc["return_mean"], [0.0, 2.0, 2.0])
-    np.testing.assert_allclose(lc["return_std"], [1.0, 1.0, 0.0])
-    np.testing.assert_array_equal(lc["n_seeds"], [2, 2, 1])
-    np.testing.assert_allclose(lc["success_mean"], [0.5, 0.75, 1.0])
-    with pytest.raises(ValueError, match="no training records"):
-        learning_curves({0: [_rec(0, 1.0, True, stage="eval")]})
+def test_learning_curves_per_seed_from_the_ordered_training_records():
+    runs = [_rec(0, 1.0, True), _rec(1, 3.0, True), _rec(0, 9.0, True, stage="eval")]
+    other = [_rec(0, -1.0, False), _rec(1, 1.0, True), _rec(2, 2.0, True)]
+    for r in other:
+        r["seed"] = 1
+    x, curves = learning_curves(runs + other, "return", window=2)["sac"]
+    assert x == [1, 2, 3]
+    np.testing.assert_allclose(curves[0], [1.0, 2.0, np.nan])  # the eval record is not a training episode
+    np.testing.assert_allclose(curves[1], [-1.0, 0.0, 1.5])
+    _, success = learning_curves(runs + other, "success", window=2)["sac"]
+    np.testing.assert_allclose(success[1], [0.0, 0.5, 1.0])
 
 
 def test_figures_from_a_short_training_run(tmp_path):
@@ -66,7 +60,9 @@ def test_figures_from_a_short_training_run(tmp_path):
     agent = SACAgent({"gradient_steps": 3, "learning_starts": 5, "batch_size": 8, "progress": False}, seed=0)
     records = agent.learn(lambda: PegInHoleEnv(max_episode_time=2.0), None, Budget(episodes=3))
     logging.disable(logging.NOTSET)
-    p6 = plot_learning_curves({"sac": {0: records, 1: records[:2]}}, tmp_path / "fig6.png", window=2)
+    dicts = [r.as_dict() for r in records]
+    second = [dict(r, seed=1) for r in dicts[:2]]
+    p6 = plot_learning_curves(dicts + second, tmp_path / "fig6.png", window=2)
     p7 = plot_critic_losses({"sac seed 0": agent.model.update_history}, tmp_path / "fig7.png", smooth=2)
     trace = agent.last_trace
     assert trace["wrench"].shape == (records[-1].n_steps + 1, 6) and trace["action"].shape[1] == 5
