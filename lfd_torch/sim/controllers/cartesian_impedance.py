@@ -23,6 +23,7 @@ them and :meth:`CartesianImpedanceController.set_gains` switches online (optiona
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -254,6 +255,8 @@ class CartesianImpedanceController(TorqueController):
         pos: np.ndarray,
         quat: np.ndarray | None = None,
         wrench_ff: np.ndarray | None = None,
+        *,
+        checked: bool = False,
     ) -> None:
         """Desired EE pose and (optionally) the feed-forward wrench.
 
@@ -261,19 +264,34 @@ class CartesianImpedanceController(TorqueController):
         :param quat: desired orientation (w, x, y, z), shape (4,) (normalised); None keeps the old one.
         :param wrench_ff: feed-forward ``w_ff`` (6,), project convention (environment on part, world
             axes, moment about the EE site); None leaves it unchanged, use zeros to clear it.
+        :param checked: the caller guarantees finite float arrays of these shapes and a quaternion
+            of norm >= 1e-6 (the envs' ``step`` checks its actions): the same copies and the same
+            normalisation, without the checks.
         """
-        self.pos_d = as_vector(pos, 3, "pos")
+        if not checked:
+            self.pos_d = as_vector(pos, 3, "pos")
+            if quat is not None:
+                self.quat_d = as_quat(quat, "quat")
+            if wrench_ff is not None:
+                self.set_feedforward(wrench_ff)
+            return
+        self.pos_d = np.array(pos, dtype=np.float64)
         if quat is not None:
-            self.quat_d = as_quat(quat, "quat")
+            q = np.array(quat, dtype=np.float64)
+            self.quat_d = q / math.sqrt(float(q @ q))  # the arithmetic of as_quat
         if wrench_ff is not None:
-            self.set_feedforward(wrench_ff)
+            self._store_feedforward(np.array(wrench_ff, dtype=np.float64))
 
     def set_feedforward(self, wrench_ff: np.ndarray) -> None:
         """Feed-forward wrench ``w_ff`` (6,) of eq. 10 (environment-on-part convention)."""
-        w = as_vector(wrench_ff, 6, "wrench_ff")
+        self._store_feedforward(as_vector(wrench_ff, 6, "wrench_ff"))
+
+    def _store_feedforward(self, w: np.ndarray) -> None:
         self.wrench_ff = w
-        self._has_ff = bool(w.any())
-        self._update_flags()
+        has_ff = bool(w.any())
+        if has_ff != self._has_ff:  # the kernel's flags change only with it
+            self._has_ff = has_ff
+            self._update_flags()
 
     def hold_current_pose(self, data: mujoco.MjData) -> None:
         """Set the target to the EE pose in ``data`` (after ``mj_forward``)."""

@@ -311,6 +311,9 @@ class AssemblyEnv(gym.Env, ABC):
         # views into MjData (valid for its lifetime): read at every success / zone check
         self._part_xpos = self.driver.data.site_xpos[self._part_site]
         self._ee_xmat = self.driver.data.site_xmat[self.driver.ee_site].reshape(3, 3)
+        self._ee_xpos = self.driver.data.site_xpos[self.driver.ee_site]
+        #: (phase, ImpedanceGains.at_phase(phase)) of the last "pose" action
+        self._phase_gains: tuple[float, ImpedanceGains] = (math.nan, ImpedanceGains.approaching())
         self._fixture_pos0 = m.body_pos[self._fixture].copy()
         self._fixture_quat0 = m.body_quat[self._fixture].copy()
         self._geom_cat = geom_categories(m, self.spec_scene, self.driver.robot_geoms, self.driver.part_geoms)
@@ -370,8 +373,8 @@ class AssemblyEnv(gym.Env, ABC):
 
     def _reward(self, success: bool, failure: FailureReason) -> float:
         """Default dense reward: progress towards the goal, +1 on success, -1 on failure."""
-        p, _ = self.driver.ee_pose()
-        d = float(np.linalg.norm(p - self.goal_pos))
+        e = self._ee_xpos - self.goal_pos  # (the EE position of driver.ee_pose())
+        d = math.sqrt(e.dot(e))  # = np.linalg.norm(e)
         r = -d
         if success:
             r += 1.0
@@ -583,35 +586,40 @@ class AssemblyEnv(gym.Env, ABC):
             raise RuntimeError(f"{self._needs_reset}: call reset() (until it succeeds) before step()")
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset()")
+        mon = self.monitor  # (the episode state; the env's properties of the same names read it)
+        space = self.action_space
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            self.failure = FailureReason.PHYSICS_INSTABILITY
-            self.failure_detail = "non-finite action"
+        if a.shape != space.shape:
+            raise ValueError(f"action must have shape {space.shape}, got {a.shape}")
+        # max |a_i| is NaN / inf exactly when an entry is (compiled: cheaper than np.isfinite + all)
+        finite = math.isfinite(abs_max(a)) if a.ndim == 1 else bool(np.all(np.isfinite(a)))
+        if not finite:
+            mon.failure = FailureReason.PHYSICS_INSTABILITY
+            mon.failure_detail = "non-finite action"
             stop = True
         else:
-            self._apply_action(np.clip(a, self.action_space.low, self.action_space.high))
-            self._wsum[:] = 0.0
-            self._wn = 0
+            # = np.clip(a, low, high) for finite a (np.clip's dispatch costs more than the two ufuncs)
+            self._apply_action(np.minimum(np.maximum(a, space.low), space.high))
+            mon.wsum[:] = 0.0
+            mon.wn = 0
             stop = self._run_physics(self.n_substeps)
-        self._policy_steps += 1
+        mon.policy_steps += 1
         success = False
-        if self.failure != FailureReason.PHYSICS_INSTABILITY:
+        if mon.failure != FailureReason.PHYSICS_INSTABILITY:
             # (a failure is only ever set when the episode stops: collisions without
             # abort_on_collision are logged in info["collisions"], success is judged geometrically)
-            success = (self._reached or self._is_success()) and self.failure == FailureReason.NONE
+            success = (mon.reached or self._is_success()) and mon.failure == FailureReason.NONE
         terminated = bool((success and self.cfg.terminate_on_success) or stop)
         truncated = False
-        if not terminated and self._policy_steps >= self.max_policy_steps:
+        if not terminated and mon.policy_steps >= self.max_policy_steps:
             truncated = True
-            self.failure = FailureReason.TIMEOUT
-            self.failure_detail = f"time limit {self.cfg.max_episode_time} s"
-        reward = float(self._reward(success, self.failure))
+            mon.failure = FailureReason.TIMEOUT
+            mon.failure_detail = f"time limit {self.cfg.max_episode_time} s"
+        reward = float(self._reward(success, mon.failure))
         self._done = terminated or truncated
         if terminated and not success:
             logger.warning(
-                "%s: episode failed (%s): %s", type(self).__name__, self.failure.value, self.failure_detail
+                "%s: episode failed (%s): %s", type(self).__name__, mon.failure.value, mon.failure_detail
             )
         obs = self._get_obs()
         info = self._info(success)
@@ -707,12 +715,17 @@ class AssemblyEnv(gym.Env, ABC):
         mode = self.cfg.action_mode
         if mode == "pose":
             q = a[3:7]
-            n = np.linalg.norm(q)
+            n = math.sqrt(q.dot(q))  # = np.linalg.norm(q)
             q = self._target_quat if n < 1e-6 else q / n
             self._target_pos, self._target_quat = a[:3].copy(), q
-            # k_pos linear in the phase, the other gains by the seed 000 rule (lfd_torch.impedance)
-            self.driver.set_gains(ImpedanceGains.at_phase(float(a[13])))
-            self.driver.set_target(self._target_pos, q, a[7:13])
+            # k_pos linear in the phase, the other gains by the seed 000 rule (lfd_torch.impedance);
+            # the gains of the last phase value are kept (a policy often repeats its phase)
+            phase = float(a[13])
+            if phase != self._phase_gains[0]:
+                self._phase_gains = (phase, ImpedanceGains.at_phase(phase))
+            self.driver.set_gains(self._phase_gains[1])
+            # (a is finite and of the action space's shape: step checked it)
+            self.driver.set_target(self._target_pos, q, a[7:13], checked=True)
         elif mode == "delta":
             dp = a[:3] * self.delta_scale[0]
             dr = a[3:6] * self.delta_scale[1]

@@ -163,11 +163,19 @@ class PandaDriver(Driver):
         return bool(res.success)
 
     def set_target(
-        self, pos: np.ndarray, quat: np.ndarray | None = None, wrench_ff: np.ndarray | None = None
+        self,
+        pos: np.ndarray,
+        quat: np.ndarray | None = None,
+        wrench_ff: np.ndarray | None = None,
+        *,
+        checked: bool = False,
     ) -> None:
-        """Cartesian impedance target (EE site, world) and feed-forward wrench (project convention)."""
+        """Cartesian impedance target (EE site, world) and feed-forward wrench (project convention).
+
+        :param checked: the caller has checked the arrays (see
+            :meth:`CartesianImpedanceController.set_target`)."""
         self.active, self.mode = self.controller, "cartesian"
-        self.controller.set_target(pos, quat, wrench_ff)
+        self.controller.set_target(pos, quat, wrench_ff, checked=checked)
 
     def set_gains(self, gains: ImpedanceGains, ramp_steps: int = 0) -> None:
         """Switch the Cartesian impedance gains online."""
@@ -337,8 +345,15 @@ class FloatingDriver(Driver):
         return True
 
     def set_target(
-        self, pos: np.ndarray, quat: np.ndarray | None = None, wrench_ff: np.ndarray | None = None
+        self,
+        pos: np.ndarray,
+        quat: np.ndarray | None = None,
+        wrench_ff: np.ndarray | None = None,
+        *,
+        checked: bool = False,
     ) -> None:
+        """The impedance target; ``checked`` is accepted for the Panda driver's interface (this
+        driver does not check its arrays)."""
         self.pos_d = np.asarray(pos, float).copy()
         if quat is not None:
             q = np.asarray(quat, float)
