@@ -21,8 +21,11 @@ Run: ``python benchmarks/bench_rl_episode.py [--episodes 4] [--seed 0]``.
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import logging
 import os
+import pstats
 import tempfile
 import time
 
@@ -35,22 +38,26 @@ import torch  # noqa: E402
 
 
 class TimedEnv(gym.Wrapper):
-    """Accumulates the wall time of ``reset`` and ``step`` in ``seconds``."""
+    """Accumulates the wall time of ``reset`` and ``step`` in ``seconds``, the process CPU time in
+    ``cpu``."""
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         self.seconds = 0.0
+        self.cpu = 0.0
 
     def reset(self, **kwargs):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = self.env.reset(**kwargs)
         self.seconds += time.perf_counter() - t
+        self.cpu += time.process_time() - c
         return out
 
     def step(self, action):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = self.env.step(action)
         self.seconds += time.perf_counter() - t
+        self.cpu += time.process_time() - c
         return out
 
 
@@ -58,6 +65,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=4, help="training episodes (the first is warm-up)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--profile", type=int, default=0, help="print this many cProfile top entries")
     args = ap.parse_args()
     torch.set_num_threads(1)
     from stable_baselines3 import SAC
@@ -87,13 +95,15 @@ def main() -> None:
     )
     model.set_logger(configure(tempfile.mkdtemp(prefix="sac_bench_"), ["csv", "stdout"]))
     t_train = [0.0]
+    c_train = [0.0]
     t_log = [0.0]
     orig_train, orig_dump = model.train, model.logger.dump
 
     def timed_train(*a, **k):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         orig_train(*a, **k)
         t_train[0] += time.perf_counter() - t
+        c_train[0] += time.process_time() - c
 
     def timed_dump(*a, **k):
         t = time.perf_counter()
@@ -108,28 +118,28 @@ def main() -> None:
         """At each episode end: one evaluation episode, a logger record, the time split."""
 
         def _on_training_start(self) -> None:
-            self.t0 = time.perf_counter()
+            self.t0, self.c0 = time.perf_counter(), time.process_time()
             # (the first reset ran in SB3's set-up, before this: not part of episode 0's row)
-            self.marks = (train_env.seconds, t_train[0], t_log[0])
+            self.marks = (train_env.seconds, t_train[0], t_log[0], train_env.cpu, c_train[0])
             self.n_steps = 0
 
         def _on_step(self) -> bool:
             self.n_steps += 1
             if not self.locals["dones"][0]:
                 return True
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             obs, _ = eval_env.reset(seed=10_000 + len(rows))
             done, ev_steps = False, 0
             while not done:
                 a, _ = self.model.predict(obs, deterministic=True)
                 obs, _, term, trunc, info = eval_env.step(a)
                 done, ev_steps = term or trunc, ev_steps + 1
-            t_eval = time.perf_counter() - t
+            t_eval, c_eval = time.perf_counter() - t, time.process_time() - c
             self.logger.record("bench/eval_steps", ev_steps)
             self.logger.record("bench/eval_success", float(info["success"]))
             self.logger.dump(self.num_timesteps)
-            now = time.perf_counter()
-            env0, tr0, lg0 = self.marks
+            now, cnow = time.perf_counter(), time.process_time()
+            env0, tr0, lg0, cenv0, ctr0 = self.marks
             rows.append(
                 {
                     "wall": now - self.t0,
@@ -139,13 +149,14 @@ def main() -> None:
                     "log": t_log[0] - lg0,
                     "steps": self.n_steps,
                     "eval_steps": ev_steps,
+                    "cpu": cnow - self.c0,
+                    "cpu_env": train_env.cpu - cenv0,
+                    "cpu_train": c_train[0] - ctr0,
+                    "cpu_eval": c_eval,
                 }
             )
-            self.t0, self.marks, self.n_steps = (
-                time.perf_counter(),
-                (train_env.seconds, t_train[0], t_log[0]),
-                0,
-            )
+            self.t0, self.c0, self.n_steps = time.perf_counter(), time.process_time(), 0
+            self.marks = (train_env.seconds, t_train[0], t_log[0], train_env.cpu, c_train[0])
             return True
 
     class StopAfter(BaseCallback):
@@ -161,7 +172,12 @@ def main() -> None:
 
     # SB3 runs the 50 updates between an episode and the next one: a row's "gradient updates" are
     # those after the previous episode (the per-episode mean over rows 1.. is unaffected)
+    prof = cProfile.Profile() if args.profile else None
+    if prof is not None:
+        prof.enable()
     model.learn(total_timesteps=10**9, callback=[PerEpisode(), StopAfter(args.episodes + 1)])
+    if prof is not None:
+        prof.disable()
     print(
         f"\n# SAC on lfd_torch/PegInHole-v0, {len(rows)} training episodes, lfd_torch at {lfd_torch.__file__}"
     )
@@ -187,6 +203,26 @@ def main() -> None:
         f"wall per episode {tot['wall'] / len(keep):.2f} s, env per policy step "
         f"{1e3 * tot['env'] / sum(r['steps'] for r in keep):.1f} ms"
     )
+    cpu = {k: float(np.sum([r[k] for r in keep])) for k in ("cpu", "cpu_env", "cpu_train", "cpu_eval")}
+    print(
+        f"process CPU time over episodes 1..{len(rows) - 1} (load-independent): per episode "
+        f"{cpu['cpu'] / len(keep):.2f} s; env {100 * cpu['cpu_env'] / cpu['cpu']:.0f} %, gradient "
+        f"updates {100 * cpu['cpu_train'] / cpu['cpu']:.0f} %, evaluation "
+        f"{100 * cpu['cpu_eval'] / cpu['cpu']:.0f} %; env per policy step "
+        f"{1e3 * cpu['cpu_env'] / sum(r['steps'] for r in keep):.1f} ms, gradient updates "
+        f"{cpu['cpu_train']:.2f} s; load average {os.getloadavg()[0]:.1f}"
+    )
+    if prof is not None:
+        out = io.StringIO()
+        st = pstats.Stats(prof, stream=out)
+        total = st.total_tt
+        print(f"\ncProfile of the whole run (episodes 0..{len(rows) - 1}), top {args.profile} by own time:\n")
+        print("| function | calls | own time [s] | share |")
+        print("|---|---:|---:|---:|")
+        rows_p = sorted(st.stats.items(), key=lambda kv: kv[1][2], reverse=True)[: args.profile]
+        for (file, line, fn), (_cc, nc, tt, _ct, _callers) in rows_p:
+            where = f"{os.path.basename(file)}:{line}({fn})" if line else fn
+            print(f"| `{where}` | {nc} | {tt:.3f} | {100 * tt / total:.0f} % |")
 
 
 if __name__ == "__main__":

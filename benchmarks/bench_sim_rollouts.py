@@ -15,6 +15,7 @@ import os
 import platform
 import time
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 
@@ -103,8 +104,6 @@ def _demo_contact_state(task: str, k: int = 20) -> tuple[np.ndarray, dict]:
 
 def bench_env(task: str, scene: str) -> tuple:
     """The task's default env at the benchmark state of ``scene`` ("free" / "contact"), its snapshot."""
-    import gymnasium as gym
-
     import lfd_torch.sim  # noqa: F401
 
     # no end at the goal: the contact states are the final press on the seat
@@ -136,15 +135,19 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
     Per round: from the snapshot, env steps with the holding action or ``action_space.sample()``
     (episodes that end are restored to the snapshot, untimed) until ``n_steps`` physics steps, the
     MuJoCo state kept (untimed) at the start of every env step; then, from each kept state, as many
-    raw ``mj_step`` as the env step ran, with that state's ``ctrl`` held. Process CPU time, back to
-    back; the median ratio over rounds.
+    raw ``mj_step`` as the env step ran, (a) with that state's ``ctrl`` held (``raw``, the issue's
+    measure) and (b) with the torques the env's controller applied at each of those physics steps
+    (``raw_env_ctrl``: the same trajectory as the env, so the same contact and solver work; the
+    torques are recorded in an untimed second run of each env step from its snapshot). Process CPU
+    time, back to back; the median ratio over rounds.
     """
     env, snap = bench_env(task, scene)
     env.action_space.seed(0)
     m, d = env.model, env.data
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     size = mujoco.mj_stateSize(m, spec)
-    ratios, rates, raws, ncon = [], [], [], []
+    mon = env.monitor
+    ratios, ratios_c, rates, raws, raws_c, ncon = [], [], [], [], [], []
     for _ in range(rounds):
         env.restore(snap)
         hold = env.holding_action()
@@ -153,32 +156,96 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
             a = hold if actions == "hold" else env.action_space.sample()
             state = np.empty(size)
             mujoco.mj_getState(m, d, state, spec)
+            before = env.snapshot()
             k0 = env._physics_steps
             t0 = time.process_time()
             *_, term, trunc, _ = env.step(a)
             t_env += time.process_time() - t0
             k = env._physics_steps - k0
             n += k
-            kept.append((state, k))
+            kept.append((state, k, before, a))
             ncon.append(d.ncon)
             if term or trunc:
                 env.restore(snap)
-        t_raw = 0.0
-        for state, k in kept:
+        after = env.snapshot()
+        ctrls = _env_torques(env, mon, kept)
+        env.restore(after)
+        t_raw = t_raw_c = 0.0
+        for (state, k, _b, _a), cs in zip(kept, ctrls, strict=True):
             mujoco.mj_setState(m, d, state, spec)
             t0 = time.process_time()
             for _ in range(k):
                 mujoco.mj_step(m, d)
             t_raw += time.process_time() - t0
+            mujoco.mj_setState(m, d, state, spec)
+            t0 = time.process_time()
+            for c in cs:
+                d.ctrl[:] = c
+                mujoco.mj_step(m, d)
+            t_raw_c += time.process_time() - t0
         rates.append(n / t_env)
         raws.append(n / t_raw)
+        raws_c.append(n / t_raw_c)
         ratios.append(t_raw / t_env)
+        ratios_c.append(t_raw_c / t_env)
     return {
         "env": float(np.median(rates)),
         "raw": float(np.median(raws)),
         "ratio": float(np.median(ratios)),
+        "raw_env_ctrl": float(np.median(raws_c)),
+        "ratio_env_ctrl": float(np.median(ratios_c)),
         "contact_share": float(np.mean(np.asarray(ncon) > 0)),
     }
+
+
+def _env_torques(env, mon, kept: list) -> list[list[np.ndarray]]:
+    """The ``ctrl`` after every physics step of each kept env step, from a second (untimed) run of
+    that step from its snapshot with the same action (the env is deterministic)."""
+    d, orig = env.data, mon.after_step
+    out: list[list[np.ndarray]] = []
+
+    def recording(i: int = 0) -> bool:
+        out[-1].append(d.ctrl.copy())
+        return orig(i)
+
+    mon.after_step = recording  # (the env looks the monitor's method up at every env step)
+    try:
+        for _state, k, before, a in kept:
+            env.restore(before)
+            out.append([])
+            env.step(a)
+            if len(out[-1]) != k:
+                raise RuntimeError(f"the replayed env step ran {len(out[-1])} physics steps, not {k}")
+    finally:
+        del mon.after_step
+    return out
+
+
+class CpuTimed(gym.Wrapper):
+    """Wrapper for a worker's env: counts physics steps and the worker process's CPU time since
+    :meth:`cpu_mark` (load-independent, unlike the wall clock)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._phys = self._steps = 0
+        self._t0 = time.process_time()
+
+    def step(self, action):
+        u = self.env.unwrapped
+        k0 = u._physics_steps
+        out = self.env.step(action)
+        self._phys += u._physics_steps - k0
+        self._steps += 1
+        return out
+
+    def cpu_mark(self) -> None:
+        """Start counting."""
+        self._phys = self._steps = 0
+        self._t0 = time.process_time()
+
+    def cpu_stats(self) -> tuple[float, int, int]:
+        """(process CPU seconds, physics steps, env steps) since :meth:`cpu_mark`."""
+        return time.process_time() - self._t0, self._phys, self._steps
 
 
 def _make_env(task: str):
@@ -186,19 +253,19 @@ def _make_env(task: str):
 
     def make():
         _one_thread()
-        import gymnasium as gym
-
         import lfd_torch.sim  # noqa: F401
 
-        return gym.make(ENV_IDS[task])
+        return CpuTimed(gym.make(ENV_IDS[task]))
 
     return make
 
 
-def vector_scaling(task: str, n_steps: int, workers: int) -> float:
-    """Env steps/s of ``workers`` copies of the default env in SB3's ``SubprocVecEnv`` (one process
-    and one thread each; random actions, autoreset), wall clock. (Gymnasium's ``AsyncVectorEnv`` cannot
-    merge these envs' ``info`` dicts: ``first_collision`` is a dict in one step and None in another.)"""
+def vector_scaling(task: str, seconds: float, workers: int) -> dict[str, float]:
+    """``workers`` copies of the default env in SB3's ``SubprocVecEnv`` (one process and one thread
+    each; random actions, autoreset) for about ``seconds`` of wall clock: env steps/s (wall) and each
+    worker's process CPU time per physics step (mean over workers; everything the worker does:
+    steps, resets, the pipe). (Gymnasium's ``AsyncVectorEnv`` cannot merge these envs' ``info``
+    dicts: ``first_collision`` is a dict in one step and None in another.)"""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     envs = SubprocVecEnv([_make_env(task) for _ in range(workers)], start_method="fork")
@@ -212,12 +279,22 @@ def vector_scaling(task: str, n_steps: int, workers: int) -> float:
 
     for _ in range(2):  # warm-up (kernels, first episode)
         envs.step(sample())
-    t0 = time.perf_counter()
-    for _ in range(n_steps):
+    envs.env_method("cpu_mark")
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
         envs.step(sample())
+        n += 1
     dt = time.perf_counter() - t0
+    stats = envs.env_method("cpu_stats")
     envs.close()
-    return workers * n_steps / dt
+    cpu = sum(s[0] for s in stats)
+    phys = sum(s[1] for s in stats)
+    return {
+        "steps_per_s": workers * n / dt,
+        "cpu_us_per_physics_step": 1e6 * cpu / max(1, phys),
+        "env_steps": workers * n,
+        "physics_per_env_step": phys / max(1, workers * n),
+    }
 
 
 def parallel(task: str, episodes: int, workers: int) -> tuple[float, int]:
@@ -241,7 +318,10 @@ def main() -> None:
     ap.add_argument("--tasks", nargs="+", default=["pcb_insertion", "peg_in_hole", "snap_fit"])
     ap.add_argument("--steps", type=int, default=3000, help="physics steps per ratio measurement")
     ap.add_argument("--rounds", type=int, default=5, help="back-to-back rounds (median ratio)")
-    ap.add_argument("--vector-steps", type=int, default=20, help="SubprocVecEnv steps per measurement")
+    ap.add_argument(
+        "--vector-seconds", type=float, default=5.0, help="wall seconds per SubprocVecEnv measurement"
+    )
+    ap.add_argument("--skip-pool", action="store_true", help="no process-pool rollout table")
     ap.add_argument("--skip-parallel", action="store_true", help="only the ratio table")
     ap.add_argument("--skip-ratios", action="store_true", help="only the parallel tables")
     args = ap.parse_args()
@@ -254,27 +334,43 @@ def main() -> None:
     tasks_ratio = [] if args.skip_ratios else args.tasks
     print(
         "| env (default action mode) | scene | actions | env physics steps/s | raw `mj_step`/s "
-        "| ratio (median) | steps in contact |"
+        "| ratio (median) | raw, env's torques /s | ratio, env's torques | steps in contact |"
     )
-    print("|---|---|---|---:|---:|---:|---:|")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|")
     for t in tasks_ratio:
         for scene in ("free", "contact"):
             for acts in ("hold", "random"):
                 r = env_vs_raw(t, scene, acts, args.steps, args.rounds)
                 print(
                     f"| {ENV_IDS[t]} | {scene} | {acts} | {r['env']:.0f} | {r['raw']:.0f} | "
-                    f"**{r['ratio']:.2f}** | {100 * r['contact_share']:.0f} % |",
+                    f"**{r['ratio']:.2f}** | {r['raw_env_ctrl']:.0f} | {r['ratio_env_ctrl']:.2f} | "
+                    f"{100 * r['contact_share']:.0f} % |",
                     flush=True,
                 )
     if args.skip_parallel:
         return
-    print("\nSB3 `SubprocVecEnv`, default env, random actions, env steps/s (wall clock):\n")
-    print("| env | 1 process | 2 processes | scaling |")
-    print("|---|---:|---:|---:|")
+    print(
+        f"\nSB3 `SubprocVecEnv`, default env, random actions, ~{args.vector_seconds:.0f} s each: env "
+        "steps/s (wall clock) and the workers' process CPU time per physics step:\n"
+    )
+    print(
+        "| env | 1 process | 2 processes | scaling | CPU per physics step, 1 process [us] "
+        "| 2 processes [us] | physics steps per env step | load avg |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for t in args.tasks:
-        n = args.vector_steps
-        one, two = vector_scaling(t, n, 1), vector_scaling(t, n, 2)
-        print(f"| {ENV_IDS[t]} | {one:.1f} | {two:.1f} | {two / one:.2f}x |", flush=True)
+        one = vector_scaling(t, args.vector_seconds, 1)
+        two = vector_scaling(t, args.vector_seconds, 2)
+        print(
+            f"| {ENV_IDS[t]} | {one['steps_per_s']:.1f} | {two['steps_per_s']:.1f} | "
+            f"{two['steps_per_s'] / one['steps_per_s']:.2f}x | {one['cpu_us_per_physics_step']:.1f} | "
+            f"{two['cpu_us_per_physics_step']:.1f} | {one['physics_per_env_step']:.1f} | "
+            f"{os.getloadavg()[0]:.1f} |",
+            flush=True,
+        )
+    if args.skip_pool:
+        print(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}.")
+        return
     print(
         f"\nParallel rollouts, {args.episodes} episodes per task (peg: fixed-force baseline, 0-6 deg; "
         f"pcb / snap: scripted demonstrator incl. replay), best of {args.repeats} wall times:\n"
