@@ -110,6 +110,10 @@ def bench_env(task: str, scene: str) -> tuple:
     kwargs: dict = {"max_episode_time": 1000.0, "terminate_on_success": False}
     if task == "peg_in_hole" and scene == "free":
         kwargs["start_height"] = 0.15  # 15 cm above the bore: 2 s of free-space admittance motion
+        kwargs["workspace"] = {"height": 0.2}  # the safety envelope, its height bound above that start
+    if task == "peg_in_hole" and scene == "contact":
+        # the safety envelope's tilt bound (10 deg) widened: the 7 deg jam tilts the command past it
+        kwargs["workspace"] = {"tilt_deg": 30.0}
     env = gym.make(ENV_IDS[task], **kwargs).unwrapped
     if task == "peg_in_hole":
         opts = {"initial_error": {"angle_deg": 7.0 if scene == "contact" else 0.0}}
@@ -138,8 +142,9 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
     raw ``mj_step`` as the env step ran, (a) with that state's ``ctrl`` held (``raw``, the issue's
     measure) and (b) with the torques the env's controller applied at each of those physics steps
     (``raw_env_ctrl``: the same trajectory as the env, so the same contact and solver work; the
-    torques are recorded in an untimed second run of each env step from its snapshot). Process CPU
-    time, back to back; the median ratio over rounds.
+    torques are copied after every physics step inside the timed env run, which charges the env
+    ~0.3 us per physics step: a conservative ratio). Process CPU time, back to back; the median
+    ratio over rounds.
     """
     env, snap = bench_env(task, scene)
     env.action_space.seed(0)
@@ -147,6 +152,13 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     size = mujoco.mj_stateSize(m, spec)
     mon = env.monitor
+    after_step, torques = mon.after_step, []
+
+    def recording(i: int = 0) -> bool:
+        torques.append(d.ctrl.copy())
+        return after_step(i)
+
+    mon.after_step = recording  # (the env looks the monitor's method up at every env step)
     ratios, ratios_c, rates, raws, raws_c, ncon = [], [], [], [], [], []
     for _ in range(rounds):
         env.restore(snap)
@@ -156,22 +168,20 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
             a = hold if actions == "hold" else env.action_space.sample()
             state = np.empty(size)
             mujoco.mj_getState(m, d, state, spec)
-            before = env.snapshot()
+            j0 = len(torques)
             k0 = env._physics_steps
             t0 = time.process_time()
             *_, term, trunc, _ = env.step(a)
             t_env += time.process_time() - t0
             k = env._physics_steps - k0
             n += k
-            kept.append((state, k, before, a))
+            kept.append((state, k, torques[j0:]))
             ncon.append(d.ncon)
             if term or trunc:
                 env.restore(snap)
-        after = env.snapshot()
-        ctrls = _env_torques(env, mon, kept)
-        env.restore(after)
+        del torques[:]
         t_raw = t_raw_c = 0.0
-        for (state, k, _b, _a), cs in zip(kept, ctrls, strict=True):
+        for state, k, cs in kept:
             mujoco.mj_setState(m, d, state, spec)
             t0 = time.process_time()
             for _ in range(k):
@@ -188,6 +198,7 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
         raws_c.append(n / t_raw_c)
         ratios.append(t_raw / t_env)
         ratios_c.append(t_raw_c / t_env)
+    del mon.after_step
     return {
         "env": float(np.median(rates)),
         "raw": float(np.median(raws)),
@@ -196,29 +207,6 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
         "ratio_env_ctrl": float(np.median(ratios_c)),
         "contact_share": float(np.mean(np.asarray(ncon) > 0)),
     }
-
-
-def _env_torques(env, mon, kept: list) -> list[list[np.ndarray]]:
-    """The ``ctrl`` after every physics step of each kept env step, from a second (untimed) run of
-    that step from its snapshot with the same action (the env is deterministic)."""
-    d, orig = env.data, mon.after_step
-    out: list[list[np.ndarray]] = []
-
-    def recording(i: int = 0) -> bool:
-        out[-1].append(d.ctrl.copy())
-        return orig(i)
-
-    mon.after_step = recording  # (the env looks the monitor's method up at every env step)
-    try:
-        for _state, k, before, a in kept:
-            env.restore(before)
-            out.append([])
-            env.step(a)
-            if len(out[-1]) != k:
-                raise RuntimeError(f"the replayed env step ran {len(out[-1])} physics steps, not {k}")
-    finally:
-        del mon.after_step
-    return out
 
 
 class CpuTimed(gym.Wrapper):
