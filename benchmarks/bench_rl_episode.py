@@ -66,6 +66,12 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=4, help="training episodes (the first is warm-up)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--profile", type=int, default=0, help="print this many cProfile top entries")
+    ap.add_argument(
+        "--no-workspace",
+        action="store_true",
+        help="the peg env without its safety envelope (workspace=None): the episodes of the code "
+        "before the envelope existed, for before / after comparisons",
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     from stable_baselines3 import SAC
@@ -74,8 +80,9 @@ def main() -> None:
 
     import lfd_torch.sim  # noqa: F401  (registers the envs)
 
-    train_env = TimedEnv(gym.make("lfd_torch/PegInHole-v0"))
-    eval_env = gym.make("lfd_torch/PegInHole-v0")
+    kw = {"workspace": None} if args.no_workspace else {}
+    train_env = TimedEnv(gym.make("lfd_torch/PegInHole-v0", **kw))
+    eval_env = gym.make("lfd_torch/PegInHole-v0", **kw)
     model = SAC(
         "MlpPolicy",
         train_env,
