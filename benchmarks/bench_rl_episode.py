@@ -212,7 +212,8 @@ def main() -> None:
     )
     cpu = {k: float(np.sum([r[k] for r in keep])) for k in ("cpu", "cpu_env", "cpu_train", "cpu_eval")}
     print(
-        f"process CPU time over episodes 1..{len(rows) - 1} (load-independent): per episode "
+        f"process CPU time over episodes 1..{len(rows) - 1} (less load-dependent than the wall "
+        f"clock): per episode "
         f"{cpu['cpu'] / len(keep):.2f} s; env {100 * cpu['cpu_env'] / cpu['cpu']:.0f} %, gradient "
         f"updates {100 * cpu['cpu_train'] / cpu['cpu']:.0f} %, evaluation "
         f"{100 * cpu['cpu_eval'] / cpu['cpu']:.0f} %; env per policy step "

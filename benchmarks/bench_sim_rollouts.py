@@ -211,7 +211,7 @@ def env_vs_raw(task: str, scene: str, actions: str, n_steps: int, rounds: int) -
 
 class CpuTimed(gym.Wrapper):
     """Wrapper for a worker's env: counts physics steps and the worker process's CPU time since
-    :meth:`cpu_mark` (load-independent, unlike the wall clock)."""
+    :meth:`cpu_mark` (less load-dependent than the wall clock)."""
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
