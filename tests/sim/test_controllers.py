@@ -320,3 +320,22 @@ def test_long_random_reaching_with_gain_switches_is_stable() -> None:
         assert np.all(np.isfinite(d.qpos)) and np.all(np.abs(c.last_tau) <= [87] * 4 + [12] * 3)
         mujoco.mj_forward(m, d)
         assert np.linalg.norm(ee_pose(m, d)[0] - pos) < 1e-3
+
+
+def test_checked_set_target_equals_validated_set_target_bitwise() -> None:
+    """``set_target(..., checked=True)`` (the envs' step, which checked its action) stores the same
+    target, feed-forward and kernel flags as the validating path, and so the same torques."""
+    m, d = _robot_at(TABLE, np.array([0.45, 0.0, 0.55]))
+    rng = np.random.default_rng(3)
+    a, b = CartesianImpedanceController(m), CartesianImpedanceController(m)
+    for k in range(20):
+        pos = np.array([0.45, 0.0, 0.55]) + rng.uniform(-0.05, 0.05, 3)
+        quat = DOWN + rng.uniform(-0.1, 0.1, 4)
+        quat /= np.linalg.norm(quat)  # unit to rounding, as the env's normalised action
+        w = rng.uniform(-5, 5, 6) if k % 3 else np.zeros(6)  # the feed-forward switching on and off
+        a.set_target(pos, quat, w)
+        b.set_target(pos, quat, w, checked=True)
+        for name in ("pos_d", "quat_d", "wrench_ff"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert a._flags == b._flags
+        assert np.array_equal(a.compute(d), b.compute(d))
