@@ -168,6 +168,14 @@ def test_instability_is_a_logged_failure_not_a_crash():
     env.reset(seed=0)
     obs, r, term, trunc, info = env.step(np.full(14, np.nan))
     assert term and info["failure_reason"] == "physics_instability"
+    # ... and one infinite entry among finite ones, of either sign
+    for bad in (np.inf, -np.inf):
+        env.reset(seed=0)
+        a = _pose_action(env, *env.driver.ee_pose())
+        a[8] = bad
+        obs, r, term, trunc, info = env.step(a)
+        assert term and info["failure_reason"] == "physics_instability"
+        assert info["failure_detail"] == "non-finite action"
 
 
 def _drive_into_post(abort: bool):
