@@ -35,6 +35,7 @@ __all__ = [
     "plot_ellipsoids",
     "plot_trajectories",
     "plot_learning_curves",
+    "save_figure",
     "ellipsoid_surface",
 ]
 
@@ -52,6 +53,19 @@ class ComponentView:
     means: Any
     covariances: Any
     demos: Sequence[Any]
+
+
+def save_figure(fig: Any, path: str | Path, title: str = "") -> Path:
+    """Title, tight layout, write ``path`` (PNG, 110 dpi; parent folders made), close the figure;
+    returns the path. Every plot of the package goes through here."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _np(x: Any) -> np.ndarray:
@@ -127,13 +141,7 @@ def plot_ellipsoids(views: Sequence[ComponentView], path: str | Path, title: str
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, title)
 
 
 def plot_trajectories(
@@ -180,13 +188,7 @@ def plot_trajectories(
     ax2.set_xlabel("x [m]")
     ax2.set_ylabel("z [m]")
     ax2.set_title("around the goal (assembling phase), x-z", fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, title)
 
 
 def plot_learning_curves(
@@ -227,10 +229,4 @@ def plot_learning_curves(
         ax.set_xlabel("training episode")
         ax.set_ylabel(label)
         ax.legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, title)

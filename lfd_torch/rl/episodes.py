@@ -175,3 +175,25 @@ class EpisodeTracker(gym.Wrapper):
             }
             self.last_trace = self._trace.arrays()
         return obs, reward, terminated, truncated, info
+
+
+class EvaluationTraces:
+    """Mixin of the peg agents (:class:`~lfd_torch.rl.sac.SACAgent`, the impedance baseline): the
+    :meth:`~lfd_torch.eval.method.Method.observe` / ``episode_trace`` hooks that record each
+    ``run_episode`` episode's wrench / depth traces in ``self._trace`` (a :class:`TraceRecorder` the
+    agent starts in its ``reset``, with ``self._env`` set to the episode's env). SAC's training
+    transitions reach the replay buffer inside SB3's loop, not here."""
+
+    _trace: TraceRecorder
+    _env: Any
+
+    def observe(self, transition: Any) -> None:
+        """Record the step's wrench and depth (Fig. 10)."""
+        if self._env is not None:
+            self._trace.step(
+                self._env, transition.action, transition.reward, transition.next_observation.info
+            )
+
+    def episode_trace(self) -> dict[str, Any]:
+        """The last episode's traces (:class:`TraceRecorder`)."""
+        return self._trace.arrays()

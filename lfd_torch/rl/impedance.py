@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from lfd_torch.eval.method import EnvRequirements, EpisodeContext, Method, Observation, Transition
-from lfd_torch.rl.episodes import TraceRecorder
+from lfd_torch.eval.method import EnvRequirements, EpisodeContext, Method, Observation
+from lfd_torch.rl.episodes import EvaluationTraces, TraceRecorder
 
 __all__ = ["ImpedanceConfig", "ImpedanceBaseline"]
 
@@ -43,7 +43,7 @@ class ImpedanceConfig:
         object.__setattr__(self, "desired_wrench", tuple(float(x) for x in w))
 
 
-class ImpedanceBaseline(Method):
+class ImpedanceBaseline(EvaluationTraces, Method):
     """Constant desired force (see the module docstring).
 
     :param config: :class:`ImpedanceConfig` or a mapping of its fields.
@@ -84,17 +84,6 @@ class ImpedanceBaseline(Method):
     def act(self, observation: Observation) -> np.ndarray:
         """The constant desired wrench (5,)."""
         return self._action.copy()
-
-    def observe(self, transition: Transition) -> None:
-        """Record the step's wrench and depth (Fig. 10)."""
-        if self._env is not None:
-            self._trace.step(
-                self._env, transition.action, transition.reward, transition.next_observation.info
-            )
-
-    def episode_trace(self) -> dict[str, Any]:
-        """The last episode's traces (:class:`~lfd_torch.rl.episodes.TraceRecorder`)."""
-        return self._trace.arrays()
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
         """``episode_traces.png``: one evaluation episode's force / moment / depth (seed 003 Fig. 10)."""

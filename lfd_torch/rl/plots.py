@@ -21,6 +21,8 @@ matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from lfd_torch.eval.plots import save_figure  # noqa: E402
+
 __all__ = [
     "plot_critic_losses",
     "plot_episode_traces",
@@ -38,15 +40,6 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     idx = np.arange(1, len(x) + 1)
     lo = np.maximum(0, idx - window)
     return (c[idx] - c[lo]) / (idx - lo)
-
-
-def _save(fig: plt.Figure, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def plot_critic_losses(
@@ -81,7 +74,7 @@ def plot_critic_losses(
     axes[0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_episode_traces(trace: Mapping[str, Any], path: str | Path, *, title: str = "") -> Path:
@@ -114,7 +107,7 @@ def plot_episode_traces(trace: Mapping[str, Any], path: str | Path, *, title: st
     ax[0, 1].legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_evaluation_traces(traces: Mapping[str, Sequence[Any]], path: str | Path, method: str) -> list[Path]:

@@ -70,11 +70,10 @@ from lfd_torch.eval.method import (
     Observation,
     RecordCallback,
     RunContext,
-    Transition,
 )
 from lfd_torch.eval.results import EpisodeRecord
 from lfd_torch.rl.checkpoint import algorithm_state, load_algorithm_state, load_checkpoint, save_checkpoint
-from lfd_torch.rl.episodes import EpisodeTracker, TraceRecorder, training_record
+from lfd_torch.rl.episodes import EpisodeTracker, EvaluationTraces, TraceRecorder, training_record
 
 __all__ = ["SAC", "SACConfig", "SACAgent", "UPDATE_KEYS"]
 
@@ -404,7 +403,7 @@ class _EpisodeCallback(BaseCallback):
             self._bar.close()
 
 
-class SACAgent(Method):
+class SACAgent(EvaluationTraces, Method):
     """SAC as an experiment method (see the module docstring).
 
     :param config: :class:`SACConfig` or a mapping of its fields (partial overrides keep defaults).
@@ -569,18 +568,6 @@ class SACAgent(Method):
         obs = getattr(observation, "obs", observation)
         action, _ = self.model.predict(np.asarray(obs, dtype=np.float64), deterministic=True)
         return np.asarray(action, dtype=np.float64)
-
-    def observe(self, transition: Transition) -> None:
-        """Record an evaluation step's wrench and depth (Fig. 10); training transitions reach the
-        replay buffer inside SB3's loop, not here."""
-        if self._env is not None:
-            self._trace.step(
-                self._env, transition.action, transition.reward, transition.next_observation.info
-            )
-
-    def episode_trace(self) -> dict[str, Any]:
-        """The last evaluation episode's traces (:class:`~lfd_torch.rl.episodes.TraceRecorder`)."""
-        return self._trace.arrays()
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
         """``critic_losses.png`` (seed 003 Fig. 7, every gradient step of the run) and
