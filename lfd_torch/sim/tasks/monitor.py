@@ -50,6 +50,8 @@ class FailureReason(enum.StrEnum):
     PHYSICS_INSTABILITY = "physics_instability"
     #: the commanded pose left the task's safety envelope (peg-in-hole force mode)
     LEFT_WORKSPACE = "left_workspace"
+    #: a joint's external torque left its safety range (snap-fit, seed 002 sec. III-C / IV-A-2)
+    JOINT_TORQUE_LIMIT = "joint_torque_limit"
 
 
 @dataclass
