@@ -42,13 +42,16 @@ Issue 16 changed the task in place (no result on it had been published):
   cover with the Cartesian impedance at 4 mm/s measured 5.5 N peak ``f_z`` on the latch ramps' first
   2 mm and 11.3 N over the snap (mean 7.3 N): the paper's reference forces are ~3 N along z and 2 N
   along x / y (sec. IV-A-2); the latches here need about three times that. The band is now (0, 40) N,
-  so the limit is 40 N: about 3.5 times the snap force.
+  so the limit is 40 N in the ``"joint_delta"`` mode: about 3.5 times the snap force. The ``"pose"`` /
+  ``"delta"`` modes keep 100 N (the scripted teacher's Cartesian press reaches 46-54 N at the seat).
 * **Safety (sec. III-C).** Every physics step checks the external joint torques ``tau_ext = tau_cmd -
   h(q, qd)`` (commanded motor torque minus gravity / Coriolis, i.e. the torque the joint feels from
   the contact and the impedance) against :data:`JOINT_TORQUE_RANGE` (the paper's ranges, tau_7 ours)
   -- failure ``joint_torque_limit``, ``failure_detail`` naming the joint -- and the cover's position
   against :class:`SnapWorkspace` (failure ``left_workspace``). The commanded joint offsets are bounded
-  by the action space (above). A violation ends the episode as a failure with eq. 6's reward.
+  by the action space (above). A violation ends the episode as a failure with eq. 6's reward. These
+  checks and the contact start belong to the ``"joint_delta"`` mode (the pose-adjustment skill); the
+  ``"pose"`` / ``"delta"`` modes (the demonstrator's approach from afar) keep the base env's checks.
 * **Episode start (sec. III-C's switch).** ``start_mode="contact"`` (default): after placing the cover
   above the base the env lowers it with the Cartesian impedance at ``approach_speed`` until
   :func:`contact_switch` fires (``|F_z| > F_th`` and ``|p_z| < p_th``, ``contact_force`` /
@@ -245,6 +248,8 @@ class SnapFitEnv(AssemblyEnv):
         self._offset_bound = np.full(7, 0.02)  # replaced below, once the robot can be placed
         self._step_max_default = int(step_max)
         self._contact_switch: dict[str, Any] = {"fired": False}
+        mode = kwargs.get("action_mode") or (config.action_mode if config is not None else None)
+        self._learner_mode = (mode or self.config_defaults["action_mode"]) == "joint_delta"
         super().__init__(config, render_mode, **kwargs)
         self.step_max = self.max_policy_steps
         m = self.model
@@ -272,6 +277,9 @@ class SnapFitEnv(AssemblyEnv):
         if self.driver.has_joints:
             self.driver.joint_controller.max_offset = self._offset_bound.copy()
         self.action_space = self._make_action_space()
+        #: the safety limits and the contact start belong to the learning (joint-offset) mode; the
+        #: pose / delta modes (the teacher's approach from afar) keep the base env's checks only
+        self._safety_on = self.cfg.action_mode == "joint_delta" and self.driver.has_joints
 
     @property
     def max_joint_offset(self) -> np.ndarray:
@@ -294,11 +302,13 @@ class SnapFitEnv(AssemblyEnv):
         return bound
 
     def _config_defaults(self) -> dict[str, Any]:
-        # seed 002: ``step_max`` env steps at 2 Hz; the excessive-force limit is the band's top
+        # seed 002: ``step_max`` env steps at 2 Hz; the excessive-force limit is the band's top in the
+        # joint-offset mode; the pose / delta modes (the scripted teacher's Cartesian press reaches
+        # 46-54 N at the seat) keep the earlier 100 N unless the band's top is higher
         return {
             **self.config_defaults,
             "max_episode_time": self._step_max_default / 2.0,
-            "force_limit": self.force_band[1],
+            "force_limit": self.force_band[1] if self._learner_mode else max(self.force_band[1], 100.0),
         }
 
     def _make_scene(self) -> SceneSpec:
@@ -338,7 +348,7 @@ class SnapFitEnv(AssemblyEnv):
     def _reset_task(self, options: dict[str, Any]) -> None:
         self._place_distractors()
         self._contact_switch = {"fired": False}
-        if self.start_mode == "contact" and "initial_pose" not in options and self.driver.has_joints:
+        if self._safety_on and self.start_mode == "contact" and "initial_pose" not in options:
             self._descend_to_contact()
         self._z_start = float(self.part_in_fixture()[2])
 
@@ -385,7 +395,7 @@ class SnapFitEnv(AssemblyEnv):
 
     def _monitor(self, i: int) -> bool:
         stop = super()._monitor(i)
-        if stop or self.failure != FailureReason.NONE:
+        if stop or self.failure != FailureReason.NONE or not self._safety_on:
             return stop
         d = self.data
         jr = self.joint_torque_range
