@@ -114,3 +114,32 @@ def test_table_camera_is_fixed_in_the_world_and_sees_the_moved_base():
     cam = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_CAMERA, "table_cam")
     assert env.model.cam_bodyid[cam] == 0  # world body
     np.testing.assert_allclose(t[:3, 3], [0.5, 0.0, 0.458], atol=1e-9)
+
+
+def _resolved_rate_action(env: SnapFitEnv, down: float) -> np.ndarray:
+    """Joint offsets that move the cover toward the pocket centre and ``down`` [m] lower, its yaw to
+    the base's (pseudo-inverse of the part site's 6 x 7 Jacobian), scaled into the bounds."""
+    m, d = env.model, env.data
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, jacr, env._part_site)
+    jac = np.vstack([jacp, jacr])[:, env._dsl]
+    p = env.part_in_fixture()
+    r = env.part_rotation_in_fixture()
+    twist = np.array([-p[0], -p[1], -down, 0.0, 0.0, -np.arctan2(r[1, 0], r[0, 0])])
+    dq = np.linalg.lstsq(jac, twist, rcond=None)[0]
+    return dq * min(1.0, float(np.min(env.action_space.high / np.maximum(np.abs(dq), 1e-12))))
+
+
+def test_the_task_is_solvable_within_the_bounds_by_a_resolved_rate_policy():
+    """A scripted policy within the action bounds and safety limits latches the cover: the env is
+    learnable (11 of 12 starts when this was written, in 8-11 steps, peak 12-19 N)."""
+    env = SnapFitEnv()
+    ok = 0
+    for ep in range(12):
+        env.reset(seed=ep)
+        for _ in range(env.step_max):
+            _, _, te, tr, info = env.step(_resolved_rate_action(env, 0.002))
+            if te or tr:
+                break
+        ok += int(info["success"])
+    assert ok >= 10
