@@ -248,6 +248,7 @@ class SnapFitEnv(AssemblyEnv):
         self._offset_bound = np.full(7, 0.02)  # replaced below, once the robot can be placed
         self._step_max_default = int(step_max)
         self._contact_switch: dict[str, Any] = {"fired": False}
+        self._in_approach = False
         mode = kwargs.get("action_mode") or (config.action_mode if config is not None else None)
         self._learner_mode = (mode or self.config_defaults["action_mode"]) == "joint_delta"
         super().__init__(config, render_mode, **kwargs)
@@ -372,9 +373,60 @@ class SnapFitEnv(AssemblyEnv):
             m.geom_pos[g] = (xy[0], xy[1], 0.0002)
         mujoco.mj_forward(m, self.data)
 
+    def reach(self, pos: np.ndarray, quat: np.ndarray, duration: float) -> bool:
+        """Move the EE to a pose along a minimum-jerk straight line in ``duration`` [s] with the
+        Cartesian impedance (the vision-guided approach's reach; the base checks monitor it, the
+        pose-adjustment safety limits do not). Returns False when the episode failed on the way.
+
+        :param pos: (3,) EE position [m] (world). :param quat: (4,) EE orientation (w, x, y, z).
+        """
+        if self._needs_reset:
+            raise RuntimeError(f"{self._needs_reset}: call reset() before reach()")
+        p1 = np.asarray(pos, float).reshape(3)
+        q1 = np.asarray(quat, float).reshape(4)
+        q1 = q1 / np.linalg.norm(q1)
+        if not (np.all(np.isfinite(p1)) and np.isfinite(duration) and duration > 0):
+            raise ValueError(f"reach needs a finite position and duration > 0, got {p1}, {duration}")
+        drv = self.driver
+        p0, q0 = drv.ee_pose()
+        if float(np.dot(q0, q1)) < 0:
+            q1 = -q1
+        chunk = 10
+        n = max(1, int(round(duration / (chunk * self.model.opt.timestep))))
+        self._in_approach = True
+        try:
+            for k in range(1, n + 1):
+                s = k / n
+                s = 10 * s**3 - 15 * s**4 + 6 * s**5  # minimum jerk
+                q = (1 - s) * q0 + s * q1
+                drv.set_target(p0 + s * (p1 - p0), q / np.linalg.norm(q), np.zeros(6))
+                if self._run_physics(chunk):
+                    return False
+            self._target_pos, self._target_quat = p1.copy(), q1.copy()
+            return True
+        finally:
+            self._in_approach = False
+
+    def descend_to_contact(self) -> dict[str, Any]:
+        """Lower the cover until :func:`contact_switch` fires (see :meth:`_descend_to_contact`); the
+        pose-adjustment episode's travel ``p_z0`` starts there. Returns ``info["contact_switch"]``."""
+        if self._needs_reset:
+            raise RuntimeError(f"{self._needs_reset}: call reset() before descend_to_contact()")
+        self._target_pos, self._target_quat = self.driver.ee_pose()
+        self._descend_to_contact()
+        self._z_start = float(self.part_in_fixture()[2])
+        return dict(self._contact_switch)
+
     def _descend_to_contact(self) -> None:
         """Lower the cover (Cartesian impedance, ``approach_speed``) until :func:`contact_switch`
         fires or it has travelled its start height plus the wall height plus 5 mm."""
+        self._in_approach = True
+        try:
+            self._descend()
+        finally:
+            self._in_approach = False
+
+    def _descend(self) -> None:
         drv = self.driver
         p0, q0 = self._target_pos.copy(), self._target_quat.copy()
         chunk = 2  # physics steps between switch checks
@@ -395,7 +447,7 @@ class SnapFitEnv(AssemblyEnv):
 
     def _monitor(self, i: int) -> bool:
         stop = super()._monitor(i)
-        if stop or self.failure != FailureReason.NONE or not self._safety_on:
+        if stop or self.failure != FailureReason.NONE or not self._safety_on or self._in_approach:
             return stop
         d = self.data
         jr = self.joint_torque_range
