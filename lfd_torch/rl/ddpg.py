@@ -1,0 +1,700 @@
+"""DDPG pose adjustment on the snap-fit (seed 002 sec. III-B, Algorithm 1), built on stable-baselines3.
+
+* :class:`DDPG` subclasses ``stable_baselines3.DDPG`` (SB3's TD3 with one critic, no target policy
+  smoothing and no policy delay). What it adds, each switched off by default so that the subclass
+  reproduces plain SB3 DDPG weight for weight (a test):
+
+  - separate actor / critic learning rates (seed 002: critic 1e-4, the actor tenfold smaller):
+    :meth:`DDPG._update_learning_rate` sets each optimiser's own rate (SB3 has one schedule for all);
+  - **adaptive parameter-space noise** (Plappert et al. 2018, "Parameter Space Noise for
+    Exploration"; seed 002 eq. 12): :class:`ParameterNoise`. At each episode start a copy of the
+    acting actor is perturbed, ``theta~ = theta + N(0, sigma^2 I)`` on every parameter except the
+    layer-norm gains / biases; the episode's actions come from the copy. Before each new draw, the
+    distance ``d = sqrt(mean_{s in B, i} (mu(s)_i - mu~(s)_i)^2)`` between the unperturbed and the
+    perturbed actor is measured on a replay batch ``B`` (actions in SB3's [-1, 1] scale) and sigma is
+    scaled by ``1 / 1.01`` when ``d > delta`` and by ``1.01`` otherwise (``delta``: the target
+    distance). Algorithm 1 prints the noise on the target actor's line (``theta^mu' = theta^mu +
+    N(0, sigma^2 I)``); we perturb the acting actor, as eq. 12 and Plappert et al. do. The target
+    actor and the one that is evaluated (``predict``) stay unperturbed;
+  - the **switch** from Ornstein-Uhlenbeck action noise (eq. 11, the early stage) to parameter noise
+    "once the policy is stable" (:class:`ExplorationSwitch`): at the first episode end where the
+    success rate over the last ``window`` training episodes is >= ``success_rate``, or after
+    ``max_episodes`` episodes, whichever comes first (``None``: that rule is off). The episode index
+    is kept (:attr:`DDPG.switch_episode`) and every training record says which noise it used.
+  - a stop at an episode boundary (:attr:`DDPG.stop_requested`, as :class:`lfd_torch.rl.sac.SAC`).
+
+* :class:`StateTransform` -- the observation the networks see: seed 002 eq. 1's 26-d state, or a
+  subset of it (Table 2's ablation: ``"ft"`` force / torque only, ``"ft_pos"`` + position, ``"all"``
+  the 26-d state), with the EE position rounded onto a grid of pitch ``c`` around the base (Fig. 9:
+  lateral errors within ``c / 2`` of a node read as that node -- robustness to position errors,
+  [33]) and fixed per-feature scales (rad, 10 Nm, 10 mm, rad, 10 N, 1 Nm) so no input dominates.
+* :class:`DDPGConfig` -- seed 002 sec. IV-C as defaults; :class:`DDPGAgent` -- the experiment method
+  (a :class:`lfd_torch.eval.method.Method`, same life cycle as :class:`lfd_torch.rl.sac.SACAgent`:
+  SB3's loop, one training record per episode, tensor-only checkpoints with resume, periodic
+  evaluation through the runner).
+
+Settings (seed 002 sec. IV-C; SB3's DDPG default in brackets): actor / critic MLPs (300, 200) ReLU
+[(400, 300)], Adam, critic lr 1e-4 and actor lr 1e-5 [1e-3 both], gamma 0.9 [0.99], tau 0.001
+[0.005], FIFO replay 20 000 [1e6], **one** mini-batch size for both networks, 64 [256] (the paper
+writes 32 for the critic and 64 for the actor; SB3 draws one batch per update), one update per env
+step (Algorithm 1's inner loop) after ``learning_starts`` = 64 steps of uniform random actions
+[100], ``step_max`` = 20 (the env's). OU noise: theta 0.15, sigma 0.3, dt 0.05 in SB3's [-1, 1]
+action scale (stationary std ~0.12 of the joint-offset bound; the paper gives no values);
+parameter noise: initial sigma 0.01, target distance 0.1, factor 1.01 (Plappert et al.'s scheme;
+their DDPG used 0.2 as the target with larger actions). The actor has layer normalisation after each
+hidden layer when parameter noise is on (Plappert et al.; the paper's figure shows none): config
+``actor_layer_norm``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.nn as nn
+from stable_baselines3 import DDPG as _SB3DDPG
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.type_aliases import RolloutReturn
+from stable_baselines3.td3.policies import Actor, TD3Policy
+
+from lfd_torch.eval.method import EnvRequirements, EpisodeContext, Observation, RunContext
+from lfd_torch.eval.results import EpisodeRecord
+from lfd_torch.rl.checkpoint import algorithm_state, load_algorithm_state, load_checkpoint, save_checkpoint
+from lfd_torch.rl.episodes import EpisodeTracker
+from lfd_torch.rl.sac import SACAgent
+
+__all__ = [
+    "DDPG",
+    "DDPGAgent",
+    "DDPGConfig",
+    "ExplorationSwitch",
+    "LayerNormTD3Policy",
+    "ParameterNoise",
+    "StateTransform",
+    "STATE_FEATURES",
+]
+
+#: index sets of seed 002 eq. 1's 26-d state (q 0-6, tau 7-13, p 14-16, euler 17-19, wrench 20-25)
+STATE_FEATURES: Mapping[str, tuple[int, ...]] = {
+    "all": tuple(range(26)),
+    "ft": tuple(range(20, 26)),
+    "ft_pos": (14, 15, 16, 17, 18, 19, *range(20, 26)),
+}
+_SCALE_26 = np.array([1.0] * 7 + [10.0] * 7 + [0.01] * 3 + [1.0] * 3 + [10.0] * 3 + [1.0] * 3)
+
+
+# ---------------------------------------------------------------------------------------------------
+# State
+# ---------------------------------------------------------------------------------------------------
+
+
+class StateTransform:
+    """The networks' input from the 26-d state (module docstring).
+
+    :param features: ``"all"`` / ``"ft"`` / ``"ft_pos"`` (:data:`STATE_FEATURES`).
+    :param grid: pitch ``c`` [m] of the position grid (0: no rounding).
+    """
+
+    def __init__(self, features: str = "all", grid: float = 0.001) -> None:
+        if features not in STATE_FEATURES:
+            raise ValueError(f"state features must be one of {list(STATE_FEATURES)}, got {features!r}")
+        if not (math.isfinite(grid) and grid >= 0):
+            raise ValueError(f"grid pitch must be a finite length >= 0 m, got {grid!r}")
+        self.features = features
+        self.grid = float(grid)
+        self.index = np.asarray(STATE_FEATURES[features])
+
+    @property
+    def size(self) -> int:
+        """Input dimension."""
+        return int(self.index.size)
+
+    def __call__(self, state: np.ndarray, base_xy: np.ndarray) -> np.ndarray:
+        """``state`` (26,) or (N, 26), ``base_xy`` (2,) the base centre [m] -> (size,) / (N, size)."""
+        s = np.array(state, dtype=np.float64)
+        if s.shape[-1] != 26:
+            raise ValueError(f"need the 26-d multimodal state, got shape {s.shape}")
+        rel = s[..., 14:16] - np.asarray(base_xy, float)  # EE x, y relative to the base centre
+        s[..., 14:16] = self.grid * np.round(rel / self.grid) if self.grid > 0 else rel
+        s = s / _SCALE_26
+        return s[..., self.index]
+
+
+class _StateWrapper(gym.ObservationWrapper):
+    """Applies a :class:`StateTransform` to the env's 26-d observation (training episodes)."""
+
+    def __init__(self, env: gym.Env, transform: StateTransform) -> None:
+        super().__init__(env)
+        self.transform = transform
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(transform.size,), dtype=np.float64)
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        return self.transform(observation, self.env.unwrapped.fixture_pos[:2])
+
+
+# ---------------------------------------------------------------------------------------------------
+# Networks and noise
+# ---------------------------------------------------------------------------------------------------
+
+
+class LayerNormTD3Policy(TD3Policy):
+    """SB3's TD3 / DDPG policy with layer normalisation after each hidden layer of the actor
+    (``Linear -> LayerNorm -> activation``; Plappert et al. 2018's actor for parameter noise)."""
+
+    def make_actor(self, features_extractor: Any = None) -> Actor:
+        actor = super().make_actor(features_extractor)
+        layers: list[nn.Module] = []
+        for m in actor.mu:
+            layers.append(m)
+            if isinstance(m, nn.Linear) and m.out_features != actor.action_space.shape[0]:
+                layers.append(nn.LayerNorm(m.out_features))
+        actor.mu = nn.Sequential(*layers).to(self.device)
+        return actor
+
+
+def _perturbable(module: nn.Module) -> list[torch.Tensor]:
+    """The parameters parameter noise perturbs: all but those of layer-norm modules."""
+    skip = {id(p) for m in module.modules() if isinstance(m, nn.LayerNorm) for p in m.parameters()}
+    return [p for p in module.parameters() if id(p) not in skip]
+
+
+class ParameterNoise:
+    """Adaptive parameter-space noise (Plappert et al. 2018; module docstring).
+
+    :param initial_sigma: initial std of the parameter perturbation.
+    :param target_distance: ``delta``, the action-space distance to keep [SB3's [-1, 1] scale].
+    :param factor: sigma is multiplied / divided by this per adaptation (1.01).
+    """
+
+    def __init__(self, initial_sigma: float = 0.05, target_distance: float = 0.1, factor: float = 1.01) -> None:
+        if not (initial_sigma > 0 and target_distance > 0 and factor > 1):
+            raise ValueError("ParameterNoise needs initial_sigma > 0, target_distance > 0, factor > 1")
+        self.sigma = float(initial_sigma)
+        self.target_distance = float(target_distance)
+        self.factor = float(factor)
+        self.last_distance: float = float("nan")
+
+    def perturbed_copy(self, actor: nn.Module, generator: torch.Generator | None = None) -> nn.Module:
+        """A deep copy of ``actor`` with ``N(0, sigma^2)`` added to each non-layer-norm parameter."""
+        pert = copy.deepcopy(actor)
+        pert.requires_grad_(False)
+        with torch.no_grad():
+            for p in _perturbable(pert):
+                p.add_(torch.randn(p.shape, generator=generator, dtype=p.dtype, device=p.device) * self.sigma)
+        return pert
+
+    @staticmethod
+    def distance(actor: nn.Module, perturbed: nn.Module, observations: torch.Tensor) -> float:
+        """``sqrt(mean((mu(s) - mu~(s))^2))`` over a batch of observations (B, obs_dim)."""
+        with torch.no_grad():
+            return float(torch.sqrt(torch.mean((actor(observations) - perturbed(observations)) ** 2)))
+
+    def adapt(self, distance: float) -> float:
+        """Scale sigma towards the target distance; returns the new sigma."""
+        self.last_distance = float(distance)
+        if distance > self.target_distance:
+            self.sigma /= self.factor
+        else:
+            self.sigma *= self.factor
+        return self.sigma
+
+
+@dataclass(frozen=True)
+class ExplorationSwitch:
+    """When OU action noise gives way to parameter noise (module docstring).
+
+    :param window: training episodes in the success-rate window. :param success_rate: threshold.
+    :param max_episodes: switch at the end of this episode at the latest (None: only the success rule).
+    :param enabled: False: OU noise throughout (plain SB3 exploration).
+    """
+
+    window: int = 10
+    success_rate: float = 0.5
+    max_episodes: int | None = 300
+    enabled: bool = True
+
+    def fires(self, successes: Sequence[bool]) -> bool:
+        """Whether to switch after the episodes with these outcomes (oldest first)."""
+        if not self.enabled:
+            return False
+        n = len(successes)
+        if self.max_episodes is not None and n >= self.max_episodes:
+            return True
+        return n >= self.window and float(np.mean(successes[-self.window :])) >= self.success_rate
+
+
+# ---------------------------------------------------------------------------------------------------
+# The algorithm
+# ---------------------------------------------------------------------------------------------------
+
+
+class DDPG(_SB3DDPG):
+    """SB3's DDPG with separate learning rates, the OU -> parameter-noise switch and adaptive
+    parameter noise (module docstring). Extra keyword arguments (all off by default):
+
+    :param actor_learning_rate: the actor's rate (None: SB3's single ``learning_rate``).
+    :param parameter_noise: a :class:`ParameterNoise` (None: never).
+    :param switch: an :class:`ExplorationSwitch` (None: parameter noise from the first episode when
+        ``parameter_noise`` is given, else never).
+    :param noise_batch_size: replay observations on which the actor distance is measured.
+    """
+
+    def __init__(
+        self,
+        *args: Any,
+        actor_learning_rate: float | None = None,
+        parameter_noise: ParameterNoise | None = None,
+        switch: ExplorationSwitch | None = None,
+        noise_batch_size: int = 64,
+        **kwargs: Any,
+    ) -> None:
+        self.actor_learning_rate = actor_learning_rate
+        self.parameter_noise = parameter_noise
+        self.switch = switch
+        self.noise_batch_size = int(noise_batch_size)
+        self.stop_requested = False
+        #: "ou" or "param": the exploration of the current episode
+        self.exploration = "param" if (parameter_noise is not None and switch is None) else "ou"
+        self.switch_episode: int | None = 0 if self.exploration == "param" else None
+        self.episode_successes: list[bool] = []
+        #: per episode: (exploration, sigma, measured distance) at its start
+        self.noise_history: list[tuple[str, float, float]] = []
+        self.perturbed_actor: nn.Module | None = None
+        self._episode_start = True
+        self._noise_gen: torch.Generator | None = None
+        super().__init__(*args, **kwargs)
+
+    # ------------------------------------------------------------------ learning rates
+    def _update_learning_rate(self, optimizers: list[torch.optim.Optimizer] | torch.optim.Optimizer) -> None:
+        super()._update_learning_rate(optimizers)
+        if self.actor_learning_rate is not None:
+            for g in self.actor.optimizer.param_groups:
+                g["lr"] = self.actor_learning_rate
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.actor_learning_rate is not None:
+            for g in self.actor.optimizer.param_groups:
+                g["lr"] = self.actor_learning_rate
+        self._noise_gen = torch.Generator(device="cpu")
+        self._noise_gen.manual_seed(0 if self.seed is None else int(self.seed) + 7919)
+
+    # ------------------------------------------------------------------ exploration
+    def _begin_episode(self) -> None:
+        """At an episode start: adapt sigma on a replay batch, draw the perturbed actor."""
+        pn = self.parameter_noise
+        sigma = float("nan") if pn is None else pn.sigma
+        dist = float("nan")
+        if self.exploration == "param" and pn is not None:
+            rb = self.replay_buffer
+            if self.perturbed_actor is not None and rb is not None and rb.size() > 0:
+                obs = rb.sample(self.noise_batch_size, env=self._vec_normalize_env).observations
+                dist = pn.distance(self.actor, self.perturbed_actor, obs)
+                pn.adapt(dist)
+            self.perturbed_actor = pn.perturbed_copy(self.actor, self._noise_gen)
+            sigma = pn.sigma
+        self.noise_history.append((self.exploration, sigma, dist))
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: Any = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """SB3's, except in a parameter-noise episode: the perturbed actor's action, no action noise."""
+        if self._episode_start:
+            self._episode_start = False
+            self._begin_episode()
+        if self.exploration != "param" or self.num_timesteps < learning_starts or self.perturbed_actor is None:
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        obs, _ = self.policy.obs_to_tensor(self._last_obs)
+        with torch.no_grad():
+            scaled = self.perturbed_actor(obs).cpu().numpy().reshape((-1, *self.action_space.shape))
+        scaled = np.clip(scaled, -1, 1)
+        return self.policy.unscale_action(scaled), scaled
+
+    def _store_transition(self, replay_buffer: Any, buffer_action: np.ndarray, new_obs: Any, reward: np.ndarray,
+                          dones: np.ndarray, infos: list[dict[str, Any]]) -> None:  # fmt: skip
+        """SB3's; at an episode end also the outcome for the switch rule."""
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        if dones[0]:
+            self.episode_successes.append(bool(infos[0].get("success", infos[0].get("is_success", False))))
+            self._episode_start = True
+            if self.exploration == "ou" and self.parameter_noise is not None and self.switch is not None:
+                if self.switch.fires(self.episode_successes):
+                    self.exploration = "param"
+                    self.switch_episode = len(self.episode_successes)
+
+    def collect_rollouts(self, env, callback, train_freq, replay_buffer, action_noise=None, learning_starts=0,
+                         log_interval=None) -> RolloutReturn:  # fmt: skip
+        """SB3's, unless :attr:`stop_requested` (see :meth:`lfd_torch.rl.sac.SAC.collect_rollouts`).
+        In a parameter-noise episode no OU noise is passed (nor reset) by SB3's loop."""
+        if self.stop_requested:
+            callback.on_rollout_start()
+            return RolloutReturn(0, 0, continue_training=False)
+        return super().collect_rollouts(
+            env,
+            callback=callback,
+            train_freq=train_freq,
+            replay_buffer=replay_buffer,
+            action_noise=None if self.exploration == "param" else action_noise,
+            learning_starts=learning_starts,
+            log_interval=log_interval,
+        )
+
+    # ------------------------------------------------------------------ state for checkpoints
+    def exploration_state(self) -> dict[str, Any]:
+        """The exploration state as tensors / plain data (checkpoints)."""
+        pn = self.parameter_noise
+        st: dict[str, Any] = {
+            "exploration": self.exploration,
+            "switch_episode": -1 if self.switch_episode is None else int(self.switch_episode),
+            "successes": torch.tensor(self.episode_successes, dtype=torch.bool),
+            "history": json.dumps(self.noise_history),
+            "sigma": float("nan") if pn is None else pn.sigma,
+            "last_distance": float("nan") if pn is None else pn.last_distance,
+            "noise_gen": self._noise_gen.get_state() if self._noise_gen is not None else torch.zeros(0),
+            "episode_start": bool(self._episode_start),
+        }
+        if self.perturbed_actor is not None:
+            st["perturbed_actor"] = {k: v.clone() for k, v in self.perturbed_actor.state_dict().items()}
+        if isinstance(self.action_noise, OrnsteinUhlenbeckActionNoise):
+            st["ou_prev"] = torch.from_numpy(np.asarray(self.action_noise.noise_prev, float).copy())
+        return st
+
+    def load_exploration_state(self, st: Mapping[str, Any]) -> None:
+        """Restore :meth:`exploration_state`."""
+        self.exploration = str(st["exploration"])
+        self.switch_episode = None if int(st["switch_episode"]) < 0 else int(st["switch_episode"])
+        self.episode_successes = [bool(x) for x in st["successes"].tolist()]
+        self.noise_history = [tuple(x) for x in json.loads(st["history"])]  # type: ignore[misc]
+        if self.parameter_noise is not None:
+            self.parameter_noise.sigma = float(st["sigma"])
+            self.parameter_noise.last_distance = float(st["last_distance"])
+        if self._noise_gen is not None and st["noise_gen"].numel():
+            self._noise_gen.set_state(st["noise_gen"])
+        self._episode_start = bool(st["episode_start"])
+        if "perturbed_actor" in st:
+            pert = copy.deepcopy(self.actor)
+            pert.load_state_dict(st["perturbed_actor"])
+            pert.requires_grad_(False)
+            self.perturbed_actor = pert
+        if "ou_prev" in st and isinstance(self.action_noise, OrnsteinUhlenbeckActionNoise):
+            self.action_noise.noise_prev = st["ou_prev"].numpy().copy()
+
+
+# ---------------------------------------------------------------------------------------------------
+# Config and experiment method
+# ---------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """DDPG hyper-parameters (seed 002 sec. IV-C defaults, see the module docstring) and run settings.
+
+    :param critic_learning_rate / actor_learning_rate / gamma / tau / buffer_size / batch_size:
+        Algorithm 1 and sec. IV-C (one batch size for both networks).
+    :param hidden_sizes: actor and critic hidden layers. :param optimizer: ``adam`` / ``rmsprop`` /
+        ``sgd`` (Fig. 19). :param actor_layer_norm: layer norm in the actor (None: when parameter noise
+        is on).
+    :param learning_starts: env steps of uniform random actions before the first update.
+    :param train_freq_steps / gradient_steps: updates per env step (Algorithm 1: one).
+    :param ou_sigma / ou_theta / ou_dt: the OU process (SB3's [-1, 1] action scale).
+    :param parameter_noise: use the switch to parameter noise; :param param_sigma /
+        param_target_distance / param_factor: :class:`ParameterNoise`;
+        :param switch_window / switch_success_rate / switch_max_episodes: :class:`ExplorationSwitch`.
+    :param state_features / grid: :class:`StateTransform`.
+    :param device / torch_threads / log_dir / log_formats / progress / checkpoint_dir /
+        checkpoint_every / resume / eval_every: as :class:`lfd_torch.rl.sac.SACConfig`.
+    """
+
+    critic_learning_rate: float = 1e-4
+    actor_learning_rate: float = 1e-5
+    gamma: float = 0.9
+    tau: float = 0.001
+    buffer_size: int = 20_000
+    batch_size: int = 64
+    hidden_sizes: tuple[int, ...] = (300, 200)
+    optimizer: str = "adam"
+    actor_layer_norm: bool | None = None
+    learning_starts: int = 64
+    train_freq_steps: int = 1
+    gradient_steps: int = 1
+    ou_sigma: float = 0.3
+    ou_theta: float = 0.15
+    ou_dt: float = 0.05
+    parameter_noise: bool = True
+    param_sigma: float = 0.01
+    param_target_distance: float = 0.1
+    param_factor: float = 1.01
+    switch_window: int = 10
+    switch_success_rate: float = 0.5
+    switch_max_episodes: int | None = 300
+    state_features: str = "all"
+    grid: float = 0.001
+    device: str = "cpu"
+    torch_threads: int = 1
+    log_dir: str | None = None
+    log_formats: tuple[str, ...] = ("csv", "tensorboard")
+    progress: bool = True
+    checkpoint_dir: str | None = None
+    checkpoint_every: int = 1
+    resume: bool = True
+    eval_every: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
+        object.__setattr__(self, "log_formats", tuple(str(f) for f in self.log_formats))
+        for name in ("batch_size", "buffer_size", "train_freq_steps", "torch_threads", "switch_window"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
+        for name in ("gradient_steps", "learning_starts", "checkpoint_every", "eval_every"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        if not self.hidden_sizes or min(self.hidden_sizes) < 1:
+            raise ValueError(f"DDPGConfig.hidden_sizes must be positive layer widths, got {self.hidden_sizes}")
+        if not (0.0 < self.tau <= 1.0 and 0.0 < self.gamma <= 1.0):
+            raise ValueError(f"DDPGConfig.tau and gamma must be in (0, 1], got {self.tau}, {self.gamma}")
+        if not (self.critic_learning_rate > 0 and self.actor_learning_rate > 0):
+            raise ValueError("DDPGConfig learning rates must be > 0")
+        if self.optimizer not in _OPTIMIZERS:
+            raise ValueError(f"DDPGConfig.optimizer must be one of {list(_OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.state_features not in STATE_FEATURES:
+            raise ValueError(f"DDPGConfig.state_features must be one of {list(STATE_FEATURES)}")
+        if not (self.ou_sigma >= 0 and self.ou_theta >= 0 and self.ou_dt > 0):
+            raise ValueError("DDPGConfig OU settings need sigma >= 0, theta >= 0, dt > 0")
+        if not 0.0 <= self.switch_success_rate <= 1.0:
+            raise ValueError(f"DDPGConfig.switch_success_rate must be in [0, 1], got {self.switch_success_rate}")
+
+    @classmethod
+    def from_mapping(cls, overrides: Mapping[str, Any] | None = None) -> DDPGConfig:
+        """Defaults with ``overrides`` applied (unknown keys raise, naming them)."""
+        overrides = dict(overrides or {})
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise TypeError(f"unknown DDPGConfig option(s) {unknown}; known: {sorted(names)}")
+        return replace(cls(), **overrides)
+
+    @property
+    def layer_norm(self) -> bool:
+        """Whether the actor has layer norm (``actor_layer_norm``, default: with parameter noise)."""
+        return self.parameter_noise if self.actor_layer_norm is None else bool(self.actor_layer_norm)
+
+    def sb3_kwargs(self, action_dim: int) -> dict[str, Any]:
+        """Keyword arguments of :class:`DDPG` (every SB3 setting set explicitly)."""
+        kw: dict[str, Any] = {
+            "learning_rate": self.critic_learning_rate,
+            "actor_learning_rate": self.actor_learning_rate,
+            "buffer_size": self.buffer_size,
+            "learning_starts": self.learning_starts,
+            "batch_size": self.batch_size,
+            "tau": self.tau,
+            "gamma": self.gamma,
+            "train_freq": (self.train_freq_steps, "step"),
+            "gradient_steps": self.gradient_steps,
+            "action_noise": OrnsteinUhlenbeckActionNoise(
+                np.zeros(action_dim), np.full(action_dim, self.ou_sigma), theta=self.ou_theta, dt=self.ou_dt
+            ),
+            "policy_kwargs": {
+                "net_arch": list(self.hidden_sizes),
+                "activation_fn": nn.ReLU,
+                "optimizer_class": _OPTIMIZERS[self.optimizer],
+            },
+            "device": self.device,
+        }
+        if self.parameter_noise:
+            kw["parameter_noise"] = ParameterNoise(self.param_sigma, self.param_target_distance, self.param_factor)
+            kw["switch"] = ExplorationSwitch(
+                self.switch_window, self.switch_success_rate, self.switch_max_episodes, True
+            )
+        return kw
+
+
+_OPTIMIZERS: Mapping[str, type[torch.optim.Optimizer]] = {
+    "adam": torch.optim.Adam,
+    "rmsprop": torch.optim.RMSprop,
+    "sgd": torch.optim.SGD,
+}
+
+_RUN_FIELDS = {"log_dir", "log_formats", "progress", "checkpoint_dir", "checkpoint_every", "resume", "eval_every"}
+
+
+class DDPGAgent(SACAgent):
+    """Seed 002's pose-adjustment skill as an experiment method (see the module docstring).
+
+    The life cycle (``begin_run``, ``learn`` in SB3's loop with one training record per episode,
+    progress bar, logs, periodic evaluation, checkpoints and resume) is :class:`SACAgent`'s; this
+    class builds the :class:`DDPG` model, transforms the state (:class:`StateTransform`) for training
+    and for :meth:`act`, and keeps the exploration state in its checkpoints. :meth:`act` is the
+    **unperturbed** actor (``predict``, deterministic): the one that is evaluated.
+
+    :param config: :class:`DDPGConfig` or a mapping of its fields (partial overrides keep defaults).
+    :param seed: run seed. :param name: the method name in the records.
+    """
+
+    def __init__(
+        self, config: DDPGConfig | Mapping[str, Any] | None = None, *, seed: int = 0, name: str = "ddpg"
+    ) -> None:
+        if config is None or isinstance(config, Mapping):
+            config = DDPGConfig.from_mapping(config)
+        elif not isinstance(config, DDPGConfig):
+            raise TypeError(f"config must be a DDPGConfig or a mapping, got {type(config).__name__}")
+        super().__init__(None, seed=seed, name=name)
+        self.config = config  # type: ignore[assignment]
+        self.transform = StateTransform(config.state_features, config.grid)
+        self.model: DDPG | None = None  # type: ignore[assignment]
+
+    def env_requirements(self) -> EnvRequirements:
+        """Seed 002's MDP: joint-offset actions (eq. 2), the 26-d state (eq. 1)."""
+        return EnvRequirements(action_mode="joint_delta", env_kwargs={"observation_mode": "multimodal26"})
+
+    def build(self, env: gym.Env) -> DDPG:  # type: ignore[override]
+        """The SB3 model for ``env`` (wrapped in :class:`EpisodeTracker`, the state transform and
+        SB3's ``Monitor``); also sets :attr:`model` and :attr:`tracker`."""
+        cfg: DDPGConfig = self.config  # type: ignore[assignment]
+        torch.set_num_threads(cfg.torch_threads)
+        self.tracker = EpisodeTracker(env, seed=self.seed)
+        wrapped = Monitor(_StateWrapper(self.tracker, self.transform))
+        policy: Any = LayerNormTD3Policy if cfg.layer_norm else "MlpPolicy"
+        self.model = DDPG(
+            policy, wrapped, seed=self.seed, verbose=0, **cfg.sb3_kwargs(int(env.action_space.shape[0]))
+        )
+        if cfg.log_dir is not None:
+            self.model.set_logger(configure(str(cfg.log_dir), list(cfg.log_formats)))
+        return self.model
+
+    def begin_run(self, run: RunContext) -> None:
+        """As :meth:`SACAgent.begin_run` (logs, checkpoints in the run directory; periodic evaluation)."""
+        super().begin_run(run)
+
+    def learn(self, env_factory: Callable[[], gym.Env], demonstrations: Any = None, budget: Any = None,
+              callbacks: Sequence[Any] = ()) -> list[EpisodeRecord]:  # fmt: skip
+        """Train in SB3's loop until the budget is spent (see :meth:`SACAgent.learn`); each record's
+        ``metrics`` gain ``param_noise`` (1 in a parameter-noise episode) and ``sigma``."""
+        return super().learn(env_factory, demonstrations, budget, [self._annotate, *callbacks])
+
+    def _annotate(self, rec: EpisodeRecord) -> None:
+        m = self.model
+        if m is None or not m.noise_history:
+            return
+        i = min(rec.episode, len(m.noise_history) - 1)
+        kind, sigma, dist = m.noise_history[i]
+        rec.metrics["param_noise"] = 1.0 if kind == "param" else 0.0
+        rec.metrics["sigma"] = float(sigma)
+        rec.metrics["noise_distance"] = float(dist)
+
+    def reset(self, context: EpisodeContext) -> None:
+        """Nothing to plan (the traces start here); the base position for the state transform."""
+        super().reset(context)
+        self._base_xy = np.asarray(context.env.unwrapped.fixture_pos[:2], float).copy()
+
+    def act(self, observation: Observation | np.ndarray) -> np.ndarray:
+        """The unperturbed actor's action (joint offsets [rad], in the env's action box)."""
+        if self.model is None:
+            raise RuntimeError("DDPGAgent.act: no trained model (call learn() or load_checkpoint() first)")
+        obs = np.asarray(getattr(observation, "obs", observation), dtype=np.float64)
+        base = getattr(self, "_base_xy", None)
+        if base is None:
+            env = getattr(self, "_env", None)
+            base = np.zeros(2) if env is None else env.unwrapped.fixture_pos[:2]
+        action, _ = self.model.predict(self.transform(obs, base), deterministic=True)
+        return np.asarray(action, dtype=np.float64)
+
+    def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
+        """``episode_traces.png`` (one evaluation episode's force / depth traces) and
+        ``exploration.png`` (sigma and the measured actor distance per training episode)."""
+        from lfd_torch.rl.plots import plot_evaluation_traces
+
+        out = Path(output_dir)
+        paths = plot_evaluation_traces(traces, out / "episode_traces.png", self.name)
+        if self.model is not None and self.model.noise_history:
+            paths.append(_plot_exploration(self.model, out / "exploration.png", f"{self.name}, seed {self.seed}"))
+        return paths
+
+    def run_extensions(self) -> dict[str, Any]:
+        """``results.json``'s method extension: the switch episode, the noise history, the per-episode
+        wall-time split and the config."""
+        m = self.model
+        return {
+            "ddpg_switch_episode": None if m is None else m.switch_episode,
+            "ddpg_noise_history": [] if m is None else [list(x) for x in m.noise_history],
+            "ddpg_timing": list(self.timing),
+            "ddpg_config": asdict(self.config),  # type: ignore[arg-type]
+        }
+
+    # ------------------------------------------------------------------ checkpoints
+    def save_checkpoint(self, path: str | Path | None = None) -> Path:
+        """Write the full training state (tensors only) to ``path`` (default :attr:`checkpoint_path`)."""
+        if self.model is None:
+            raise RuntimeError("DDPGAgent.save_checkpoint: nothing to save (no model)")
+        path = Path(path) if path is not None else self.checkpoint_path
+        if path is None:
+            raise ValueError("DDPGAgent.save_checkpoint: no path and no config.checkpoint_dir")
+        state = {
+            "algorithm": algorithm_state(self.model),
+            "agent": {
+                "name": self.name,
+                "seed": self.seed,
+                "config": json.dumps(asdict(self.config)),  # type: ignore[arg-type]
+                "records": json.dumps([r.as_dict() for r in self.records]),
+                "exploration": self.model.exploration_state(),
+            },
+        }
+        return save_checkpoint(path, state)
+
+    def load_checkpoint(self, path: str | Path, env: gym.Env | None = None) -> None:
+        """Restore a :meth:`save_checkpoint` (weights-only load); builds the model on ``env`` first
+        when none exists."""
+        state = load_checkpoint(path)
+        ag = state["agent"]
+        if int(ag["seed"]) != self.seed:
+            raise ValueError(f"checkpoint {path} is of seed {ag['seed']}, this agent has seed {self.seed}")
+        saved = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(ag["config"]).items()}
+        mine = asdict(self.config)  # type: ignore[arg-type]
+        hyper = {k: v for k, v in saved.items() if k not in _RUN_FIELDS}
+        if hyper != {k: v for k, v in mine.items() if k not in _RUN_FIELDS}:
+            raise ValueError(f"checkpoint {path} was written with other hyper-parameters: {hyper}")
+        if self.model is None:
+            if env is None:
+                raise ValueError("DDPGAgent.load_checkpoint: no model yet, pass the env to build it on")
+            self.build(env)
+        assert self.model is not None and self.tracker is not None
+        load_algorithm_state(self.model, state["algorithm"])
+        self.model.load_exploration_state(ag["exploration"])
+        self.records = [EpisodeRecord.from_dict(d) for d in json.loads(ag["records"])]
+        self.tracker.next_episode = len(self.records)
+        self.resumed_from = len(self.records)
+
+
+def _plot_exploration(model: DDPG, path: Path, title: str) -> Path:
+    """Sigma and the measured actor distance per training episode, the switch marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lfd_torch.eval.plots import save_figure
+
+    h = model.noise_history
+    ep = np.arange(len(h))
+    sig = np.array([x[1] for x in h], float)
+    dist = np.array([x[2] for x in h], float)
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    ax.plot(ep, sig, label="sigma (parameter noise)")
+    ax.plot(ep, dist, ".", label="actor distance d")
+    if model.parameter_noise is not None:
+        ax.axhline(model.parameter_noise.target_distance, color="k", lw=0.8, ls="--", label="target delta")
+    if model.switch_episode is not None:
+        ax.axvline(model.switch_episode, color="r", lw=0.8, label=f"OU -> parameter noise (ep {model.switch_episode})")
+    ax.set_xlabel("training episode")
+    ax.set_title(title)
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
