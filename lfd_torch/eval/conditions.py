@@ -307,3 +307,46 @@ def _peg_start(req: ConditionRequest) -> list[EpisodeSpec]:
         raise ValueError(f"eval.condition_params.peg_start.n_episodes must be >= 1, got {n}")
     base = int(req.settings.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 50_000
     return [EpisodeSpec("peg_start", i, base + i) for i in range(n)]
+
+
+# The snap-fit's conditions (seed 002 sec. IV-C), registered here with the others: ``snap_start`` --
+# ``n_episodes`` (default 20) starts from the env's own distribution (the contact start after a
+# +-2 mm / +-3 deg placement: the training one), seeds ``novel_seed + 10_000 * run_seed + 60_000 + i``;
+# ``snap_positions`` -- Table 1's base positions: the base moved by each of ``offsets`` (x, y) [m]
+# (default three: (0, 0), (0.02, -0.015), (-0.02, 0.02)), ``episodes_per_position`` each (default
+# 20), interleaved, group ``"position <j>"``, seeds ``novel_seed + 10_000 * run_seed + 70_000 +
+# 1000 * j + i``.
+
+
+@register_condition("snap_start")
+def _snap_start(req: ConditionRequest) -> list[EpisodeSpec]:
+    """Starts from the snap-fit env's own distribution (see above)."""
+    n = int(req.settings.get("n_episodes", 20))
+    if n < 1:
+        raise ValueError(f"eval.condition_params.snap_start.n_episodes must be >= 1, got {n}")
+    base = int(req.settings.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 60_000
+    return [EpisodeSpec("snap_start", i, base + i) for i in range(n)]
+
+
+@register_condition("snap_positions")
+def _snap_positions(req: ConditionRequest) -> list[EpisodeSpec]:
+    """Table 1's base positions (see above).
+
+    :raises ValueError: no offsets, an offset that is not (x, y), or fewer than 1 episode per position.
+    """
+    s = req.settings
+    offsets = [tuple(float(v) for v in o) for o in s.get("offsets", ((0.0, 0.0), (0.02, -0.015), (-0.02, 0.02)))]
+    n = int(s.get("episodes_per_position", 20))
+    if not offsets or any(len(o) != 2 for o in offsets):
+        raise ValueError(f"eval.condition_params.snap_positions.offsets must be (x, y) pairs, got {offsets}")
+    if n < 1:
+        raise ValueError(f"eval.condition_params.snap_positions.episodes_per_position must be >= 1, got {n}")
+    f0 = np.asarray(req.env.spec_scene.fixture_pos, float)
+    base = int(s.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 70_000
+    specs = []
+    for i in range(n):
+        for j, (dx, dy) in enumerate(offsets):
+            pos = _floats(f0 + np.array([dx, dy, 0.0]))
+            desc = {"base_offset": [dx, dy], "group": f"position {j + 1}"}
+            specs.append(EpisodeSpec("snap_positions", len(specs), base + 1000 * j + i, {"goal": (pos, 0.0)}, desc))
+    return specs
