@@ -608,6 +608,12 @@ class DDPGAgent(SACAgent):
         action, _ = self.model.predict(self.transform(obs, base), deterministic=True)
         return np.asarray(action, dtype=np.float64)
 
+    def act_on(self, env: Any, state: np.ndarray) -> np.ndarray:
+        """The unperturbed actor's action for ``state`` (26,) in ``env`` (a snap-fit env whose base
+        position the state transform uses), outside the runner (e.g. the full assembly)."""
+        self._base_xy = np.asarray(env.unwrapped.fixture_pos[:2], float).copy()
+        return self.act(state)
+
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
         """``episode_traces.png`` (one evaluation episode's force / depth traces) and
         ``exploration.png`` (sigma and the measured actor distance per training episode)."""

@@ -16,7 +16,12 @@ import numpy as np
 import pytest
 
 from lfd_torch.sim.tasks import SnapFitEnv
-from lfd_torch.sim.tasks.snap_fit import JOINT_TORQUE_RANGE, SnapWorkspace, cover_corner_jacobians
+from lfd_torch.sim.tasks.snap_fit import (
+    JOINT_TORQUE_RANGE,
+    SnapWorkspace,
+    cover_corner_jacobians,
+    resolved_rate_action,
+)
 
 logging.getLogger("lfd_torch.sim.tasks.base").setLevel(logging.ERROR)
 
@@ -116,20 +121,6 @@ def test_table_camera_is_fixed_in_the_world_and_sees_the_moved_base():
     np.testing.assert_allclose(t[:3, 3], [0.5, 0.0, 0.458], atol=1e-9)
 
 
-def _resolved_rate_action(env: SnapFitEnv, down: float) -> np.ndarray:
-    """Joint offsets that move the cover toward the pocket centre and ``down`` [m] lower, its yaw to
-    the base's (pseudo-inverse of the part site's 6 x 7 Jacobian), scaled into the bounds."""
-    m, d = env.model, env.data
-    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jacSite(m, d, jacp, jacr, env._part_site)
-    jac = np.vstack([jacp, jacr])[:, env._dsl]
-    p = env.part_in_fixture()
-    r = env.part_rotation_in_fixture()
-    twist = np.array([-p[0], -p[1], -down, 0.0, 0.0, -np.arctan2(r[1, 0], r[0, 0])])
-    dq = np.linalg.lstsq(jac, twist, rcond=None)[0]
-    return dq * min(1.0, float(np.min(env.action_space.high / np.maximum(np.abs(dq), 1e-12))))
-
-
 def test_the_task_is_solvable_within_the_bounds_by_a_resolved_rate_policy():
     """A scripted policy within the action bounds and safety limits latches the cover: the env is
     learnable (11 of 12 starts when this was written, in 8-11 steps, peak 12-19 N)."""
@@ -138,7 +129,7 @@ def test_the_task_is_solvable_within_the_bounds_by_a_resolved_rate_policy():
     for ep in range(12):
         env.reset(seed=ep)
         for _ in range(env.step_max):
-            _, _, te, tr, info = env.step(_resolved_rate_action(env, 0.002))
+            _, _, te, tr, info = env.step(resolved_rate_action(env, 0.002))
             if te or tr:
                 break
         ok += int(info["success"])

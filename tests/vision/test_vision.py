@@ -84,8 +84,7 @@ _ASSEMBLY = r"""
 import json, logging, sys
 import numpy as np
 logging.disable(logging.WARNING)
-sys.path.insert(0, "tests/sim")
-from test_snap_fit_safety import _resolved_rate_action
+from lfd_torch.sim.tasks.snap_fit import resolved_rate_action
 from lfd_torch.sim.tasks import SnapFitEnv
 from lfd_torch.vision.camera import TableCamera
 from lfd_torch.vision.approach import full_assembly
@@ -94,7 +93,7 @@ cam = TableCamera(env, backend="egl")
 out = []
 for i, (dx, dy) in enumerate([(0.02, -0.015), (-0.025, 0.01), (0.0, 0.025)]):
     b = env._fixture_pos0 + np.array([dx, dy, 0.0])
-    r = full_assembly(env, cam, lambda o: _resolved_rate_action(env, 0.002), seed=i, base_position=b,
+    r = full_assembly(env, cam, lambda o: resolved_rate_action(env, 0.002), seed=i, base_position=b,
                       start_position=np.array([0.42, 0.12, 0.2]))
     out.append({k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in r.items()
                 if k in ("success", "steps", "failure_reason", "total_sim_time", "reach_ok")}

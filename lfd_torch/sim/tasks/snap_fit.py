@@ -88,6 +88,7 @@ __all__ = [
     "JOINT_TORQUE_RANGE",
     "contact_switch",
     "cover_corner_jacobians",
+    "resolved_rate_action",
 ]
 
 #: Safety ranges of the external joint torques [Nm] (seed 002 sec. IV-A-2): ``tau_1, tau_3, tau_5,
@@ -570,3 +571,21 @@ class SnapFitEnv(AssemblyEnv):
         t[:3, :3] = d.cam_xmat[cid].reshape(3, 3)
         t[:3, 3] = d.cam_xpos[cid]
         return {"K": k, "T_world_cam": t}
+
+
+def resolved_rate_action(env: SnapFitEnv, down: float = 0.002) -> np.ndarray:
+    """A scripted pose adjustment (not seed 002's; a reference that the task is solvable within its
+    bounds): joint offsets (7,) [rad] that move the cover toward the pocket centre, ``down`` [m] lower
+    and its yaw to the base's -- the pseudo-inverse of the part site's 6 x 7 Jacobian applied to that
+    twist, scaled uniformly into the action bounds (clipping per joint would turn its direction).
+    It reads the true base pose (the simulator's)."""
+    m, d = env.model, env.data
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, jacr, env._part_site)
+    jac = np.vstack([jacp, jacr])[:, env.driver.handles.dof_adr]
+    p = env.part_in_fixture()
+    r = env.part_rotation_in_fixture()
+    twist = np.array([-p[0], -p[1], -float(down), 0.0, 0.0, -np.arctan2(r[1, 0], r[0, 0])])
+    dq = np.linalg.lstsq(jac, twist, rcond=None)[0]
+    high = env.action_space.high
+    return dq * min(1.0, float(np.min(high / np.maximum(np.abs(dq), 1e-12))))
