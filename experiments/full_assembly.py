@@ -62,7 +62,8 @@ def main() -> None:
             start = b + np.array([-0.08, 0.1 * np.sign(rng.uniform(-1, 1)), 0.2])
             r = full_assembly(env, cam, act, seed=10_000 + i, base_position=b, start_position=start)
             rows.append({
-                "trial": i, "success": r["success"], "failure_reason": r["failure_reason"], "steps": r["steps"],
+                "trial": i, "success": r["success"], "failure_reason": r["failure_reason"],
+                "steps": r["steps"],
                 "localisation_error_mm": float(np.linalg.norm(r["error"]) * 1e3),
                 "localise_ms": 1e3 * r["localize_s"], "approach_sim_s": r.get("sim_time", float("nan")),
                 "adjust_sim_s": r.get("adjust_sim_time", float("nan")), "total_sim_s": r["total_sim_time"],
@@ -76,7 +77,12 @@ def main() -> None:
         "policy": policy,
         "trials": len(rows),
         "successes": len(ok),
-        "total_sim_s_of_successes": [float(np.min([x["total_sim_s"] for x in ok])), float(np.max([x["total_sim_s"] for x in ok]))] if ok else None,
+        "total_sim_s_of_successes": [
+            float(np.min([x["total_sim_s"] for x in ok])),
+            float(np.max([x["total_sim_s"] for x in ok])),
+        ]
+        if ok
+        else None,
         "rows": rows,
     }
     print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))

@@ -85,10 +85,15 @@ def main() -> None:
     logging.disable(logging.WARNING)
     out = {"date": time.strftime("%Y-%m-%d"), "machine": platform.node(), "settings": {}}
     try:
-        out["git"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+        out["git"] = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+        ).stdout.strip()
     except OSError:
         pass
-    print("| setting | scenes | found | error mean / p95 / max [mm] | time mean / max [ms] | Hough calls mean / max | strongest circle wrong |")
+    print(
+        "| setting | scenes | found | error mean / p95 / max [mm] | time mean / max [ms] "
+        "| Hough calls mean / max | strongest circle wrong |"
+    )
     print("|---|---:|---:|---|---|---|---:|")
     for name, (nd, noise) in SETTINGS.items():
         r = measure(a.n, a.distractors if nd is None else nd, noise, a.seed, a.backend)

@@ -335,7 +335,8 @@ def _snap_positions(req: ConditionRequest) -> list[EpisodeSpec]:
     :raises ValueError: no offsets, an offset that is not (x, y), or fewer than 1 episode per position.
     """
     s = req.settings
-    offsets = [tuple(float(v) for v in o) for o in s.get("offsets", ((0.0, 0.0), (0.02, -0.015), (-0.02, 0.02)))]
+    default = ((0.0, 0.0), (0.02, -0.015), (-0.02, 0.02))
+    offsets = [tuple(float(v) for v in o) for o in s.get("offsets", default)]
     n = int(s.get("episodes_per_position", 20))
     if not offsets or any(len(o) != 2 for o in offsets):
         raise ValueError(f"eval.condition_params.snap_positions.offsets must be (x, y) pairs, got {offsets}")
@@ -348,5 +349,6 @@ def _snap_positions(req: ConditionRequest) -> list[EpisodeSpec]:
         for j, (dx, dy) in enumerate(offsets):
             pos = _floats(f0 + np.array([dx, dy, 0.0]))
             desc = {"base_offset": [dx, dy], "group": f"position {j + 1}"}
-            specs.append(EpisodeSpec("snap_positions", len(specs), base + 1000 * j + i, {"goal": (pos, 0.0)}, desc))
+            seed = base + 1000 * j + i
+            specs.append(EpisodeSpec("snap_positions", len(specs), seed, {"goal": (pos, 0.0)}, desc))
     return specs

@@ -176,7 +176,9 @@ class ParameterNoise:
     :param factor: sigma is multiplied / divided by this per adaptation (1.01).
     """
 
-    def __init__(self, initial_sigma: float = 0.05, target_distance: float = 0.1, factor: float = 1.01) -> None:
+    def __init__(
+        self, initial_sigma: float = 0.05, target_distance: float = 0.1, factor: float = 1.01
+    ) -> None:
         if not (initial_sigma > 0 and target_distance > 0 and factor > 1):
             raise ValueError("ParameterNoise needs initial_sigma > 0, target_distance > 0, factor > 1")
         self.sigma = float(initial_sigma)
@@ -312,7 +314,11 @@ class DDPG(_SB3DDPG):
         if self._episode_start:
             self._episode_start = False
             self._begin_episode()
-        if self.exploration != "param" or self.num_timesteps < learning_starts or self.perturbed_actor is None:
+        if (
+            self.exploration != "param"
+            or self.num_timesteps < learning_starts
+            or self.perturbed_actor is None
+        ):
             return super()._sample_action(learning_starts, action_noise, n_envs)
         obs, _ = self.policy.obs_to_tensor(self._last_obs)
         with torch.no_grad():
@@ -320,8 +326,15 @@ class DDPG(_SB3DDPG):
         scaled = np.clip(scaled, -1, 1)
         return self.policy.unscale_action(scaled), scaled
 
-    def _store_transition(self, replay_buffer: Any, buffer_action: np.ndarray, new_obs: Any, reward: np.ndarray,
-                          dones: np.ndarray, infos: list[dict[str, Any]]) -> None:  # fmt: skip
+    def _store_transition(
+        self,
+        replay_buffer: Any,
+        buffer_action: np.ndarray,
+        new_obs: Any,
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
         """SB3's; at an episode end also the outcome for the switch rule."""
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
         if dones[0]:
@@ -459,19 +472,25 @@ class DDPGConfig:
             if int(getattr(self, name)) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         if not self.hidden_sizes or min(self.hidden_sizes) < 1:
-            raise ValueError(f"DDPGConfig.hidden_sizes must be positive layer widths, got {self.hidden_sizes}")
+            raise ValueError(
+                f"DDPGConfig.hidden_sizes must be positive layer widths, got {self.hidden_sizes}"
+            )
         if not (0.0 < self.tau <= 1.0 and 0.0 < self.gamma <= 1.0):
             raise ValueError(f"DDPGConfig.tau and gamma must be in (0, 1], got {self.tau}, {self.gamma}")
         if not (self.critic_learning_rate > 0 and self.actor_learning_rate > 0):
             raise ValueError("DDPGConfig learning rates must be > 0")
         if self.optimizer not in _OPTIMIZERS:
-            raise ValueError(f"DDPGConfig.optimizer must be one of {list(_OPTIMIZERS)}, got {self.optimizer!r}")
+            raise ValueError(
+                f"DDPGConfig.optimizer must be one of {list(_OPTIMIZERS)}, got {self.optimizer!r}"
+            )
         if self.state_features not in STATE_FEATURES:
             raise ValueError(f"DDPGConfig.state_features must be one of {list(STATE_FEATURES)}")
         if not (self.ou_sigma >= 0 and self.ou_theta >= 0 and self.ou_dt > 0):
             raise ValueError("DDPGConfig OU settings need sigma >= 0, theta >= 0, dt > 0")
         if not 0.0 <= self.switch_success_rate <= 1.0:
-            raise ValueError(f"DDPGConfig.switch_success_rate must be in [0, 1], got {self.switch_success_rate}")
+            raise ValueError(
+                f"DDPGConfig.switch_success_rate must be in [0, 1], got {self.switch_success_rate}"
+            )
 
     @classmethod
     def from_mapping(cls, overrides: Mapping[str, Any] | None = None) -> DDPGConfig:
@@ -511,7 +530,9 @@ class DDPGConfig:
             "device": self.device,
         }
         if self.parameter_noise:
-            kw["parameter_noise"] = ParameterNoise(self.param_sigma, self.param_target_distance, self.param_factor)
+            kw["parameter_noise"] = ParameterNoise(
+                self.param_sigma, self.param_target_distance, self.param_factor
+            )
             kw["switch"] = ExplorationSwitch(
                 self.switch_window, self.switch_success_rate, self.switch_max_episodes, True
             )
@@ -524,7 +545,15 @@ _OPTIMIZERS: Mapping[str, type[torch.optim.Optimizer]] = {
     "sgd": torch.optim.SGD,
 }
 
-_RUN_FIELDS = {"log_dir", "log_formats", "progress", "checkpoint_dir", "checkpoint_every", "resume", "eval_every"}
+_RUN_FIELDS = {
+    "log_dir",
+    "log_formats",
+    "progress",
+    "checkpoint_dir",
+    "checkpoint_every",
+    "resume",
+    "eval_every",
+}
 
 
 class DDPGAgent(SACAgent):
@@ -622,7 +651,9 @@ class DDPGAgent(SACAgent):
         out = Path(output_dir)
         paths = plot_evaluation_traces(traces, out / "episode_traces.png", self.name)
         if self.model is not None and self.model.noise_history:
-            paths.append(_plot_exploration(self.model, out / "exploration.png", f"{self.name}, seed {self.seed}"))
+            paths.append(
+                _plot_exploration(self.model, out / "exploration.png", f"{self.name}, seed {self.seed}")
+            )
         return paths
 
     def run_extensions(self) -> dict[str, Any]:
@@ -699,7 +730,12 @@ def _plot_exploration(model: DDPG, path: Path, title: str) -> Path:
     if model.parameter_noise is not None:
         ax.axhline(model.parameter_noise.target_distance, color="k", lw=0.8, ls="--", label="target delta")
     if model.switch_episode is not None:
-        ax.axvline(model.switch_episode, color="r", lw=0.8, label=f"OU -> parameter noise (ep {model.switch_episode})")
+        ax.axvline(
+            model.switch_episode,
+            color="r",
+            lw=0.8,
+            label=f"OU -> parameter noise (ep {model.switch_episode})",
+        )
     ax.set_xlabel("training episode")
     ax.set_title(title)
     ax.legend(fontsize=7)

@@ -30,7 +30,9 @@ from lfd_torch.vision.localize import BaseLocalizer, Localization
 __all__ = ["pre_contact_pose", "vision_approach", "full_assembly"]
 
 
-def pre_contact_pose(env: Any, base_position: np.ndarray, height: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def pre_contact_pose(
+    env: Any, base_position: np.ndarray, height: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """EE pose (position (3,), quaternion (4,)) with the cover ``height`` [m] (default the env's
     ``start_height``) above the wall tops of a base at ``base_position`` (3,) [m], yaw 0."""
     from lfd_torch.sim.tasks.base import EE_DOWN
@@ -97,7 +99,10 @@ def full_assembly(
     b = np.asarray(base_position, float).reshape(3)
     obs, info = env.reset(
         seed=seed,
-        options={"goal": (tuple(b), 0.0), "initial_pose": (tuple(np.asarray(start_position, float)), tuple(EE_DOWN))},
+        options={
+            "goal": (tuple(b), 0.0),
+            "initial_pose": (tuple(np.asarray(start_position, float)), tuple(EE_DOWN)),
+        },
     )
     t0_sim, t0_wall = float(env.data.time), time.perf_counter()
     res = vision_approach(env, camera, localizer)
@@ -105,14 +110,15 @@ def full_assembly(
     if res.get("reach_ok") and res["contact_switch"].get("fired"):
         obs = env.multimodal_state()
         t1_sim, t1_wall = float(env.data.time), time.perf_counter()
-        ret = 0.0
-        for k in range(env.step_max):
+        ret, k = 0.0, 0
+        while k < env.step_max:
             obs, r, term, trunc, info = env.step(act(obs))
             ret += float(r)
+            k += 1
             if term or trunc:
                 break
         res.update(
-            success=bool(info["success"]), steps=k + 1, failure_reason=str(info["failure_reason"]),
+            success=bool(info["success"]), steps=k, failure_reason=str(info["failure_reason"]),
             episode_return=ret, adjust_sim_time=float(env.data.time) - t1_sim,
             adjust_wall_time=time.perf_counter() - t1_wall,
         )  # fmt: skip

@@ -186,7 +186,9 @@ class BaseLocalizer:
         self.k = np.asarray(k, float)
         self.t_world_cam = np.asarray(t_world_cam, float)
         if self.k.shape != (3, 3) or self.t_world_cam.shape != (4, 4):
-            raise ValueError(f"need K (3, 3) and T_world_cam (4, 4), got {self.k.shape}, {self.t_world_cam.shape}")
+            raise ValueError(
+                f"need K (3, 3) and T_world_cam (4, 4), got {self.k.shape}, {self.t_world_cam.shape}"
+            )
         self.table_z = float(table_z)
         self.base_z = float(base_z)
         self.cfg = config or LocalizerConfig()
@@ -223,7 +225,9 @@ class BaseLocalizer:
     def _latch_fraction(self, orange: np.ndarray, base_xy: np.ndarray) -> float:
         """Smallest orange fraction over the windows at the latch points the base would have."""
         c = self.cfg
-        pts = np.array([[base_xy[0] + dx, base_xy[1] + dy, self.base_z + 0.012] for dx, dy in c.latch_offsets])
+        pts = np.array(
+            [[base_xy[0] + dx, base_xy[1] + dy, self.base_z + 0.012] for dx, dy in c.latch_offsets]
+        )
         uv = project_points(pts, self.k, self.t_world_cam)
         w = max(2, int(round(0.003 * self.radius_px / c.marker_radius)))  # +-3 mm window
         fr = []
@@ -299,5 +303,12 @@ class BaseLocalizer:
             np.hypot(first_strongest[0] - chosen[0], first_strongest[1] - chosen[1]) < 1.0
         )
         return Localization(
-            self._base_from_pixel(uv), uv, chosen[2], calls, seen, rejected, first_ok, time.perf_counter() - t0
+            self._base_from_pixel(uv),
+            uv,
+            chosen[2],
+            calls,
+            seen,
+            rejected,
+            first_ok,
+            time.perf_counter() - t0,
         )

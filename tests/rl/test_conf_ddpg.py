@@ -22,14 +22,18 @@ def _compose(*overrides):
 def test_ddpg_yaml_is_seed002_settings():
     cfg = _compose("method=ddpg", "env=snap_fit", "seed=4")
     mod, _, cls = cfg.method.target.partition(":")
-    agent = getattr(importlib.import_module(mod), cls)(**OmegaConf.to_container(cfg.method.params, resolve=True))
+    agent = getattr(importlib.import_module(mod), cls)(
+        **OmegaConf.to_container(cfg.method.params, resolve=True)
+    )
     assert isinstance(agent, DDPGAgent) and agent.seed == 4
     assert asdict(agent.config) == asdict(DDPGConfig())
 
 
 def test_snap_fit_env_yaml_is_the_env_default():
     e = _compose("env=snap_fit").env
-    env = SnapFitEnv(policy_rate=e.policy_rate, max_episode_time=e.max_episode_time, force_limit=e.force_limit)
+    env = SnapFitEnv(
+        policy_rate=e.policy_rate, max_episode_time=e.max_episode_time, force_limit=e.force_limit
+    )
     ref = SnapFitEnv()
     assert env.cfg == ref.cfg and env.step_max == 20
 

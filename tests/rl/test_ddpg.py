@@ -90,7 +90,9 @@ def test_perturbed_actor_acts_differently_and_layer_norm_is_not_perturbed():
     with torch.no_grad():
         assert not torch.allclose(model.actor(obs), pert(obs))
     for (name, p), q in zip(model.actor.named_parameters(), pert.parameters(), strict=True):
-        ln = any(isinstance(m, nn.LayerNorm) and any(p is x for x in m.parameters()) for m in model.actor.modules())
+        ln = any(
+            isinstance(m, nn.LayerNorm) and any(p is x for x in m.parameters()) for m in model.actor.modules()
+        )
         assert torch.equal(p, q) == ln, name  # layer norm unchanged, everything else perturbed
 
 

@@ -24,7 +24,9 @@ def _run(script: str, timeout: int = 300) -> dict:
     env.pop("PYOPENGL_PLATFORM", None)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     env["OMP_NUM_THREADS"] = "1"
-    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=timeout, cwd=ROOT)
+    p = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=timeout, cwd=ROOT
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -33,7 +35,9 @@ def test_pixel_to_plane_inverts_project_points():
     k = np.array([[659.0, 0, 320], [0, 659.0, 240], [0, 0, 1]])
     t = np.eye(4)
     t[:3, 3] = (0.5, 0.0, 0.458)
-    pts = np.column_stack([np.random.default_rng(0).uniform(0.4, 0.6, 20), np.linspace(-0.1, 0.1, 20), np.full(20, 0.0004)])
+    pts = np.column_stack(
+        [np.random.default_rng(0).uniform(0.4, 0.6, 20), np.linspace(-0.1, 0.1, 20), np.full(20, 0.0004)]
+    )
     uv = project_points(pts, k, t)
     np.testing.assert_allclose(pixel_to_plane(uv, k, t, 0.0004), pts, atol=1e-12)
     with pytest.raises(ValueError, match="does not meet the plane"):
@@ -97,7 +101,8 @@ for i, (dx, dy) in enumerate([(0.02, -0.015), (-0.025, 0.01), (0.0, 0.025)]):
                       start_position=np.array([0.42, 0.12, 0.2]))
     out.append({k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in r.items()
                 if k in ("success", "steps", "failure_reason", "total_sim_time", "reach_ok")}
-               | {"fired": bool(r["contact_switch"]["fired"]), "error_mm": float(np.linalg.norm(r["error"]) * 1e3)})
+               | {"fired": bool(r["contact_switch"]["fired"]),
+                  "error_mm": float(np.linalg.norm(r["error"]) * 1e3)})
 cam.close()
 print(json.dumps(out))
 """

@@ -263,7 +263,8 @@ class SnapFitEnv(AssemblyEnv):
         marker = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "base_marker")
         m.geom_pos[marker] = self.marker_position
         self._distractors = [
-            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"distractor_{k}") for k in range(self.n_distractors)
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"distractor_{k}")
+            for k in range(self.n_distractors)
         ]
         if self.driver.has_joints:
             self._asl = np.asarray(self.driver.handles.actuator_ids)
@@ -367,7 +368,10 @@ class SnapFitEnv(AssemblyEnv):
         for g in self._distractors:
             for _ in range(200):
                 xy = self._fixture_pos0[:2] + rng.uniform([-0.13, -0.1], [0.13, 0.1])
-                far = np.linalg.norm(xy - centre) > 0.045 and np.linalg.norm(xy - marker) > 3 * self.marker_radius
+                far = (
+                    np.linalg.norm(xy - centre) > 0.045
+                    and np.linalg.norm(xy - marker) > 3 * self.marker_radius
+                )
                 if far and all(np.linalg.norm(xy - p) > 3 * self.marker_radius for p in placed):
                     break
             placed.append(xy)
@@ -443,7 +447,9 @@ class SnapFitEnv(AssemblyEnv):
                 sw = {"fired": True, "f_z": f_z, "p_z": p_z, "time": float(self.data.time)}
                 break
         if not sw["fired"]:
-            sw.update(f_z=float(drv.wrench()[2]), p_z=float(self.part_in_fixture()[2]), time=float(self.data.time))
+            sw.update(
+                f_z=float(drv.wrench()[2]), p_z=float(self.part_in_fixture()[2]), time=float(self.data.time)
+            )
         self._contact_switch = sw
 
     def _monitor(self, i: int) -> bool:
@@ -458,8 +464,9 @@ class SnapFitEnv(AssemblyEnv):
             if bad.size:
                 j = int(bad[0])
                 self.failure = FailureReason.JOINT_TORQUE_LIMIT
+                lo, hi = jr[j]
                 self.failure_detail = (
-                    f"tau_{j + 1} = {tau[j]:.2f} Nm outside ({jr[j, 0]:g}, {jr[j, 1]:g}) at t = {d.time:.4f} s"
+                    f"tau_{j + 1} = {tau[j]:.2f} Nm outside ({lo:g}, {hi:g}) at t = {d.time:.4f} s"
                 )
                 return True
         ws = self.workspace
@@ -475,7 +482,9 @@ class SnapFitEnv(AssemblyEnv):
                 return True
             if p[2] > top:
                 self.failure = FailureReason.LEFT_WORKSPACE
-                self.failure_detail = f"cover {p[2] * 1e3:.1f} mm above the seat (bound {top * 1e3:g} mm) at t = {d.time:.4f} s"
+                self.failure_detail = (
+                    f"cover {p[2] * 1e3:.1f} mm above the seat (bound {top * 1e3:g} mm) at t = {d.time:.4f} s"
+                )
                 return True
         return False
 
