@@ -52,11 +52,10 @@ def test_saturated_actor_rarely_ends_in_excessive_force_within_five_steps():
     for ep in range(10):
         env.reset(seed=ep)
         s = rng.choice([-1.0, 1.0], size=7)
-        n = 0
-        for n in range(1, 21):
+        n, done = 0, False
+        while not done and n < 20:
             _, _, te, tr, info = env.step(s * env.action_space.high)
-            if te or tr:
-                break
+            n, done = n + 1, te or tr
         early_force += int(info["failure_reason"] == "excessive_force" and n <= 5)
     assert early_force <= 1  # before the fix: 4 of these 10 (in 3-4 steps, 100-108 N)
 
