@@ -36,4 +36,5 @@ hydra:
   mode: MULTIRUN
   sweeper:
     params:
+      method: ddpg
       seed: range(5)

@@ -41,4 +41,5 @@ hydra:
   mode: MULTIRUN
   sweeper:
     params:
+      method: ddpg
       seed: 0,1

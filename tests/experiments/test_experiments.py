@@ -27,6 +27,8 @@ FAST_DEFAULT = {
     "two_phase_vs_tpgmm": ("two_phase",),
     "sac_peg_quick": ("sac", "impedance"),
     "sac_peg": ("sac",),
+    "ddpg_snap_fit_quick": ("ddpg",),
+    "ddpg_snap_fit": ("ddpg",),
 }
 #: experiments on the peg-in-hole (seed 003): no demonstrations, a training stage, the angle grid
 PEG = ("sac_peg", "sac_peg_quick")
@@ -36,6 +38,23 @@ PEG_FAST = [
     "budget.episodes=2",
     "eval.condition_params.angular_error.angles_deg=[0,6]",
     "eval.condition_params.angular_error.episodes_per_angle=1",
+    "eval.periodic.every=1",
+    "eval.periodic.params.n_episodes=1",
+    "eval.progress=false",
+    "eval.plot_episodes=1",
+]
+#: experiments on the snap-fit (seed 002): no demonstrations, DDPG training, its two conditions
+SNAP = ("ddpg_snap_fit", "ddpg_snap_fit_quick")
+#: the fast snap-fit variant: 4-step episodes, 2 training episodes (parameter noise in the second)
+SNAP_FAST = [
+    "env.max_episode_time=2.0",
+    "budget.episodes=2",
+    "method.params.config.learning_starts=4",
+    "method.params.config.batch_size=4",
+    "method.params.config.switch_max_episodes=1",
+    "method.params.config.progress=false",
+    "eval.condition_params.snap_start.n_episodes=1",
+    "eval.condition_params.snap_positions.episodes_per_position=1",
     "eval.periodic.every=1",
     "eval.periodic.params.n_episodes=1",
     "eval.progress=false",
@@ -66,6 +85,9 @@ def small_dataset(tmp_path_factory):
 
 
 def _fast(experiment: str, method: str, dataset) -> object:
+    if experiment in SNAP:
+        with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
+            return compose("config", overrides=[f"experiment={experiment}", f"method={method}", *SNAP_FAST])
     if experiment in PEG:
         overrides = [f"experiment={experiment}", f"method={method}", *PEG_FAST]
         overrides += SAC_FAST if method == "sac" else []
@@ -128,8 +150,23 @@ def _check_peg_run(res, method: str, out) -> None:
 @pytest.mark.parametrize("experiment, method", CASES)
 def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
     # the PCB experiments read a small recorded dataset; the peg ones have no demonstrations
-    dataset = None if experiment in PEG else request.getfixturevalue("small_dataset")
+    dataset = None if experiment in PEG + SNAP else request.getfixturevalue("small_dataset")
     cfg = _fast(experiment, method, dataset)
+    if experiment in SNAP:
+        out = tmp_path / experiment / method / "seed_0"
+        res = run_experiment(cfg, out)
+        assert res.complete and res.method == method and res.experiment == experiment
+        train = [e for e in res.episodes if e.stage == "train"]
+        final = [e for e in res.episodes if e.stage == "eval" and "train_episodes" not in e.extras]
+        assert [e.metrics["param_noise"] for e in train] == [0.0, 1.0]  # the switch fired after episode 1
+        assert [e.condition for e in final] == ["snap_start"] + ["snap_positions"] * 3
+        assert res.extensions["method"]["ddpg_switch_episode"] == 1
+        assert (out / "checkpoints" / "last.pt").exists() and (out / "exploration.png").exists()
+        md, rows = compare_dir(tmp_path)
+        assert {r.condition for r in rows} == {"snap_start"} | {
+            f"snap_positions (position {j})" for j in (1, 2, 3)
+        }
+        return
     if experiment in PEG:
         out = tmp_path / experiment / method / "seed_0"
         res = run_experiment(cfg, out)
