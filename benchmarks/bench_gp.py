@@ -113,11 +113,14 @@ def main() -> None:
     for name, dt in (("float64", torch.float64), ("float32", torch.float32)):
         t, g = timed(lambda dt=dt: DynamicsGP(fit_dtype=dt).fit(X1, Y1), max(1, r // 2))
         res["fit"][f"ours cold L-BFGS {g.iterations} it, {name}"] = {
-            "s": t, "lml": lml_of(X1, Y1, *hyper(g)), "evaluations": g.fit_info["evaluations"]}
+            "s": t,
+            "lml": lml_of(X1, Y1, *hyper(g)),
+            "evaluations": g.fit_info["evaluations"],
+        }
         prev = DynamicsGP(fit_dtype=dt).fit(X0, Y0)
         state = prev.state()
 
-        def warm(state=state):
+        def warm(state=state, dt=dt):
             g = DynamicsGP.from_state(state)
             g.fit_dtype = dt
             t0 = time.perf_counter()
@@ -127,8 +130,10 @@ def main() -> None:
         ts = [warm() for _ in range(r)]
         g = ts[-1][1]
         res["fit"][f"ours warm L-BFGS {g.warm_iterations} it, {name}"] = {
-            "s": statistics.median(x[0] for x in ts), "lml": lml_of(X1, Y1, *hyper(g)),
-            "evaluations": g.fit_info["evaluations"]}
+            "s": statistics.median(x[0] for x in ts),
+            "lml": lml_of(X1, Y1, *hyper(g)),
+            "evaluations": g.fit_info["evaluations"],
+        }
     ref = DynamicsGP(standardize=True).fit(X1, Y1, iterations=0)  # only for the standardised data
     Xs = torch.as_tensor((X1 - ref._stats["x_mean"].numpy()) / ref._stats["x_std"].numpy())
     Ys = torch.as_tensor((Y1 - ref._stats["y_mean"].numpy()) / ref._stats["y_std"].numpy())
@@ -138,9 +143,13 @@ def main() -> None:
         plain[name] = (m, lik)
         res["fit"][f"plain gpytorch 100 Adam, {name}"] = {
             "s": t,
-            "lml": lml_of(X1, Y1, m.covar_module.base_kernel.lengthscale.detach().reshape(7, 12).double().numpy(),
-                          m.covar_module.outputscale.detach().double().numpy(),
-                          lik.noise.detach().reshape(7).double().numpy()),
+            "lml": lml_of(
+                X1,
+                Y1,
+                m.covar_module.base_kernel.lengthscale.detach().reshape(7, 12).double().numpy(),
+                m.covar_module.outputscale.detach().double().numpy(),
+                lik.noise.detach().reshape(7).double().numpy(),
+            ),
         }
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, WhiteKernel
@@ -156,9 +165,13 @@ def main() -> None:
     t, sks = timed(sk_fit, 1)
     res["fit"]["sklearn L-BFGS-B (7 GPRs)"] = {
         "s": t,
-        "lml": lml_of(X1, Y1, np.stack([s.kernel_.k1.k2.length_scale for s in sks]),
-                      np.array([s.kernel_.k1.k1.constant_value for s in sks]),
-                      np.array([s.kernel_.k2.noise_level for s in sks])),
+        "lml": lml_of(
+            X1,
+            Y1,
+            np.stack([s.kernel_.k1.k2.length_scale for s in sks]),
+            np.array([s.kernel_.k1.k1.constant_value for s in sks]),
+            np.array([s.kernel_.k2.noise_level for s in sks]),
+        ),
     }
 
     # ---- predictions (64 points), warm caches
@@ -190,7 +203,9 @@ def main() -> None:
         res["predict_64"]["plain gpytorch fast_pred_var mean + var"] = {
             "ms": t / 20 * 1e3,
             "max_abs_var_error_vs_exact": float((v_fast - v_exact).abs().max()),
-            "max_rel_var_error_vs_exact": float(((v_fast - v_exact).abs() / v_exact.abs().clamp_min(1e-12)).max()),
+            "max_rel_var_error_vs_exact": float(
+                ((v_fast - v_exact).abs() / v_exact.abs().clamp_min(1e-12)).max()
+            ),
         }
     t, _ = timed(lambda: [s.predict(Qs[0].numpy(), return_std=True) for s in sks], r)
     res["predict_64"]["sklearn predict(return_std) x 7"] = {"ms": t * 1e3}

@@ -27,15 +27,27 @@ def record(n_target: int = 800, seed: int = 0) -> dict[str, np.ndarray]:
     lo, hi = env.action_space.low, env.action_space.high
     nominal = np.array([0.0, 0.0, 25.0, 0.0, 0.0])
     sd = np.array([1.5, 1.5, 1.5, 0.15, 0.15])
-    rows: dict[str, list] = {k: [] for k in ("obs", "action", "next_obs", "reward", "terminated", "truncated",
-                                              "episode", "failure_reason")}
+    rows: dict[str, list] = {
+        k: []
+        for k in (
+            "obs",
+            "action",
+            "next_obs",
+            "reward",
+            "terminated",
+            "truncated",
+            "episode",
+            "failure_reason",
+        )
+    }
     ep = 0
     while len(rows["obs"]) < n_target:
         kind = ep % 3
         angle = float(ep % 7)
-        obs, _ = env.reset(seed=seed * 10_000 + ep, options={"initial_error": {"lateral": (0.0, 0.0),
-                                                                               "angle_deg": angle,
-                                                                               "axis_deg": 37.0 * ep}})
+        obs, _ = env.reset(
+            seed=seed * 10_000 + ep,
+            options={"initial_error": {"lateral": (0.0, 0.0), "angle_deg": angle, "axis_deg": 37.0 * ep}},
+        )
         done = False
         while not done:
             if kind == 0:
@@ -45,12 +57,23 @@ def record(n_target: int = 800, seed: int = 0) -> dict[str, np.ndarray]:
             else:
                 a = nominal.copy()
             nxt, r, term, trunc, info = env.step(a)
-            for k, v in (("obs", obs), ("action", a), ("next_obs", nxt), ("reward", r), ("terminated", term),
-                         ("truncated", trunc), ("episode", ep), ("failure_reason", info["failure_reason"])):
+            for k, v in (
+                ("obs", obs),
+                ("action", a),
+                ("next_obs", nxt),
+                ("reward", r),
+                ("terminated", term),
+                ("truncated", trunc),
+                ("episode", ep),
+                ("failure_reason", info["failure_reason"]),
+            ):
                 rows[k].append(v)
             obs, done = nxt, term or trunc
-        print(f"episode {ep}: kind {kind}, {angle:g} deg, {len(rows['obs'])} transitions, "
-              f"last reason {rows['failure_reason'][-1]}, success {info['success']}", flush=True)
+        print(
+            f"episode {ep}: kind {kind}, {angle:g} deg, {len(rows['obs'])} transitions, "
+            f"last reason {rows['failure_reason'][-1]}, success {info['success']}",
+            flush=True,
+        )
         ep += 1
     env.close()
     return {k: np.asarray(v) for k, v in rows.items()}

@@ -111,7 +111,9 @@ class DynamicsGP:
         device: str | torch.device | None = None,
     ) -> None:
         if dtype not in _DTYPES.values() or (fit_dtype is not None and fit_dtype not in _DTYPES.values()):
-            raise ValueError(f"dtype and fit_dtype must be torch.float32 or torch.float64, got {dtype}, {fit_dtype}")
+            raise ValueError(
+                f"dtype and fit_dtype must be torch.float32 or torch.float64, got {dtype}, {fit_dtype}"
+            )
         if int(iterations) < 0 or int(warm_iterations) < 0:
             raise ValueError(f"iterations must be >= 0, got {iterations}, {warm_iterations}")
         if not (min_noise > 0 and math.isfinite(min_noise)):
@@ -146,14 +148,17 @@ class DynamicsGP:
         X = _as_matrix("X", X, self.dtype, self.device)
         Y = _as_matrix("Y", Y, self.dtype, self.device)
         if X.shape[0] != Y.shape[0]:
-            raise ValueError(f"X and Y must have the same number of rows, got X {tuple(X.shape)}, Y {tuple(Y.shape)}")
+            raise ValueError(
+                f"X and Y must have the same number of rows, got X {tuple(X.shape)}, Y {tuple(Y.shape)}"
+            )
         if X.shape[0] < 2:
             raise ValueError(f"DynamicsGP needs at least 2 training points, got {X.shape[0]}")
         if X.shape[1] < 1 or Y.shape[1] < 1:
             raise ValueError(f"X and Y need at least one column, got X {tuple(X.shape)}, Y {tuple(Y.shape)}")
         if self.d_in is not None and (X.shape[1], Y.shape[1]) != (self.d_in, self.d_out):
             raise ValueError(
-                f"this DynamicsGP maps {self.d_in} -> {self.d_out} dims, got X {tuple(X.shape)}, Y {tuple(Y.shape)}"
+                f"this DynamicsGP maps {self.d_in} -> {self.d_out} dims, "
+                f"got X {tuple(X.shape)}, Y {tuple(Y.shape)}"
             )
         return X, Y
 
@@ -174,7 +179,9 @@ class DynamicsGP:
                 "y_std": Y.new_ones(Y.shape[1]),
             }
 
-    def _train_tensors(self, X: torch.Tensor, Y: torch.Tensor, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    def _train_tensors(
+        self, X: torch.Tensor, Y: torch.Tensor, dtype: torch.dtype
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Standardised training data in gpytorch's batch layout: x (d_out, n, d_in), y (d_out, n)."""
         s = self._stats
         xs = ((X - s["x_mean"]) / s["x_std"]).to(dtype)
@@ -212,7 +219,9 @@ class DynamicsGP:
         if not warm:
             self._new_model(X, Y)
         assert self._gp is not None and self._lik is not None
-        n_iter = (self.warm_iterations if warm else self.iterations) if iterations is None else int(iterations)
+        n_iter = (
+            (self.warm_iterations if warm else self.iterations) if iterations is None else int(iterations)
+        )
         before = {k: v.clone() for k, v in self._gp.state_dict().items()}  # includes the likelihood
         evaluations, loss_value, failed = 0, float("nan"), False
         if n_iter > 0:
@@ -244,14 +253,20 @@ class DynamicsGP:
                         loss_value = float(-mll(self._gp(xb), yb).sum())
                 except (RuntimeError, ValueError) as e:  # NotPSDError is a RuntimeError
                     failed, loss_value = True, float("nan")
-                    warnings.warn(f"DynamicsGP.fit: optimisation failed ({e}); keeping the previous hyper-parameters")
+                    warnings.warn(
+                        f"DynamicsGP.fit: optimisation failed ({e}); keeping the previous hyper-parameters",
+                        stacklevel=2,
+                    )
             failed = failed or not math.isfinite(loss_value)
             self._gp.to(self.dtype)
             self._lik.to(self.dtype)
             if failed:
                 self._gp.load_state_dict(before)
                 if not warm:
-                    warnings.warn("DynamicsGP.fit: first fit failed; using gpytorch's initial hyper-parameters")
+                    warnings.warn(
+                        "DynamicsGP.fit: first fit failed; using gpytorch's initial hyper-parameters",
+                        stacklevel=2,
+                    )
         self._condition(X, Y)
         self.n_fits += 1
         self.fit_info = {
@@ -293,7 +308,9 @@ class DynamicsGP:
         # query side: z_q = (x - x_mean) / (x_std * l) = x * w - b per output; augmented with
         # [-|z_q|^2 / 2, 1], train side with [1, log sigma_f^2 - |z|^2 / 2], one bmm gives log k_*
         w = 1.0 / (st["x_std"] * ls)  # (d_out, 1, d_in)
-        zt_aug = torch.cat([z, torch.ones_like(z[..., :1]), (os_.log()[:, None] - 0.5 * (z * z).sum(-1)).unsqueeze(-1)], -1)
+        zt_aug = torch.cat(
+            [z, torch.ones_like(z[..., :1]), (os_.log()[:, None] - 0.5 * (z * z).sum(-1)).unsqueeze(-1)], -1
+        )
         self._cache = {
             "x": X.detach().clone(),
             "y": Y.detach().clone(),
@@ -335,9 +352,16 @@ class DynamicsGP:
         ls = torch.as_tensor(lengthscale, dtype=gp.dtype, device=gp.device)
         os_ = torch.as_tensor(outputscale, dtype=gp.dtype, device=gp.device)
         nz = torch.as_tensor(noise, dtype=gp.dtype, device=gp.device)
-        for name, t, shape in (("lengthscale", ls, (d_out, d_in)), ("outputscale", os_, (d_out,)), ("noise", nz, (d_out,))):
+        for name, t, shape in (
+            ("lengthscale", ls, (d_out, d_in)),
+            ("outputscale", os_, (d_out,)),
+            ("noise", nz, (d_out,)),
+        ):
             if tuple(t.shape) != shape:
-                raise ValueError(f"{name} must have shape {shape} for X (n, {d_in}) and Y (n, {d_out}), got {tuple(t.shape)}")
+                raise ValueError(
+                    f"{name} must have shape {shape} for X (n, {d_in}) and Y (n, {d_out}), "
+                    f"got {tuple(t.shape)}"
+                )
             if not bool(torch.isfinite(t).all()) or not bool((t > 0).all()):
                 raise ValueError(f"{name} must be finite and > 0, got {t.tolist()}")
         if bool((nz < gp.min_noise).any()):
@@ -403,7 +427,11 @@ class DynamicsGP:
         if return_var:
             w = torch.linalg.solve_triangular(c["L"], ks.transpose(-1, -2), upper=False)  # (d_out, n, m)
             v = (c["os"].unsqueeze(-1) - (w * w).sum(-2)).clamp_min(0.0)  # (d_out, m)
-            var = (v.T * self._stats["y_std"] ** 2).to(device=out_device, dtype=out_dtype).reshape(*lead, self.d_out)
+            var = (
+                (v.T * self._stats["y_std"] ** 2)
+                .to(device=out_device, dtype=out_dtype)
+                .reshape(*lead, self.d_out)
+            )
         return mean.to(device=out_device, dtype=out_dtype).reshape(*lead, self.d_out), var
 
     @staticmethod

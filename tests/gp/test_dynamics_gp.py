@@ -26,9 +26,9 @@ def _data(n=60, d_in=4, d_out=3, seed=0):
 
 def _sklearn(X, Y, ls, os_, noise):
     return [
-        GaussianProcessRegressor(C(os_[j], "fixed") * RBF(ls[j], "fixed"), alpha=noise[j], optimizer=None).fit(
-            X, Y[:, j]
-        )
+        GaussianProcessRegressor(
+            C(os_[j], "fixed") * RBF(ls[j], "fixed"), alpha=noise[j], optimizer=None
+        ).fit(X, Y[:, j])
         for j in range(Y.shape[1])
     ]
 
@@ -50,7 +50,9 @@ def test_fixed_hyperparameters_match_sklearn_mean_exact_variance_and_lml():
     m_tr, v_tr = gp.predict(torch.as_tensor(X))
     assert bool((v_tr >= 0).all())
     for j, sk in enumerate(sks):
-        np.testing.assert_allclose(m_tr[:, j].numpy(), sk.predict(X), atol=1e-6 * max(1.0, np.abs(Y[:, j]).max()))
+        np.testing.assert_allclose(
+            m_tr[:, j].numpy(), sk.predict(X), atol=1e-6 * max(1.0, np.abs(Y[:, j]).max())
+        )
     np.testing.assert_allclose(gp.lengthscale.numpy(), ls, rtol=1e-12)
     np.testing.assert_allclose(gp.outputscale.numpy(), os_, rtol=1e-12)
     np.testing.assert_allclose(gp.noise.numpy(), noise, rtol=1e-12)
