@@ -56,19 +56,26 @@ real updates' (Fig. 7).
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from lfd_torch.gp import DynamicsGP
-from lfd_torch.rl.sac import SAC, UPDATE_KEYS
+from lfd_torch.rl.checkpoint import load_checkpoint, save_checkpoint
+from lfd_torch.rl.episodes import EpisodeTracker
+from lfd_torch.rl.sac import SAC, UPDATE_KEYS, SACAgent, SACConfig
 
-__all__ = ["ModelAccelerationConfig", "ModelAcceleratedSAC", "PegReward", "lambda_return"]
+__all__ = ["ModelAccelerationConfig", "ModelAcceleratedSAC", "PegReward", "SACGPAgent", "lambda_return"]
 
 
 @dataclass(frozen=True)
@@ -403,3 +410,109 @@ class ModelAcceleratedSAC(SAC):
         if "gp" in state:
             self.gp = DynamicsGP.from_state(state["gp"])
             self.dynamics = self.gp.predict_mean
+
+
+class SACGPAgent(SACAgent):
+    """Model-accelerated SAC as an experiment method: :class:`~lfd_torch.rl.sac.SACAgent` (same
+    training loop, records, logging, evaluation hook, checkpoints) on a :class:`ModelAcceleratedSAC`.
+
+    :param config: :class:`~lfd_torch.rl.sac.SACConfig` or a mapping (the same SAC hyper-parameters as
+        plain SAC: seed 003 Table 1).
+    :param acceleration: :class:`ModelAccelerationConfig` or a mapping (n, lambda, N, the GP's window
+        and iterations).
+    :param seed: run seed; :param name: method name in the records.
+
+    Checkpoints: the parent's ``last.pt`` plus ``last_model.pt`` beside it (the GP with its
+    hyper-parameters, so a resumed run's next refit warm-starts as the uninterrupted run's does; the
+    update counters; the imagined updates' losses).
+    """
+
+    def __init__(
+        self,
+        config: SACConfig | Mapping[str, Any] | None = None,
+        *,
+        acceleration: ModelAccelerationConfig | Mapping[str, Any] | None = None,
+        seed: int = 0,
+        name: str = "sac_gp",
+    ) -> None:
+        super().__init__(config, seed=seed, name=name)
+        if acceleration is None or isinstance(acceleration, Mapping):
+            acceleration = ModelAccelerationConfig.from_mapping(acceleration)
+        elif not isinstance(acceleration, ModelAccelerationConfig):
+            raise TypeError(
+                "acceleration must be a ModelAccelerationConfig or a mapping, "
+                f"got {type(acceleration).__name__}"
+            )
+        self.acceleration: ModelAccelerationConfig = acceleration
+        self.model: ModelAcceleratedSAC | None = None
+
+    def build(self, env: gym.Env) -> ModelAcceleratedSAC:
+        """The :class:`ModelAcceleratedSAC` for ``env`` (wrapped as in :meth:`SACAgent.build`); the
+        reward on predicted states takes N_max, H and the limits from ``env``."""
+        torch.set_num_threads(self.config.torch_threads)
+        self.tracker = EpisodeTracker(env, seed=self.seed)
+        self.model = ModelAcceleratedSAC(
+            "MlpPolicy",
+            Monitor(self.tracker),
+            seed=self.seed,
+            verbose=0,
+            acceleration=self.acceleration,
+            reward_fn=PegReward.from_env(env),
+            **self.config.sb3_kwargs(),
+        )
+        if self.config.log_dir is not None:
+            self.model.set_logger(configure(str(self.config.log_dir), list(self.config.log_formats)))
+        return self.model
+
+    @staticmethod
+    def _model_path(path: Path) -> Path:
+        return path.with_name(path.stem + "_model" + path.suffix)
+
+    def save_checkpoint(self, path: str | Path | None = None) -> Path:
+        """The parent's checkpoint and, beside it, the model acceleration's state (tensors only)."""
+        out = super().save_checkpoint(path)
+        assert self.model is not None
+        state = dict(self.model.acceleration_state(), config=json.dumps(asdict(self.acceleration)))
+        save_checkpoint(self._model_path(out), state)
+        return out
+
+    def load_checkpoint(self, path: str | Path, env: gym.Env | None = None) -> None:
+        """Restore :meth:`save_checkpoint` (both files; weights-only loads)."""
+        model_path = self._model_path(Path(path))
+        if not model_path.exists():
+            raise FileNotFoundError(
+                f"{model_path}: the model-acceleration part of checkpoint {path} is missing"
+            )
+        state = load_checkpoint(model_path)
+        saved = json.loads(state["config"])
+        if saved != asdict(self.acceleration):
+            raise ValueError(f"checkpoint {path} was written with another acceleration config: {saved}")
+        super().load_checkpoint(path, env)
+        assert self.model is not None
+        self.model.load_acceleration_state(state)
+
+    def run_extensions(self) -> dict[str, Any]:
+        """The parent's (losses per round, per-episode timing, config) plus the acceleration config,
+        the update counters, each round's GP / update figures (:attr:`ModelAcceleratedSAC.round_log`)
+        and the run's wall-time split: env steps, GP refits, real updates, imagined updates [s]."""
+        ext = super().run_extensions()
+        m = self.model
+        rounds = [] if m is None else list(m.round_log)
+        ext.update(
+            {
+                "sac_gp_config": asdict(self.acceleration),
+                "sac_gp_updates": {
+                    "real": 0 if m is None else m.n_real_updates,
+                    "imagined": 0 if m is None else m.n_imagined_updates,
+                },
+                "sac_gp_rounds": rounds,
+                "sac_gp_time_split": {
+                    "env_s": float(sum(t["env_s"] for t in self.timing)),
+                    "gp_fit_s": float(sum(r["gp_fit_s"] for r in rounds)),
+                    "real_update_s": float(sum(r["real_update_s"] for r in rounds)),
+                    "imagined_update_s": float(sum(r["imagined_update_s"] for r in rounds)),
+                    "policy_s": float(sum(t["policy_s"] for t in self.timing)),
+                },
+            }
+        )
+        return ext

@@ -53,3 +53,26 @@ def test_peg_env_yaml_builds_the_default_task():
     )
     env.close()
     ref.close()
+
+
+def test_sac_gp_yaml_is_plain_sac_table1_plus_the_acceleration_defaults():
+    from lfd_torch.rl.model_accelerated import ModelAccelerationConfig, SACGPAgent
+
+    cfg = _compose("method=sac_gp", "env=peg_in_hole", "seed=3")
+    agent = _build(cfg.method)
+    assert isinstance(agent, SACGPAgent) and agent.seed == 3 and agent.name == cfg.method.name == "sac_gp"
+    assert asdict(agent.config) == asdict(SACConfig())  # the same SAC settings as method=sac
+    assert agent.acceleration == ModelAccelerationConfig()
+    a = agent.acceleration
+    assert (a.horizon, a.lam, a.imagination, a.gp_window) == (4, 0.8, 3, 400)  # Table 1, sec. 5.1
+
+
+def test_sac_gp_experiments_compose_and_validate():
+    from lfd_torch.eval.config import validate_config
+
+    for name, episodes in (("sac_gp_peg_quick", 12), ("sac_gp_peg", 135)):
+        cfg = _compose(f"experiment={name}", "method=sac_gp")
+        out = validate_config(cfg)
+        assert out.name == name and out.env.task == "peg_in_hole" and out.budget.episodes == episodes
+        assert any("criterion" in t for t in out.tags)
+        assert isinstance(_build(cfg.method), SACAgent)

@@ -283,3 +283,29 @@ def test_config_rejects_unknown_and_bad_values():
         ModelAccelerationConfig(gp_window=1)
     base = {"horizon": 2}
     assert ModelAccelerationConfig.from_mapping(base).imagination == 3 and base == {"horizon": 2}
+
+
+def test_agent_trains_records_counts_and_checkpoints_the_model(tmp_path):
+    from lfd_torch.eval.method import Budget
+    from lfd_torch.rl.model_accelerated import SACGPAgent
+
+    cfg = dict(_SMALL, checkpoint_dir=str(tmp_path / "ck"))
+    agent = SACGPAgent(cfg, acceleration={"horizon": 2, "imagination": 1, "gp_iterations": 5}, seed=1)
+    records = agent.learn(_short_env, None, Budget(episodes=4))
+    assert [r.episode for r in records] == [0, 1, 2, 3] and all(r.method == "sac_gp" for r in records)
+    ext = agent.run_extensions()
+    assert (
+        ext["sac_gp_updates"]["imagined"] == ext["sac_gp_updates"]["real"] == agent.model.n_real_updates > 0
+    )
+    split = ext["sac_gp_time_split"]
+    assert split["env_s"] > 0 and split["gp_fit_s"] > 0 and split["imagined_update_s"] > 0
+    assert len(ext["sac_gp_rounds"]) == len(agent.model.round_log) >= 1
+    # a fresh agent restores the GP and the counters from the checkpoint
+    back = SACGPAgent(cfg, acceleration={"horizon": 2, "imagination": 1, "gp_iterations": 5}, seed=1)
+    back.load_checkpoint(agent.checkpoint_path, env=_short_env())
+    assert back.model.n_imagined_updates == agent.model.n_imagined_updates
+    q = torch.zeros(3, 12, dtype=torch.float64)
+    torch.testing.assert_close(back.model.gp.predict(q), agent.model.gp.predict(q), rtol=0, atol=0)
+    other = SACGPAgent(cfg, acceleration={"horizon": 3}, seed=1)
+    with pytest.raises(ValueError, match="another acceleration config"):
+        other.load_checkpoint(agent.checkpoint_path, env=_short_env())
