@@ -134,6 +134,23 @@ def main() -> None:
             "lml": lml_of(X1, Y1, *hyper(g)),
             "evaluations": g.fit_info["evaluations"],
         }
+    # warm refits with fewer / more L-BFGS iterations (float64): time and quality
+    state = DynamicsGP().fit(X0, Y0).state()
+    for it in (5, 10, 15, 30):
+
+        def warm_it(it=it):
+            g = DynamicsGP.from_state(state)
+            t0 = time.perf_counter()
+            g.fit(X1, Y1, iterations=it)
+            return time.perf_counter() - t0, g
+
+        ts = [warm_it() for _ in range(max(1, r // 2))]
+        g = ts[-1][1]
+        res["fit"][f"ours warm L-BFGS {it} it, float64 (sweep)"] = {
+            "s": statistics.median(x[0] for x in ts),
+            "lml": lml_of(X1, Y1, *hyper(g)),
+            "evaluations": g.fit_info["evaluations"],
+        }
     ref = DynamicsGP(standardize=True).fit(X1, Y1, iterations=0)  # only for the standardised data
     Xs = torch.as_tensor((X1 - ref._stats["x_mean"].numpy()) / ref._stats["x_std"].numpy())
     Ys = torch.as_tensor((Y1 - ref._stats["y_mean"].numpy()) / ref._stats["y_std"].numpy())

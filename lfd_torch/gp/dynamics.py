@@ -440,7 +440,9 @@ class DynamicsGP:
         ``log k = [z_q, -|z_q|^2/2, 1] . [z, 1, log sigma_f^2 - |z|^2/2]`` in one batched product."""
         zq = q.unsqueeze(0) * c["w"] - c["b"]  # (d_out, m, d_in)
         zq_aug = torch.cat([zq, -0.5 * (zq * zq).sum(-1, keepdim=True), torch.ones_like(zq[..., :1])], -1)
-        return torch.exp(torch.bmm(zq_aug, c["zt_aug"]).clamp_max(c["log_os"]))
+        log_k = torch.bmm(zq_aug, c["zt_aug"])
+        # (rounding can put log k a hair above log sigma_f^2; the variance is clamped at 0 anyway)
+        return log_k.exp_() if not log_k.requires_grad else torch.exp(log_k)
 
     def predict_mean(self, X: torch.Tensor) -> torch.Tensor:
         """Predictive mean only (..., m, d_out) (the cheap path of :meth:`predict`)."""
