@@ -15,7 +15,9 @@ Timed (median of ``--repeats``):
   in float64 by :meth:`DynamicsGP.log_marginal_likelihood` (same standardisation);
 * predictions of 64 query points: ours mean only, ours mean + exact variance, plain gpytorch in eval
   mode (exact, and with ``fast_pred_var``; caches warm), sklearn ``predict(return_std=True)``;
-  the fast-path variance's error against the exact one.
+  the fast-path variance's error against the exact one;
+* held-out quality (``--quality-only`` runs just this): the refitted model on every later transition,
+  RMSE per state dimension against "no change", and the share of errors inside 1 / 2 predictive sd.
 
 ``PYTHONPATH=. python benchmarks/bench_gp.py [--repeats 5] [--out benchmarks/bench_gp.json]``
 """
@@ -91,14 +93,42 @@ def plain_gpytorch(Xs: torch.Tensor, Ys: torch.Tensor, dtype, steps: int = 100):
     return m, lik
 
 
+def quality(shift: int) -> dict:
+    """Held-out prediction quality of the refitted model (fit on transitions [shift, 400 + shift), test
+    on every later one): RMSE per state dim against predicting no change, the share of test errors
+    inside the 1 / 2 sd bands of the predictive sd (latent variance + noise), in Y units."""
+    d = np.load(_DATA)
+    X = np.concatenate([d["obs"], d["action"]], axis=1)
+    Y = d["next_obs"] - d["obs"]
+    g = DynamicsGP().fit(X[:400], Y[:400])
+    g.fit(X[shift : 400 + shift], Y[shift : 400 + shift])
+    Xt, Yt = X[400 + shift :], Y[400 + shift :]
+    mean, var = g.predict(torch.as_tensor(Xt))
+    noise_y = g.noise.numpy() * g._stats["y_std"].numpy() ** 2
+    sd = np.sqrt(var.numpy() + noise_y)
+    err = Yt - mean.numpy()
+    names = ["f_x", "f_y", "f_z", "m_x", "m_y", "p_z", "dp_z"]
+    return {
+        "n_test": len(Xt),
+        "rmse": dict(zip(names, np.sqrt((err**2).mean(0)).round(6).tolist(), strict=True)),
+        "rmse_no_change": dict(zip(names, np.sqrt((Yt**2).mean(0)).round(6).tolist(), strict=True)),
+        "within_1sd": dict(zip(names, (np.abs(err) < sd).mean(0).round(3).tolist(), strict=True)),
+        "within_2sd": dict(zip(names, (np.abs(err) < 2 * sd).mean(0).round(3).tolist(), strict=True)),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--shift", type=int, default=40, help="new transitions between the two fits")
     ap.add_argument("--out", type=str, default=None)
+    ap.add_argument("--quality-only", action="store_true", help="only the held-out prediction quality")
     args = ap.parse_args()
     torch.set_num_threads(1)
     warnings.filterwarnings("ignore")
+    if args.quality_only:
+        print(json.dumps(quality(args.shift), indent=1))
+        return
     X0, Y0 = load_xy(0)
     X1, Y1 = load_xy(args.shift)
     rng = np.random.default_rng(0)
@@ -232,6 +262,7 @@ def main() -> None:
     fbase = res["fit"]["ours warm L-BFGS 15 it, float64"]["s"]
     for v in res["fit"].values():
         v["ratio_to_ours_warm_float64"] = v["s"] / fbase
+    res["held_out_quality"] = quality(args.shift)
     print(json.dumps(res, indent=1))
     if args.out:
         Path(args.out).write_text(json.dumps(res, indent=1))

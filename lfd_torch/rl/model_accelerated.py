@@ -233,6 +233,11 @@ class ModelAcceleratedSAC(SAC):
         self.round_log: list[dict[str, Any]] = []
         self._round: dict[str, Any] = {}
         super().__init__(*args, **kwargs)
+        if self.learning_starts < 2:
+            raise ValueError(
+                f"ModelAcceleratedSAC needs learning_starts >= 2 (the GP is fitted before the first update), "
+                f"got {self.learning_starts}"
+            )
         if reward_fn is None:
             reward_fn = PegReward.from_env(self.env.envs[0])  # type: ignore[union-attr]
         self.reward_fn = reward_fn

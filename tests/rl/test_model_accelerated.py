@@ -283,6 +283,9 @@ def test_config_rejects_unknown_and_bad_values():
         ModelAccelerationConfig(gp_window=1)
     base = {"horizon": 2}
     assert ModelAccelerationConfig.from_mapping(base).imagination == 3 and base == {"horizon": 2}
+    kwargs = dict(SACConfig.from_mapping(_SMALL).sb3_kwargs(), learning_starts=1)
+    with pytest.raises(ValueError, match="learning_starts >= 2"):
+        ModelAcceleratedSAC("MlpPolicy", Monitor(EpisodeTracker(_short_env(), seed=0)), **kwargs)
 
 
 def test_agent_trains_records_counts_and_checkpoints_the_model(tmp_path):
