@@ -259,7 +259,7 @@ def main() -> None:
     base = res["predict_64"]["ours mean"]["ms"]
     for v in res["predict_64"].values():
         v["ratio_to_ours_mean"] = v["ms"] / base
-    fbase = res["fit"]["ours warm L-BFGS 15 it, float64"]["s"]
+    fbase = res["fit"][f"ours warm L-BFGS {DynamicsGP().warm_iterations} it, float64"]["s"]
     for v in res["fit"].values():
         v["ratio_to_ours_warm_float64"] = v["s"] / fbase
     res["held_out_quality"] = quality(args.shift)

@@ -3,7 +3,7 @@
 # `config` is lfd_torch.rl.sac.SACConfig with the same values as method=sac (plain SAC: seed 003 Table 1);
 # `acceleration` is lfd_torch.rl.model_accelerated.ModelAccelerationConfig: Table 1's n = 4 expansion
 # steps, lambda = 0.8, N = 3 imagined updates per real update; the GP is refitted after every episode
-# on the latest 400 real transitions (sec. 5.1), L-BFGS, 50 iterations the first time, 15 warm-started
+# on the latest 400 real transitions (sec. 5.1), L-BFGS, 50 iterations the first time, 10 warm-started
 # iterations afterwards, float64. Unknown keys are rejected, partial overrides keep the defaults, e.g.
 # method.params.acceleration.imagination=0 (lambda-return only) or method.params.acceleration.horizon=0
 # (imagination only).
@@ -35,5 +35,5 @@ params:
     imagination: 3
     gp_window: 400
     gp_iterations: 50
-    gp_warm_iterations: 15
+    gp_warm_iterations: 10
     gp_dtype: float64

@@ -106,7 +106,7 @@ class DynamicsGP:
         dtype: torch.dtype = torch.float64,
         fit_dtype: torch.dtype | None = None,
         iterations: int = 50,
-        warm_iterations: int = 15,
+        warm_iterations: int = 10,
         min_noise: float = 1e-6,
         device: str | torch.device | None = None,
     ) -> None:

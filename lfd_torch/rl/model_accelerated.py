@@ -178,7 +178,7 @@ class ModelAccelerationConfig:
     imagination: int = 3
     gp_window: int = 400
     gp_iterations: int = 50
-    gp_warm_iterations: int = 15
+    gp_warm_iterations: int = 10
     gp_dtype: str = "float64"
 
     def __post_init__(self) -> None:
