@@ -3,6 +3,10 @@
 * :mod:`lfd_torch.rl.sac` -- SAC (seed 003 sec. 3.2) on SB3 2.9.2: :class:`SAC` (SB3's SAC with its
   update split into hooks for the model-accelerated variant), :class:`SACConfig` (seed 003 Table 1),
   :class:`SACAgent` (the experiment method);
+* :mod:`lfd_torch.rl.model_accelerated` -- model-accelerated SAC (seed 003 sec. 4, Algorithm 1):
+  :class:`~lfd_torch.rl.model_accelerated.ModelAcceleratedSAC` (GP lambda-return targets and imagined
+  updates through :class:`SAC`'s hooks), :class:`~lfd_torch.rl.model_accelerated.SACGPAgent` (the
+  experiment method); import it from there (it loads gpytorch);
 * :mod:`lfd_torch.rl.impedance` -- seed 003's "pure impedance control" baseline (fixed desired force);
 * :mod:`lfd_torch.rl.checkpoint` -- tensor-only checkpoints of SB3 off-policy agents (weights-only load);
 * :mod:`lfd_torch.rl.episodes` -- seeded training resets, per-episode summaries and traces, the one
