@@ -44,6 +44,7 @@ def test_configs_ship_inside_the_package():
         "tpgmm_bic",
         "custom",
         "sac",
+        "sac_gp",
         "impedance",
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
@@ -81,6 +82,20 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         if experiment == "sac_peg":
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
             assert list(ang.angles_deg) == [0, 1, 2, 3, 4, 5, 6] and ang.episodes_per_angle >= 20
+        return
+    if experiment.startswith("sac_gp_peg"):
+        # seed 003 sec. 5.2: model-accelerated SAC against plain SAC, angle grid up to Table 2's 8 deg
+        assert cfg.env.env_id == "lfd_torch/PegInHole-v0" and cfg.dataset.source == "none"
+        assert cfg.eval.conditions == ["angular_error"] and cfg.eval.periodic.condition == "peg_start"
+        ang = cfg.eval.condition_params.angular_error
+        assert min(ang.angles_deg) == 0 and ang.lateral_error == 1e-4
+        assert any("criterion" in t for t in cfg.tags)
+        if experiment == "sac_gp_peg":
+            assert set(str(params.method).split(",")) == {"sac_gp", "sac"}
+            assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
+            assert list(ang.angles_deg) == list(range(9)) and ang.episodes_per_angle >= 20
+        else:
+            assert set(str(params.method).split(",")) == {"sac_gp", "sac", "impedance"}
         return
     assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]
