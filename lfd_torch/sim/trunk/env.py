@@ -37,7 +37,7 @@ the deformed one: ``u = l + f_hat / kp``, so the chambers hold the new posture w
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -45,7 +45,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from lfd_torch.geometry.quat_np import as_quat, as_vector, quat_conj, quat_mul, rotation_error
+from lfd_torch.geometry.quat_np import as_quat, as_vector, rotation_error
 from lfd_torch.sim.trunk.model import (
     CHAMBER_ANGLES,
     EE_BODY,
@@ -112,7 +112,7 @@ class TrunkConfig:
     damping: float = 0.02
     null_gain: float = 0.5
     compliance: bool = False
-    compliance_threshold: float = 1.0
+    compliance_threshold: float = 0.5
     position_tolerance: float = 0.01
     orientation_tolerance_deg: float = 5.0
     tracking_tolerance: float = 0.02
@@ -189,6 +189,7 @@ class TrunkEnvBase(gym.Env):
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
         self._hand = np.zeros(6)
+        self._hand_fn: Callable[[], np.ndarray] | None = None
         self.driver = TrunkDriver(self)
         self._u = self.spec.rest_lengths.copy()
         self._step = 0
@@ -286,9 +287,18 @@ class TrunkEnvBase(gym.Env):
         t = np.zeros(3) if torque is None else as_vector(torque, 3, "torque")
         self._hand = np.concatenate([f, t])
 
+    def hold_hand(self, wrench_fn: Callable[[], np.ndarray] | None) -> None:
+        """A hand whose wrench ``wrench_fn() -> (6,)`` [f (N), m (N m)] on the EE body is evaluated at
+        every physics step (a spring-damper grip stays stable at any gain that way); None lets go.
+        The force is clipped to ``cfg.force_limit``."""
+        self._hand_fn = wrench_fn
+        if wrench_fn is None:
+            self._hand = np.zeros(6)
+
     def release(self) -> None:
         """Take the hand off."""
         self._hand = np.zeros(6)
+        self._hand_fn = None
 
     def _compliance(self) -> bool:
         f_hat = self.predicted_forces()
@@ -325,6 +335,13 @@ class TrunkEnvBase(gym.Env):
         d.xfrc_applied[self._ee_body] = self._hand
         for _ in range(n):
             self._before_physics_step()
+            if self._hand_fn is not None:
+                w = np.asarray(self._hand_fn(), float)
+                f = np.linalg.norm(w[:3])
+                if f > self.cfg.force_limit:
+                    w[:3] *= self.cfg.force_limit / f
+                self._hand = w
+                d.xfrc_applied[self._ee_body] = w
             mujoco.mj_step(self.model_, d)
         ok = bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.abs(d.qvel).max() < 1e3)
         if ok:
@@ -618,5 +635,3 @@ class TrunkTrackEnv(TrunkEnvBase):
     def _errors(self) -> tuple[float, float]:
         return super()._errors()
 
-
-_ = (math, quat_conj, quat_mul)
