@@ -307,3 +307,7 @@ def _peg_start(req: ConditionRequest) -> list[EpisodeSpec]:
         raise ValueError(f"eval.condition_params.peg_start.n_episodes must be >= 1, got {n}")
     base = int(req.settings.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 50_000
     return [EpisodeSpec("peg_start", i, base + i) for i in range(n)]
+
+
+# seed 004's trunk conditions (trunk_retrieval, trunk_novel) register themselves on import
+from lfd_torch.sim.trunk import conditions as _trunk_conditions  # noqa: E402,F401

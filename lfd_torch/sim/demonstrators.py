@@ -144,7 +144,8 @@ def _small_rotation(rng: np.random.Generator, std_deg: float) -> np.ndarray:
 class ScriptedDemonstrator:
     """Human-like teacher for one of the task envs (see the module docstring).
 
-    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"``.
+    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"`` (or ``"trunk_reach"`` /
+        ``"trunk_track"``: :func:`lfd_torch.sim.trunk.teacher.record_trunk_demonstrations`).
     :param env: the env to demonstrate in (Cartesian ``"pose"`` action mode); default
         :func:`make_demo_env` (``fps`` policy rate).
     :param style: :class:`DemoStyle`.
@@ -490,7 +491,8 @@ def record_demonstrations(
 ) -> DemonstrationSet:
     """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
 
-    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"``.
+    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"`` (or ``"trunk_reach"`` /
+        ``"trunk_track"``: :func:`lfd_torch.sim.trunk.teacher.record_trunk_demonstrations`).
     :param n: number of demonstrations.
     :param seed: base seed; demonstration ``i`` uses ``seed + i`` (initial pose, style draws).
     :param fps: recording rate [Hz].
@@ -506,6 +508,12 @@ def record_demonstrations(
     :returns: a :class:`DemonstrationSet` at ``fps`` with ``robot_type="panda"``; every demonstration
         carries its ``success`` flag (failed ones are kept, not filtered).
     """
+    if task in ("trunk_reach", "trunk_track"):  # seed 004's trunk: its own kinesthetic teacher
+        from lfd_torch.sim.trunk.teacher import record_trunk_demonstrations
+
+        return record_trunk_demonstrations(
+            task, n, seed, fps=fps, progress=progress, env_kwargs=env_kwargs, task_kwargs=task_kwargs
+        )
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")
     config = {"terminate_on_success": not hold_after_success, **(env_kwargs or {})}

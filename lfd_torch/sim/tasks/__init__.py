@@ -64,6 +64,7 @@ from lfd_torch.sim.tasks.scenes import (
     snap_fit_scene,
 )
 from lfd_torch.sim.tasks.snap_fit import SnapFitEnv
+from lfd_torch.sim import trunk as _trunk  # noqa: E402,F401 - registers lfd_torch/TrunkReach-v0, TrunkTrack-v0 (seed 004)
 
 __all__ = [
     "AssemblyEnv",

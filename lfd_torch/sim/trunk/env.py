@@ -90,6 +90,8 @@ class TrunkConfig:
     :ivar orientation_gain: K on the orientation error [1/s].
     :ivar orientation_weight: metres per radian in the pseudo-inverse's task weighting.
     :ivar damping: damping lambda of the pseudo-inverse. :ivar null_gain: null-space pull [1/s].
+    :ivar max_length_step: largest change of a commanded length per controller step [m]; chambers
+        at a limit that the step would push further out are left out of the pseudo-inverse.
     :ivar compliance: run the compliance mode (kinesthetic teaching).
     :ivar compliance_threshold: T of seed 004 sec. 2 [N] (chamber-force mismatch).
     :ivar position_tolerance: [m] and :ivar orientation_tolerance_deg: [deg] of reach success.
@@ -106,11 +108,12 @@ class TrunkConfig:
     policy_rate: float = 50.0
     max_episode_time: float = 20.0
     action_mode: str = "pose"
-    position_gain: float = 6.0
-    orientation_gain: float = 6.0
-    orientation_weight: float = 0.2
+    position_gain: float = 3.0
+    orientation_gain: float = 3.0
+    orientation_weight: float = 0.1
     damping: float = 0.02
     null_gain: float = 0.5
+    max_length_step: float = 0.004
     compliance: bool = False
     compliance_threshold: float = 0.5
     position_tolerance: float = 0.01
@@ -170,9 +173,9 @@ class TrunkEnvBase(gym.Env):
         if unknown:
             raise TypeError(f"unknown trunk env option(s) {unknown}; known: {sorted(fields)}")
         self.cfg = replace(cfg, **overrides)
-        self.spec = spec or TrunkSpec()
+        self.trunk_spec = spec or TrunkSpec()
         self.randomize_goal = bool(randomize_goal)
-        self.model_ = build_trunk_model(self.spec, with_cup=True)
+        self.model_ = build_trunk_model(self.trunk_spec, with_cup=True)
         self.data_ = mujoco.MjData(self.model_)
         m = self.model_
         self._site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
@@ -191,7 +194,7 @@ class TrunkEnvBase(gym.Env):
         self._hand = np.zeros(6)
         self._hand_fn: Callable[[], np.ndarray] | None = None
         self.driver = TrunkDriver(self)
-        self._u = self.spec.rest_lengths.copy()
+        self._u = self.trunk_spec.rest_lengths.copy()
         self._step = 0
         self._ready = False
         self.n_posture_updates = 0
@@ -219,7 +222,7 @@ class TrunkEnvBase(gym.Env):
 
     def _make_action_space(self) -> gym.spaces.Box:
         if self.cfg.action_mode == "lengths":
-            lo, hi = self.spec.length_range
+            lo, hi = self.trunk_spec.length_range
             return gym.spaces.Box(lo, hi, (9,), np.float64)
         return gym.spaces.Box(-np.inf, np.inf, (13,), np.float64)
 
@@ -250,7 +253,7 @@ class TrunkEnvBase(gym.Env):
 
     def chamber_forces(self) -> np.ndarray:
         """(9,) static chamber forces ``kp (u - l)`` [N]."""
-        return self.spec.kp * (self._u - self.data_.ten_length)
+        return self.trunk_spec.kp * (self._u - self.data_.ten_length)
 
     def predicted_forces(self) -> np.ndarray:
         """(9,) chamber forces the equilibrium model predicts for the current posture (module docstring)."""
@@ -272,8 +275,8 @@ class TrunkEnvBase(gym.Env):
         m, d = self.model_, self.data_
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._site)
         Jt = d.ten_J
-        H = self._K + self.spec.kp * Jt.T @ Jt
-        dq_du = np.linalg.solve(H, self.spec.kp * Jt.T)
+        H = self._K + self.trunk_spec.kp * Jt.T @ Jt
+        dq_du = np.linalg.solve(H, self.trunk_spec.kp * Jt.T)
         return np.vstack([self._jacp, self._jacr]) @ dq_du
 
     # ---------------------------------------------------------------- teaching
@@ -303,8 +306,8 @@ class TrunkEnvBase(gym.Env):
     def _compliance(self) -> bool:
         f_hat = self.predicted_forces()
         if np.max(np.abs(self.chamber_forces() - f_hat)) > self.cfg.compliance_threshold:
-            lo, hi = self.spec.length_range
-            self._u = np.clip(self.data_.ten_length + f_hat / self.spec.kp, lo, hi)
+            lo, hi = self.trunk_spec.length_range
+            self._u = np.clip(self.data_.ten_length + f_hat / self.trunk_spec.kp, lo, hi)
             self.n_posture_updates += 1
             return True
         return False
@@ -321,13 +324,24 @@ class TrunkEnvBase(gym.Env):
         v = a[7:13] + e
         J = self.pose_jacobian()
         W = np.diag([1.0, 1.0, 1.0] + [c.orientation_weight] * 3)
-        Jw = W @ J
-        A = Jw @ Jw.T + c.damping**2 * np.eye(6)
-        Jpinv = Jw.T @ np.linalg.solve(A, np.eye(6))
-        du = Jpinv @ (W @ v)
-        null = (np.eye(9) - Jpinv @ Jw) @ (c.null_gain * (self.spec.rest_lengths - self._u))
-        lo, hi = self.spec.length_range
-        self._u = np.clip(self._u + (du + null) * self.dt, lo, hi)
+        lo, hi = self.trunk_spec.length_range
+        u = self._u
+        free = np.ones(9, bool)
+        for _ in range(3):  # drop the chambers at a limit that the step would push further out
+            Jw = (W @ J) * free
+            A = Jw @ Jw.T + c.damping**2 * np.eye(6)
+            Jpinv = Jw.T @ np.linalg.solve(A, np.eye(6))
+            du = Jpinv @ (W @ v)
+            du += (np.eye(9) - Jpinv @ Jw) @ (c.null_gain * (self.trunk_spec.rest_lengths - u)) * free
+            out = ((u <= lo + 1e-9) & (du < 0)) | ((u >= hi - 1e-9) & (du > 0))
+            if not (out & free).any():
+                break
+            free &= ~out
+        step = du * self.dt
+        n = np.abs(step).max()
+        if n > c.max_length_step:
+            step *= c.max_length_step / n
+        self._u = np.clip(u + step, lo, hi)
 
     def _physics(self, n: int) -> bool:
         d = self.data_
@@ -354,7 +368,7 @@ class TrunkEnvBase(gym.Env):
     def settle(self, lengths: np.ndarray, time_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Put the trunk straight, command ``lengths`` and simulate ``settle_time``; the EE pose after it.
         Resets the data (not a step of the episode)."""
-        u = np.clip(as_vector(lengths, 9, "lengths"), *self.spec.length_range)
+        u = np.clip(as_vector(lengths, 9, "lengths"), *self.trunk_spec.length_range)
         mujoco.mj_resetData(self.model_, self.data_)
         self._u = u.copy()
         self._hand = np.zeros(6)
@@ -396,7 +410,7 @@ class TrunkEnvBase(gym.Env):
         """Chamber lengths of a posture drawn around ``nominal`` CC parameters (3, 3) (``frame_noise``)."""
         noise = np.asarray(self.cfg.frame_noise, float)
         params = np.asarray(nominal, float) + rng.uniform(-1, 1, size=(3, 3)) * noise
-        return cc_lengths(params, self.spec)
+        return cc_lengths(params, self.trunk_spec)
 
     # ---------------------------------------------------------------- episode
     def _target(self) -> tuple[np.ndarray, np.ndarray]:
@@ -452,7 +466,7 @@ class TrunkEnvBase(gym.Env):
             a = np.asarray(action, float)
             if a.shape != (9,) or not np.isfinite(a).all():
                 raise ValueError(f"a 'lengths' action must be a finite (9,) array, got shape {a.shape}")
-            self._u = np.clip(a, *self.spec.length_range)
+            self._u = np.clip(a, *self.trunk_spec.length_range)
         ok = self._physics(self.n_sub)
         self._step += 1
         if ok and self.cfg.compliance:
@@ -500,14 +514,14 @@ class TrunkReachEnv(TrunkEnvBase):
         if "start_lengths" in options:
             u0 = as_vector(options["start_lengths"], 9, "start_lengths")
         else:
-            u0 = self.draw_lengths(NOMINAL_START, rng) if self.randomize_goal else cc_lengths(NOMINAL_START, self.spec)
+            u0 = self.draw_lengths(NOMINAL_START, rng) if self.randomize_goal else cc_lengths(NOMINAL_START, self.trunk_spec)
         if "goal_pose" in options:
             self.goal_pose = _pose_option(options["goal_pose"], "goal_pose")
         else:
             if "goal_lengths" in options:
                 ug = as_vector(options["goal_lengths"], 9, "goal_lengths")
             else:
-                ug = self.draw_lengths(NOMINAL_GOAL, rng) if self.randomize_goal else cc_lengths(NOMINAL_GOAL, self.spec)
+                ug = self.draw_lengths(NOMINAL_GOAL, rng) if self.randomize_goal else cc_lengths(NOMINAL_GOAL, self.trunk_spec)
             self.goal_pose = self.settle(ug)
         self.start_lengths = u0
         self.start_pose = self.settle(u0)
@@ -529,17 +543,39 @@ class TrunkTrackEnv(TrunkEnvBase):
     orientation [deg]) errors of the steps so far."""
 
     task = "trunk_track"
-    OPTIONS = ("cup_seed", "start_lengths")
+    OPTIONS = ("cup_seed", "cup_trajectory", "start_lengths")
 
     def _reset_task(self, options: dict[str, Any]) -> None:
         unknown = sorted(set(options) - set(self.OPTIONS))
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown} for {type(self).__name__}; known: {list(self.OPTIONS)}")
-        seed = int(options.get("cup_seed", int(self.np_random.integers(2**31)) if self.randomize_goal else 0))
-        self.cup_seed = seed
-        self.cup_trajectory = self.make_cup_trajectory(seed)
-        _, cp, cq = self.cup_trajectory
-        u0 = as_vector(options["start_lengths"], 9, "start_lengths") if "start_lengths" in options else self._u_start
+        if "cup_trajectory" in options:
+            try:
+                cp = np.asarray(options["cup_trajectory"][0], float)
+                cq = np.asarray(options["cup_trajectory"][1], float)
+            except (TypeError, IndexError, ValueError) as err:
+                raise ValueError("option cup_trajectory must be (positions (N, 3), quaternions (N, 4))") from err
+            if cp.ndim != 2 or cp.shape[1] != 3 or cq.shape != (len(cp), 4) or not np.isfinite(cp).all():
+                raise ValueError(
+                    f"option cup_trajectory must be finite (N, 3) positions and (N, 4) quaternions, got "
+                    f"{cp.shape} and {cq.shape}"
+                )
+            cq = cq / np.linalg.norm(cq, axis=1, keepdims=True)
+            self.cup_seed = -1
+            self.cup_trajectory = (np.arange(len(cp)) * self.dt, cp, cq)
+            self._u_start = None
+        else:
+            seed = options.get("cup_seed")
+            if seed is None:
+                seed = int(self.np_random.integers(2**31)) if self.randomize_goal else 0
+            self.cup_seed = int(seed)
+            self.cup_trajectory = self.make_cup_trajectory(self.cup_seed)
+        if "start_lengths" in options:
+            u0 = as_vector(options["start_lengths"], 9, "start_lengths")
+        elif self._u_start is not None:
+            u0 = self._u_start
+        else:
+            u0 = self._start_for(self.cup_trajectory)
         self.initial_pose = self.settle(u0)
         self.data_.time = 0.0
         self.tracking_errors: list[tuple[float, float]] = []
@@ -566,14 +602,14 @@ class TrunkTrackEnv(TrunkEnvBase):
         params[..., 1] = np.abs(params[..., 1])
         state = self._save()
         try:
-            self.settle(cc_lengths(params[0], self.spec))
-            self._u_start = cc_lengths(params[0], self.spec)
+            self.settle(cc_lengths(params[0], self.trunk_spec))
+            self._u_start = cc_lengths(params[0], self.trunk_spec)
             pos = np.zeros((n, 3))
             quat = np.zeros((n, 4))
             hand = self._hand
             self._hand = np.zeros(6)
             for i in range(n):
-                self._u = cc_lengths(params[i], self.spec)
+                self._u = cc_lengths(params[i], self.trunk_spec)
                 if i:
                     self._physics(self.n_sub)
                 p, q = self.ee_pose()
@@ -585,6 +621,22 @@ class TrunkTrackEnv(TrunkEnvBase):
         finally:
             self._load(state)
         return t, pos, quat
+
+    def _start_for(self, traj: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+        """Start lengths whose settled EE is near the first target of a given cup trajectory: a few
+        iterations of the pose controller's Jacobian step on settled postures."""
+        p_t, q_t = traj[1][0], traj[2][0]
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, q_t)
+        p_t = p_t - R.reshape(3, 3)[:, 2] * self.cfg.cup_offset
+        u = self.trunk_spec.rest_lengths.copy()
+        for _ in range(8):
+            p, q = self.settle(u)
+            J = self.pose_jacobian()
+            e = np.concatenate([p_t - p, 0.2 * rotation_error(q_t, q)])
+            Jw = np.diag([1, 1, 1, 0.2, 0.2, 0.2]) @ J
+            u = np.clip(u + Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-4 * np.eye(6), e), *self.trunk_spec.length_range)
+        return u
 
     def _cup_index(self, time_s: float) -> int:
         t = self.cup_trajectory[0]
