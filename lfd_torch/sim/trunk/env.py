@@ -6,12 +6,15 @@ r"""Gymnasium envs of the BHA-like trunk (:mod:`lfd_torch.sim.trunk.model`): rea
   start / goal postures (:data:`NOMINAL_START`, :data:`NOMINAL_GOAL`), each perturbed in its
   constant-curvature parameters (``frame_noise``). The goal is the equilibrium pose of the trunk for
   drawn actuated lengths (so it is reachable). Success: the EE within ``position_tolerance`` and
-  ``orientation_tolerance_deg`` of the goal when the episode ends.
+  ``orientation_tolerance_deg`` of the goal when the episode ends; ``info["failure_reason"]`` is
+  ``"goal_not_reached"`` while it is not (after the first step), ``"physics_instability"`` or
+  ``"timeout"`` (time limit outside the tolerance) otherwise.
 * ``lfd_torch/TrunkTrack-v0`` (:class:`TrunkTrackEnv`): seed 004's experiment 2, the EE follows a
   moving cup (a mocap body). The cup's pose trajectory is the equilibrium-free pose of the trunk tip
   under a random smooth actuation, shifted by ``cup_offset`` along the tip axis, so the EE target
   ``cup pose (+) (-cup_offset)`` is reachable; ``reset(options={"cup_seed": int})`` fixes the
-  trajectory. Success: mean position tracking error below ``tracking_tolerance``.
+  trajectory. Success: mean position tracking error so far below ``tracking_tolerance``
+  (``info["failure_reason"]`` ``"tracking_error"`` otherwise).
 
 Rates: physics at ``TrunkSpec.timestep`` (2 ms, 500 Hz); the policy and the task-space controller at
 ``policy_rate`` (50 Hz by default): one :meth:`step` is ``round(1 / (policy_rate * timestep))``
@@ -431,8 +434,11 @@ class TrunkEnvBase(gym.Env):
 
     def _info(self, failure: str = "none") -> dict[str, Any]:
         pe, oe = self._errors()
+        success = self._is_success(pe, oe) and failure == "none"
+        if failure == "none" and not success and self._step > 0:
+            failure = "goal_not_reached"
         return {
-            "success": self._is_success(pe, oe) and failure == "none",
+            "success": success,
             "failure_reason": failure,
             "collided": False,
             "time": self._step * self.dt,
@@ -673,11 +679,10 @@ class TrunkTrackEnv(TrunkEnvBase):
         self.tracking_errors.append((info["position_error"], info["orientation_error_deg"]))
         info["mean_position_error"] = float(np.mean([e[0] for e in self.tracking_errors]))
         info["mean_orientation_error_deg"] = float(np.mean([e[1] for e in self.tracking_errors]))
-        info["success"] = info["failure_reason"] in ("none", "timeout") and (
-            info["mean_position_error"] <= self.cfg.tracking_tolerance
-        )
-        if info["failure_reason"] == "timeout" and info["success"]:
-            info["failure_reason"] = "none"
+        stable = info["failure_reason"] != "physics_instability"
+        info["success"] = stable and info["mean_position_error"] <= self.cfg.tracking_tolerance
+        if stable:
+            info["failure_reason"] = "none" if info["success"] else "tracking_error"
 
     def _is_success(self, pe: float, oe: float) -> bool:
         if not getattr(self, "tracking_errors", None):
