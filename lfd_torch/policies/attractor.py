@@ -178,10 +178,14 @@ def integrate_attractors(
     w0: torch.Tensor | None = None,
     gains: AttractorGains = AttractorGains(),
     substeps: int = 10,
+    p_hat0: torch.Tensor | None = None,
+    q_hat0: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Reproduce a pose trajectory from attractors by integrating eq. 1-2 (semi-implicit Euler).
 
-    :param p_hat: (N, 3), :param q_hat: (N, 4) attractors at steps of ``dt`` [s], held over each step.
+    :param p_hat: (N, 3), :param q_hat: (N, 4) attractors at the ends of steps of ``dt`` [s]; within a
+        step the attractor moves linearly (slerp) from the previous one (``p_hat0`` / ``q_hat0`` before
+        the first step; default: the first attractor, held).
     :param p0, q0: initial pose; :param v0, w0: initial velocities (default 0).
     :param substeps: Euler sub-steps per ``dt``.
     :return: positions (N, 3), quaternions (N, 4), velocities (N, 3), angular velocities (N, 3): the
@@ -192,15 +196,21 @@ def integrate_attractors(
     v = torch.zeros(3, dtype=torch.float64) if v0 is None else torch.as_tensor(v0, dtype=torch.float64).clone()
     w = torch.zeros(3, dtype=torch.float64) if w0 is None else torch.as_tensor(w0, dtype=torch.float64).clone()
     h = dt / substeps
+    prev_p = p_hat[0] if p_hat0 is None else torch.as_tensor(p_hat0, dtype=torch.float64)
+    prev_q = q_hat[0] if q_hat0 is None else torch.as_tensor(q_hat0, dtype=torch.float64)
+    frac = torch.arange(1, substeps + 1, dtype=torch.float64) / substeps
     out_p, out_q, out_v, out_w = [], [], [], []
     for n in range(p_hat.shape[0]):
-        ph, qh = p_hat[n], q_hat[n]
-        for _ in range(substeps):
+        ph_s = prev_p + (p_hat[n] - prev_p) * frac[:, None]
+        qh_s = quat_slerp(align_to(prev_q, q_hat[n]), q_hat[n], frac)
+        for i in range(substeps):
+            ph, qh = ph_s[i], qh_s[i]
             v = v + h * (gains.kp * (ph - p) - gains.kv * v)
             p = p + h * v
             w = w + h * (2.0 * gains.ko * quat_log(quat_mul(qh, quat_conj(q)), validate=False) - gains.kw * w)
             q = quat_mul(quat_exp(0.5 * h * w, validate=False), q)
             q = q / q.norm()
+        prev_p, prev_q = p_hat[n], q_hat[n]
         out_p.append(p)
         out_q.append(q)
         out_v.append(v)
@@ -626,6 +636,7 @@ class TrunkAttractorPolicy(Method):
             self._frames = (fp.numpy(), fq.numpy())
         else:
             self._state = (p0, q0, torch.zeros(3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64))
+            self._prev_attractor = None
             self._plan = None
 
     def act(self, observation: Observation) -> np.ndarray:
@@ -641,7 +652,12 @@ class TrunkAttractorPolicy(Method):
         cp, cq = env.cup_pose()
         ph, qh = self.model.predict(torch.as_tensor(cp)[None], torch.as_tensor(cq)[None])
         p, q, v, w = self._state
-        p1, q1, v1, w1 = integrate_attractors(ph, align_to(qh, q), float(env.dt), p, q, v, w, self.gains)
+        qh = align_to(qh, q)
+        prev = self._prev_attractor or (ph[0], qh[0])
+        p1, q1, v1, w1 = integrate_attractors(
+            ph, qh, float(env.dt), p, q, v, w, self.gains, p_hat0=prev[0], q_hat0=prev[1]
+        )
+        self._prev_attractor = (ph[0], qh[0])
         self._state = (p1[0], q1[0], v1[0], w1[0])
         self._episode["ref_p"].append(p1[0].numpy())
         self._k += 1

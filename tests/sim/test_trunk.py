@@ -38,16 +38,17 @@ def test_cc_lengths_invert_segment_cc_parameters():
 
 
 def test_chain_tip_is_close_to_constant_curvature_kinematics_on_random_actuations():
-    """Without gravity the chain of equal springs bends uniformly: its tip is within 1 cm / 2 deg of
-    the CC model of its measured chamber lengths (with gravity: README)."""
+    """Without gravity the chain of equal springs bends uniformly: its tip orientation is the CC
+    model's (of its measured chamber lengths) within 1 deg; the position within 2 cm (the chain is a
+    polygon of 6 chords per segment, the CC arc is not; 20 actuations: mean 9 mm, max 15 mm)."""
     spec = replace(TrunkSpec(), gravity=0.0)
     e = TrunkReachEnv(spec=spec, randomize_goal=False)
     rng = np.random.default_rng(1)
     for _ in range(3):
         p, q = e.settle(rng.uniform(0.14, 0.26, 9), 3.0)
         pc, qc = constant_curvature_fk(e.chamber_lengths(), spec)
-        assert np.linalg.norm(p - pc) < 0.01
-        assert np.degrees(np.linalg.norm(rotation_error(qc, q))) < 2.0
+        assert np.linalg.norm(p - pc) < 0.02
+        assert np.degrees(np.linalg.norm(rotation_error(qc, q))) < 1.0
 
 
 def test_pose_jacobian_matches_settled_finite_differences(env):
