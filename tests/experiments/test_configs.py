@@ -45,6 +45,10 @@ def test_configs_ship_inside_the_package():
         "custom",
         "sac",
         "impedance",
+        "trunk_quaternion",  # seed 004 (issue 15)
+        "trunk_tangent",
+        "trunk_track_quaternion",
+        "trunk_track_tangent",
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
@@ -81,6 +85,17 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         if experiment == "sac_peg":
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
             assert list(ang.angles_deg) == [0, 1, 2, 3, 4, 5, 6] and ang.episodes_per_angle >= 20
+        return
+    if experiment.startswith("trunk_"):
+        # seed 004: the quaternion-matrix and the tangent-space full-pose TP-GMM on the trunk
+        track = experiment.startswith("trunk_tracking")
+        assert cfg.env.env_id == ("lfd_torch/TrunkTrack-v0" if track else "lfd_torch/TrunkReach-v0")
+        assert cfg.dataset.n_demos == (6 if track else 8) and cfg.dataset.randomize_goal
+        assert cfg.eval.conditions == ["trunk_retrieval", "trunk_novel"]
+        prefix = "trunk_track_" if track else "trunk_"
+        assert set(str(params.method).split(",")) == {prefix + "quaternion", prefix + "tangent"}
+        if not experiment.endswith("_quick"):
+            assert str(params.seed) == "range(5)" and cfg.eval.condition_params.trunk_novel.n_episodes >= 50
         return
     assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]
