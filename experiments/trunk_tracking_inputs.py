@@ -28,15 +28,25 @@ def main() -> None:
     a = ap.parse_args()
     torch.set_num_threads(1)
     ds = list(DemonstrationSet.from_lerobot(a.dataset))
-    cols = lambda d: (d.timestamps.double(), d.ee_position.double(), d.ee_quaternion.double(),  # noqa: E731
-                      d.extras["cup_position"].double(), d.extras["cup_quaternion"].double())
+
+    def cols(d):
+        return (
+            d.timestamps.double(),
+            d.ee_position.double(),
+            d.ee_quaternion.double(),
+            d.extras["cup_position"].double(),
+            d.extras["cup_quaternion"].double(),
+        )
+
     out: dict[str, dict[str, float]] = {}
     for orientation in ("quaternion", "tangent"):
         for form in ("world", "object"):
             pe, oe, var = [], [], []
             for i in range(len(ds)):
                 train = [cols(d) for j, d in enumerate(ds) if j != i]
-                m = TrackModel(n_components=a.k, orientation=orientation, input_frame=form).fit(*zip(*train))
+                m = TrackModel(n_components=a.k, orientation=orientation, input_frame=form).fit(
+                    *zip(*train, strict=True)
+                )
                 var.append(float(m.X_frames[0, 0, :, :3].var(0).sum()))
                 t, p, q, cp, cq = cols(ds[i])
                 ph, qh = encode_attractors(t, p, q)

@@ -157,7 +157,9 @@ def encode_attractors(
     p = torch.as_tensor(p, dtype=torch.float64)
     q = torch.as_tensor(q, dtype=torch.float64)
     if p.shape != (t.shape[0], 3) or q.shape != (t.shape[0], 4):
-        raise ValueError(f"encode_attractors needs t (N,), p (N, 3), q (N, 4); got {t.shape}, {p.shape}, {q.shape}")
+        raise ValueError(
+            f"encode_attractors needs t (N,), p (N, 3), q (N, 4); got {t.shape}, {p.shape}, {q.shape}"
+        )
     v = _diff(p, t)
     a = _diff(v, t)
     p_hat = p + (a + gains.kv * v) / gains.kp
@@ -193,8 +195,16 @@ def integrate_attractors(
     """
     p = torch.as_tensor(p0, dtype=torch.float64).clone()
     q = torch.as_tensor(q0, dtype=torch.float64).clone()
-    v = torch.zeros(3, dtype=torch.float64) if v0 is None else torch.as_tensor(v0, dtype=torch.float64).clone()
-    w = torch.zeros(3, dtype=torch.float64) if w0 is None else torch.as_tensor(w0, dtype=torch.float64).clone()
+    v = (
+        torch.zeros(3, dtype=torch.float64)
+        if v0 is None
+        else torch.as_tensor(v0, dtype=torch.float64).clone()
+    )
+    w = (
+        torch.zeros(3, dtype=torch.float64)
+        if w0 is None
+        else torch.as_tensor(w0, dtype=torch.float64).clone()
+    )
     h = dt / substeps
     prev_p = p_hat[0] if p_hat0 is None else torch.as_tensor(p_hat0, dtype=torch.float64)
     prev_q = q_hat[0] if q_hat0 is None else torch.as_tensor(q_hat0, dtype=torch.float64)
@@ -295,7 +305,9 @@ class ReachModel:
         else:
             X = torch.cat(xs, dim=1)  # (J, M N, 7)
         self.X_frames = X.reshape(X.shape[0], M, N, X.shape[-1])
-        self.tpgmm = TPGMM(n_components=self.n_components, reg_covar=self.reg_covar, seed=self.seed, n_init=3).fit(X)
+        self.tpgmm = TPGMM(
+            n_components=self.n_components, reg_covar=self.reg_covar, seed=self.seed, n_init=3
+        ).fit(X)
         return self
 
     @staticmethod
@@ -345,7 +357,9 @@ class ReachModel:
             qh[i] = align_to(qh[i], qh[i - 1])
         return t, ph, qh
 
-    def fused_components(self, frames_p: torch.Tensor, frames_q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def fused_components(
+        self, frames_p: torch.Tensor, frames_q: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """World-frame position Gaussians of the product of frames (eq. 3): means (K, 3), covs (K, 3, 3)."""
         assert self.tpgmm is not None
         fp, fq = frames_p.double(), frames_q.double()
@@ -356,7 +370,9 @@ class ReachModel:
         m, c, _ = self._fuse_tangent(fp, align_to(fq, fq[:1]))
         return m[:, 1:4], c[:, 1:4, 1:4]
 
-    def _fuse_tangent(self, fp: torch.Tensor, fq: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def _fuse_tangent(
+        self, fp: torch.Tensor, fq: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         assert self.tpgmm is not None
         mu, cov, w = self.tpgmm.means, self.tpgmm.covariances, self.tpgmm.weights  # (J, K, 7)
         J, K, _ = mu.shape
@@ -377,7 +393,9 @@ class ReachModel:
         fm, fc = product_of_gaussians(torch.stack(means), torch.stack(covs))
         return fm, fc, q_a
 
-    def _predict_tangent(self, t: torch.Tensor, fp: torch.Tensor, fq: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _predict_tangent(
+        self, t: torch.Tensor, fp: torch.Tensor, fq: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         assert self.tpgmm is not None
         fm, fc, q_a = self._fuse_tangent(fp, fq)
         log_w = torch.log(self.tpgmm.weights)
@@ -412,9 +430,13 @@ class TrackModel:
         R = quat_to_matrix(cup_q)
         zero3 = torch.zeros(n, 3, dtype=torch.float64)
         a_in, b_in = (eye3, zero3) if self.input_frame == "world" else (R, cup_p)
-        f_cup = block_diag_frames((a_in, b_in), (R, cup_p), (quat_left_matrix(cup_q), torch.zeros(n, 4, dtype=torch.float64)))
+        f_cup = block_diag_frames(
+            (a_in, b_in), (R, cup_p), (quat_left_matrix(cup_q), torch.zeros(n, 4, dtype=torch.float64))
+        )
         f_base = block_diag_frames(
-            (eye3, zero3), (eye3, zero3), (torch.eye(4, dtype=torch.float64).expand(n, 4, 4), torch.zeros(n, 4, dtype=torch.float64))
+            (eye3, zero3),
+            (eye3, zero3),
+            (torch.eye(4, dtype=torch.float64).expand(n, 4, 4), torch.zeros(n, 4, dtype=torch.float64)),
         )
         return torch.stack([f_cup.A, f_base.A]), torch.stack([f_cup.b, f_base.b])
 
@@ -446,12 +468,16 @@ class TrackModel:
             else:
                 R = quat_to_matrix(cq)
                 in_cup = cp if self.input_frame == "world" else torch.einsum("nji,nj->ni", R, cp - cp)
-                cup = torch.cat([in_cup, torch.einsum("nji,nj->ni", R, ph - cp), log_map(qh, cq, form="frame")], -1)
+                cup = torch.cat(
+                    [in_cup, torch.einsum("nji,nj->ni", R, ph - cp), log_map(qh, cq, form="frame")], -1
+                )
                 base = torch.cat([cp, ph, quat_log(align_to(qh, qh.new_tensor([1.0, 0, 0, 0])))], -1)
                 X_all.append(torch.stack([cup, base]))
         X = torch.cat(X_all, dim=1)
         self.X_frames = X.unsqueeze(1)
-        self.tpgmm = TPGMM(n_components=self.n_components, reg_covar=self.reg_covar, seed=self.seed, n_init=3).fit(X)
+        self.tpgmm = TPGMM(
+            n_components=self.n_components, reg_covar=self.reg_covar, seed=self.seed, n_init=3
+        ).fit(X)
         return self
 
     def predict(self, cup_p: torch.Tensor, cup_q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -473,7 +499,9 @@ class TrackModel:
         A1[:, :3, :3] = torch.eye(3) if self.input_frame == "world" else R
         A1[:, 3:6, 3:6] = R
         A1[:, 6:, 6:] = torch.eye(3)
-        b1 = torch.cat([torch.zeros_like(cp) if self.input_frame == "world" else cp, cp, torch.zeros_like(cp)], -1)
+        b1 = torch.cat(
+            [torch.zeros_like(cp) if self.input_frame == "world" else cp, cp, torch.zeros_like(cp)], -1
+        )
         m1 = (A1.unsqueeze(1) @ mu[0].unsqueeze(0).unsqueeze(-1)).squeeze(-1) + b1.unsqueeze(1)  # (n, K, 9)
         c1 = A1.unsqueeze(1) @ cov[0].unsqueeze(0) @ A1.unsqueeze(1).transpose(-1, -2)
         # base frame: orientation log at identity (world axes) -> tangent at the cup, frame axes
@@ -581,8 +609,12 @@ class TrunkAttractorPolicy(Method):
         self._demo_quats = [q.numpy() for q in qs]
         c = self.cfg
         if c.task == "reach":
-            fp = torch.stack([torch.stack([x.initial_pose.position, x.goal_pose.position]) for x in d]).double()
-            fq = torch.stack([torch.stack([x.initial_pose.quaternion, x.goal_pose.quaternion]) for x in d]).double()
+            fp = torch.stack(
+                [torch.stack([x.initial_pose.position, x.goal_pose.position]) for x in d]
+            ).double()
+            fq = torch.stack(
+                [torch.stack([x.initial_pose.quaternion, x.goal_pose.quaternion]) for x in d]
+            ).double()
             self._demo_frames = (fp.numpy(), fq.numpy())
             self.model = ReachModel(
                 n_components=c.n_components,
@@ -595,7 +627,9 @@ class TrunkAttractorPolicy(Method):
         else:
             for x in d:
                 if "cup_position" not in x.extras or "cup_quaternion" not in x.extras:
-                    raise ValueError("tracking demonstrations need extras['cup_position'] and ['cup_quaternion']")
+                    raise ValueError(
+                        "tracking demonstrations need extras['cup_position'] and ['cup_quaternion']"
+                    )
             self._demo_cups = [x.extras["cup_position"].double().numpy() for x in d]
             self.model = TrackModel(
                 n_components=c.n_components,
@@ -604,9 +638,7 @@ class TrunkAttractorPolicy(Method):
                 reg_covar=c.reg_covar,
                 seed=c.seed,
                 gains=self.gains,
-            ).fit(
-                ts, ps, qs, [x.extras["cup_position"] for x in d], [x.extras["cup_quaternion"] for x in d]
-            )
+            ).fit(ts, ps, qs, [x.extras["cup_position"] for x in d], [x.extras["cup_quaternion"] for x in d])
         return []
 
     # ------------------------------------------------------------------ episodes
@@ -630,8 +662,12 @@ class TrunkAttractorPolicy(Method):
             qh = torch.cat([qh, qh[-1:].expand(n_hold, 4)])
             p, q, v, w = integrate_attractors(ph, align_to(qh, q0), dt, p0, q0, gains=self.gains)
             self._plan = {
-                "p": p.numpy(), "q": q.numpy(), "v": v.numpy(), "w": w.numpy(),
-                "p_hat": ph.numpy(), "q_hat": qh.numpy(),
+                "p": p.numpy(),
+                "q": q.numpy(),
+                "v": v.numpy(),
+                "w": w.numpy(),
+                "p_hat": ph.numpy(),
+                "q_hat": qh.numpy(),
             }
             self._frames = (fp.numpy(), fq.numpy())
         else:
@@ -679,7 +715,10 @@ class TrunkAttractorPolicy(Method):
         env = self._ctx.env if self._ctx is not None else None
         p = np.asarray(self._episode["p"]).reshape(-1, 3)
         dt = float(env.dt) if env is not None else 0.02
-        out: dict[str, float] = {"jerk_rms": _jerk(p, dt), "reference_jerk_rms": _jerk(np.asarray(self._episode["ref_p"]).reshape(-1, 3), dt)}
+        out: dict[str, float] = {
+            "jerk_rms": _jerk(p, dt),
+            "reference_jerk_rms": _jerk(np.asarray(self._episode["ref_p"]).reshape(-1, 3), dt),
+        }
         info = getattr(self, "_last_info", {})
         if self.cfg.task == "reach":
             out["final_position_error"] = float(info.get("position_error", float("nan")))
@@ -703,7 +742,9 @@ class TrunkAttractorPolicy(Method):
             out["attractor"] = self._plan["p_hat"]
             out["frames"] = self._frames
             assert isinstance(self.model, ReachModel)
-            m, c = self.model.fused_components(torch.as_tensor(self._frames[0]), torch.as_tensor(self._frames[1]))
+            m, c = self.model.fused_components(
+                torch.as_tensor(self._frames[0]), torch.as_tensor(self._frames[1])
+            )
             out["gaussians"] = (m.numpy(), c.numpy())
         elif env is not None:
             out["generated"] = np.asarray(self._episode["ref_p"]).reshape(-1, 3)
@@ -723,12 +764,21 @@ class TrunkAttractorPolicy(Method):
         for j, name in enumerate(self.model.frame_names):
             demos = [X[j, m, :, lo : lo + 3] for m in range(X.shape[1])]
             views.append(
-                ComponentView(f"{self.cfg.orientation} / {name} frame", tp.means[j, :, lo : lo + 3], tp.covariances[j, :, lo : lo + 3, lo : lo + 3], demos)
+                ComponentView(
+                    f"{self.cfg.orientation} / {name} frame",
+                    tp.means[j, :, lo : lo + 3],
+                    tp.covariances[j, :, lo : lo + 3, lo : lo + 3],
+                    demos,
+                )
             )
         return views
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
-        from lfd_torch.policies.attractor_plots import plot_reach_figure, plot_track_figure, plot_tracking_errors
+        from lfd_torch.policies.attractor_plots import (
+            plot_reach_figure,
+            plot_track_figure,
+            plot_tracking_errors,
+        )
 
         files = []
         for cond, trs in traces.items():
@@ -737,11 +787,21 @@ class TrunkAttractorPolicy(Method):
                 continue
             if self.cfg.task == "reach":
                 files.append(
-                    plot_reach_figure(self, data, output_dir / f"fig2_{cond}.png", title=f"{self.name}: {cond}")
+                    plot_reach_figure(
+                        self, data, output_dir / f"fig2_{cond}.png", title=f"{self.name}: {cond}"
+                    )
                 )
             else:
-                files.append(plot_track_figure(self, data, output_dir / f"fig3_{cond}.png", title=f"{self.name}: {cond}"))
-                files.append(plot_tracking_errors(data, output_dir / f"tracking_error_{cond}.png", title=f"{self.name}: {cond}"))
+                files.append(
+                    plot_track_figure(
+                        self, data, output_dir / f"fig3_{cond}.png", title=f"{self.name}: {cond}"
+                    )
+                )
+                files.append(
+                    plot_tracking_errors(
+                        data, output_dir / f"tracking_error_{cond}.png", title=f"{self.name}: {cond}"
+                    )
+                )
         return files
 
     def run_extensions(self) -> dict[str, Any]:

@@ -16,8 +16,17 @@ from lfd_torch.geometry.quat_np import quat_to_matrix
 __all__ = ["plot_reach_figure", "plot_track_figure", "plot_tracking_errors", "draw_cone"]
 
 
-def draw_cone(ax: Any, p: np.ndarray, q: np.ndarray, length: float = 0.06, radius: float = 0.02, color: Any = "0.5", alpha: float = 0.6) -> None:
-    """A cone at ``p`` opening along the z axis of the orientation ``q`` (a task frame, Fig. 2's grey cones)."""
+def draw_cone(
+    ax: Any,
+    p: np.ndarray,
+    q: np.ndarray,
+    length: float = 0.06,
+    radius: float = 0.02,
+    color: Any = "0.5",
+    alpha: float = 0.6,
+) -> None:
+    """A cone at ``p`` opening along the z axis of the orientation ``q`` (a task frame, Fig. 2's
+    grey cones)."""
     R = quat_to_matrix(np.asarray(q, float))
     u = np.linspace(0, 2 * np.pi, 16)
     h = np.linspace(0, 1, 4)
@@ -27,10 +36,14 @@ def draw_cone(ax: Any, p: np.ndarray, q: np.ndarray, length: float = 0.06, radiu
     ax.plot_surface(pts[..., 0], pts[..., 1], pts[..., 2], color=color, alpha=alpha, linewidth=0)
 
 
-def _arrows(ax: Any, p: np.ndarray, q: np.ndarray, every: int, color: str = "tab:blue", length: float = 0.05) -> None:
+def _arrows(
+    ax: Any, p: np.ndarray, q: np.ndarray, every: int, color: str = "tab:blue", length: float = 0.05
+) -> None:
     idx = np.arange(0, len(p), max(1, every))
     z = np.stack([quat_to_matrix(q[i])[:, 2] for i in idx])
-    ax.quiver(p[idx, 0], p[idx, 1], p[idx, 2], z[:, 0], z[:, 1], z[:, 2], length=length, color=color, linewidth=0.8)
+    ax.quiver(
+        p[idx, 0], p[idx, 1], p[idx, 2], z[:, 0], z[:, 1], z[:, 2], length=length, color=color, linewidth=0.8
+    )
 
 
 def _equal(ax: Any, pts: np.ndarray) -> None:
@@ -44,7 +57,9 @@ def _equal(ax: Any, pts: np.ndarray) -> None:
     ax.set_zlabel("z [m]")
 
 
-def plot_reach_figure(policy: Any, data: Sequence[dict[str, Any]], path: Path, title: str = "", n: int = 3) -> Path:
+def plot_reach_figure(
+    policy: Any, data: Sequence[dict[str, Any]], path: Path, title: str = "", n: int = 3
+) -> Path:
     """Fig. 2: per episode (up to ``n``) the demonstrations (grey), the frames (cones: start light, goal
     dark), the fused Gaussians (green ellipsoids), the reproduced path (black) with orientation arrows."""
     import matplotlib.pyplot as plt
@@ -75,7 +90,9 @@ def plot_reach_figure(policy: Any, data: Sequence[dict[str, Any]], path: Path, t
     return save_figure(fig, path, title)
 
 
-def plot_track_figure(policy: Any, data: Sequence[dict[str, Any]], path: Path, title: str = "", n: int = 3) -> Path:
+def plot_track_figure(
+    policy: Any, data: Sequence[dict[str, Any]], path: Path, title: str = "", n: int = 3
+) -> Path:
     """Fig. 3: the cup's poses (cones, grey getting darker towards the end), the EE path (black) with
     orientation arrows (blue) and the cup path (red)."""
     import matplotlib.pyplot as plt

@@ -51,7 +51,11 @@ def test_point_to_point_run_writes_results_and_fig2(tmp_path, method):
 @pytest.mark.slow
 def test_tracking_run_writes_results_and_fig3(tmp_path):
     run_experiment(
-        _cfg("trunk_tracking_quick", "trunk_track_quaternion", ["env.max_episode_time=3.0", "+env.task_kwargs.track_duration=3.0"]),
+        _cfg(
+            "trunk_tracking_quick",
+            "trunk_track_quaternion",
+            ["env.max_episode_time=3.0", "+env.task_kwargs.track_duration=3.0"],
+        ),
         tmp_path,
     )
     d = json.loads((tmp_path / "results.json").read_text())

@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 import torch
 
-from lfd_torch.geometry import frames_from_poses, project_to_frames, quat_conj, quat_mul, quat_slerp, random_quat
+from lfd_torch.geometry import (
+    frames_from_poses,
+    project_to_frames,
+    quat_conj,
+    quat_mul,
+    quat_slerp,
+    random_quat,
+)
 from lfd_torch.mixtures import TPGMM
 from lfd_torch.policies.attractor import (
     AttractorGains,
@@ -26,9 +33,17 @@ def _demo(seed: int, n: int = 200, T: float = 4.0):
     t = torch.linspace(0, T, n, dtype=torch.float64)
     s = t / T
     s = s**3 * (10 - 15 * s + 6 * s**2)
-    p0 = torch.tensor([0.3, 0.0, 0.5], dtype=torch.float64) + 0.02 * torch.randn(3, generator=g, dtype=torch.float64)
-    p1 = torch.tensor([-0.1, 0.3, 0.45], dtype=torch.float64) + 0.02 * torch.randn(3, generator=g, dtype=torch.float64)
-    p = p0 + (p1 - p0) * s[:, None] + 0.05 * torch.sin(math.pi * s)[:, None] * torch.tensor([0, 0, 1.0], dtype=torch.float64)
+    p0 = torch.tensor([0.3, 0.0, 0.5], dtype=torch.float64) + 0.02 * torch.randn(
+        3, generator=g, dtype=torch.float64
+    )
+    p1 = torch.tensor([-0.1, 0.3, 0.45], dtype=torch.float64) + 0.02 * torch.randn(
+        3, generator=g, dtype=torch.float64
+    )
+    p = (
+        p0
+        + (p1 - p0) * s[:, None]
+        + 0.05 * torch.sin(math.pi * s)[:, None] * torch.tensor([0, 0, 1.0], dtype=torch.float64)
+    )
     q0 = torch.tensor([0.9, 0.1, 0.4, 0.0], dtype=torch.float64)
     q1 = torch.tensor([0.8, -0.5, -0.3, 0.1], dtype=torch.float64)
     q0, q1 = q0 / q0.norm(), q1 / q1.norm()
@@ -41,7 +56,9 @@ def test_paper_gains_damping_ratios_and_critical_setting():
     assert g.position_damping_ratio == pytest.approx(50 / (2 * math.sqrt(500)))  # 1.118
     assert g.orientation_damping_ratio == pytest.approx(25 / (2 * math.sqrt(250)))  # 0.791
     c = AttractorGains.critically_damped()
-    assert c.position_damping_ratio == pytest.approx(1.0) and c.orientation_damping_ratio == pytest.approx(1.0)
+    assert c.position_damping_ratio == pytest.approx(1.0) and c.orientation_damping_ratio == pytest.approx(
+        1.0
+    )
     with pytest.raises(ValueError, match="kp"):
         AttractorGains(kp=0)
 
@@ -57,7 +74,9 @@ def test_encoding_then_integrating_eq_1_2_reproduces_the_demonstration(gains):
         ph[1:], qh[1:], dt, p[0], q[0], v0=v0, gains=gains, substeps=20, p_hat0=ph[0], q_hat0=qh[0]
     )
     assert (pr - p[1:]).norm(dim=-1).max() < 1e-3
-    ang = 2 * torch.atan2(quat_mul(qr, quat_conj(q[1:]))[:, 1:].norm(dim=-1), quat_mul(qr, quat_conj(q[1:]))[:, 0].abs())
+    ang = 2 * torch.atan2(
+        quat_mul(qr, quat_conj(q[1:]))[:, 1:].norm(dim=-1), quat_mul(qr, quat_conj(q[1:]))[:, 0].abs()
+    )
     assert float(ang.max()) < math.radians(1.0)
 
 
@@ -68,8 +87,14 @@ def test_quaternion_matrix_frames_project_to_frame_relative_orientation():
     oj = torch.randn(2, 3, generator=g, dtype=torch.float64)
     f = frames_from_poses(oj, qj, input="time", with_quaternion=True)
     assert f.A.shape == (2, 8, 8)
-    xi = torch.cat([torch.tensor([[0.5]], dtype=torch.float64), torch.randn(1, 3, generator=g, dtype=torch.float64),
-                    random_quat(1, generator=g, dtype=torch.float64)], -1)
+    xi = torch.cat(
+        [
+            torch.tensor([[0.5]], dtype=torch.float64),
+            torch.randn(1, 3, generator=g, dtype=torch.float64),
+            random_quat(1, generator=g, dtype=torch.float64),
+        ],
+        -1,
+    )
     X = project_to_frames(xi, f.A, f.b)  # (2, 1, 8)
     for j in range(2):
         assert torch.allclose(X[j, 0, 4:], quat_mul(quat_conj(qj[j]), xi[0, 4:]), atol=1e-12)
@@ -81,7 +106,9 @@ def test_existing_tpgmm_serves_the_full_pose_model_eq_3():
     transformed Gaussians followed by GMR, computed here independently in numpy."""
     demos = [_demo(s) for s in range(4)]
     model = ReachModel(n_components=3, n_points=60).fit(
-        [d[0] for d in demos], [d[1] for d in demos], [d[2] for d in demos],
+        [d[0] for d in demos],
+        [d[1] for d in demos],
+        [d[2] for d in demos],
         torch.stack([torch.stack([d[3][0], d[4][0]]) for d in demos]),
         torch.stack([torch.stack([d[3][1], d[4][1]]) for d in demos]),
     )
@@ -102,7 +129,12 @@ def test_existing_tpgmm_serves_the_full_pose_model_eq_3():
             mk = Sk @ sum(np.linalg.inv(A[j] @ S[j, k] @ A[j].T) @ (A[j] @ mu[j, k] + b[j]) for j in range(2))
             m_k.append(mk)
             S_k.append(Sk)
-        h = np.array([w[k] * np.exp(-0.5 * (tn - m_k[k][0]) ** 2 / S_k[k][0, 0]) / np.sqrt(S_k[k][0, 0]) for k in range(3)])
+        h = np.array(
+            [
+                w[k] * np.exp(-0.5 * (tn - m_k[k][0]) ** 2 / S_k[k][0, 0]) / np.sqrt(S_k[k][0, 0])
+                for k in range(3)
+            ]
+        )
         h /= h.sum()
         y = sum(h[k] * (m_k[k][1:] + S_k[k][1:, 0] / S_k[k][0, 0] * (tn - m_k[k][0])) for k in range(3))
         assert np.allclose(ph[n].numpy(), y[:3], atol=1e-8)
@@ -114,7 +146,9 @@ def test_frame_quaternion_sign_does_not_change_the_reproduction():
     """Double cover: a new frame given as -q reproduces the same poses (hemisphere handling)."""
     demos = [_demo(s) for s in range(4)]
     model = ReachModel(n_components=3, n_points=60).fit(
-        [d[0] for d in demos], [d[1] for d in demos], [d[2] for d in demos],
+        [d[0] for d in demos],
+        [d[1] for d in demos],
+        [d[2] for d in demos],
         torch.stack([torch.stack([d[3][0], d[4][0]]) for d in demos]),
         torch.stack([torch.stack([d[3][1], d[4][1]]) for d in demos]),
     )
@@ -132,7 +166,9 @@ def test_frame_quaternion_sign_does_not_change_the_reproduction():
 def test_both_orientation_forms_generalise_to_new_frames(orientation):
     demos = [_demo(s) for s in range(6)]
     model = ReachModel(n_components=3, n_points=60, orientation=orientation).fit(
-        [d[0] for d in demos], [d[1] for d in demos], [d[2] for d in demos],
+        [d[0] for d in demos],
+        [d[1] for d in demos],
+        [d[2] for d in demos],
         torch.stack([torch.stack([d[3][0], d[4][0]]) for d in demos]),
         torch.stack([torch.stack([d[3][1], d[4][1]]) for d in demos]),
     )
@@ -149,10 +185,18 @@ def _track_demo(seed: int, n: int = 150):
     g = torch.Generator().manual_seed(seed)
     t = torch.linspace(0, 6, n, dtype=torch.float64)
     ph = torch.rand(3, 3, generator=g, dtype=torch.float64) * 6
-    cup = torch.stack([0.2 + 0.1 * torch.sin(0.5 * t + ph[0, 0]), 0.1 * torch.sin(0.7 * t + ph[1, 0]),
-                       0.5 + 0.05 * torch.sin(0.3 * t + ph[2, 0])], -1)
+    cup = torch.stack(
+        [
+            0.2 + 0.1 * torch.sin(0.5 * t + ph[0, 0]),
+            0.1 * torch.sin(0.7 * t + ph[1, 0]),
+            0.5 + 0.05 * torch.sin(0.3 * t + ph[2, 0]),
+        ],
+        -1,
+    )
     ang = 0.3 * torch.sin(0.4 * t + ph[0, 1])
-    cq = torch.stack([torch.cos(ang / 2), torch.zeros_like(ang), torch.sin(ang / 2), torch.zeros_like(ang)], -1)
+    cq = torch.stack(
+        [torch.cos(ang / 2), torch.zeros_like(ang), torch.sin(ang / 2), torch.zeros_like(ang)], -1
+    )
     offset = torch.tensor([0.0, 0.0, -0.05], dtype=torch.float64)
     from lfd_torch.geometry import quat_rotate
 
@@ -162,7 +206,13 @@ def _track_demo(seed: int, n: int = 150):
 
 def test_tracking_input_rows_carry_information_only_in_the_world_form():
     demos = [_track_demo(s) for s in range(4)]
-    args = ([d[0] for d in demos], [d[1] for d in demos], [d[2] for d in demos], [d[3] for d in demos], [d[4] for d in demos])
+    args = (
+        [d[0] for d in demos],
+        [d[1] for d in demos],
+        [d[2] for d in demos],
+        [d[3] for d in demos],
+        [d[4] for d in demos],
+    )
     lit = TrackModel(n_components=3, input_frame="object").fit(*args)
     ours = TrackModel(n_components=3, input_frame="world").fit(*args)
     x_lit = lit.X_frames[0, 0, :, :3]
@@ -174,9 +224,11 @@ def test_tracking_input_rows_carry_information_only_in_the_world_form():
     assert (p_hat - new[1]).norm(dim=-1).mean() < 0.02
     # the literal form's cup-frame Gaussians have a degenerate input block (floored variance only),
     # so its cup-frame regression cannot depend on where the cup is
-    assert float(lit.tpgmm.covariances[0, :, :3, :3].diagonal(dim1=-2, dim2=-1).max()) < 1e-6 * float(
-        ours.tpgmm.covariances[0, :, :3, :3].diagonal(dim1=-2, dim2=-1).max()
-    ) or float(lit.tpgmm.means[0, :, :3].abs().max()) < 1e-9
+    assert (
+        float(lit.tpgmm.covariances[0, :, :3, :3].diagonal(dim1=-2, dim2=-1).max())
+        < 1e-6 * float(ours.tpgmm.covariances[0, :, :3, :3].diagonal(dim1=-2, dim2=-1).max())
+        or float(lit.tpgmm.means[0, :, :3].abs().max()) < 1e-9
+    )
 
 
 def test_config_rejects_bad_values():

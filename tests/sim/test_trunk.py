@@ -11,8 +11,13 @@ import pytest
 
 from lfd_torch.geometry.quat_np import quat_slerp, rotation_error
 from lfd_torch.sim.trunk import TRUNK_ENV_IDS
-from lfd_torch.sim.trunk.env import NOMINAL_GOAL, NOMINAL_START, TrunkReachEnv, TrunkTrackEnv, cc_lengths
-from lfd_torch.sim.trunk.model import TrunkSpec, build_trunk_model, constant_curvature_fk, segment_cc_parameters
+from lfd_torch.sim.trunk.env import NOMINAL_START, TrunkReachEnv, TrunkTrackEnv, cc_lengths
+from lfd_torch.sim.trunk.model import (
+    TrunkSpec,
+    build_trunk_model,
+    constant_curvature_fk,
+    segment_cc_parameters,
+)
 from lfd_torch.sim.trunk.teacher import KinestheticTeacher, make_teacher_env, measure_compliance, posture_hold
 
 
@@ -34,7 +39,10 @@ def test_cc_lengths_invert_segment_cc_parameters():
     u = cc_lengths(params)
     for s in range(3):
         L, th, ph = segment_cc_parameters(u[3 * s : 3 * s + 3], TrunkSpec().radii[s])
-        assert np.allclose([L, th, np.cos(ph), np.sin(ph)], [params[s, 0], params[s, 1], np.cos(params[s, 2]), np.sin(params[s, 2])])
+        assert np.allclose(
+            [L, th, np.cos(ph), np.sin(ph)],
+            [params[s, 0], params[s, 1], np.cos(params[s, 2]), np.sin(params[s, 2])],
+        )
 
 
 def test_chain_tip_is_close_to_constant_curvature_kinematics_on_random_actuations():
@@ -94,7 +102,9 @@ def test_compliance_is_a_few_centimetres_per_newton(env):
 
 def test_taught_posture_holds_after_release_and_springs_back_without_compliance():
     u = cc_lengths(NOMINAL_START)
-    on = posture_hold(TrunkReachEnv(randomize_goal=False, action_mode="lengths", compliance=True), u, [2.0, 0, 0])
+    on = posture_hold(
+        TrunkReachEnv(randomize_goal=False, action_mode="lengths", compliance=True), u, [2.0, 0, 0]
+    )
     off = posture_hold(TrunkReachEnv(randomize_goal=False, action_mode="lengths"), u, [2.0, 0, 0])
     assert on["posture_updates"] > 0 and off["posture_updates"] == 0
     assert on["pushed"] > 5 * off["pushed"]  # the trunk yields to the hand
@@ -115,8 +125,15 @@ def test_gym_ids_are_registered_and_runner_kwargs_accepted():
     import lfd_torch.sim  # noqa: F401
 
     for task, env_id in TRUNK_ENV_IDS.items():
-        e = gym.make(env_id, robot="trunk", policy_rate=50.0, max_episode_time=1.0, force_limit=60.0,
-                     abort_on_collision=False, randomize_goal=False).unwrapped
+        e = gym.make(
+            env_id,
+            robot="trunk",
+            policy_rate=50.0,
+            max_episode_time=1.0,
+            force_limit=60.0,
+            abort_on_collision=False,
+            randomize_goal=False,
+        ).unwrapped
         assert e.task == task and e.dt == pytest.approx(0.02)
 
 

@@ -41,7 +41,10 @@ __all__ = [
 ]
 
 #: task name -> Gymnasium id
-TRUNK_ENV_IDS: dict[str, str] = {"trunk_reach": "lfd_torch/TrunkReach-v0", "trunk_track": "lfd_torch/TrunkTrack-v0"}
+TRUNK_ENV_IDS: dict[str, str] = {
+    "trunk_reach": "lfd_torch/TrunkReach-v0",
+    "trunk_track": "lfd_torch/TrunkTrack-v0",
+}
 
 for _id, _entry in (
     ("lfd_torch/TrunkReach-v0", "lfd_torch.sim.trunk.env:TrunkReachEnv"),

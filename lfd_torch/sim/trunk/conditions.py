@@ -40,7 +40,9 @@ def _trunk_retrieval(req: ConditionRequest) -> list[EpisodeSpec]:
             desc = {"demo": i}
         else:
             if d.action is None or d.goal_pose is None:
-                raise ValueError(f"trunk_retrieval: demonstration {i} has no action (start lengths) or goal pose")
+                raise ValueError(
+                    f"trunk_retrieval: demonstration {i} has no action (start lengths) or goal pose"
+                )
             opts = {
                 "start_lengths": _t(d.action[0]),
                 "goal_pose": (_t(d.goal_pose.position), _t(d.goal_pose.quaternion)),
@@ -63,12 +65,20 @@ def _trunk_novel(req: ConditionRequest) -> list[EpisodeSpec]:
     specs = []
     for i in range(n):
         if isinstance(env, TrunkTrackEnv):
-            specs.append(EpisodeSpec("trunk_novel", i, base + i, {"cup_seed": base + i}, {"cup_seed": base + i}))
+            specs.append(
+                EpisodeSpec("trunk_novel", i, base + i, {"cup_seed": base + i}, {"cup_seed": base + i})
+            )
             continue
         rng = np.random.default_rng([base, i])
         u0 = env.draw_lengths(NOMINAL_START, rng)
         ug = env.draw_lengths(NOMINAL_GOAL, rng)
         specs.append(
-            EpisodeSpec("trunk_novel", i, base + i, {"start_lengths": _t(u0), "goal_lengths": _t(ug)}, {"goal_lengths": list(_t(ug))})
+            EpisodeSpec(
+                "trunk_novel",
+                i,
+                base + i,
+                {"start_lengths": _t(u0), "goal_lengths": _t(ug)},
+                {"goal_lengths": list(_t(ug))},
+            )
         )
     return specs

@@ -69,9 +69,11 @@ __all__ = [
 ]
 
 
-def cc_lengths(params: np.ndarray, spec: TrunkSpec = TrunkSpec()) -> np.ndarray:
+def cc_lengths(params: np.ndarray, spec: TrunkSpec | None = None) -> np.ndarray:
     """Chamber lengths (9,) of constant-curvature segment parameters ``(L, theta, phi)`` x 3, (3, 3):
-    ``l_i = L - theta d_s cos(alpha_i - phi)`` (inverse of ``segment_cc_parameters``)."""
+    ``l_i = L - theta d_s cos(alpha_i - phi)`` (inverse of ``segment_cc_parameters``), clipped to the
+    actuated range; ``spec`` default: :class:`TrunkSpec` ()."""
+    spec = spec or TrunkSpec()
     p = np.asarray(params, float).reshape(3, 3)
     out = [p[s, 0] - p[s, 1] * spec.radii[s] * np.cos(CHAMBER_ANGLES - p[s, 2]) for s in range(3)]
     return np.clip(np.concatenate(out), *spec.length_range)
@@ -319,7 +321,9 @@ class TrunkEnvBase(gym.Env):
     def _pose_control(self, a: np.ndarray) -> None:
         a = np.asarray(a, float)
         if a.shape != (13,) or not np.isfinite(a).all():
-            raise ValueError(f"a 'pose' action must be a finite (13,) array [p, q, v, w], got shape {a.shape}")
+            raise ValueError(
+                f"a 'pose' action must be a finite (13,) array [p, q, v, w], got shape {a.shape}"
+            )
         p_d, q_d = a[:3], as_quat(a[3:7], "action quaternion")
         p, q = self.ee_pose()
         c = self.cfg
@@ -515,19 +519,29 @@ class TrunkReachEnv(TrunkEnvBase):
     def _reset_task(self, options: dict[str, Any]) -> None:
         unknown = sorted(set(options) - set(self.OPTIONS))
         if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown} for {type(self).__name__}; known: {list(self.OPTIONS)}")
+            raise ValueError(
+                f"unknown reset option(s) {unknown} for {type(self).__name__}; known: {list(self.OPTIONS)}"
+            )
         rng = self.np_random
         if "start_lengths" in options:
             u0 = as_vector(options["start_lengths"], 9, "start_lengths")
         else:
-            u0 = self.draw_lengths(NOMINAL_START, rng) if self.randomize_goal else cc_lengths(NOMINAL_START, self.trunk_spec)
+            u0 = (
+                self.draw_lengths(NOMINAL_START, rng)
+                if self.randomize_goal
+                else cc_lengths(NOMINAL_START, self.trunk_spec)
+            )
         if "goal_pose" in options:
             self.goal_pose = _pose_option(options["goal_pose"], "goal_pose")
         else:
             if "goal_lengths" in options:
                 ug = as_vector(options["goal_lengths"], 9, "goal_lengths")
             else:
-                ug = self.draw_lengths(NOMINAL_GOAL, rng) if self.randomize_goal else cc_lengths(NOMINAL_GOAL, self.trunk_spec)
+                ug = (
+                    self.draw_lengths(NOMINAL_GOAL, rng)
+                    if self.randomize_goal
+                    else cc_lengths(NOMINAL_GOAL, self.trunk_spec)
+                )
             self.goal_pose = self.settle(ug)
         self.start_lengths = u0
         self.start_pose = self.settle(u0)
@@ -554,13 +568,17 @@ class TrunkTrackEnv(TrunkEnvBase):
     def _reset_task(self, options: dict[str, Any]) -> None:
         unknown = sorted(set(options) - set(self.OPTIONS))
         if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown} for {type(self).__name__}; known: {list(self.OPTIONS)}")
+            raise ValueError(
+                f"unknown reset option(s) {unknown} for {type(self).__name__}; known: {list(self.OPTIONS)}"
+            )
         if "cup_trajectory" in options:
             try:
                 cp = np.asarray(options["cup_trajectory"][0], float)
                 cq = np.asarray(options["cup_trajectory"][1], float)
             except (TypeError, IndexError, ValueError) as err:
-                raise ValueError("option cup_trajectory must be (positions (N, 3), quaternions (N, 4))") from err
+                raise ValueError(
+                    "option cup_trajectory must be (positions (N, 3), quaternions (N, 4))"
+                ) from err
             if cp.ndim != 2 or cp.shape[1] != 3 or cq.shape != (len(cp), 4) or not np.isfinite(cp).all():
                 raise ValueError(
                     f"option cup_trajectory must be finite (N, 3) positions and (N, 4) quaternions, got "
@@ -641,7 +659,9 @@ class TrunkTrackEnv(TrunkEnvBase):
             J = self.pose_jacobian()
             e = np.concatenate([p_t - p, 0.2 * rotation_error(q_t, q)])
             Jw = np.diag([1, 1, 1, 0.2, 0.2, 0.2]) @ J
-            u = np.clip(u + Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-4 * np.eye(6), e), *self.trunk_spec.length_range)
+            u = np.clip(
+                u + Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-4 * np.eye(6), e), *self.trunk_spec.length_range
+            )
         return u
 
     def _cup_index(self, time_s: float) -> int:
@@ -691,4 +711,3 @@ class TrunkTrackEnv(TrunkEnvBase):
 
     def _errors(self) -> tuple[float, float]:
         return super()._errors()
-

@@ -131,9 +131,13 @@ def trunk_mjcf(spec: TrunkSpec = TrunkSpec(), *, with_cup: bool = False) -> str:
     # anchor sites of segment 0's chambers on the base
     for i, a in enumerate(CHAMBER_ANGLES):
         r = spec.radii[0]
-        lines.append(f'<site name="s0_c{i}_anchor" pos="{_f(r * np.cos(a))} {_f(r * np.sin(a))} 0" size="0.004"/>')
+        lines.append(
+            f'<site name="s0_c{i}_anchor" pos="{_f(r * np.cos(a))} {_f(r * np.sin(a))} 0" size="0.004"/>'
+        )
     depth = 1
-    sites: dict[tuple[int, int], list[str]] = {(s, i): [f"s{s}_c{i}_anchor"] for s in range(1) for i in range(3)}
+    sites: dict[tuple[int, int], list[str]] = {
+        (s, i): [f"s{s}_c{i}_anchor"] for s in range(1) for i in range(3)
+    }
     colors = ("0.85 0.55 0.2 1", "0.8 0.65 0.3 1", "0.75 0.75 0.45 1")
     for s in range(3):
         r = spec.radii[s]
@@ -158,7 +162,8 @@ def trunk_mjcf(spec: TrunkSpec = TrunkSpec(), *, with_cup: bool = False) -> str:
             for i, a in enumerate(CHAMBER_ANGLES):
                 name = f"s{s}_c{i}_l{k}"
                 lines.append(
-                    f'<site name="{name}" pos="{_f(r * np.cos(a))} {_f(r * np.sin(a))} {_f(h)}" size="0.004"/>'
+                    f'<site name="{name}" pos="{_f(r * np.cos(a))} {_f(r * np.sin(a))} {_f(h)}" '
+                    'size="0.004"/>'
                 )
                 sites[(s, i)].append(name)
             if k == spec.n_links - 1 and s < 2:
@@ -166,7 +171,8 @@ def trunk_mjcf(spec: TrunkSpec = TrunkSpec(), *, with_cup: bool = False) -> str:
                 for i, a in enumerate(CHAMBER_ANGLES):
                     name = f"s{s + 1}_c{i}_anchor"
                     lines.append(
-                        f'<site name="{name}" pos="{_f(rn * np.cos(a))} {_f(rn * np.sin(a))} {_f(h)}" size="0.004"/>'
+                        f'<site name="{name}" pos="{_f(rn * np.cos(a))} {_f(rn * np.sin(a))} '
+                        f'{_f(h)}" size="0.004"/>'
                     )
                     sites[(s + 1, i)] = [name]
             depth += 1
@@ -197,7 +203,8 @@ def trunk_mjcf(spec: TrunkSpec = TrunkSpec(), *, with_cup: bool = False) -> str:
         )
     return f"""<mujoco model="bha_trunk">
   <compiler angle="radian"/>
-  <option timestep="{_f(spec.timestep)}" gravity="0 0 {_f(-spec.gravity)}" integrator="implicitfast" jacobian="dense"/>
+  <option timestep="{_f(spec.timestep)}" gravity="0 0 {_f(-spec.gravity)}"
+    integrator="implicitfast" jacobian="dense"/>
   <default><geom contype="0" conaffinity="0"/></default>
   <worldbody>
     <light pos="0 0 2" dir="0 0 -1"/>

@@ -329,7 +329,11 @@ def record_trunk_demonstrations(
     teacher = KinestheticTeacher(env)
     demos = []
     for i in tqdm(range(n), desc=f"demos {task}", disable=not progress, leave=False):
-        rec = teacher.demonstrate_reach(seed + i) if task == "trunk_reach" else teacher.demonstrate_track(seed + i)
+        rec = (
+            teacher.demonstrate_reach(seed + i)
+            if task == "trunk_reach"
+            else teacher.demonstrate_track(seed + i)
+        )
         extras = {"hand_wrench": torch.as_tensor(rec["hand"])}
         if "cup_position" in rec:
             extras["cup_position"] = torch.as_tensor(rec["cup_position"])
@@ -341,7 +345,9 @@ def record_trunk_demonstrations(
                 ee_position=torch.as_tensor(rec["ee_position"]),
                 ee_quaternion=torch.as_tensor(rec["ee_quaternion"]),
                 action=torch.as_tensor(rec["commands"]),
-                initial_pose=Pose(torch.as_tensor(rec["initial_pose"][0]), torch.as_tensor(rec["initial_pose"][1])),
+                initial_pose=Pose(
+                    torch.as_tensor(rec["initial_pose"][0]), torch.as_tensor(rec["initial_pose"][1])
+                ),
                 goal_pose=Pose(torch.as_tensor(rec["goal_pose"][0]), torch.as_tensor(rec["goal_pose"][1])),
                 success=bool(rec["success"]),
                 task="move the trunk's end-effector from the start pose to the goal pose"
