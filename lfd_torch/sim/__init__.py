@@ -29,8 +29,6 @@ ENV_IDS: dict[str, str] = {
     "pcb_insertion": "lfd_torch/PCBInsertion-v0",
     "peg_in_hole": "lfd_torch/PegInHole-v0",
     "snap_fit": "lfd_torch/SnapFit-v0",
-    "trunk_reach": "lfd_torch/TrunkReach-v0",  # seed 004, registered by lfd_torch.sim.trunk
-    "trunk_track": "lfd_torch/TrunkTrack-v0",
 }
 
 _ENTRY = {

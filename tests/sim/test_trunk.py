@@ -137,6 +137,13 @@ def test_gym_ids_are_registered_and_runner_kwargs_accepted():
         assert e.task == task and e.dt == pytest.approx(0.02)
 
 
+@pytest.mark.parametrize("cls", [TrunkReachEnv, TrunkTrackEnv])
+def test_env_checker_passes(cls):
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(cls(track_duration=1.0) if cls is TrunkTrackEnv else cls(), skip_render_check=True)
+
+
 def test_bad_input_is_named(env):
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(options={"goal": 1})
