@@ -97,3 +97,18 @@ __all__ = [
     "peg_in_hole_scene",
     "snap_fit_scene",
 ]
+
+# seed 001's insert-and-rotate task (issue 13), registered here
+import gymnasium as _gym  # noqa: E402
+
+from lfd_torch.sim.tasks.insert_rotate import InsertRotateEnv  # noqa: E402
+from lfd_torch.sim.tasks.insert_rotate_scene import BayonetSpec, insert_rotate_scene  # noqa: E402
+
+__all__ += ["InsertRotateEnv", "BayonetSpec", "insert_rotate_scene"]
+if "lfd_torch/InsertRotate-v0" not in _gym.registry:
+    _gym.register(
+        id="lfd_torch/InsertRotate-v0",
+        entry_point="lfd_torch.sim.tasks.insert_rotate:InsertRotateEnv",
+        disable_env_checker=True,
+        order_enforce=True,
+    )
