@@ -307,3 +307,40 @@ def _peg_start(req: ConditionRequest) -> list[EpisodeSpec]:
         raise ValueError(f"eval.condition_params.peg_start.n_episodes must be >= 1, got {n}")
     base = int(req.settings.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 50_000
     return [EpisodeSpec("peg_start", i, base + i) for i in range(n)]
+
+
+# ---------------------------------------------------------------------------------- insert and rotate
+def insert_rotate_specs(
+    env: Any, condition: str, n: int, base_seed: int, *, joint3: float | None = None
+) -> list[EpisodeSpec]:
+    """``n`` starts of the insert-and-rotate task (seed 001): the env's start distribution (its
+    ``start_center`` +- ``start_box``, lug yaw ``-lock_deg`` +- ``start_yaw_deg``), reset seeds
+    ``base_seed + i``, each turned into ``initial_joints`` with joint 3 at ``joint3`` (the teacher's
+    fixed value; default 0, :data:`~lfd_torch.sim.robot.panda.Q_HOME`'s), so an episode starts as the
+    joint-3-fixed demonstrations do. Leaves the env reset to the last start."""
+    from lfd_torch.sim.insert_rotate_teacher import InsertRotateTeacher
+
+    if int(n) < 0:
+        raise ValueError(f"the number of insert-and-rotate episodes must be >= 0, got {n}")
+    teacher = InsertRotateTeacher(env, joint3=joint3)
+    specs = []
+    for i in range(int(n)):
+        seed = int(base_seed) + i
+        env.reset(seed=seed)
+        tip, yaw = env.part_in_fixture().copy(), env.lug_angle()
+        q = teacher.start_joints(tip, yaw)
+        desc = {"start_tip": [float(v) for v in tip], "start_yaw_deg": float(np.degrees(yaw))}
+        specs.append(EpisodeSpec(condition, i, seed, {"initial_joints": _floats(q)}, desc))
+    return specs
+
+
+@register_condition("insert_rotate_start")
+def _insert_rotate_start(req: ConditionRequest) -> list[EpisodeSpec]:
+    """Seed 001's task at the demonstrated receptacle pose from ``n_episodes`` (default 10) starts of
+    the env's start distribution (:func:`insert_rotate_specs`), seeds
+    ``novel_seed + 10_000 * run_seed + 60_000 + i`` (apart from the teacher's and the training starts)."""
+    n = int(req.settings.get("n_episodes", 10))
+    if n < 1:
+        raise ValueError(f"eval.condition_params.insert_rotate_start.n_episodes must be >= 1, got {n}")
+    base = int(req.settings.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 60_000
+    return insert_rotate_specs(req.env, "insert_rotate_start", n, base)

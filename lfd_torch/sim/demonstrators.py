@@ -490,7 +490,8 @@ def record_demonstrations(
 ) -> DemonstrationSet:
     """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
 
-    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"``.
+    :param task: ``"pcb_insertion"``, ``"peg_in_hole"``, ``"snap_fit"`` or ``"insert_rotate"`` (seed 001's
+        joint-space teacher, :func:`lfd_torch.sim.insert_rotate_teacher.record_insert_rotate_demonstrations`).
     :param n: number of demonstrations.
     :param seed: base seed; demonstration ``i`` uses ``seed + i`` (initial pose, style draws).
     :param fps: recording rate [Hz].
@@ -506,6 +507,14 @@ def record_demonstrations(
     :returns: a :class:`DemonstrationSet` at ``fps`` with ``robot_type="panda"``; every demonstration
         carries its ``success`` flag (failed ones are kept, not filtered).
     """
+    if task == "insert_rotate":  # seed 001's joint-space teacher (its own module)
+        from lfd_torch.sim.insert_rotate_teacher import record_insert_rotate_demonstrations
+
+        if hold_after_success or style is not None:
+            raise ValueError("the insert_rotate teacher has its own style (TeacherStyle) and no hold_after_success")
+        return record_insert_rotate_demonstrations(
+            n, seed, fps=fps, progress=progress, env_kwargs=env_kwargs, task_kwargs=task_kwargs
+        )
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")
     config = {"terminate_on_success": not hold_after_success, **(env_kwargs or {})}

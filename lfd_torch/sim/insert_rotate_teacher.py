@@ -20,7 +20,9 @@ Human features (:class:`TeacherStyle`, seed 001 sec. I and Fig. 5; all draws uni
 * **overshoot near the fit**: the approach aims past the slot entry by ``overshoot`` (2-5 mm) along
   the approach direction plus a sideways error (+-1.5 mm), then comes back in ``realign`` (1-2)
   corrections (each leaving ``realign_residual`` (30 %) of the error), the closed-loop visual servo
-  of a person at a small-clearance fit;
+  of a person at a small-clearance fit; the descent starts while the last correction is still
+  ``descend_early`` (20-60 %) of its way from done, and the rotation while the descent still has
+  ``rotate_early`` (0.5-1.5 mm, less than the 2 mm above the lug) to go -- a person anticipates;
 * **hesitation**: the approach stalls (a creep at 3 % speed) for ``hesitation`` (0.2-0.6 s) at a
   random point, and the teacher pauses at the slot entry for ``entry_pause`` (0.2-0.5 s);
 * **trembling**: low-pass filtered (``tremble_cutoff`` 4 Hz, first order) Gaussian noise on the six
@@ -45,7 +47,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from lfd_torch.data.demonstration import Demonstration, DemonstrationSet, Pose
+from lfd_torch.data.demonstration import Demonstration, DemonstrationSet, Pose, align_quaternion_signs
 from lfd_torch.geometry.quat_np import as_quat, rotation_error
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.panda import JOINT_LOWER, JOINT_UPPER, Q_HOME
@@ -82,25 +84,32 @@ class TeacherStyle:
     :param overshoot_side: sideways error of the overshoot [m] (+-).
     :param realign: number of re-alignment moves (ints, inclusive). :param realign_residual: error
         fraction left by each re-alignment but the last.
-    :param hesitation: mid-approach stall [s]. :param entry_pause: pause at the slot entry [s].
+    :param hesitation: mid-approach stall [s]. :param entry_pause: pause at the (overshot) slot entry [s].
+    :param descend_early: share of the last re-alignment still to go when the descent starts.
+    :param rotate_early: height [m] of the descent still to go when the rotation starts.
     :param tremble: joint reference noise standard deviation [rad]. :param tremble_cutoff: its low-pass [Hz].
     :param hold: hold at the end [s].
+    :param joint3_scatter: the teacher *tries* to hold joint 3 fixed (sec. III-B): each demonstration
+        holds it at ``joint3`` plus a uniform draw in +-this [rad] (fixed within the demonstration).
     """
 
     approach_speed: tuple[float, float] = (0.06, 0.10)
     insert_speed: tuple[float, float] = (0.015, 0.025)
     rotate_speed: tuple[float, float] = (25.0, 40.0)
-    entry_height: float = 0.006
+    entry_height: float = 0.004
     bend: tuple[float, float] = (0.02, 0.03)
-    overshoot: tuple[float, float] = (0.002, 0.005)
-    overshoot_side: float = 0.0015
+    overshoot: tuple[float, float] = (0.003, 0.008)
+    overshoot_side: float = 0.003
     realign: tuple[int, int] = (1, 2)
     realign_residual: float = 0.3
     hesitation: tuple[float, float] = (0.2, 0.6)
     entry_pause: tuple[float, float] = (0.2, 0.5)
+    descend_early: tuple[float, float] = (0.3, 0.9)
+    rotate_early: tuple[float, float] = (0.0005, 0.0015)
     tremble: float = 4e-4
     tremble_cutoff: float = 4.0
     hold: float = 0.4
+    joint3_scatter: float = 0.3
 
 
 #: no human feature: the nominal, collision-free motion (mid speeds, no overshoot / pause / tremble)
@@ -114,7 +123,10 @@ NOMINAL_STYLE = TeacherStyle(
     realign=(0, 0),
     hesitation=(0.0, 0.0),
     entry_pause=(0.3, 0.3),
+    descend_early=(0.0, 0.0),
+    rotate_early=(0.0, 0.0),
     tremble=0.0,
+    joint3_scatter=0.0,
 )
 
 
@@ -199,92 +211,83 @@ class InsertRotateTeacher:
         self._scratch = mujoco.MjData(env.model)
 
     # ------------------------------------------------------------------ planning
-    def start_joints(self, tip: np.ndarray, yaw: float) -> np.ndarray:
-        """Joint angles (7,) with joint 3 at :attr:`joint3` for a part-site start ``tip`` / lug ``yaw``."""
+    def start_joints(self, tip: np.ndarray, yaw: float, joint3: float | None = None) -> np.ndarray:
+        """Joint angles (7,) with joint 3 at ``joint3`` (default :attr:`joint3`) for a part-site start
+        ``tip`` / lug ``yaw``."""
         env = self.env
         p, q = env.fixture_to_ee_pose(np.asarray(tip, float), quat_from_axis_angle(_Z, yaw))
         q0 = Q_HOME.copy()
-        q0[FIXED_JOINT] = self.joint3
+        q0[FIXED_JOINT] = self.joint3 if joint3 is None else float(joint3)
         qs, ok = ik_joint_fixed(env.model, self._scratch, p, q, q0, handles=env.driver.handles, max_iters=400)
         if not ok:
             raise RuntimeError(f"no joint-3-fixed IK solution for the start {np.round(tip, 4).tolist()}")
         return qs
 
     def cartesian_path(self, tip0: np.ndarray, yaw0: float, rng: np.random.Generator, dt: float) -> CartesianPath:
-        """The intended motion from ``(tip0, yaw0)`` with this teacher's human features (module docstring)."""
+        """The intended motion from ``(tip0, yaw0)`` with this teacher's human features (module docstring).
+
+        The path is a sum of moves, each with a minimum-jerk time law: ``p(t) = p_approach(t) +
+        sum_i dp_i s((t - t_i) / T_i)`` (and the same for the yaw), so that moves may overlap (the
+        descent starts during the last re-alignment, the rotation before the descent ends)."""
         st, env = self.style, self.env
         b = env.bayonet
         u = lambda r: float(rng.uniform(*r))  # noqa: E731
         entry = np.array([0.0, 0.0, b.z_top + st.entry_height])
+        bottom = np.zeros(3)
         yaw_slot = -math.radians(b.lock_deg)
         d = entry - tip0
         horiz = np.array([d[0], d[1], 0.0])
         hdir = horiz / max(np.linalg.norm(horiz), 1e-9)
         side = np.cross(_Z, hdir)
         ctrl = 0.5 * (tip0 + entry) + side * u(st.bend) * rng.choice([-1.0, 1.0]) + _Z * u(st.bend)
-        ts, tips, yaws, phases = [], [], [], []
-        t_now = 0.0
-
-        def emit(p: np.ndarray, y: float, ph: int) -> None:
-            ts.append(t_now)
-            tips.append(p)
-            yaws.append(y)
-            phases.append(ph)
-
         # approach: Bezier to the (overshot) entry, min-jerk progress with a stall
         over = np.zeros(3)
         if st.overshoot[1] > 0:
             over = hdir * u(st.overshoot) + side * rng.uniform(-st.overshoot_side, st.overshoot_side)
         target = entry + over
         length = np.linalg.norm(ctrl - tip0) + np.linalg.norm(target - ctrl)
-        T = length / u(st.approach_speed) * 1.875  # a min-jerk's peak speed is 1.875 x its mean
+        t_app = length / u(st.approach_speed) * 1.875  # a min-jerk's peak speed is 1.875 x its mean
         hes = u(st.hesitation)
-        t_h = rng.uniform(0.3, 0.7)
-        n = int(math.ceil((T + hes) / dt))
-        for k in range(n):
-            tau = k * dt
-            # progress time: frozen (3 % creep) during the stall
-            if tau < t_h * T:
-                pt = tau
-            elif tau < t_h * T + hes:
-                pt = t_h * T + 0.03 * (tau - t_h * T)
-            else:
-                pt = tau - hes * 0.97
-            s = float(_min_jerk(np.array(pt / T)))
-            p = (1 - s) ** 2 * tip0 + 2 * (1 - s) * s * ctrl + s**2 * target
-            emit(p, yaw0 + (yaw_slot - yaw0) * s, 0)
-            t_now += dt
-        # re-alignments back to the entry
+        t_h = rng.uniform(0.3, 0.7) * t_app
+        t_app_end = t_app + hes
+        # moves after the approach: (start time, duration, dp (3,), dyaw)
+        moves: list[tuple[float, float, np.ndarray, float]] = []
+        t_now = t_app_end + u(st.entry_pause)
         err = over.copy()
         n_re = int(rng.integers(st.realign[0], st.realign[1] + 1)) if np.linalg.norm(over) > 0 else 0
+        last = (t_now, 0.0)
         for r in range(n_re):
             new_err = np.zeros(3) if r == n_re - 1 else err * st.realign_residual * rng.uniform(-1, 1)
             dur = rng.uniform(0.3, 0.5)
-            for k in range(int(math.ceil(dur / dt))):
-                s = float(_min_jerk(np.array((k + 1) * dt / dur)))
-                emit(entry + err + (new_err - err) * s, yaw_slot, 0)
-                t_now += dt
+            moves.append((t_now, dur, new_err - err, 0.0))
+            last = (t_now, dur)
+            t_now += dur
             err = new_err
-        for _ in range(int(math.ceil(u(st.entry_pause) / dt))):
-            emit(entry.copy(), yaw_slot, 0)
-            t_now += dt
-        # insertion: straight down to z = 0
-        bottom = np.array([0.0, 0.0, 0.0])
-        dur = (entry[2] - bottom[2]) / u(st.insert_speed) * 1.875
-        for k in range(int(math.ceil(dur / dt))):
-            s = float(_min_jerk(np.array((k + 1) * dt / dur)))
-            emit(entry + (bottom - entry) * s, yaw_slot, 1)
-            t_now += dt
-        # rotation to the lock stop
-        dur = b.lock_deg / u(st.rotate_speed) * 1.875
-        for k in range(int(math.ceil(dur / dt))):
-            s = float(_min_jerk(np.array((k + 1) * dt / dur)))
-            emit(bottom.copy(), yaw_slot * (1 - s), 2)
-            t_now += dt
-        for _ in range(int(math.ceil(st.hold / dt))):
-            emit(bottom.copy(), 0.0, 2)
-            t_now += dt
-        return CartesianPath(np.array(ts), np.array(tips), np.array(yaws), np.array(phases))
+        # the descent starts before the last re-alignment ends (by a share of it)
+        t_desc = last[0] + (1.0 - u(st.descend_early)) * last[1] if n_re else t_now
+        h_desc = entry[2] - bottom[2]
+        dur_desc = h_desc / u(st.insert_speed) * 1.875
+        moves.append((t_desc, dur_desc, bottom - entry, 0.0))
+        # the rotation starts when the descent has rotate_early [m] left
+        left = u(st.rotate_early) / h_desc
+        s_grid = np.linspace(0.0, 1.0, 2001)
+        frac = float(s_grid[np.searchsorted(_min_jerk(s_grid), 1.0 - left)]) if left > 0 else 1.0
+        t_rot = t_desc + frac * dur_desc
+        dur_rot = b.lock_deg / u(st.rotate_speed) * 1.875
+        moves.append((t_rot, dur_rot, np.zeros(3), -yaw_slot))
+        t_end = max(t_desc + dur_desc, t_rot + dur_rot) + st.hold
+        ts = np.arange(0.0, t_end + 0.5 * dt, dt)
+        # approach part (progress frozen to a 3 % creep during the stall)
+        pt = np.where(ts < t_h, ts, np.where(ts < t_h + hes, t_h + 0.03 * (ts - t_h), ts - 0.97 * hes))
+        s = _min_jerk(pt / t_app)[:, None]
+        tips = (1 - s) ** 2 * tip0 + 2 * (1 - s) * s * ctrl + s**2 * target
+        yaws = yaw0 + (yaw_slot - yaw0) * s[:, 0]
+        for t0, dur, dp, dy in moves:
+            sm = _min_jerk((ts - t0) / dur)
+            tips = tips + sm[:, None] * dp
+            yaws = yaws + sm * dy
+        phase = np.where(ts < t_desc, 0, np.where(ts < t_rot, 1, 2))
+        return CartesianPath(ts, tips, yaws, phase.astype(np.int64))
 
     def joint_path(self, path: CartesianPath, q_start: np.ndarray) -> np.ndarray:
         """Joint angles (T, 7) of ``path`` (joint 3 fixed at ``q_start``'s value), IK continued per sample.
@@ -326,7 +329,7 @@ class InsertRotateTeacher:
         env.reset(seed=int(seed))
         tip0 = env.part_in_fixture().copy()
         yaw0 = env.lug_angle()
-        q0 = self.start_joints(tip0, yaw0)
+        q0 = self.start_joints(tip0, yaw0, self.joint3 + rng.uniform(-1.0, 1.0) * self.style.joint3_scatter)
         obs, info = env.reset(seed=int(seed), options={"initial_joints": q0})
         dt = env.dt
         path = self.cartesian_path(tip0, yaw0, rng, dt)
@@ -348,17 +351,14 @@ class InsertRotateTeacher:
             rec["t"].append(float(info["time"]))
 
         init = env.driver.ee_pose()
-        success = False
         for k in range(len(q_ref)):
             a = q_ref[k]
             log(a, info)
             obs, _, term, trunc, info = env.step(a)
             if term or trunc:
-                success = bool(info["success"])
                 break
-        if info["success"]:
-            success = True
-            log(q_ref[min(k + 1, len(q_ref) - 1)], info)
+        log(q_ref[min(k + 1, len(q_ref) - 1)], info)
+        success = bool(info["success"]) and info["failure_reason"] == "none"
         t = np.asarray(rec["t"]) - rec["t"][0]
         quats = np.asarray(rec["quat"])
         goal_p, goal_q = env.goal_pos.copy(), env.goal_quat.copy()
@@ -382,7 +382,7 @@ class InsertRotateTeacher:
 
 
 def _to_demonstration(rec: dict[str, Any]) -> Demonstration:
-    q = torch.as_tensor(rec["ee_quaternion"])
+    q = align_quaternion_signs(torch.as_tensor(rec["ee_quaternion"]))
     return Demonstration(
         timestamps=torch.as_tensor(rec["timestamps"]),
         joint_positions=torch.as_tensor(rec["joint_positions"]),
@@ -402,8 +402,10 @@ def _to_demonstration(rec: dict[str, Any]) -> Demonstration:
 
 
 def make_teacher_env(fps: float = 50.0, task_kwargs: dict[str, Any] | None = None, **config: Any) -> InsertRotateEnv:
-    """The env the teacher records in: ``"joint"`` actions at ``fps``, 40 s limit."""
-    fields = {"policy_rate": fps, "action_mode": "joint", "max_episode_time": 40.0, **config}
+    """The env the teacher records in: ``"joint"`` actions at ``fps``, 40 s limit, the episode kept
+    running at the goal (the teacher turns the lug on to the stop and holds it; the demonstration
+    ends with its motion)."""
+    fields = {"policy_rate": fps, "action_mode": "joint", "max_episode_time": 40.0, "terminate_on_success": False, **config}
     return InsertRotateEnv(config=TaskConfig(**fields), **(task_kwargs or {}))
 
 

@@ -16,9 +16,9 @@ phase       where                                                    the part ma
 approach    ``p_z > z_top + entry_margin`` or ``r > c + chamfer +    nothing                      --
             entry_margin`` (above / beside the receptacle)
 insertion   otherwise, while the lug is above the lower band         lead-ins, upper band and      10 N
-            (``p_z >= c + 1 mm``)                                    cheeks, back wall, lower
+            (``p_z >= c + 0.5 mm``)                                  cheeks, back wall, lower
                                                                      band, floor (``bay_*``)
-rotation    ``p_z < c + 1 mm`` (the lug is in the circumferential    lower band, its cheeks and   15 N
+rotation    ``p_z < c + 0.5 mm`` (the lug is in the circumferential  lower band, its cheeks and   15 N
             slot)                                                    stop, upper band's underside,
                                                                      back wall, floor (not the
                                                                      lead-ins)
@@ -293,7 +293,7 @@ class InsertRotateEnv(AssemblyEnv):
         s, m = self.bayonet, self.entry_margin
         if p[2] > s.z_top + m or math.hypot(p[0], p[1]) > s.clearance + s.chamfer + m:
             return "approach"
-        if p[2] < s.clearance + 0.001:
+        if p[2] < s.clearance + 0.0005:
             return "rotation"
         return "insertion"
 

@@ -1,0 +1,129 @@
+"""Plots of the corrections policy (seed 001 Fig. 4, 6 and 8) and of the corrections experiment.
+
+* :func:`plot_joint_space` -- per moving joint against the decaying variable x: the aligned
+  demonstrations (grey), the original Gaussians' 2-sigma ellipses (red), the added correction
+  Gaussians (blue, with their ``x~``), the GMR reference before (dashed) and after the corrections;
+* :func:`plot_corrections_cartesian` -- the part site (fixture frame) of the training roll-outs,
+  the collisions (x), the operator's ideal (o) and reached (^) poses, and the evaluation roll-outs;
+* :func:`plot_corrections_until_success` -- over demonstration sets: the distribution of the corrections
+  needed and the success rate after k corrections (from the training records of many runs).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Ellipse  # noqa: E402
+
+from lfd_torch.eval.plots import save_figure  # noqa: E402
+
+__all__ = ["plot_joint_space", "plot_corrections_cartesian", "plot_corrections_until_success"]
+
+_JOINT_NAMES = ("q1", "q2", "q3", "q4", "q5", "q6", "q7")
+
+
+def _ellipse(ax: Any, mean: np.ndarray, cov: np.ndarray, color: str, lw: float = 1.0) -> None:
+    vals, vecs = np.linalg.eigh(0.5 * (cov + cov.T))
+    vals = np.clip(vals, 0.0, None)
+    ang = np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1]))
+    ax.add_patch(
+        Ellipse(mean, 4 * np.sqrt(vals[1]), 4 * np.sqrt(vals[0]), angle=ang, fill=False, color=color, lw=lw)
+    )
+
+
+def plot_joint_space(policy: Any, path: Path) -> Path:
+    """Fig. 4 / 6: the GMM and the GMR in joint space, before and after the corrections."""
+    g0, g = policy.gmm_initial, policy.gmm
+    k0 = g0.n_components
+    fig, axes = plt.subplots(2, 4, figsize=(16, 7))
+    xs = np.linspace(0, 1, 200)
+    axes.ravel()[-1].axis("off")
+    for j, ax in enumerate(axes.ravel()[:7]):
+        for d in policy.data_x:
+            ax.plot(d[:, 0], d[:, j + 1], color="0.75", lw=0.7)
+        means, covs = g.means.detach().numpy(), g.covariances.detach().numpy()
+        for k in range(means.shape[0]):
+            sub = covs[k][np.ix_([0, j + 1], [0, j + 1])]
+            _ellipse(ax, means[k, [0, j + 1]], sub, "tab:red" if k < k0 else "tab:blue", 1.0 if k < k0 else 1.6)
+        ref0 = policy._history[0]
+        ax.plot(xs, ref0[:, j], "k--", lw=1.0, label="GMR before")
+        if len(policy._history) > 1:
+            ref1 = policy._history[-1]
+            ax.plot(xs, ref1[:, j], color="tab:purple", lw=1.4, label="GMR after")
+        for ev in policy.corrections:
+            ax.plot(ev.x_tilde, ev.y_tilde[j], "b*", ms=8)
+        ax.set_xlabel("decaying variable x")
+        ax.set_ylabel(f"{_JOINT_NAMES[j]} [rad]")
+    axes[0, 0].legend(fontsize=7)
+    n = len(policy.corrections)
+    title = (
+        f"{policy.name}: GMM (red: K = {k0} by BIC, blue: {g.n_components - k0} added) and GMR "
+        f"before (dashed) / after {n} correction(s)"
+    )
+    return save_figure(fig, path, title)
+
+
+def plot_corrections_cartesian(policy: Any, traces: Mapping[str, Sequence[Any]], path: Path) -> Path:
+    """Fig. 8: training roll-outs, collisions and corrections, evaluation roll-outs (fixture frame)."""
+    fig = plt.figure(figsize=(12, 5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2)
+    cmap = plt.get_cmap("viridis")
+    n = max(1, len(policy._train_tips))
+    for i, tips in enumerate(policy._train_tips):
+        c = cmap(i / max(1, n - 1))
+        ax3.plot(*(tips * 1000).T, color=c, lw=1.0, label=f"train {i}")
+        ax2.plot(tips[:, 1] * 1000, tips[:, 2] * 1000, color=c, lw=1.0)
+    for ev in policy.corrections:
+        for key, mk in (("tip_collision", "x"), ("tip_ideal", "o"), ("tip_reached", "^")):
+            p = np.asarray(getattr(ev, key)) * 1000
+            ax3.scatter(*p, marker=mk, color="tab:red" if ev.wrong else "k", s=30)
+            ax2.scatter(p[1], p[2], marker=mk, color="tab:red" if ev.wrong else "k", s=30)
+    for cond, trs in traces.items():
+        for t in trs[:5]:
+            tips = t.data.get("tips")
+            if tips is not None and len(tips):
+                ax3.plot(*(np.asarray(tips) * 1000).T, color="tab:orange", lw=0.8, alpha=0.7)
+                ax2.plot(np.asarray(tips)[:, 1] * 1000, np.asarray(tips)[:, 2] * 1000, color="tab:orange", lw=0.8)
+    ax3.set_xlabel("x [mm]")
+    ax3.set_ylabel("y [mm]")
+    ax3.set_zlabel("z [mm]")
+    ax2.set_xlabel("y [mm] (fixture)")
+    ax2.set_ylabel("z [mm]")
+    ax2.set_ylim(-5, 60)
+    ax2.set_xlim(-30, 30)
+    ax3.legend(fontsize=6)
+    return save_figure(
+        fig,
+        path,
+        f"{policy.name}: part tip in the fixture frame; x collision, o operator's ideal, ^ reached "
+        "(red: wrong correction), orange: evaluation",
+    )
+
+
+def plot_corrections_until_success(summary: Mapping[str, Any], path: Path) -> Path:
+    """Histogram of corrections until success and success rate after k corrections per method
+    (``summary`` of :func:`lfd_torch.policies.corrections_report.corrections_summary`)."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for name, s in summary["methods"].items():
+        ks = np.arange(len(s["success_after_k"]))
+        a2.plot(ks, s["success_after_k"], marker="o", label=name)
+        h = s["corrections_until_success"]
+        vals = [v for v in h if v is not None]
+        if vals:
+            a1.hist(vals, bins=np.arange(-0.5, max(vals) + 1.5, 1.0), alpha=0.5, label=f"{name} ({len(vals)}/{len(h)} sets)")
+    a1.set_xlabel("corrections (re-demonstrations) until the first collision-free success")
+    a1.set_ylabel("demonstration sets")
+    a2.set_xlabel("k")
+    a2.set_ylabel("fraction of sets succeeded after <= k")
+    a2.set_ylim(-0.02, 1.02)
+    a1.legend(fontsize=8)
+    a2.legend(fontsize=8)
+    return save_figure(fig, path, "corrections until success")
