@@ -131,6 +131,7 @@ def add_correction(
     sigma_x_form: SigmaXForm = "variance",
     x_dim: int = 0,
     min_distance: float | None = None,
+    original_components: int | None = None,
 ) -> GMM:
     """Return a new GMM with one correction component (seed 001 eq. 6-8); ``gmm`` is unchanged.
 
@@ -140,16 +141,23 @@ def add_correction(
     :param alpha: eq. 6's factor in (0, 1].
     :param sigma_y: (D - 1,) diagonal variances; default: see :func:`_default_sigma_y`.
     :param sigma_x_form: ``"variance"`` (paper, default) or ``"std"``.
+    :param original_components: for a model that already carries corrections: its first this many
+        components are the original GMM's, whose centres give eq. 8's ``x~^-`` / ``x~^+`` (default:
+        every component of ``gmm``). Without it a second correction at an earlier ``x~`` would find
+        that correction's centre at distance 0 and shrink to the ``min_distance`` floor.
     """
     if gmm.batch_size is not None:
         raise TypeError("add_correction needs an unbatched GMM; select one with gmm[i]")
     w, m, c = gmm.weights, gmm.means, gmm.covariances
     d = m.shape[-1]
+    n_orig = m.shape[0] if original_components is None else int(original_components)
+    if not 1 <= n_orig <= m.shape[0]:
+        raise ValueError(f"original_components must lie in [1, {m.shape[0]}], got {original_components!r}")
     x_dim = x_dim % d
     y_dims = [i for i in range(d) if i != x_dim]
     mu, cov = _correction_gaussian(
         m,
-        m[:, x_dim],
+        m[:n_orig, x_dim],
         x_tilde,
         y_tilde,
         sigma_y,

@@ -100,3 +100,16 @@ def test_tp_correction_projects_into_frames() -> None:
     mean, _ = new.predict(torch.tensor([0.5], dtype=torch.float64), a, b, [0], [1, 2])
     old, _ = tp.predict(torch.tensor([0.5], dtype=torch.float64), a, b, [0], [1, 2])
     assert float((mean[0] - y).norm()) < float((old[0] - y).norm())
+
+
+def test_a_second_correction_at_the_same_x_takes_its_width_from_the_original_centres(policy: GMM) -> None:
+    # eq. 8: x~^- / x~^+ are "in the centers of the original GMM"; a corrected model's own centres
+    # include the first correction's x~, which would shrink a second correction there to the floor
+    centres = policy.means[:, 0].sort().values
+    x_t = float(0.5 * (centres[1] + centres[2]) + 0.1 * (centres[2] - centres[1]))
+    once = add_correction(policy, x_t, [0.1, 0.2, 0.3], sigma_x_form="std")
+    twice = add_correction(once, x_t, [0.1, 0.2, 0.3], sigma_x_form="std", original_components=policy.n_components)
+    assert twice.n_components == policy.n_components + 2
+    torch.testing.assert_close(twice.covariances[-1][0, 0], once.covariances[-1][0, 0])
+    with pytest.raises(ValueError, match="original_components"):
+        add_correction(once, x_t, [0.1, 0.2, 0.3], original_components=0)
