@@ -1,6 +1,6 @@
 # @package _global_
-# Seed 001's corrections-until-success experiment: 20 demonstration sets (5 demos each) x 3 methods
-# (corrections, re-demonstration, no correction), at most 8 corrections / re-demonstrations per set,
+# Seed 001's corrections-until-success experiment: 20 demonstration sets (5 demos each) x 4 methods
+# (corrections with each reading of eq. 8's sigma_x, re-demonstration, no correction), at most 8 corrections / re-demonstrations per set,
 # 20 evaluation starts per run. One job per (method, seed): resumable (rerun the same command).
 defaults:
   - override /env: insert_rotate
@@ -22,7 +22,7 @@ hydra:
   mode: MULTIRUN
   sweeper:
     params:
-      method: corrections,redemonstration,no_correction
+      method: corrections,corrections_std,redemonstration,no_correction
       seed: range(0,20)
   callbacks:
     corrections_report:

@@ -1,6 +1,6 @@
 # @package _global_
-# Quick variant of corrections_insert_rotate: 2 demonstration sets (5 demos each) x 3 methods
-# (corrections, re-demonstration, no correction); training until a collision-free episode (at most 8
+# Quick variant of corrections_insert_rotate: 2 demonstration sets (5 demos each) x 4 methods
+# (corrections with each reading of eq. 8's sigma_x, re-demonstration, no correction); training until a collision-free episode (at most 8
 # corrections), then 5 evaluation starts each. A few minutes on 2 cores; ends with the comparison
 # table, the corrections report (corrections_report.md, corrections_until_success.png) and each run's
 # joint-space / Cartesian plots (seed 001 Fig. 4, 6, 8).
@@ -24,7 +24,7 @@ hydra:
   mode: MULTIRUN
   sweeper:
     params:
-      method: corrections,redemonstration,no_correction
+      method: corrections,corrections_std,redemonstration,no_correction
       seed: 0,1
   callbacks:
     corrections_report:

@@ -4,6 +4,7 @@
 name: corrections
 target: lfd_torch.policies.corrections:CorrectionGMMPolicy
 params:
+  name: corrections
   strategy: correction
   n_points: 200
   ks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]

@@ -3,6 +3,7 @@
 name: redemonstration
 target: lfd_torch.policies.corrections:CorrectionGMMPolicy
 params:
+  name: redemonstration
   strategy: redemonstration
   n_points: 200
   ks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]

@@ -24,7 +24,8 @@ Policy reinforcement (``learn``, sec. II-C; ``strategy="correction"``): training
 unexpected collision (:mod:`lfd_torch.sim.tasks.insert_rotate`) and keeps the pose; the policy reads
 ``x~`` of the collision's policy step, the simulated :class:`Operator` returns the corrected joints
 ``y~`` at ``x~``, and one Gaussian is added (eq. 6-8, :func:`lfd_torch.mixtures.add_correction`:
-``alpha``, ``sigma_x_form`` -- ``"variance"``, eq. 8 read literally, or ``"std"`` -- and ``sigma_y``,
+``alpha``, ``sigma_x_form`` -- ``"variance"``, eq. 8 read literally, or ``"std"``, its ``x~^-`` /
+``x~^+`` taken from the original K centres as eq. 8 says -- and ``sigma_y``,
 None = the output variances of the component most responsible at ``x~``, the "position variance
 allowed for the task" read off the demonstrations; a positive number = that variance [rad^2] on every
 joint). Re-plan, repeat until an episode has no unexpected collision or ``max_corrections`` (8) are
@@ -420,6 +421,7 @@ class CorrectionGMMPolicy(Method):
                         self.gmm, ev.x_tilde, torch.as_tensor(y), alpha=c.alpha,
                         sigma_y=None if c.sigma_y is None else torch.full((_NJ,), float(c.sigma_y)),
                         sigma_x_form=c.sigma_x_form,  # type: ignore[arg-type]
+                        original_components=self.bic_k,
                     )  # fmt: skip
                     self._history.append(self.reference(200))
                 elif more and c.strategy == "redemonstration":
@@ -507,7 +509,7 @@ class CorrectionGMMPolicy(Method):
     # ------------------------------------------------------------------ outputs
     def component_views(self) -> list[Any]:
         """Fig. 4 / 6 style views for :func:`lfd_torch.eval.plots.plot_ellipsoids`: the Gaussians over
-        ``(x, q_1, q_2)`` and ``(x, q_4, q_6)`` before and after the corrections."""
+        ``(x, q_1, q_7)`` (q_7 turns the lug) before and after the corrections."""
         from lfd_torch.eval.plots import ComponentView
 
         if self.gmm is None or self.data_x is None:
@@ -515,7 +517,7 @@ class CorrectionGMMPolicy(Method):
         views = []
         for label, g in (("before corrections", self.gmm_initial), ("after corrections", self.gmm)):
             assert g is not None
-            for dims, nm in (([0, 1, 2], "x, q1, q2"), ([0, 4, 6], "x, q4, q6")):
+            for dims, nm in (([0, 1, 7], "x, q1, q7"),):
                 views.append(
                     ComponentView(
                         f"{label}: {nm} (K = {g.n_components})",

@@ -1,0 +1,23 @@
+# Seed 001, Algorithm 1 as method=corrections, with the other reading of eq. 8: the added Gaussian's
+# sigma_x = min(|x~ - x~-|, |x~ - x~+|) / 3 taken as a standard deviation (variance (d / 3)^2).
+name: corrections_std
+target: lfd_torch.policies.corrections:CorrectionGMMPolicy
+params:
+  name: corrections_std
+  strategy: correction
+  n_points: 200
+  ks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]
+  k: null
+  alpha: 1.0
+  sigma_x_form: std         # eq. 8 with d / 3 as a standard deviation (the other reading)
+  sigma_y: null             # null: the responsible component's output variances
+  max_corrections: 8
+  correct_not_seated: true
+  operator:
+    bias: 0.25              # stops 25 % short of the ideal pose
+    noise_position: 0.0005  # [m] per axis
+    noise_yaw_deg: 0.5
+    noise_joint: 0.0005     # [rad] per moving joint
+    error_rate: 0.1         # per-episode chance of a wrong correction
+    wrong_offset: 0.005     # [m]
+    tie: 0.001
