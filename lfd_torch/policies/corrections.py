@@ -324,12 +324,14 @@ class CorrectionGMMPolicy(Method):
         self._history: list[np.ndarray] = []  # the GMR reference of every model (before / after)
         self._out: Path | None = None
         self._train_tips: list[np.ndarray] = []
+        self._run_seed = 0  # the run seed of the records (RunContext.seed when the runner gives one)
 
     def env_requirements(self) -> EnvRequirements:
         return EnvRequirements(action_mode="joint")
 
     def begin_run(self, run: RunContext) -> None:
         self._out = Path(run.output_dir)
+        self._run_seed = int(run.seed)
 
     # ------------------------------------------------------------------ policy learning (sec. II-B)
     def fit(self, demos: DemonstrationSet) -> CorrectionGMMPolicy:
@@ -399,7 +401,7 @@ class CorrectionGMMPolicy(Method):
             steps = 0
             for i, spec in enumerate(specs):
                 self._last_wrong = False
-                tr = run_episode(env, self, spec, seed=c.train_seed, stage="train", settle_time=0.5)
+                tr = run_episode(env, self, spec, seed=self._run_seed, stage="train", settle_time=0.5)
                 rec = tr.record
                 steps += rec.n_steps
                 self._train_tips.append(np.asarray(self._tips, float))
