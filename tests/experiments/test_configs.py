@@ -45,6 +45,10 @@ def test_configs_ship_inside_the_package():
         "custom",
         "sac",
         "impedance",
+        "corrections",
+        "corrections_std",
+        "redemonstration",
+        "no_correction",
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
@@ -81,6 +85,19 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         if experiment == "sac_peg":
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
             assert list(ang.angles_deg) == [0, 1, 2, 3, 4, 5, 6] and ang.episodes_per_angle >= 20
+        return
+    if experiment.startswith("corrections_insert_rotate"):
+        # seed 001: corrections (both readings of eq. 8's sigma_x) against re-demonstration / none
+        assert set(str(params.method).split(",")) == {
+            "corrections",
+            "corrections_std",
+            "redemonstration",
+            "no_correction",
+        }
+        assert cfg.env.env_id == "lfd_torch/InsertRotate-v0" and cfg.env.abort_on_collision
+        assert cfg.eval.conditions == ["insert_rotate_start"] and cfg.dataset.source == "demonstrator"
+        if experiment == "corrections_insert_rotate":
+            assert str(params.seed) == "range(0,20)"  # >= 20 demonstration sets
         return
     assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]

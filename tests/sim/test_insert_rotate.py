@@ -171,3 +171,11 @@ def test_bad_constructor_arguments_name_the_problem() -> None:
         InsertRotateEnv(clearance=-0.001)
     with pytest.raises(ValueError, match="max_joint_speed"):
         InsertRotateEnv(max_joint_speed=0.0)
+
+
+def test_env_checker_passes() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    e = gym.make("lfd_torch/InsertRotate-v0")
+    check_env(e.unwrapped, skip_render_check=True)
+    e.close()
