@@ -3,6 +3,8 @@
 * :class:`PCBInsertionEnv` -- seed 000's two-phase PCB insertion (``lfd_torch/PCBInsertion-v0``);
 * :class:`PegInHoleEnv` -- seed 003's peg-in-hole (``lfd_torch/PegInHole-v0``);
 * :class:`SnapFitEnv` -- seed 002's snap-fit with spring-loaded latches (``lfd_torch/SnapFit-v0``).
+* :class:`InsertRotateEnv` -- seed 001's lug into an L-shaped bayonet slot, then rotated to lock
+  (``lfd_torch/InsertRotate-v0``, registered at the end of this module).
 
 Shared behaviour (rates, monitoring, failure reasons, ``info`` keys, snapshots) is documented in
 :mod:`lfd_torch.sim.tasks.base`; geometry and frames in :mod:`lfd_torch.sim.tasks.scenes`; contact
