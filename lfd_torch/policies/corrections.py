@@ -31,7 +31,8 @@ allowed for the task" read off the demonstrations; a positive number = that vari
 joint). Re-plan, repeat until an episode has no unexpected collision or ``max_corrections`` (8) are
 spent (or ``budget.episodes``). An episode that ends short of the goal without any collision
 (``failure_reason="not_seated"``) asks for a correction at ``x~ = 1`` too (``correct_not_seated``,
-our extension: the paper's GMR "does not draw the robot to the target position" either, sec. III-B). Note that with eq. 8's block-diagonal covariance ``Sigma_y`` does not
+our extension: the paper's GMR "does not draw the robot to the target position" either, sec. III-B).
+Note that with eq. 8's block-diagonal covariance ``Sigma_y`` does not
 enter the GMR *mean* (eq. 4 has ``Sigma_yx = 0`` for the added component): it changes only eq. 5.
 
 Baselines (the same class): ``strategy="redemonstration"`` -- at a collision, the teacher records one
@@ -158,7 +159,8 @@ class Operator:
     robot stands at tip position ``p_c`` / lug yaw ``psi_c`` (fixture frame). The operator's ideal
     pose is the reference point nearest to it in tip position (where the part should be, seen from
     where it is; of the points within ``tie`` of the nearest, the one furthest along the reference, so
-    that at a rotation -- where the tip stays put -- the operator turns the part on to the lock). The operator moves the part ``1 - bias`` of the way
+    that at a rotation -- where the tip stays put -- the operator turns the part on to the lock).
+    The operator moves the part ``1 - bias`` of the way
     there (stopping short), with Gaussian noise ``noise_position`` per axis and ``noise_yaw_deg`` on the
     yaw; with probability ``error_rate`` (drawn once per episode) the target is wrong, the ideal pose
     displaced by ``wrong_offset`` in a random horizontal direction. The pose is turned into joints with
@@ -269,7 +271,9 @@ class CorrectionPolicyConfig:
         _check(len(self.ks) > 0 and min(self.ks) >= 1, "ks", "a non-empty list of K >= 1", self.ks)
         _check(self.k is None or self.k >= 1, "k", "None or >= 1", self.k)
         _check(0.0 < self.alpha <= 1.0, "alpha", "in (0, 1]", self.alpha)
-        _check(self.sigma_x_form in ("variance", "std"), "sigma_x_form", "'variance' or 'std'", self.sigma_x_form)
+        _check(
+            self.sigma_x_form in ("variance", "std"), "sigma_x_form", "'variance' or 'std'", self.sigma_x_form
+        )
         _check(self.sigma_y is None or self.sigma_y > 0, "sigma_y", "None or > 0", self.sigma_y)
         _check(self.max_corrections >= 0, "max_corrections", ">= 0", self.max_corrections)
         _check(0.0 < self.start_blend <= 1.0, "start_blend", "in (0, 1]", self.start_blend)
@@ -302,9 +306,12 @@ class CorrectionGMMPolicy(Method):
 
     def __init__(self, name: str | None = None, **params: Any) -> None:
         self.cfg = _build_config(params)
-        self.name = name or {"correction": "corrections", "redemonstration": "redemonstration", "none": "no_correction"}[
-            self.cfg.strategy
-        ]
+        self.name = (
+            name
+            or {"correction": "corrections", "redemonstration": "redemonstration", "none": "no_correction"}[
+                self.cfg.strategy
+            ]
+        )
         self.gmm: GMM | None = None
         self.gmm_initial: GMM | None = None
         self.bic_k: int | None = None
@@ -393,7 +400,11 @@ class CorrectionGMMPolicy(Method):
         env = env_factory()
         records = []
         try:
-            operator = Operator(env, c.operator, seed=c.train_seed + 17, joint3=self.joint3) if c.strategy == "correction" else None
+            operator = (
+                Operator(env, c.operator, seed=c.train_seed + 17, joint3=self.joint3)
+                if c.strategy == "correction"
+                else None
+            )
             n_max = 1 if c.strategy == "none" else c.max_corrections + 1
             if budget.episodes is not None:
                 n_max = min(n_max, int(budget.episodes))
@@ -429,9 +440,15 @@ class CorrectionGMMPolicy(Method):
                 elif more and c.strategy == "redemonstration":
                     from lfd_torch.sim.insert_rotate_teacher import record_insert_rotate_demonstrations
 
-                    new = record_insert_rotate_demonstrations(1, c.redemo_seed + 1000 * i, fps=float(demonstrations.fps))
+                    new = record_insert_rotate_demonstrations(
+                        1, c.redemo_seed + 1000 * i, fps=float(demonstrations.fps)
+                    )
                     self._redemos += 1
-                    self.fit(DemonstrationSet([*self.demos, *new], fps=self.demos.fps, robot_type=self.demos.robot_type))
+                    self.fit(
+                        DemonstrationSet(
+                            [*self.demos, *new], fps=self.demos.fps, robot_type=self.demos.robot_type
+                        )
+                    )
                     self._history.append(self.reference(200))
                 rec.metrics["operator_wrong"] = float(self._last_wrong)
                 records.append(rec)
@@ -478,7 +495,11 @@ class CorrectionGMMPolicy(Method):
             self._tips.append(self._env.part_in_fixture().copy())
         fc = info.get("first_collision")
         if fc is not None and self._collision is None:
-            self._collision = {"step": int(fc["policy_step"]), "x": self.x_at(int(fc["policy_step"])), "event": fc}
+            self._collision = {
+                "step": int(fc["policy_step"]),
+                "x": self.x_at(int(fc["policy_step"])),
+                "event": fc,
+            }
 
     def episode_metrics(self) -> dict[str, float]:
         col = self._collision

@@ -51,7 +51,9 @@ def plot_joint_space(policy: Any, path: Path) -> Path:
         means, covs = g.means.detach().numpy(), g.covariances.detach().numpy()
         for k in range(means.shape[0]):
             sub = covs[k][np.ix_([0, j + 1], [0, j + 1])]
-            _ellipse(ax, means[k, [0, j + 1]], sub, "tab:red" if k < k0 else "tab:blue", 1.0 if k < k0 else 1.6)
+            _ellipse(
+                ax, means[k, [0, j + 1]], sub, "tab:red" if k < k0 else "tab:blue", 1.0 if k < k0 else 1.6
+            )
         ref0 = policy._history[0]
         ax.plot(xs, ref0[:, j], "k--", lw=1.0, label="GMR before")
         if len(policy._history) > 1:
@@ -86,12 +88,14 @@ def plot_corrections_cartesian(policy: Any, traces: Mapping[str, Sequence[Any]],
             p = np.asarray(getattr(ev, key)) * 1000
             ax3.scatter(*p, marker=mk, color="tab:red" if ev.wrong else "k", s=30)
             ax2.scatter(p[1], p[2], marker=mk, color="tab:red" if ev.wrong else "k", s=30)
-    for cond, trs in traces.items():
+    for trs in traces.values():
         for t in trs[:5]:
             tips = t.data.get("tips")
             if tips is not None and len(tips):
                 ax3.plot(*(np.asarray(tips) * 1000).T, color="tab:orange", lw=0.8, alpha=0.7)
-                ax2.plot(np.asarray(tips)[:, 1] * 1000, np.asarray(tips)[:, 2] * 1000, color="tab:orange", lw=0.8)
+                ax2.plot(
+                    np.asarray(tips)[:, 1] * 1000, np.asarray(tips)[:, 2] * 1000, color="tab:orange", lw=0.8
+                )
     ax3.set_xlabel("x [mm]")
     ax3.set_ylabel("y [mm]")
     ax3.set_zlabel("z [mm]")
@@ -118,7 +122,12 @@ def plot_corrections_until_success(summary: Mapping[str, Any], path: Path) -> Pa
         h = s["corrections_until_success"]
         vals = [v for v in h if v is not None]
         if vals:
-            a1.hist(vals, bins=np.arange(-0.5, max(vals) + 1.5, 1.0), alpha=0.5, label=f"{name} ({len(vals)}/{len(h)} sets)")
+            a1.hist(
+                vals,
+                bins=np.arange(-0.5, max(vals) + 1.5, 1.0),
+                alpha=0.5,
+                label=f"{name} ({len(vals)}/{len(h)} sets)",
+            )
     a1.set_xlabel("corrections (re-demonstrations) until the first collision-free success")
     a1.set_ylabel("demonstration sets")
     a2.set_xlabel("k")

@@ -69,7 +69,9 @@ def corrections_summary(root: str | Path, max_k: int | None = None) -> dict[str,
             operator = params.get("operator", operator)
             if not train:
                 continue
-            key = "redemonstrations_used" if params.get("strategy") == "redemonstration" else "corrections_used"
+            key = (
+                "redemonstrations_used" if params.get("strategy") == "redemonstration" else "corrections_used"
+            )
             first = next((e for e in train if e["success"]), None)
             until.append(None if first is None else int(round(float(first["metrics"].get(key, 0.0)))))
             first_col.append(float(train[0]["failure_reason"] == "unexpected_collision"))
@@ -81,7 +83,10 @@ def corrections_summary(root: str | Path, max_k: int | None = None) -> dict[str,
                 ev_succ.append(statistics.mean(float(bool(e["success"])) for e in evals))
         kmax = max([k for k in until if k is not None] + [0]) if max_k is None else max_k
         n = len(until)
-        after = [sum(1 for k in until if k is not None and k <= j) / n if n else float("nan") for j in range(kmax + 1)]
+        after = [
+            sum(1 for k in until if k is not None and k <= j) / n if n else float("nan")
+            for j in range(kmax + 1)
+        ]
         methods[name] = {
             "sets": n,
             "corrections_until_success": until,
@@ -112,17 +117,20 @@ def corrections_report(root: str | Path) -> str:
     lines = [
         "| method | sets | uncorrected collision rate | corrections (re-demos) until success: distribution | "
         + " | ".join(f"success after <= {k}" for k in range(kmax))
-        + " | never | corrections used | wrong corrections | demonstrated points added | eval success (mean ± sd) |",
+        + " | never | corrections used | wrong corrections | demonstrated points added"
+        + " | eval success (mean ± sd) |",
         "|" + "---|" * (9 + kmax),
     ]
     for name, m in s["methods"].items():
         hist = defaultdict(int)
         for k in m["corrections_until_success"]:
             hist["never" if k is None else k] += 1
-        dist = ", ".join(f"{k}: {v}" for k, v in sorted(hist.items(), key=lambda kv: (isinstance(kv[0], str), kv[0])))
-        after = list(m["success_after_k"]) + [m["success_after_k"][-1] if m["success_after_k"] else float("nan")] * (
-            kmax - len(m["success_after_k"])
+        dist = ", ".join(
+            f"{k}: {v}" for k, v in sorted(hist.items(), key=lambda kv: (isinstance(kv[0], str), kv[0]))
         )
+        after = list(m["success_after_k"]) + [
+            m["success_after_k"][-1] if m["success_after_k"] else float("nan")
+        ] * (kmax - len(m["success_after_k"]))
         lines.append(
             f"| {name} | {m['sets']} | {m['first_collision_rate']:.2f} | {dist} | "
             + " | ".join(f"{a:.2f}" for a in after)

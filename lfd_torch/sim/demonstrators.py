@@ -511,7 +511,7 @@ def record_demonstrations(
         from lfd_torch.sim.insert_rotate_teacher import record_insert_rotate_demonstrations
 
         if hold_after_success or style is not None:
-            raise ValueError("the insert_rotate teacher has its own style (TeacherStyle) and no hold_after_success")
+            raise ValueError("the insert_rotate teacher has its own TeacherStyle and no hold_after_success")
         return record_insert_rotate_demonstrations(
             n, seed, fps=fps, progress=progress, env_kwargs=env_kwargs, task_kwargs=task_kwargs
         )

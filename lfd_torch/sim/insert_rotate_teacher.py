@@ -77,7 +77,8 @@ _Z = np.array([0.0, 0.0, 1.0])
 class TeacherStyle:
     """The teacher's human features (module docstring); ranges are ``(lo, hi)`` of uniform draws.
 
-    :param approach_speed: peak approach speed [m/s]. :param insert_speed: peak [m/s]. :param rotate_speed: peak [deg/s].
+    :param approach_speed: peak approach speed [m/s]. :param insert_speed: peak [m/s].
+    :param rotate_speed: peak [deg/s].
     :param entry_height: height of the slot entry above the receptacle's top [m].
     :param bend: sideways and upward bend of the approach curve [m] (control point offsets).
     :param overshoot: overshoot past the slot entry along the approach [m].
@@ -202,7 +203,9 @@ class InsertRotateTeacher:
     :param joint3: the fixed joint-3 angle [rad] (default: :data:`~lfd_torch.sim.robot.panda.Q_HOME`'s, 0).
     """
 
-    def __init__(self, env: InsertRotateEnv, style: TeacherStyle | None = None, joint3: float | None = None) -> None:
+    def __init__(
+        self, env: InsertRotateEnv, style: TeacherStyle | None = None, joint3: float | None = None
+    ) -> None:
         if env.cfg.action_mode != "joint":
             raise ValueError(f"the teacher needs the env's 'joint' action mode, got {env.cfg.action_mode!r}")
         self.env = env
@@ -223,7 +226,9 @@ class InsertRotateTeacher:
             raise RuntimeError(f"no joint-3-fixed IK solution for the start {np.round(tip, 4).tolist()}")
         return qs
 
-    def cartesian_path(self, tip0: np.ndarray, yaw0: float, rng: np.random.Generator, dt: float) -> CartesianPath:
+    def cartesian_path(
+        self, tip0: np.ndarray, yaw0: float, rng: np.random.Generator, dt: float
+    ) -> CartesianPath:
         """The intended motion from ``(tip0, yaw0)`` with this teacher's human features (module docstring).
 
         The path is a sum of moves, each with a minimum-jerk time law: ``p(t) = p_approach(t) +
@@ -300,7 +305,9 @@ class InsertRotateTeacher:
             p, quat = env.fixture_to_ee_pose(path.tip[k], quat_from_axis_angle(_Z, float(path.yaw[k])))
             q, ok = ik_joint_fixed(env.model, self._scratch, p, quat, q, handles=env.driver.handles)
             if not ok:
-                raise RuntimeError(f"joint-3-fixed IK failed at sample {k} (tip {np.round(path.tip[k], 4).tolist()})")
+                raise RuntimeError(
+                    f"joint-3-fixed IK failed at sample {k} (tip {np.round(path.tip[k], 4).tolist()})"
+                )
             out[k] = q
         return out
 
@@ -401,11 +408,19 @@ def _to_demonstration(rec: dict[str, Any]) -> Demonstration:
     )
 
 
-def make_teacher_env(fps: float = 50.0, task_kwargs: dict[str, Any] | None = None, **config: Any) -> InsertRotateEnv:
+def make_teacher_env(
+    fps: float = 50.0, task_kwargs: dict[str, Any] | None = None, **config: Any
+) -> InsertRotateEnv:
     """The env the teacher records in: ``"joint"`` actions at ``fps``, 40 s limit, the episode kept
     running at the goal (the teacher turns the lug on to the stop and holds it; the demonstration
     ends with its motion)."""
-    fields = {"policy_rate": fps, "action_mode": "joint", "max_episode_time": 40.0, "terminate_on_success": False, **config}
+    fields = {
+        "policy_rate": fps,
+        "action_mode": "joint",
+        "max_episode_time": 40.0,
+        "terminate_on_success": False,
+        **config,
+    }
     return InsertRotateEnv(config=TaskConfig(**fields), **(task_kwargs or {}))
 
 
@@ -423,14 +438,17 @@ def record_insert_rotate_demonstrations(
     """``n`` demonstrations (module docstring); demonstration ``i`` draws from seed ``seed + i``, a
     failed attempt is repeated with seed ``seed + i + 100_000 * attempt`` (at most ``max_attempts``).
 
-    :param env_kwargs: :class:`~lfd_torch.sim.tasks.base.TaskConfig` fields (``randomize_goal`` must be False).
+    :param env_kwargs: :class:`~lfd_torch.sim.tasks.base.TaskConfig` fields (``randomize_goal`` must
+        be False).
     :raises RuntimeError: a demonstration failed ``max_attempts`` times.
     """
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")
     cfg = dict(env_kwargs or {})
     if cfg.pop("randomize_goal", False):
-        raise ValueError("the insert-and-rotate teacher demonstrates at the nominal receptacle (randomize_goal=False)")
+        raise ValueError(
+            "the insert-and-rotate teacher demonstrates at the nominal receptacle (randomize_goal=False)"
+        )
     env = make_teacher_env(fps, task_kwargs, **cfg)
     teacher = InsertRotateTeacher(env, style)
     demos = []
@@ -441,7 +459,8 @@ def record_insert_rotate_demonstrations(
                 break
         else:
             raise RuntimeError(
-                f"demonstration {i} failed {max_attempts} times (last: {rec['failure_reason']}, {rec['first_collision']})"
+                f"demonstration {i} failed {max_attempts} times "
+                f"(last: {rec['failure_reason']}, {rec['first_collision']})"
             )
         demos.append(_to_demonstration(rec))
     env.close()
@@ -462,4 +481,10 @@ def nominal_reference(env: InsertRotateEnv, joint3: float | None = None) -> dict
     yaw0 = -math.radians(env.bayonet.lock_deg)
     q0 = teacher.start_joints(tip0, yaw0)
     path = teacher.cartesian_path(tip0, yaw0, np.random.default_rng(0), env.dt)
-    return {"t": path.t, "tip": path.tip, "yaw": path.yaw, "phase": path.phase, "joints": teacher.joint_path(path, q0)}
+    return {
+        "t": path.t,
+        "tip": path.tip,
+        "yaw": path.yaw,
+        "phase": path.phase,
+        "joints": teacher.joint_path(path, q0),
+    }

@@ -108,7 +108,8 @@ def test_a_second_correction_at_the_same_x_takes_its_width_from_the_original_cen
     centres = policy.means[:, 0].sort().values
     x_t = float(0.5 * (centres[1] + centres[2]) + 0.1 * (centres[2] - centres[1]))
     once = add_correction(policy, x_t, [0.1, 0.2, 0.3], sigma_x_form="std")
-    twice = add_correction(once, x_t, [0.1, 0.2, 0.3], sigma_x_form="std", original_components=policy.n_components)
+    k = policy.n_components
+    twice = add_correction(once, x_t, [0.1, 0.2, 0.3], sigma_x_form="std", original_components=k)
     assert twice.n_components == policy.n_components + 2
     torch.testing.assert_close(twice.covariances[-1][0, 0], once.covariances[-1][0, 0])
     with pytest.raises(ValueError, match="original_components"):

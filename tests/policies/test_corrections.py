@@ -114,7 +114,9 @@ def test_learn_corrects_at_each_collision_until_an_episode_is_collision_free(ir_
         mu = pol.gmm.means[k + i].detach().numpy()
         assert mu[0] == pytest.approx(ev.x_tilde)
         np.testing.assert_allclose(mu[1:], ev.y_tilde, atol=1e-12)
-        assert ev.x_tilde == pytest.approx(recs[i].metrics["collision_x"]) or math.isnan(recs[i].metrics["collision_x"])
+        assert ev.x_tilde == pytest.approx(recs[i].metrics["collision_x"]) or math.isnan(
+            recs[i].metrics["collision_x"]
+        )
     # the loop ends at a collision-free episode or when the budget is spent
     last = recs[-1]
     assert last.failure_reason != "unexpected_collision" or len(recs) == 3
@@ -138,17 +140,32 @@ def test_the_operator_moves_the_part_towards_the_nearest_reference_pose() -> Non
     q[0] += 0.01  # ~5 mm beside it
     env.reset(seed=0, options={"initial_joints": q})
     p_c = env.part_in_fixture().copy()
-    exact = Operator(env, OperatorConfig(bias=0.0, noise_position=0.0, noise_yaw_deg=0.0, noise_joint=0.0, error_rate=0.0), 0, 0.0)
+    exact = Operator(
+        env,
+        OperatorConfig(bias=0.0, noise_position=0.0, noise_yaw_deg=0.0, noise_joint=0.0, error_rate=0.0),
+        0,
+        0.0,
+    )
     y, ev = exact.correct(0.5, 0)
     assert np.linalg.norm(np.asarray(ev.tip_reached) - ev.tip_ideal) < 1e-9
     assert np.linalg.norm(np.asarray(ev.tip_ideal) - p_c) < np.linalg.norm(p_c - ref["tip"][0])
     assert y.shape == (7,) and y[FIXED_JOINT] == pytest.approx(q[FIXED_JOINT])
     env.reset(seed=0, options={"initial_joints": q})
-    half = Operator(env, OperatorConfig(bias=0.5, noise_position=0.0, noise_yaw_deg=0.0, noise_joint=0.0, error_rate=0.0), 0, 0.0)
+    half = Operator(
+        env,
+        OperatorConfig(bias=0.5, noise_position=0.0, noise_yaw_deg=0.0, noise_joint=0.0, error_rate=0.0),
+        0,
+        0.0,
+    )
     _, ev2 = half.correct(0.5, 0)
     np.testing.assert_allclose(ev2.tip_reached, 0.5 * (np.asarray(ev2.tip_ideal) + p_c), atol=1e-9)
     env.reset(seed=0, options={"initial_joints": q})
-    wrong = Operator(env, OperatorConfig(bias=0.0, noise_position=0.0, noise_yaw_deg=0.0, noise_joint=0.0, error_rate=1.0), 0, 0.0)
+    wrong = Operator(
+        env,
+        OperatorConfig(bias=0.0, noise_position=0.0, noise_yaw_deg=0.0, noise_joint=0.0, error_rate=1.0),
+        0,
+        0.0,
+    )
     _, ev3 = wrong.correct(0.5, 0)
     assert ev3.wrong
     assert np.linalg.norm(np.asarray(ev3.tip_reached) - ev3.tip_ideal) == pytest.approx(0.005)

@@ -71,7 +71,9 @@ def test_motion_through_the_slot_wall_aborts_at_the_first_collision(env, nominal
     w = np.clip(np.arange(len(tip)) / i_ins, 0.0, 1.0)
     tip[:, 1] += 0.006 * w
     teacher = InsertRotateTeacher(env, NOMINAL_STYLE)
-    q = teacher.joint_path(CartesianPath(nominal["t"], tip, nominal["yaw"], nominal["phase"]), nominal["joints"][0])
+    q = teacher.joint_path(
+        CartesianPath(nominal["t"], tip, nominal["yaw"], nominal["phase"]), nominal["joints"][0]
+    )
     infos, k = _play(env, q)
     last = infos[-1]
     assert last["failure_reason"] == "unexpected_collision"
@@ -82,7 +84,10 @@ def test_motion_through_the_slot_wall_aborts_at_the_first_collision(env, nominal
     assert fc["geom1"].startswith("part_") or fc["geom2"].startswith("part_")
     assert fc["phase"] == "insertion"
     assert fc["reason"] in ("force_above_limit", "pair_not_allowed")
-    assert fc["normal_force"] > DEFAULT_CONTACT_RULES["insertion"].max_force or fc["reason"] == "pair_not_allowed"
+    assert (
+        fc["normal_force"] > DEFAULT_CONTACT_RULES["insertion"].max_force
+        or fc["reason"] == "pair_not_allowed"
+    )
     # the part stands on top of the receptacle, 6 mm beside the slot axis
     p = env.part_in_fixture()
     assert p[2] > env.bayonet.z_top - env.bayonet.chamfer
@@ -107,7 +112,11 @@ def test_phases_are_classified_by_where_the_part_is(env) -> None:
 def test_a_contact_the_phase_does_not_allow_is_unexpected(nominal) -> None:
     # with rule tables allowing no receptacle contact in the insertion and rotation, the first contact of
     # the nominal motion is an unexpected collision of kind "pair_not_allowed"
-    rules = {**DEFAULT_CONTACT_RULES, "insertion": ContactRule(frozenset(), 10.0), "rotation": ContactRule(frozenset(), 15.0)}
+    rules = {
+        **DEFAULT_CONTACT_RULES,
+        "insertion": ContactRule(frozenset(), 10.0),
+        "rotation": ContactRule(frozenset(), 15.0),
+    }
     e = make_teacher_env(terminate_on_success=True)
     strict = InsertRotateEnv(config=e.cfg, contact_rules=rules)
     e.close()
@@ -115,7 +124,9 @@ def test_a_contact_the_phase_does_not_allow_is_unexpected(nominal) -> None:
     tip[:, 2] -= 0.0025  # the bottom 0.5 mm into the floor: the nominal motion must touch it
     teacher = InsertRotateTeacher(strict, NOMINAL_STYLE)
     strict.reset(seed=0)
-    q = teacher.joint_path(CartesianPath(nominal["t"], tip, nominal["yaw"], nominal["phase"]), nominal["joints"][0])
+    q = teacher.joint_path(
+        CartesianPath(nominal["t"], tip, nominal["yaw"], nominal["phase"]), nominal["joints"][0]
+    )
     infos, _ = _play(strict, q)
     fc = infos[-1]["first_collision"]
     assert infos[-1]["failure_reason"] == "unexpected_collision"
@@ -166,7 +177,9 @@ def test_bad_constructor_arguments_name_the_problem() -> None:
     with pytest.raises(ValueError, match="contact_rules"):
         InsertRotateEnv(contact_rules={"approach": ContactRule(frozenset(), 0.0)})
     with pytest.raises(ValueError, match="unknown groups"):
-        InsertRotateEnv(contact_rules={**DEFAULT_CONTACT_RULES, "approach": ContactRule(frozenset({"lid"}), 1.0)})
+        InsertRotateEnv(
+            contact_rules={**DEFAULT_CONTACT_RULES, "approach": ContactRule(frozenset({"lid"}), 1.0)}
+        )
     with pytest.raises(ValueError, match="clearance"):
         InsertRotateEnv(clearance=-0.001)
     with pytest.raises(ValueError, match="max_joint_speed"):

@@ -75,7 +75,13 @@ import numpy as np
 from lfd_torch.sim import _kernels as _k
 from lfd_torch.sim.robot.handles import set_joint_state
 from lfd_torch.sim.robot.panda import JOINT_LOWER, JOINT_UPPER
-from lfd_torch.sim.tasks.base import AssemblyEnv, FailureReason, TaskConfig, option_vector, quat_from_axis_angle
+from lfd_torch.sim.tasks.base import (
+    AssemblyEnv,
+    FailureReason,
+    TaskConfig,
+    option_vector,
+    quat_from_axis_angle,
+)
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
 from lfd_torch.sim.tasks.insert_rotate_scene import GEOM_GROUPS, BayonetSpec, insert_rotate_scene
 from lfd_torch.sim.tasks.monitor import PART, CollisionEvent, TaskMonitor
@@ -254,7 +260,9 @@ class InsertRotateEnv(AssemblyEnv):
             raise ValueError(f"contact_rules must have exactly the phases {PHASES}, got {sorted(rules)}")
         unknown = sorted(set().union(*(r.groups for r in rules.values())) - set(GEOM_GROUPS))
         if unknown:
-            raise ValueError(f"contact_rules name unknown groups {unknown}; the groups are {list(GEOM_GROUPS)}")
+            raise ValueError(
+                f"contact_rules name unknown groups {unknown}; the groups are {list(GEOM_GROUPS)}"
+            )
         self.contact_rules = rules
         if not max_joint_speed > 0:
             raise ValueError(f"max_joint_speed must be > 0 rad/s, got {max_joint_speed!r}")
@@ -320,7 +328,9 @@ class InsertRotateEnv(AssemblyEnv):
         if "initial_joints" in options:
             q = option_vector(options["initial_joints"], "reset option 'initial_joints'", 7)
             if np.any(q < JOINT_LOWER) or np.any(q > JOINT_UPPER):
-                raise ValueError(f"reset option 'initial_joints' is outside the Panda's joint limits: {q.tolist()}")
+                raise ValueError(
+                    f"reset option 'initial_joints' is outside the Panda's joint limits: {q.tolist()}"
+                )
             options = {**options, "initial_joints": tuple(float(v) for v in q)}
         return options
 
@@ -372,7 +382,9 @@ class InsertRotateEnv(AssemblyEnv):
         floor = -self.bayonet.clearance - 0.0015
         if abs(p[0]) > ex or abs(p[1]) > ey or p[2] > ez or p[2] < floor:
             self.failure = FailureReason.LEFT_WORKSPACE
-            self.failure_detail = f"part site at {np.round(p, 4).tolist()} (fixture frame) outside the envelope"
+            self.failure_detail = (
+                f"part site at {np.round(p, 4).tolist()} (fixture frame) outside the envelope"
+            )
             return True
         return False
 

@@ -170,7 +170,9 @@ def _span_hits(a0: float, a1: float, lo: float, hi: float) -> bool:
     return _angle_in(a0, lo, hi) or _angle_in(a1, lo, hi) or _angle_in(lo, a0, a1)
 
 
-def insert_rotate_scene(spec: BayonetSpec = BayonetSpec(), contact: ContactParams = STIFF_CONTACT) -> SceneSpec:
+def insert_rotate_scene(
+    spec: BayonetSpec = BayonetSpec(), contact: ContactParams = STIFF_CONTACT
+) -> SceneSpec:
     """The receptacle on its platform and the lugged shaft (module docstring)."""
     s = spec
     c, rb, rs, n = s.clearance, s.bore_radius, s.slot_radius, s.n_segments
@@ -240,7 +242,8 @@ def insert_rotate_scene(spec: BayonetSpec = BayonetSpec(), contact: ContactParam
         )
     fz = s.platform_height + 0.006 + c  # fixture origin above the table: platform + floor + clearance
     worldbody = _TABLE + (
-        f'<geom name="platform" type="box" size="{s.platform_half} {s.platform_half} {s.platform_height / 2}" '
+        f'<geom name="platform" type="box" '
+        f'size="{s.platform_half} {s.platform_half} {s.platform_height / 2}" '
         f'pos="0.5 0 {s.platform_height / 2}" rgba="0.35 0.4 0.5 1"/>\n'
         f'<body name="{FIXTURE_BODY}" pos="0.5 0 {fz}">\n'
         '<site name="goal_site" pos="0 0 0" size="0.003" group="4"/>\n' + "\n".join(g) + "\n</body>\n"
@@ -251,8 +254,14 @@ def insert_rotate_scene(spec: BayonetSpec = BayonetSpec(), contact: ContactParam
     l_mass = (s.lug_reach - lx0) * s.lug_width * s.lug_height * s.density
     ls = s.shaft_length
     held = (
-        cylinder("part_shaft", s.shaft_radius, ls / 2, (0, 0, ls / 2), extra=f'mass="{r_mass:.6g}" {fr}',
-                 rgba="0.8 0.7 0.3 1")  # fmt: skip
+        cylinder(
+            "part_shaft",
+            s.shaft_radius,
+            ls / 2,
+            (0, 0, ls / 2),
+            extra=f'mass="{r_mass:.6g}" {fr}',
+            rgba="0.8 0.7 0.3 1",
+        )  # fmt: skip
         + "\n"
         + box(
             "part_lug",
