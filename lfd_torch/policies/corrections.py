@@ -444,12 +444,13 @@ class CorrectionGMMPolicy(Method):
                         1, c.redemo_seed + 1000 * i, fps=float(demonstrations.fps)
                     )
                     self._redemos += 1
+                    history = self._history
                     self.fit(
                         DemonstrationSet(
                             [*self.demos, *new], fps=self.demos.fps, robot_type=self.demos.robot_type
                         )
                     )
-                    self._history.append(self.reference(200))
+                    self._history = [*history, self.reference(200)]  # (fit starts a new history)
                 rec.metrics["operator_wrong"] = float(self._last_wrong)
                 records.append(rec)
                 for cb in callbacks:
