@@ -491,8 +491,9 @@ def record_demonstrations(
 ) -> DemonstrationSet:
     """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
 
-    :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"`` (or ``"trunk_reach"`` /
-        ``"trunk_track"``: :func:`lfd_torch.sim.trunk.teacher.record_trunk_demonstrations`).
+    :param task: ``"pcb_insertion"``, ``"peg_in_hole"``, ``"snap_fit"`` or ``"insert_rotate"`` (seed 001's
+        joint-space teacher, :func:`lfd_torch.sim.insert_rotate_teacher.record_insert_rotate_demonstrations`),
+        or ``"trunk_reach"`` / ``"trunk_track"`` (:func:`lfd_torch.sim.trunk.teacher.record_trunk_demonstrations`).
     :param n: number of demonstrations.
     :param seed: base seed; demonstration ``i`` uses ``seed + i`` (initial pose, style draws).
     :param fps: recording rate [Hz].
@@ -513,6 +514,14 @@ def record_demonstrations(
 
         return record_trunk_demonstrations(
             task, n, seed, fps=fps, progress=progress, env_kwargs=env_kwargs, task_kwargs=task_kwargs
+        )
+    if task == "insert_rotate":  # seed 001's joint-space teacher (its own module)
+        from lfd_torch.sim.insert_rotate_teacher import record_insert_rotate_demonstrations
+
+        if hold_after_success or style is not None:
+            raise ValueError("the insert_rotate teacher has its own TeacherStyle and no hold_after_success")
+        return record_insert_rotate_demonstrations(
+            n, seed, fps=fps, progress=progress, env_kwargs=env_kwargs, task_kwargs=task_kwargs
         )
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")

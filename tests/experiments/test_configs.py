@@ -50,6 +50,10 @@ def test_configs_ship_inside_the_package():
         "trunk_tangent",
         "trunk_track_quaternion",
         "trunk_track_tangent",
+        "corrections",
+        "corrections_std",
+        "redemonstration",
+        "no_correction",
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
@@ -100,6 +104,7 @@ def test_every_experiment_composes_as_a_sweep(experiment):
             assert list(ang.angles_deg) == list(range(9)) and ang.episodes_per_angle >= 20
         else:
             assert set(str(params.method).split(",")) == {"sac_gp", "sac", "impedance"}
+        return
     if experiment.startswith("trunk_"):
         # seed 004: the quaternion-matrix and the tangent-space full-pose TP-GMM on the trunk
         track = experiment.startswith("trunk_tracking")
@@ -110,6 +115,18 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         assert set(str(params.method).split(",")) == {prefix + "quaternion", prefix + "tangent"}
         if not experiment.endswith("_quick"):
             assert str(params.seed) == "range(5)" and cfg.eval.condition_params.trunk_novel.n_episodes >= 50
+    if experiment.startswith("corrections_insert_rotate"):
+        # seed 001: corrections (both readings of eq. 8's sigma_x) against re-demonstration / none
+        assert set(str(params.method).split(",")) == {
+            "corrections",
+            "corrections_std",
+            "redemonstration",
+            "no_correction",
+        }
+        assert cfg.env.env_id == "lfd_torch/InsertRotate-v0" and cfg.env.abort_on_collision
+        assert cfg.eval.conditions == ["insert_rotate_start"] and cfg.dataset.source == "demonstrator"
+        if experiment == "corrections_insert_rotate":
+            assert str(params.seed) == "range(0,20)"  # >= 20 demonstration sets
         return
     assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]

@@ -3,6 +3,8 @@
 * :class:`PCBInsertionEnv` -- seed 000's two-phase PCB insertion (``lfd_torch/PCBInsertion-v0``);
 * :class:`PegInHoleEnv` -- seed 003's peg-in-hole (``lfd_torch/PegInHole-v0``);
 * :class:`SnapFitEnv` -- seed 002's snap-fit with spring-loaded latches (``lfd_torch/SnapFit-v0``).
+* :class:`InsertRotateEnv` -- seed 001's lug into an L-shaped bayonet slot, then rotated to lock
+  (``lfd_torch/InsertRotate-v0``, registered at the end of this module).
 
 Shared behaviour (rates, monitoring, failure reasons, ``info`` keys, snapshots) is documented in
 :mod:`lfd_torch.sim.tasks.base`; geometry and frames in :mod:`lfd_torch.sim.tasks.scenes`; contact
@@ -98,3 +100,18 @@ __all__ = [
     "peg_in_hole_scene",
     "snap_fit_scene",
 ]
+
+# seed 001's insert-and-rotate task (issue 13), registered here
+import gymnasium as _gym  # noqa: E402
+
+from lfd_torch.sim.tasks.insert_rotate import InsertRotateEnv  # noqa: E402
+from lfd_torch.sim.tasks.insert_rotate_scene import BayonetSpec, insert_rotate_scene  # noqa: E402
+
+__all__ += ["InsertRotateEnv", "BayonetSpec", "insert_rotate_scene"]
+if "lfd_torch/InsertRotate-v0" not in _gym.registry:
+    _gym.register(
+        id="lfd_torch/InsertRotate-v0",
+        entry_point="lfd_torch.sim.tasks.insert_rotate:InsertRotateEnv",
+        disable_env_checker=True,
+        order_enforce=True,
+    )
