@@ -54,6 +54,7 @@ def test_configs_ship_inside_the_package():
         "corrections_std",
         "redemonstration",
         "no_correction",
+        "ddpg",  # seed 002 (issue 16)
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
@@ -115,6 +116,12 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         assert set(str(params.method).split(",")) == {prefix + "quaternion", prefix + "tangent"}
         if not experiment.endswith("_quick"):
             assert str(params.seed) == "range(5)" and cfg.eval.condition_params.trunk_novel.n_episodes >= 50
+        return
+    if experiment.startswith("ddpg_snap_fit"):
+        # seed 002: DDPG pose adjustment on the snap-fit (its own compose tests: tests/rl/test_conf_ddpg.py)
+        assert set(str(params.method).split(",")) == {"ddpg"}
+        assert cfg.env.env_id == "lfd_torch/SnapFit-v0" and cfg.dataset.source == "none"
+        return
     if experiment.startswith("corrections_insert_rotate"):
         # seed 001: corrections (both readings of eq. 8's sigma_x) against re-demonstration / none
         assert set(str(params.method).split(",")) == {
