@@ -131,6 +131,7 @@ class Policy(Method):
     :mod:`lfd_torch.policies.adapters`) is shared. A policy that cannot plan for an episode's frames
     stops it with ``stop_reason = "plan_error"`` (the record's ``extras["error"]`` says why).
 
+    Per run: ``run_extensions()`` = ``{"fit_info": ...}`` (chosen K, criterion, per-K scores).
     Per episode: ``episode_metrics()`` = ``{"generated_path_length"}`` (seed 000 Tables 1-2; NaN on a
     plan error), ``episode_extras()`` = ``plan_points``, ``plan_time_s`` (and ``error``),
     ``episode_trace()`` = ``{"generated": (T, 3) planned positions}``; ``last_plan`` is the plan.
@@ -226,6 +227,12 @@ class Policy(Method):
     def episode_metrics(self) -> dict[str, float]:
         plan = getattr(self, "last_plan", None)
         return {"generated_path_length": float("nan") if plan is None else float(plan.path_length)}
+
+    def run_extensions(self) -> dict[str, Any]:
+        """``{"fit_info": ...}`` for ``results.json``'s ``extensions["method"]``: the K of every fitted
+        mixture and, for selected K, the criterion and the per-K BIC (and held-out) values."""
+        info = getattr(self, "fit_info", None)
+        return {"fit_info": dict(info)} if info else {}
 
     def episode_extras(self) -> dict[str, Any]:
         out: dict[str, Any] = {"plan_time_s": float(getattr(self, "_plan_time_s", float("nan")))}

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 __all__ = [
+    "CRITERIA",
     "POLICY_CONFIGS",
     "ModelSelectionConfig",
     "SegmentationConfig",
@@ -56,10 +57,15 @@ def require_non_negative(key: str, value: float) -> None:
     require(math.isfinite(value) and value >= 0, key, ">= 0 (and finite)", value)
 
 
+#: K selection criteria of :func:`lfd_torch.mixtures.select_gmm` / ``select_tpgmm``
+CRITERIA = ("bic", "aic", "heldout")
+
+
 def _check_mixture_fit(obj: Any) -> None:
-    """The fields of a mixture fit: ``k`` (None = BIC over ``ks``), ``ks``, ``n_init``, ``reg_covar``,
-    ``max_iter``."""
-    require(obj.k is None or obj.k >= 1, "k", ">= 1 or null (BIC over ks)", obj.k)
+    """The fields of a mixture fit: ``k`` (None = selected by ``criterion`` over ``ks``), ``ks``,
+    ``criterion``, ``n_init``, ``reg_covar``, ``max_iter``."""
+    require(obj.k is None or obj.k >= 1, "k", ">= 1 or null (selected by criterion over ks)", obj.k)
+    require(obj.criterion in CRITERIA, "criterion", f"one of {list(CRITERIA)}", obj.criterion)
     require(len(obj.ks) > 0, "ks", "at least one candidate K", obj.ks)
     require(all(k >= 1 for k in obj.ks), "ks", "candidates >= 1", obj.ks)
     require(obj.n_init >= 1, "n_init", ">= 1", obj.n_init)
@@ -69,10 +75,14 @@ def _check_mixture_fit(obj: Any) -> None:
 
 @dataclass
 class ModelSelectionConfig:
-    """Number of Gaussians K of one mixture: fixed (``k``) or by BIC over ``ks`` (``k=None``).
+    """Number of Gaussians K of one mixture: fixed (``k``) or selected over ``ks`` (``k=None``).
 
-    :ivar k: fixed K, or None to select by BIC (seed 000 sec. 3.3).
-    :ivar ks: candidates of the BIC sweep.
+    :ivar k: fixed K, or None to select it by ``criterion`` (seed 000 sec. 3.3: BIC).
+    :ivar ks: candidates of the sweep (those above the data's limit are dropped: N points for
+        BIC / AIC, the smallest leave-one-demonstration-out training set for ``"heldout"``).
+    :ivar criterion: ``"bic"`` (default, the paper's), ``"aic"``, or ``"heldout"``: the
+        leave-one-demonstration-out predictive log-likelihood per point, which does not depend on how
+        densely the demonstrations are resampled (:mod:`lfd_torch.mixtures.selection`).
     :ivar n_init: k-means++ restarts per candidate.
     :ivar reg_covar: covariance floor relative to each dimension's variance (``reg_scale="variance"``).
     :ivar max_iter: EM iterations at most.  :ivar seed: seed of the k-means++ initialisation.
@@ -80,6 +90,7 @@ class ModelSelectionConfig:
 
     k: int | None = None
     ks: list[int] = field(default_factory=lambda: list(range(1, 13)))
+    criterion: str = "bic"
     n_init: int = 3
     reg_covar: float = 1e-4
     max_iter: int = 200
@@ -276,7 +287,9 @@ class TPGMMBaselineConfig(PolicyCommonConfig):
     Frames: initial and goal; orientation and wrench GMMs in the goal frame, fitted on the whole task
     (a baseline has no phase separation); the wrench band from the first contact.
 
-    :ivar k: fixed K (8 or 13 in the paper) or None for BIC over ``ks``.
+    :ivar k: fixed K (8 or 13 in the paper) or None to select it over ``ks``.
+    :ivar ks: candidates.  :ivar criterion: ``"bic"`` (default), ``"aic"`` or ``"heldout"``
+        (:class:`ModelSelectionConfig`).
     :ivar n_points: points of the generated trajectory (default ``n_approach + n_assembly`` of the
         two-phase method, so path lengths compare at the same resolution).
     :ivar k_pos: the one stiffness used throughout [N/m]. Default 3000 (the compliant, assembling
@@ -290,6 +303,7 @@ class TPGMMBaselineConfig(PolicyCommonConfig):
 
     k: int | None = 8
     ks: list[int] = field(default_factory=lambda: list(range(1, 16)))
+    criterion: str = "bic"
     n_init: int = 3
     reg_covar: float = 1e-4
     max_iter: int = 200
@@ -322,7 +336,7 @@ class TPGMMK13Config(TPGMMBaselineConfig):
 
 @dataclass
 class TPGMMBICConfig(TPGMMBaselineConfig):
-    """``tpgmm_bic``: K by BIC over ``ks``."""
+    """``tpgmm_bic``: K selected over ``ks`` (by BIC unless ``criterion`` says otherwise)."""
 
     k: int | None = None
 

@@ -25,7 +25,7 @@ from lfd_torch.geometry import log_map, quat_conj, quat_mul
 from lfd_torch.mixtures import GMM
 from lfd_torch.mixtures.tangent import TangentGMM
 from lfd_torch.policies.config import ModelSelectionConfig
-from lfd_torch.policies.fitting import fit_mixture
+from lfd_torch.policies.fitting import demo_groups, fit_mixture
 from lfd_torch.policies.frames import to_f64_pose
 
 __all__ = ["OrientationModel"]
@@ -62,7 +62,7 @@ class OrientationModel:
         eta = log_map(q, _IDENTITY, form="frame")
         sel = self.selection_config
         data = torch.cat([x, eta], dim=-1)
-        gmm, _ = fit_mixture(data, sel)
+        gmm, _ = fit_mixture(data, sel, demo_groups([int(p.shape[0]) for p in xs], data.device))
         assert isinstance(gmm, GMM)
         self.tangent = TangentGMM.from_gmm(gmm, _IDENTITY, n_inputs=3, form="frame")
         self.inputs, self.eta = x, eta

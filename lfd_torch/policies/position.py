@@ -19,7 +19,7 @@ from lfd_torch.geometry import project_demos_to_frames, project_to_frames
 from lfd_torch.mixtures import TPGMM, FrameWeights, frame_weights_from_demos
 from lfd_torch.mixtures.selection import SelectionResult
 from lfd_torch.policies.config import ModelSelectionConfig
-from lfd_torch.policies.fitting import fit_mixture
+from lfd_torch.policies.fitting import demo_groups, fit_mixture
 from lfd_torch.policies.frames import pose_frames
 
 __all__ = ["TrajectoryModel"]
@@ -77,7 +77,7 @@ class TrajectoryModel:
         b = torch.stack([p[1] for p in ab])  # (M, J, 4)
         data = project_demos_to_frames(x, a, b)  # (J, M*N, 4)
         sel = self.selection_config
-        model, self.selection = fit_mixture(data, sel)
+        model, self.selection = fit_mixture(data, sel, demo_groups([n] * m, data.device))
         assert isinstance(model, TPGMM)
         self.tpgmm = model
         self.X_frames = project_to_frames(x, a, b).transpose(0, 1).contiguous()  # (J, M, N, 4)

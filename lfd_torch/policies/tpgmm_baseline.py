@@ -25,6 +25,7 @@ from lfd_torch.data import DemonstrationSet
 from lfd_torch.geometry import quat_align, quat_make_continuous
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import ModelSelectionConfig, TPGMMBaselineConfig, build_config
+from lfd_torch.policies.fitting import selection_info
 from lfd_torch.policies.frames import episode_frames, to_f64_pose
 from lfd_torch.policies.orientation import OrientationModel
 from lfd_torch.policies.position import TrajectoryModel
@@ -67,7 +68,13 @@ class SingleTPGMMPolicy(TrackingPolicy):
         whole = align_segments(whole_segments(demos), goals, c.n_points, c.alignment)
         self.aligned = {"task": whole}
         sel = ModelSelectionConfig(
-            k=c.k, ks=list(c.ks), n_init=c.n_init, reg_covar=c.reg_covar, max_iter=c.max_iter, seed=c.seed
+            k=c.k,
+            ks=list(c.ks),
+            criterion=c.criterion,
+            n_init=c.n_init,
+            reg_covar=c.reg_covar,
+            max_iter=c.max_iter,
+            seed=c.seed,
         )
         self.model = TrajectoryModel(
             sel, ("initial", "goal"), c.frame_weights, c.fusion, c.frame_weight_norm
@@ -87,10 +94,7 @@ class SingleTPGMMPolicy(TrackingPolicy):
             "k_wrench": self.wrench_model.n_components,
             "n_demos": len(demos),
         }
-        if self.model.selection is not None:
-            self.fit_info["bic"] = dict(
-                zip(self.model.selection.ks, self.model.selection.bic.tolist(), strict=True)
-            )
+        self.fit_info.update(selection_info("", self.model.selection))
         return self
 
     def plan(self, frames: EpisodeFrames) -> Plan:

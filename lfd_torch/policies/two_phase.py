@@ -48,6 +48,7 @@ from lfd_torch.data import DemonstrationSet, Pose
 from lfd_torch.geometry import quat_align, quat_make_continuous, quat_slerp
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import TwoPhaseConfig, build_config
+from lfd_torch.policies.fitting import selection_info
 from lfd_torch.policies.frames import PreAssemblyFrame, episode_frames, to_f64_pose
 from lfd_torch.policies.orientation import OrientationModel
 from lfd_torch.policies.position import TrajectoryModel
@@ -175,10 +176,7 @@ class TwoPhasePolicy(TrackingPolicy):
             "n_demos": len(ds),
         }
         for key, model in (("approach", self.approach), ("assembly", self.assembly)):
-            if model.selection is not None:
-                self.fit_info[f"bic_{key}"] = dict(
-                    zip(model.selection.ks, model.selection.bic.tolist(), strict=True)
-                )
+            self.fit_info.update(selection_info(key, model.selection))
         return self
 
     def _fitted(self) -> None:

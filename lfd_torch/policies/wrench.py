@@ -32,7 +32,7 @@ from lfd_torch.data import Pose
 from lfd_torch.geometry import quat_to_matrix
 from lfd_torch.mixtures import GMM
 from lfd_torch.policies.config import ModelSelectionConfig
-from lfd_torch.policies.fitting import fit_mixture
+from lfd_torch.policies.fitting import demo_groups, fit_mixture
 from lfd_torch.policies.frames import to_f64_pose
 
 __all__ = ["WrenchModel", "BandCheck", "wrench_band"]
@@ -68,7 +68,7 @@ class WrenchModel:
             rows.append(torch.cat([g.to_local(positions[i]), w[:, :3] @ r, w[:, 3:] @ r], dim=-1))
         data = torch.cat(rows)
         sel = self.selection_config
-        gmm, _ = fit_mixture(data, sel)
+        gmm, _ = fit_mixture(data, sel, demo_groups([int(r.shape[0]) for r in rows], data.device))
         assert isinstance(gmm, GMM)
         self.gmm = gmm
         self._goal_cache: tuple[Tensor, Tensor, Tensor, Tensor] | None = None

@@ -182,6 +182,7 @@ BAD_VALUES = [
     ("method.params.tracking.threshold=0", "method.params.tracking.threshold", "0"),
     ("method.params.approach.k=0", "method.params.approach.k", "0"),
     ("method.params.wrench.ks=[]", "method.params.wrench.ks", "at least one"),
+    ("method.params.approach.criterion=bicc", "method.params.approach.criterion", "bicc"),
     ("method.params.k_pos_assembling=-5", "method.params.k_pos_assembling", "-5"),
 ]
 
@@ -195,6 +196,32 @@ def test_bad_values_are_named_by_the_validation(override, key, detail):
     msg = str(ei.value)
     assert msg.startswith(key + " ") or msg.startswith(key + ":"), msg
     assert detail in msg, msg
+
+
+def test_k_selection_criterion_is_a_method_param():
+    """``criterion`` of every selected K is a config value (default "bic", the paper's), set from Hydra."""
+    from lfd_torch.policies import make_policy
+
+    default = _compose(["method=two_phase"]).method.params
+    assert {default[m].criterion for m in ("approach", "assembly", "orientation", "wrench")} == {"bic"}
+    assert _compose(["method=tpgmm_bic"]).method.params.criterion == "bic"
+    cfg = _compose(
+        [
+            "method=two_phase",
+            "method.params.approach.criterion=heldout",
+            "method.params.assembly.criterion=aic",
+        ]
+    )
+    validate_config(cfg)
+    pol = make_policy("two_phase", **OmegaConf.to_container(cfg.method.params, resolve=True))
+    assert (pol.config.approach.criterion, pol.config.assembly.criterion) == ("heldout", "aic")
+    assert pol.config.orientation.criterion == "bic" and pol.config.approach.ks == list(range(1, 13))
+    base = _compose(["method=tpgmm_bic", "method.params.criterion=heldout"])
+    validate_config(base)
+    pol = make_policy("tpgmm_bic", **OmegaConf.to_container(base.method.params, resolve=True))
+    assert pol.config.criterion == "heldout" and pol.config.k is None
+    with pytest.raises(ValueError, match=r"^method\.params\.criterion must be one of"):
+        validate_config(_compose(["method=tpgmm_bic", "method.params.criterion=loo"]))
 
 
 @pytest.mark.parametrize("method", ["tpgmm_k8", "tpgmm_bic"])

@@ -105,6 +105,27 @@ def test_synthetic_set_without_sim() -> None:
         assert float((plan.positions[-1] - ds[0].goal_pose.position.double()).norm()) < 0.01
 
 
+def test_heldout_k_selection_in_the_policies() -> None:
+    """``criterion="heldout"`` reaches every selected mixture; fit_info and results report it."""
+    ds = synthetic_set(4, num_steps=(150, 200), seed=3, dtype=torch.float64)
+    sel = {"ks": [1, 2, 3, 4], "criterion": "heldout"}
+    pol = make_policy("two_phase", approach=sel, assembly=sel, orientation={"k": 2}, wrench={"k": 2})
+    pol.fit(ds)
+    info = pol.fit_info
+    for key in ("approach", "assembly"):
+        assert info[f"criterion_{key}"] == "heldout" and set(info[f"heldout_{key}"]) == {1, 2, 3, 4}
+        scores = info[f"heldout_{key}"]
+        assert info[f"k_{key}"] == max(scores, key=scores.get)
+    assert pol.run_extensions()["fit_info"]["k_approach"] == info["k_approach"]
+    base = make_policy("tpgmm_bic", ks=[1, 2, 3], criterion="heldout", orientation={"k": 2}, wrench={"k": 2})
+    base.fit(ds)
+    assert base.fit_info["criterion"] == "heldout" and base.fit_info["k"] in (1, 2, 3)
+    wrench = make_policy("tpgmm_k8", orientation={"k": 2}, wrench={"ks": [1, 2], "criterion": "heldout"})
+    assert wrench.fit(ds).fit_info["k_wrench"] in (1, 2)
+    with pytest.raises(ValueError, match="criterion must be one of"):
+        make_policy("two_phase", approach={"criterion": "cv"})
+
+
 def test_missing_labels_are_a_clear_error(pcb_demos: DemonstrationSet) -> None:
     ds = DemonstrationSet([d.replace(phase=None, phase_names=None) for d in pcb_demos], fps=pcb_demos.fps)
     with pytest.raises(ValueError, match="segmentation.source='auto'"):
