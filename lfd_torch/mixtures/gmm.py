@@ -22,7 +22,7 @@ from lfd_torch.mixtures._validation import (
 from lfd_torch.mixtures.base import MixtureModel
 from lfd_torch.mixtures.em import FlatParams
 from lfd_torch.mixtures.gaussian import safe_cholesky
-from lfd_torch.mixtures.gmr import CovarianceForm, condition_shared
+from lfd_torch.mixtures.gmr import Conditioner, CovarianceForm, condition_shared, prepare_conditioning
 
 
 def validate_mixture_params(weights: torch.Tensor, means: torch.Tensor, covariances: torch.Tensor) -> None:
@@ -159,6 +159,24 @@ class GMM(MixtureModel):
         return x if self._batched else x[0]
 
     # ------------------------------------------------------------------ regression
+    def conditioner(self, in_dims: Sequence[int], out_dims: Sequence[int]) -> Conditioner:
+        """The query-independent GMR terms for this split (per-component Cholesky factor of the input
+        block, its log-determinant, regression gains, conditional covariances), for repeated queries
+        with :func:`lfd_torch.mixtures.gmr.condition_prepared`; ``condition_prepared(conditioner(i, o),
+        x)`` is :meth:`predict` ``(x, i, o)`` bit for bit, without validating ``x``. Shapes (K, ...),
+        or (B, K, ...) for a batched model. A snapshot: refitting the model does not update it.
+        """
+        w, m, c = self._require_fitted()
+        d = m.shape[-1]
+        i_dims = check_dims(in_dims, d, "in_dims")
+        o_dims = check_dims(out_dims, d, "out_dims")
+        if set(i_dims) & set(o_dims):
+            raise ValueError(f"in_dims {i_dims} and out_dims {o_dims} overlap")
+        log_w = self._log_weights(w)
+        if self._batched:
+            return prepare_conditioning(log_w, m, c, i_dims, o_dims)
+        return prepare_conditioning(log_w[0], m[0], c[0], i_dims, o_dims)
+
     def predict(
         self,
         x_in: ArrayLike,

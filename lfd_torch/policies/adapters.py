@@ -21,6 +21,7 @@ reading the demonstrations were recorded with; ``info["wrench"]`` at the reset).
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -44,14 +45,47 @@ __all__ = [
 #: seed 000 sec. 3.2 stiffness of the approaching / assembling phase [N/m] (the env's phase 0 / 1)
 K_APPROACH, K_ASSEMBLE = K_APPROACHING, K_ASSEMBLING
 
+_ZEROS6 = np.zeros(6)
+_ZEROS6.flags.writeable = False
+
 #: what the LfD policies need from the env: 14-d pose actions, the default (pose-first) observation
 POSE_ACTION = EnvRequirements(action_mode="pose", env_kwargs={"observation_mode": "default"})
 
 
 def _np(x: Any) -> np.ndarray:
     if isinstance(x, torch.Tensor):
+        if x.dtype == torch.float64 and x.device.type == "cpu" and not x.requires_grad:
+            return x.numpy()  # the commands' usual case: a view, no conversion
         return x.detach().cpu().double().numpy()
     return np.asarray(x, dtype=np.float64)
+
+
+#: (k_pos, rtol, gains items) -> gain phase of the checks that passed (commands repeat a few gain
+#: sets; the check is a pure function of these values)
+_CHECKED: dict[tuple[Any, ...], float] = {}
+
+
+def _gain_phase(cmd: Command, rtol: float) -> float:
+    """The env's gain phase for ``cmd.k_pos``, after checking ``cmd.gains`` against the env's gains."""
+    k = float(cmd.k_pos)
+    key = (k, rtol, None if cmd.gains is None else tuple(cmd.gains.items()))
+    phase = _CHECKED.get(key)
+    if phase is not None:
+        return phase
+    phase = stiffness_phase(k)
+    if cmd.gains is not None:
+        env_g = phase_gains(phase)
+        for name, v in cmd.gains.items():
+            ref = env_g.get(name)
+            if ref is None or abs(float(v) - ref) > rtol * max(abs(ref), 1.0):
+                raise ValueError(
+                    f"Command.gains[{name!r}] = {v} cannot be applied: the env's pose action sets "
+                    f"{ref} at k_pos = {k} (k_pos linear in the impedance phase, the other gains by the "
+                    "seed 000 rule, lfd_torch.impedance)"
+                )
+    if len(_CHECKED) < 256:
+        _CHECKED[key] = phase
+    return phase
 
 
 def command_to_action(cmd: Command, rtol: float = 1e-9) -> np.ndarray:
@@ -64,21 +98,10 @@ def command_to_action(cmd: Command, rtol: float = 1e-9) -> np.ndarray:
     :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply (e.g. a
         ``d_pos`` other than 100 N s/m, or ``k_ori`` off the ``sqrt(k_pos)`` rule).
     """
-    k = float(cmd.k_pos)
-    phase = stiffness_phase(k)
-    if cmd.gains is not None:
-        env_g = phase_gains(phase)
-        for name, v in cmd.gains.items():
-            ref = env_g.get(name)
-            if ref is None or abs(float(v) - ref) > rtol * max(abs(ref), 1.0):
-                raise ValueError(
-                    f"Command.gains[{name!r}] = {v} cannot be applied: the env's pose action sets "
-                    f"{ref} at k_pos = {k} (k_pos linear in the impedance phase, the other gains by the "
-                    "seed 000 rule, lfd_torch.impedance)"
-                )
+    phase = _gain_phase(cmd, rtol)
     q = _np(cmd.quaternion)
-    q = q / max(float(np.linalg.norm(q)), 1e-12)
-    w = np.zeros(6) if cmd.wrench_ff is None else _np(cmd.wrench_ff)
+    q = q / max(math.sqrt(float(np.dot(q, q))), 1e-12)  # np.linalg.norm's own formula for a vector
+    w = _ZEROS6 if cmd.wrench_ff is None else _np(cmd.wrench_ff)
     return np.concatenate([_np(cmd.position), q, w, [phase]])
 
 
@@ -96,10 +119,10 @@ def impedance_observation(observation: Observation) -> ImpedanceObservation:
             f"{obs.shape} (observation_mode must be 'default')"
         )
     info = observation.info
-    w = info.get("wrench_mean", info.get("wrench", np.zeros(6)))
+    w = info.get("wrench_mean", info.get("wrench", _ZEROS6))
     return ImpedanceObservation(
         time=float(observation.time_s),
-        ee_position=torch.as_tensor(obs[:3].copy(), dtype=torch.float64),
-        ee_quaternion=torch.as_tensor(obs[3:7].copy(), dtype=torch.float64),
-        wrench=torch.as_tensor(np.asarray(w, float).copy(), dtype=torch.float64),
+        ee_position=torch.from_numpy(np.array(obs[:3], dtype=np.float64)),  # copies
+        ee_quaternion=torch.from_numpy(np.array(obs[3:7], dtype=np.float64)),
+        wrench=torch.from_numpy(np.array(w, dtype=np.float64)),
     )

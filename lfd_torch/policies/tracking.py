@@ -22,6 +22,7 @@ from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -57,17 +58,23 @@ class PointTracker:
         if not self.threshold > 0 or not self.timeout_s > 0:
             raise ValueError("threshold and timeout_s must be > 0")
         self.positions = self.positions.to(torch.float64)
+        # the distances in numpy: sqrt(dot(e, e)) is torch's float64 norm bit for bit (tested), at a
+        # fraction of the per-call cost of tensor indexing and a torch reduction
+        self._points = self.positions.detach().cpu().numpy()
 
-    def update(self, time: float, position: Tensor) -> int:
+    def update(self, time: float, position: Tensor | np.ndarray) -> int:
         """Advance for the measured ``position (3,)`` at ``time`` [s]; returns the current index."""
         if self.since is None:
             self.since = float(time)
         if self.done:
             return self.index
-        p = position.to(torch.float64)
-        last = self.positions.shape[0] - 1
+        p = position.detach().cpu().numpy() if isinstance(position, Tensor) else np.asarray(position)
+        p = p.astype(np.float64, copy=False).reshape(3)
+        points = self._points
+        last = points.shape[0] - 1
         while True:
-            err = float((self.positions[self.index] - p).norm())
+            e = points[self.index] - p
+            err = math.sqrt(float(np.dot(e, e)))
             reached = err < self.threshold
             timed_out = (float(time) - self.since) >= self.timeout_s
             if not (reached or timed_out):
@@ -137,6 +144,21 @@ class TrackingPolicy(Policy):
         self._w_time = -math.inf
         self._goal: Pose | None = plan.extras.get("goal_pose")
         self.last_band: dict[str, float] = {}
+        # per-plan constants of the command path (computed once here, not at every command):
+        # float64 rows of the plan, the phase name / stiffness / gains of every point, the goal's
+        # rotation terms for the wrench GMR, and the feed-forward zeros
+        self._plan_positions = plan.positions.to(torch.float64).unbind(0)
+        self._plan_quaternions = plan.quaternions.to(torch.float64).unbind(0)
+        names = plan.phase_names
+        self._point_phase = [names[int(i)] for i in plan.phase.tolist()]
+        self._phase_k = {name: self._k_pos(name) for name in set(self._point_phase)}
+        self._phase_gains = {n: seed000_gains(k, self.tracking.d_pos) for n, k in self._phase_k.items()}
+        self._goal_terms = (
+            None
+            if self.wrench_model is None or self._goal is None
+            else self.wrench_model.goal_terms(self._goal)
+        )
+        self._zeros6 = torch.zeros(6, dtype=torch.float64)
 
     @property
     def tracker(self) -> PointTracker:
@@ -145,9 +167,11 @@ class TrackingPolicy(Policy):
         return self._tracker
 
     def _wrench_query(self, time: float, position: Tensor) -> tuple[Tensor, Tensor]:
-        assert self.wrench_model is not None and self._goal is not None
+        """Wrench GMR at the measured position (cached factorisations and goal terms: one 1-point
+        query is the per-command cost), re-queried at most every ``band.query_period_s``."""
+        assert self.wrench_model is not None and self._goal_terms is not None
         if self._w_cache is None or time - self._w_time >= self.band.query_period_s:
-            mean, cov = self.wrench_model.predict(position.reshape(1, 3), self._goal, self.band.covariance)
+            mean, cov = self.wrench_model.predict_point(position, self._goal_terms, self.band.covariance)
             self._w_cache = (mean[0], cov[0])
             self._w_time = time
         return self._w_cache
@@ -157,43 +181,42 @@ class TrackingPolicy(Policy):
         plan = self._plan
         t = float(observation.time)
         p = observation.ee_position.to(torch.float64).reshape(3)
-        zeros = torch.zeros(6, dtype=torch.float64)
         if self._stopped is not None:
             assert self._stop_position is not None and self._stop_quaternion is not None
             i = tr.index
-            name = plan.phase_names[int(plan.phase[i])]
-            k = self._k_pos(name)
+            name = self._point_phase[i]
+            k = self._phase_k[name]
             return Command(
                 self._stop_position,
                 self._stop_quaternion,
                 k,
-                zeros,
+                self._zeros6,
                 name,
                 i,
                 tr.done,
                 self._stopped,
-                seed000_gains(k, self.tracking.d_pos),
+                dict(self._phase_gains[name]),
                 dict(self.last_band),
             )
         i = tr.update(t, p)
-        name = plan.phase_names[int(plan.phase[i])]
-        k = self._k_pos(name)
+        name = self._point_phase[i]
+        k = self._phase_k[name]
         if self.orientation_mode == "online":
             if self._q_online is None or t - self._q_time >= self.requery_period_s:
                 self._q_online = self._online_orientation(plan, i, p)
                 self._q_time = t
             q = self._q_online
         else:
-            q = plan.quaternions[i].to(torch.float64)
+            q = self._plan_quaternions[i]
         w_meas = observation.wrench.to(torch.float64).reshape(6)
-        if not self._contact and float(w_meas[:3].norm()) > self.band.contact_force:
-            self._contact = True
-        active = (
-            self.wrench_model is not None
-            and self._goal is not None
-            and (name in self.band_phases if self.band.start == "phase" else self._contact)
+        if not self._contact:
+            f = w_meas.numpy()[:3] if w_meas.device.type == "cpu" else w_meas[:3].cpu().numpy()
+            if math.sqrt(float(np.dot(f, f))) > self.band.contact_force:  # torch's norm bit for bit
+                self._contact = True
+        active = self._goal_terms is not None and (
+            name in self.band_phases if self.band.start == "phase" else self._contact
         )
-        ff = zeros
+        ff = self._zeros6
         info: dict[str, float] = {"band_active": float(active), "n_timeouts": float(tr.n_timeouts)}
         stop: str | None = None
         if active:
@@ -218,6 +241,7 @@ class TrackingPolicy(Policy):
                     if self._violations >= max(1, self.band.patience):
                         stop = "wrench_band"
         self.last_band = info
+        gains = dict(self._phase_gains[name])
         if stop is not None:
             self._stopped = stop
             self._stop_position = p.clone()
@@ -226,23 +250,12 @@ class TrackingPolicy(Policy):
                 self._stop_position,
                 self._stop_quaternion,
                 k,
-                zeros,
+                self._zeros6,
                 name,
                 i,
                 tr.done,
                 stop,
-                seed000_gains(k, self.tracking.d_pos),
+                gains,
                 info,
             )
-        return Command(
-            plan.positions[i].to(torch.float64),
-            q,
-            k,
-            ff,
-            name,
-            i,
-            tr.done,
-            None,
-            seed000_gains(k, self.tracking.d_pos),
-            info,
-        )
+        return Command(self._plan_positions[i], q, k, ff, name, i, tr.done, None, gains, info)

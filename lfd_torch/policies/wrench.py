@@ -22,6 +22,7 @@ components, wide where the demos disagree about *when* contact starts) or the pa
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -31,11 +32,15 @@ from torch import Tensor
 from lfd_torch.data import Pose
 from lfd_torch.geometry import quat_to_matrix
 from lfd_torch.mixtures import GMM
+from lfd_torch.mixtures.gmr import condition_prepared
 from lfd_torch.policies.config import ModelSelectionConfig
 from lfd_torch.policies.fitting import demo_groups, fit_mixture
 from lfd_torch.policies.frames import to_f64_pose
 
 __all__ = ["WrenchModel", "BandCheck", "wrench_band"]
+
+#: the GMM's input (goal-frame position) and output (goal-frame wrench) dimensions
+IN_DIMS, OUT_DIMS = [0, 1, 2], list(range(3, 9))
 
 
 def _block_rotation(r: Tensor) -> Tensor:
@@ -71,19 +76,22 @@ class WrenchModel:
         gmm, _ = fit_mixture(data, sel, demo_groups([int(r.shape[0]) for r in rows], data.device))
         assert isinstance(gmm, GMM)
         self.gmm = gmm
-        self._goal_cache: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
+        self._goal_cache: tuple[Tensor, Tensor, Tensor, Tensor, Tensor] | None = None
+        self._conditioner = gmm.conditioner(IN_DIMS, OUT_DIMS)  # per-component factorisations, once
         return self
 
-    def _goal_terms(self, goal: Pose) -> tuple[Tensor, Tensor, Tensor]:
-        """``(origin (3,), R (3, 3), blockdiag(R, R) (6, 6))`` of a goal, cached for the last goal (the
-        controller queries one goal at every command)."""
+    def goal_terms(self, goal: Pose) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """``(origin (3,), R (3, 3), B = blockdiag(R, R) (6, 6), B^T (a view))`` of a goal, cached for
+        the last goal (the controller queries one goal at every command; :meth:`predict_point` takes
+        them directly)."""
         g = to_f64_pose(goal)
         c = self._goal_cache
         if c is not None and torch.equal(c[0], g.position) and torch.equal(c[1], g.quaternion):
-            return c[0], c[2], c[3]
+            return c[0], c[2], c[3], c[4]
         r = quat_to_matrix(g.quaternion)
-        self._goal_cache = (g.position.clone(), g.quaternion.clone(), r, _block_rotation(r))
-        return g.position, r, self._goal_cache[3]
+        big = _block_rotation(r)
+        self._goal_cache = (g.position.clone(), g.quaternion.clone(), r, big, big.T)
+        return g.position, r, big, big.T
 
     def _model(self) -> GMM:
         if self.gmm is None:
@@ -99,12 +107,25 @@ class WrenchModel:
 
         :return: mean ``(T, 6)`` and covariance ``(T, 6, 6)``, world axes (module convention).
         """
-        origin, r, big = self._goal_terms(goal)
+        origin, r, big, _ = self.goal_terms(goal)
         x = (positions.to(torch.float64).reshape(-1, 3) - origin) @ r
-        mean, cov = self._model().predict(
-            x, in_dims=[0, 1, 2], out_dims=list(range(3, 9)), covariance=covariance
-        )  # type: ignore[arg-type, misc]
+        mean, cov = self._model().predict(x, in_dims=IN_DIMS, out_dims=OUT_DIMS, covariance=covariance)  # type: ignore[arg-type, misc]
         return mean @ big.T, big @ cov @ big.T
+
+    def predict_point(
+        self, position: Tensor, goal_terms: tuple[Tensor, Tensor, Tensor, Tensor], covariance: str = "exact"
+    ) -> tuple[Tensor, Tensor]:
+        """:meth:`predict` at one float64 world position ``(3,)`` for the controller's per-command query,
+        from the factorisations cached at fit (:meth:`GMM.conditioner`) and the goal's
+        :meth:`goal_terms`: the same operations on the same operands as :meth:`predict`, so the same
+        result bit for bit, without per-query validation or factorisation.
+
+        :return: mean ``(1, 6)`` and covariance ``(1, 6, 6)``, world axes.
+        """
+        origin, r, big, big_t = goal_terms
+        x = (position.reshape(-1, 3) - origin) @ r
+        mean, cov, _ = condition_prepared(self._conditioner, x, covariance)  # type: ignore[arg-type]
+        return mean @ big_t, big @ cov @ big_t
 
 
 @dataclass
@@ -124,6 +145,14 @@ class BandCheck:
     @property
     def max_ratio(self) -> Tensor:
         return self.ratio.amax(-1)
+
+
+@functools.lru_cache(maxsize=32)
+def _noise_floor(force_noise: float, torque_noise: float, device: torch.device) -> Tensor:
+    """``diag(sigma_f^2 I3, sigma_m^2 I3)`` (6, 6) float64, built once per noise setting (added to
+    every band query's covariance; broadcasts over leading dimensions)."""
+    floor = torch.tensor([force_noise**2] * 3 + [torque_noise**2] * 3, dtype=torch.float64, device=device)
+    return torch.diag(floor)
 
 
 def wrench_band(
@@ -148,9 +177,9 @@ def wrench_band(
     if force_noise < 0 or torque_noise < 0:
         raise ValueError("noise floors must be >= 0")
     d = (measured.to(torch.float64) - predicted.to(torch.float64)).unsqueeze(-1)
-    c = covariance.to(torch.float64)
-    floor = torch.tensor([force_noise**2] * 3 + [torque_noise**2] * 3, dtype=torch.float64)
-    c = c + torch.diag_embed(floor.expand(c.shape[:-1]))
+    c = covariance.to(torch.float64) + _noise_floor(
+        float(force_noise), float(torque_noise), covariance.device
+    )
     if blocks == "force_torque":
         lf, vf = torch.linalg.eigh(c[..., :3, :3])
         lt, vt = torch.linalg.eigh(c[..., 3:, 3:])
