@@ -2,7 +2,8 @@ r"""Position policy: (alpha-)TP-GMR over task frames with the phase ``t in [0, 1
 
 Seed 000 sec. 2.2.1, eq. 1-4. The data vector is ``xi = [t, x, y, z]``; demo ``m`` is seen from its
 ``J`` frames through ``xi^(j) = A_j^-1 (xi - b_j)`` with ``A_j = blockdiag(1, R_j)``, ``b_j = [0, p_j]``
-(eq. 2). A TP-GMM (eq. 1) is fitted by EM with the joint-over-frames E-step, K fixed or by BIC; the
+(eq. 2). A TP-GMM (eq. 1) is fitted by EM with the joint-over-frames E-step, K fixed or selected by
+the config's ``criterion`` over whole demonstrations as groups (BIC by default); the
 trajectory for new frames is TP-GMR with per-step frame weights ``alpha_n^(j)`` (eq. 4, computed once
 from the aligned demos, interpolated in ``t``) or ``alpha = 1`` (plain TP-GMR).
 """
@@ -28,7 +29,7 @@ __all__ = ["TrajectoryModel"]
 class TrajectoryModel:
     """TP-GMM of ``[t, position]`` over ``J`` named frames, reproduced by (alpha-)TP-GMR.
 
-    :param selection: K fixed or by BIC.
+    :param selection: K fixed or selected (``criterion``: BIC, AIC or held-out demonstrations).
     :param frame_names: names of the ``J`` frames (e.g. ``("initial", "pre_assembly")``).
     :param use_frame_weights: alpha-TP-GMR (seed 000 eq. 4) instead of alpha = 1.
     :param fusion: ``"outputs"`` (eq. 3: GMR per frame, then the product) or ``"components"``.

@@ -13,6 +13,15 @@ the plan or re-queried online from the measured position (eq. 7), and, while the
 feed-forward wrench and the safety band (eq. 8; :func:`lfd_torch.policies.wrench.wrench_band`), with
 ``stop_reason="wrench_band"`` when the band is left. Query cost: one 1-point GMR per command for the
 wrench (when active) and for online orientation (when enabled), throttled by the configs' periods.
+
+Command path cost: everything that does not depend on the measurement is computed once -- the wrench
+GMM's per-component Cholesky factors of the input block, log-determinants, regression gains and
+conditional covariances once per fit (:meth:`WrenchModel.predict_point`,
+:class:`lfd_torch.mixtures.gmr.Conditioner`), and per plan (:meth:`TrackingPolicy.start`) the float64
+plan rows, each point's phase, stiffness and gains, and the goal's rotation terms. Distances for the
+tracker and the contact check are ``sqrt(dot(e, e))`` in numpy (equal to torch's float64 norm bit for
+bit, tested). The commands are those of the uncached computation bit for bit
+(``tests/policies/test_command_cache.py``).
 """
 
 from __future__ import annotations

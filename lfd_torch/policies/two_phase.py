@@ -8,7 +8,8 @@ Fitting (:meth:`TwoPhasePolicy.fit`):
 3. the pre-assembly frame as a constant transform of the goal frame (eq. 9, :class:`PreAssemblyFrame`);
 4. approaching policy: alpha-TP-GMR over the initial and pre-assembly frames (eq. 1-4, frame weights
    from the demos); assembling policy: TP-GMR (alpha = 1) over the pre-assembly and goal frames;
-   K of each by BIC or fixed;
+   K of each fixed or selected by ``criterion`` (BIC by default, the paper's; ``"aic"``, or
+   ``"heldout"``: leave-one-demonstration-out likelihood, :mod:`lfd_torch.mixtures.selection`);
 5. orientation policies (eq. 5-7, tangent form ``"frame"``) queried by the position in the
    pre-assembly frame (approach) and the goal frame (assembly); a wrench policy (eq. 8) on the
    assembling phase queried by the position in the goal frame.
