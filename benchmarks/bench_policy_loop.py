@@ -6,7 +6,9 @@ policy's commands and the rest (the env step: 10 physics steps of the 1 kHz impe
 command, plus the loop). Reported per method and wrench re-query period (``band.query_period_s``:
 0 = every command, the default; a longer period changes the method and is a variant reported beside
 it). The figure of merit is the policy's share of the episode's wall time at the controller's command
-rate (target <= 20 %), and act / env step.
+rate (target <= 20 %), and act / env step; also as this thread's CPU time in ``act`` and in
+``env.step`` (``time.thread_time``), which other processes' load does not inflate the way it
+inflates wall time.
 
 Before / after in one run: with ``--baseline REV`` (default ``e21a5ef``, before the cached command
 path) the script exports that commit with ``git archive`` and runs the same measurement on both trees
@@ -36,6 +38,19 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORD_KEYS = ("success", "failure_reason", "n_steps", "executed_path_length", "peak_force", "duration_s")
+
+
+def _cpu_timed(fn, acc: dict[str, float], key: str):
+    """``fn`` that adds the calling thread's CPU time in it to ``acc[key]``."""
+
+    def wrapper(*args, **kwargs):
+        c0 = time.thread_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            acc[key] += time.thread_time() - c0
+
+    return wrapper
 
 
 def measure(methods: list[str], periods: list[float], episodes: int, seed: int) -> list[dict]:
@@ -80,6 +95,11 @@ def measure(methods: list[str], periods: list[float], episodes: int, seed: int) 
                 goal_yaw_deg=float(cfg.eval.goal_yaw_deg),
                 novel_seed=int(cfg.eval.novel_seed),  # the experiment's retrieval episodes
             )
+            # CPU time of this thread in act and in env.step (robust to other processes' load, which
+            # inflates wall time by preemption); wall-clock figures come from the episode records
+            cpu = {"act": 0.0, "step": 0.0}
+            policy.act = _cpu_timed(policy.act, cpu, "act")
+            env.step = _cpu_timed(env.step, cpu, "step")
             wall = plan = act = 0.0
             steps = ok = 0
             records = []
@@ -107,6 +127,8 @@ def measure(methods: list[str], periods: list[float], episodes: int, seed: int) 
                     plan=plan,
                     wall=wall,
                     total=time.perf_counter() - t0,
+                    cpu_act=cpu["act"],
+                    cpu_step=cpu["step"],
                     records=records,
                 )
             )
@@ -118,7 +140,9 @@ def _row(tree: str, r: dict) -> str:
     return (
         f"| {tree} | {r['method']} | {r['period']:g} | {r['episodes']} ({r['ok']} ok) | {n} | "
         f"{1e6 * r['act'] / n:.0f} | {1e6 * r['rest'] / n:.0f} | {r['act'] / r['rest']:.2f} | "
-        f"{1e3 * r['plan'] / r['episodes']:.0f} | {100 * r['act'] / r['wall']:.0f} % | {r['total']:.1f} |"
+        f"{1e3 * r['plan'] / r['episodes']:.0f} | {100 * r['act'] / r['wall']:.0f} % | "
+        f"{1e6 * r['cpu_act'] / n:.0f} | {1e6 * r['cpu_step'] / n:.0f} | "
+        f"{100 * r['cpu_act'] / (r['cpu_act'] + r['cpu_step']):.0f} % | {r['total']:.1f} |"
     )
 
 
@@ -165,9 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "| tree | method | wrench re-query period [s] | episodes | commands | act [us / command] | "
         "env step + loop [us / command] | act / env step | plan [ms / episode] | act share of wall "
-        "| wall [s] |"
+        "| act CPU [us / command] | env.step CPU [us / command] | act share of act + step CPU | wall [s] |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for i in range(args.rounds):
         for tree in trees:
             for r in results[tree][i]:
@@ -177,10 +201,10 @@ def main(argv: list[str] | None = None) -> int:
         same = all(x["records"] == y["records"] for x, y in zip(ra[0], rb[0], strict=True))
         print(f"\nEpisode records ({', '.join(RECORD_KEYS)}) identical between {a} and {b}: {same}")
         for j, r in enumerate(rb[0]):
-            ratio = [run[j]["act"] / run[j]["steps"] for run in rb]
-            old = [run[j]["act"] / run[j]["steps"] for run in ra]
+            ratio = [run[j]["cpu_act"] / run[j]["steps"] for run in rb]
+            old = [run[j]["cpu_act"] / run[j]["steps"] for run in ra]
             print(
-                f"- {r['method']}, period {r['period']:g}: act per command {b} / {a} = "
+                f"- {r['method']}, period {r['period']:g}: act CPU per command {b} / {a} = "
                 f"{sum(ratio) / sum(old):.2f} (rounds: "
                 + ", ".join(f"{x / y:.2f}" for x, y in zip(ratio, old, strict=True))
                 + ")"
