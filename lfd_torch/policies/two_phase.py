@@ -8,7 +8,8 @@ Fitting (:meth:`TwoPhasePolicy.fit`):
 3. the pre-assembly frame as a constant transform of the goal frame (eq. 9, :class:`PreAssemblyFrame`);
 4. approaching policy: alpha-TP-GMR over the initial and pre-assembly frames (eq. 1-4, frame weights
    from the demos); assembling policy: TP-GMR (alpha = 1) over the pre-assembly and goal frames;
-   K of each by BIC or fixed;
+   K of each fixed or selected by ``criterion`` (BIC by default, the paper's; ``"aic"``, or
+   ``"heldout"``: leave-one-demonstration-out likelihood, :mod:`lfd_torch.mixtures.selection`);
 5. orientation policies (eq. 5-7, tangent form ``"frame"``) queried by the position in the
    pre-assembly frame (approach) and the goal frame (assembly); a wrench policy (eq. 8) on the
    assembling phase queried by the position in the goal frame.
@@ -48,6 +49,7 @@ from lfd_torch.data import DemonstrationSet, Pose
 from lfd_torch.geometry import quat_align, quat_make_continuous, quat_slerp
 from lfd_torch.policies.base import EpisodeFrames, Plan
 from lfd_torch.policies.config import TwoPhaseConfig, build_config
+from lfd_torch.policies.fitting import selection_info
 from lfd_torch.policies.frames import PreAssemblyFrame, episode_frames, to_f64_pose
 from lfd_torch.policies.orientation import OrientationModel
 from lfd_torch.policies.position import TrajectoryModel
@@ -175,10 +177,7 @@ class TwoPhasePolicy(TrackingPolicy):
             "n_demos": len(ds),
         }
         for key, model in (("approach", self.approach), ("assembly", self.assembly)):
-            if model.selection is not None:
-                self.fit_info[f"bic_{key}"] = dict(
-                    zip(model.selection.ks, model.selection.bic.tolist(), strict=True)
-                )
+            self.fit_info.update(selection_info(key, model.selection))
         return self
 
     def _fitted(self) -> None:
