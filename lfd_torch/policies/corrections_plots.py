@@ -116,9 +116,11 @@ def plot_corrections_until_success(summary: Mapping[str, Any], path: Path) -> Pa
     """Histogram of corrections until success and success rate after k corrections per method
     (``summary`` of :func:`lfd_torch.policies.corrections_report.corrections_summary`)."""
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    kmax = max((len(s["success_after_k"]) for s in summary["methods"].values()), default=1)
     for name, s in summary["methods"].items():
-        ks = np.arange(len(s["success_after_k"]))
-        a2.plot(ks, s["success_after_k"], marker="o", label=name)
+        after = list(s["success_after_k"])
+        after += after[-1:] * (kmax - len(after))  # no further success after the last k
+        a2.plot(np.arange(kmax), after, marker="o", label=name)
         h = s["corrections_until_success"]
         vals = [v for v in h if v is not None]
         if vals:
