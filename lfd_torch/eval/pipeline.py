@@ -130,6 +130,10 @@ def load_demonstrations(
                 timing["lerobot_io_s"] = time.perf_counter() - t0
             except Exception:  # noqa: BLE001 - anything unreadable is recorded again
                 demos = None
+        teacher_path = run_dir / "dataset.teacher.json"
+        teacher: dict[str, Any] = {}
+        if demos is not None and teacher_path.exists():
+            teacher = json.loads(teacher_path.read_text())
         if demos is None:
             from lfd_torch.sim import record_demonstrations
 
@@ -143,8 +147,10 @@ def load_demonstrations(
                 env_kwargs={"randomize_goal": bool(ds_cfg.randomize_goal)},
                 hold_after_success=bool(ds_cfg.hold_after_success),
                 task_kwargs=dict(cfg.env.task_kwargs),
+                report=teacher,
             )
             timing["record_s"] = time.perf_counter() - t0
+            teacher_path.write_text(json.dumps(teacher))
             t0 = time.perf_counter()
             recorded.to_lerobot(root, repo_id=ds_cfg.repo_id, overwrite=True)
             demos = DemonstrationSet.from_lerobot(root)
@@ -157,6 +163,9 @@ def load_demonstrations(
     if ds_cfg.require_success and len(ok) < n_all:
         demos = DemonstrationSet(ok, fps=demos.fps, robot_type=demos.robot_type)
     info = {"path": str(root), "n_demos": n_all, "n_successful": len(ok), "n_used": len(demos)}
+    if ds_cfg.source == "demonstrator" and teacher:
+        # the teacher's clearances per demonstration and the discarded candidates (PCB task v1)
+        info["teacher"] = teacher
     return demos, info, timing
 
 

@@ -3,6 +3,8 @@
 Importing this package registers the Gymnasium ids
 
 * ``lfd_torch/PCBInsertion-v0`` -> :class:`~lfd_torch.sim.tasks.PCBInsertionEnv` (seed 000),
+* ``lfd_torch/PCBInsertion-v1`` -> the same class with ``version="v1"`` (the fixture's lead-ins and
+  margins, the assembly-zone speed limit; :mod:`lfd_torch.sim.tasks.pcb_insertion`),
 * ``lfd_torch/PegInHole-v0`` -> :class:`~lfd_torch.sim.tasks.PegInHoleEnv` (seed 003),
 * ``lfd_torch/SnapFit-v0`` -> :class:`~lfd_torch.sim.tasks.SnapFitEnv` (seed 002),
 
@@ -39,3 +41,11 @@ _ENTRY = {
 for _id, _entry in _ENTRY.items():
     if _id not in gym.registry:
         gym.register(id=_id, entry_point=_entry, disable_env_checker=True, order_enforce=True)
+if "lfd_torch/PCBInsertion-v1" not in gym.registry:
+    gym.register(
+        id="lfd_torch/PCBInsertion-v1",
+        entry_point="lfd_torch.sim.tasks.pcb_insertion:PCBInsertionEnv",
+        kwargs={"version": "v1"},
+        disable_env_checker=True,
+        order_enforce=True,
+    )

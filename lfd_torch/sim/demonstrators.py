@@ -32,6 +32,7 @@ EE pose, goal = EE pose at the goal, switch = EE pose *measured* at the switch) 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,6 +56,8 @@ __all__ = [
     "PHASE_NAMES",
     "record_demonstrations",
     "to_demonstration",
+    "TEACHER_STYLES",
+    "teacher_style",
 ]
 
 PHASE_NAMES = ("approaching", "assembling")
@@ -78,6 +81,12 @@ class DemoStyle:
     :param hesitation: (lo, hi) duration of the mid-approach hesitation [s].
     :param hand_force: (lo, hi) amplitude of the hand's push while teaching [N].
     :param assembly_speed: (lo, hi) speed of the assembling motion [m/s].
+    :param switch_speed: (lo, hi) speed [m/s] from the pre-assembly pose to the first assembling point.
+    :param corner_creep: PCB task: height [m] above the slide where the teacher pauses and creeps down
+        to the slide height at ``creep_speed`` (0: no creep, v0). The compliant arm lags the hand by
+        ~``damping * speed / stiffness`` (0.2 mm at 7 mm/s) and releases it past a stop; the creep keeps
+        that overshoot below the slide's margin to the pin tops, as a careful human slows down there.
+    :param creep_speed: (lo, hi) speed of the creep [m/s].
     """
 
     speed: tuple[float, float] = (0.10, 0.18)
@@ -89,6 +98,25 @@ class DemoStyle:
     hesitation: tuple[float, float] = (0.15, 0.4)
     hand_force: tuple[float, float] = (2.0, 5.0)
     assembly_speed: tuple[float, float] = (0.008, 0.015)
+    switch_speed: tuple[float, float] = (0.02, 0.04)
+    corner_creep: float = 0.0
+    creep_speed: tuple[float, float] = (0.0015, 0.0025)
+
+
+#: the teacher of each PCB task version (:attr:`PCBInsertionEnv.version`): v0 the original one; v1 slows
+#: down near contact, below the task's 8 mm/s assembly-zone limit (4-5.3 mm/s mean from the pre-assembly
+#: pose on; the cubic segments peak at 1.5x their mean, <= 8 mm/s), and pauses 1 mm above the slide height
+#: to creep down the last millimetre at 1.5-2.5 mm/s, as a careful human does; every other draw as v0.
+#: Tasks without versions use ``DemoStyle()``.
+TEACHER_STYLES: dict[str, DemoStyle] = {
+    "v0": DemoStyle(),
+    "v1": DemoStyle(assembly_speed=(0.004, 0.0053), switch_speed=(0.004, 0.0053), corner_creep=0.001),
+}
+
+
+def teacher_style(env: AssemblyEnv) -> DemoStyle:
+    """The teacher's :class:`DemoStyle` for ``env`` (:data:`TEACHER_STYLES` by its task version)."""
+    return TEACHER_STYLES[getattr(env, "version", "v0")]
 
 
 @dataclass
@@ -169,8 +197,11 @@ class ScriptedDemonstrator:
             raise ValueError("the demonstrator drives the env's 'pose' action mode")
         if abs(self.env.cfg.policy_rate - self.fps) > 1e-9:
             raise ValueError(f"env policy_rate {self.env.cfg.policy_rate} must equal fps {self.fps}")
-        self.style = style or DemoStyle()
+        self.style = style or teacher_style(self.env)
         self.replay = replay
+        #: measure the clearances to the task's features at every recorded step (the env must have
+        #: ``feature_clearances``; default: where the task version checks the teacher's approach)
+        self.measure_clearances = getattr(self.env, "approach_clearance", None) is not None
 
     # ------------------------------------------------------------------ task scripts (fixture frame)
     def _start_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
@@ -196,19 +227,25 @@ class ScriptedDemonstrator:
         assert isinstance(env, SnapFitEnv)
         return np.array([0.0, 0.0, env.snap.wall_height + 0.010])
 
-    def _assembly_points(self, rng: np.random.Generator) -> list[tuple[np.ndarray, float, np.ndarray | None]]:
-        """(fixture point of the part site, dwell [s], feed-forward force z [N] or None) per waypoint."""
+    def _assembly_points(self, rng: np.random.Generator) -> list[tuple]:
+        """(fixture point of the part site, dwell [s], feed-forward force z [N] or None[, speed [m/s] of
+        the segment to it]) per waypoint."""
         env = self.env
         if isinstance(env, PCBInsertionEnv):
             s = env.pcb
             zs = env.spec_scene.params["slide_height"]
             x0 = -s.slide
-            return [
+            pts = [
                 (np.array([x0, 0.0, s.wall_height + 0.002]), 0.0, None),
                 (np.array([x0, 0.0, zs]), rng.uniform(0.1, 0.25), None),
                 (np.array([0.0, 0.0, zs]), rng.uniform(0.15, 0.3), None),
                 (np.array([0.0, 0.0, -0.0015]), 0.8, np.array([0, 0, 6.0])),
             ]
+            creep = self.style.corner_creep
+            if creep > 0:  # pause above the slide height, creep down the rest (the corner's margin)
+                pts.insert(1, (np.array([x0, 0.0, zs + creep]), 0.0, None))
+                pts[2] = (*pts[2], rng.uniform(*self.style.creep_speed))
+            return pts
         if isinstance(env, PegInHoleEnv):
             return [
                 (np.array([0.0, 0.0, env.peg.chamfer + 0.002]), 0.0, None),
@@ -269,7 +306,7 @@ class ScriptedDemonstrator:
         pts = self._assembly_points(rng)
         first_p, _ = env.fixture_to_ee_pose(pts[0][0])
         v_sw = first_p - p_pre
-        dur0 = max(0.3, float(np.linalg.norm(v_sw)) / rng.uniform(0.02, 0.04))
+        dur0 = max(0.3, float(np.linalg.norm(v_sw)) / rng.uniform(*st.switch_speed))
         wps.append(Waypoint(t, p_pre, q_pre, v=0.6 * v_sw / dur0))
         t_switch = t
         # Catmull-Rom-like velocities at the intermediate approach waypoints without a set velocity
@@ -279,10 +316,10 @@ class ScriptedDemonstrator:
         # assembling: slow, stop at each feature (the human is careful), compliant gains
         a_speed = rng.uniform(*st.assembly_speed)
         prev = p_pre
-        for i, (pf, dwell, ffz) in enumerate(pts):
+        for i, (pf, dwell, ffz, *speed) in enumerate(pts):
             p, q = env.fixture_to_ee_pose(pf)
             seg = float(np.linalg.norm(p - prev))
-            t += dur0 if i == 0 else max(0.25, seg / a_speed)
+            t += dur0 if i == 0 else max(0.25, seg / (speed[0] if speed else a_speed))
             ff = None
             if ffz is not None:
                 # the feed-forward: the teacher pushes the part along -z of the fixture; in the project
@@ -319,6 +356,7 @@ class ScriptedDemonstrator:
         hand_ph = rng.uniform(0, 2 * np.pi, size=3)
         rec = _Recorder(env)
         rec.record(0, np.concatenate([env.initial_pose[0], env.initial_pose[1], np.zeros(7)]))
+        clear = _Clearances(env) if self.measure_clearances else None
         body = int(env.model.geom_bodyid[env.driver.part_geoms[0]]) if env.driver.part_geoms.size else 0
         snap = None
         info: dict[str, Any] = {}
@@ -345,6 +383,8 @@ class ScriptedDemonstrator:
             _, _, term, trunc, info = env.step(a)
             env.data.xfrc_applied[body, :] = 0.0
             rec.record(phase, a, info)
+            if clear is not None and (phase == 0 or not self.replay):
+                clear.measure(phase)
             if term or trunc:
                 break
         teach_wrench = np.array([row[5] for row in rec.rows])
@@ -355,6 +395,8 @@ class ScriptedDemonstrator:
             for a in actions[n_switch:]:
                 _, _, term, trunc, info = env.step(a)
                 rec.record(int(a[13] > 0.5), a, info)
+                if clear is not None:
+                    clear.measure(int(a[13] > 0.5))
                 if term or trunc:
                     break
         n = len(rec.rows)
@@ -374,7 +416,37 @@ class ScriptedDemonstrator:
         )
         out["info"] = {k: info[k] for k in ("failure_reason", "insertion_depth", "max_force", "collided")}
         out["task"] = _TASK_TEXT[self.task]
+        if clear is not None:
+            out["clearances"] = clear.report()
         return out
+
+
+class _Clearances:
+    """Smallest clearance [m] of the held part to each feature group over a demonstration, per phase
+    (``env.feature_clearances()`` after every recorded step): approaching, every group; assembling, the
+    features it does not touch on purpose -- the lip, the obstacles, and the pins until the board arrives
+    over them (fixture x < -1 mm; afterwards its notches straddle them on purpose). The walls' lead-ins
+    and sides (0.25 mm per side) and the seat are touched on purpose while assembling. Clearances up to
+    the env's ``clearance_range`` (10 mm) are resolved; farther ones read as that."""
+
+    def __init__(self, env: AssemblyEnv) -> None:
+        self.env = env
+        self.mins: dict[str, dict[str, float]] = {"approach": {}, "assembly": {}}
+
+    def measure(self, phase: int) -> None:
+        env = self.env
+        if phase == 0:
+            key, groups = "approach", None
+        else:
+            key = "assembly"
+            groups = ("lip", "obstacles") + (("pins",) if float(env.part_in_fixture()[0]) < -0.001 else ())
+        c = env.feature_clearances(groups)  # type: ignore[attr-defined]
+        m = self.mins[key]
+        for k, v in c.items():
+            m[k] = min(m.get(k, math.inf), float(v))
+
+    def report(self) -> dict[str, dict[str, float]]:
+        return {k: dict(v) for k, v in self.mins.items()}
 
 
 class _Recorder:
@@ -487,22 +559,34 @@ def record_demonstrations(
     env_kwargs: dict[str, Any] | None = None,
     task_kwargs: dict[str, Any] | None = None,
     hold_after_success: bool = False,
+    report: dict[str, Any] | None = None,
+    approach_clearance: float | None = None,
 ) -> DemonstrationSet:
     """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
 
     :param task: ``"pcb_insertion"``, ``"peg_in_hole"`` or ``"snap_fit"``.
     :param n: number of demonstrations.
-    :param seed: base seed; demonstration ``i`` uses ``seed + i`` (initial pose, style draws).
+    :param seed: base seed; demonstration ``i`` uses ``seed + i`` (initial pose, style draws) -- where
+        the task version checks the teacher's approach (PCB v1: ``approach_clearance``), a candidate
+        whose approach phase (before the pre-assembly pose) comes closer than that to any feature is
+        discarded, as a human would redo it, and the next seed is tried (deterministic: the accepted
+        seeds are the first ``n`` of ``seed, seed + 1, ...`` that pass).
     :param fps: recording rate [Hz].
-    :param style: :class:`DemoStyle` (default: the human-like settings).
+    :param style: :class:`DemoStyle` (default: the task version's teacher, :func:`teacher_style`).
     :param replay: replay the assembling phase for a clean wrench (seed 000 sec. 3.1).
     :param progress: show a tqdm progress bar.
     :param env_kwargs: extra :class:`TaskConfig` fields for the demo env (e.g. ``randomize_goal``).
     :param task_kwargs: env constructor arguments (e.g. ``{"clearance": 0.0004}`` for the PCB task,
-        ``{"peg": "alu30"}`` for the transfer peg).
+        ``{"version": "v1"}`` for PCB task v1, ``{"peg": "alu30"}`` for the transfer peg).
     :param hold_after_success: keep recording the rest of the teacher's motion (the final press and
         hold) after the goal is reached; by default a demonstration ends at the first step at the goal
         (seated / inserted / latched), as the episode does.
+    :param report: a dict to fill with the teacher's report where clearances are measured: ``seeds``
+        (accepted), ``discarded`` (``{"seed", "feature", "clearance"}`` per discarded candidate),
+        ``clearances`` (per accepted demonstration ``{"approach": {group: m}, "assembly": {...}}``,
+        :meth:`PCBInsertionEnv.feature_clearances` groups), ``approach_clearance`` (the limit [m]).
+    :param approach_clearance: override of the task version's approach limit [m] (a variant of the
+        teacher, not the task's; only where the task measures clearances).
     :returns: a :class:`DemonstrationSet` at ``fps`` with ``robot_type="panda"``; every demonstration
         carries its ``success`` flag (failed ones are kept, not filtered).
     """
@@ -511,8 +595,34 @@ def record_demonstrations(
     config = {"terminate_on_success": not hold_after_success, **(env_kwargs or {})}
     env = make_demo_env(task, fps, task_kwargs, **config)
     demo = ScriptedDemonstrator(task, env, style, fps, replay)
-    demos = []
-    for i in tqdm(range(n), desc=f"demos {task}", disable=not progress, leave=False):
-        demos.append(to_demonstration(demo.demonstrate(seed + i)))
+    limit = getattr(env, "approach_clearance", None)
+    if approach_clearance is not None:
+        if limit is None:
+            raise ValueError(f"approach_clearance: task {task!r} (this version) does not measure clearances")
+        limit = float(approach_clearance)
+    demos, seeds, discarded, clearances = [], [], [], []
+    bar = tqdm(total=n, desc=f"demos {task}", disable=not progress, leave=False)
+    s = seed
+    while len(demos) < n:
+        if s - seed >= 3 * n + 20:
+            raise RuntimeError(
+                f"record_demonstrations: {len(discarded)} of {s - seed} candidates from seed {seed} came "
+                f"closer than {limit} m to a feature while approaching; only {len(demos)} of {n} accepted"
+            )
+        rec = demo.demonstrate(s)
+        c = rec.get("clearances")
+        if limit is not None and c is not None and c["approach"] and min(c["approach"].values()) < limit:
+            feature = min(c["approach"], key=c["approach"].get)
+            discarded.append({"seed": s, "feature": feature, "clearance": c["approach"][feature]})
+        else:
+            demos.append(to_demonstration(rec))
+            seeds.append(s)
+            if c is not None:
+                clearances.append(c)
+            bar.update(1)
+        s += 1
+    bar.close()
     demo.env.close()
+    if report is not None and demo.measure_clearances:
+        report.update(seeds=seeds, discarded=discarded, clearances=clearances, approach_clearance=limit)
     return DemonstrationSet(demos, fps=fps, robot_type="panda")

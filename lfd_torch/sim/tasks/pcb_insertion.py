@@ -16,22 +16,67 @@ them (an unexpected collision, with time and geom pair in ``info``).
 * Success: board bottom within 0.3 mm of the seat, centred within the pin clearance, tilt < 1 deg.
 * ``randomize_goal=True`` moves the case +-2 cm in x / y and +-15 deg in yaw at each reset;
   ``reset(options={"goal": (pos, yaw)})`` sets it; ``options={"initial_pose": (pos, quat)}`` the start.
+
+Task versions (``version``; a published version is frozen, a change is a new version):
+
+* **v0** (``lfd_torch/PCBInsertion-v0``): square-topped box pins against the walls, a square lip
+  edge, the slide 0.275 mm above the pin tops and 0.225 mm below the lip, no speed limit.
+* **v1** (``lfd_torch/PCBInsertion-v1``, :data:`~lfd_torch.sim.tasks.scenes.pcb.PCB_V1`): the features
+  of a real fixture -- round locating pins with bullet noses (lead-in 1.25 mm per side, 2.5x the
+  notch clearance), the walls' 1.5 mm lead-ins (kept), a 1 mm chamfer on the lip's entry edge; the
+  same clearances (0.5 mm board-to-case, notch-to-pin, board-to-lip); the slide path 0.5 mm above
+  the pin tops and 0.5 mm under the lip; a **maximum Cartesian speed of 8 mm/s in the assembly zone**
+  (:attr:`PCBInsertionEnv.assembly_speed_limit`), enforced on the commanded target for every action
+  mode and every method; a teacher (:mod:`lfd_torch.sim.demonstrators`) that keeps >= 0.5 mm from
+  every feature while approaching (closer demonstrations are discarded and redone with the next seed).
+  Contact is part of the skill at the wall lead-ins and between the walls (0.25 mm per side: the
+  board is guided), at the pin noses and flanks during the drop over the pins, on the standoffs
+  (the seat) and in the final press; the nominal path clears the pin tops, the lip, the walls' tops
+  and every obstacle by >= 0.5 mm.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
+import mujoco
 import numpy as np
 
+from lfd_torch.geometry.quat_np import quat_to_matrix
 from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
+from lfd_torch.sim.tasks.clearance import Boxes, aabb_gap, box_box_distance, box_capsule_distance
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
 from lfd_torch.sim.tasks.scenes import PCBSpec, SceneSpec, pcb_insertion_scene
+from lfd_torch.sim.tasks.scenes.common import floating_scene_xml
+from lfd_torch.sim.tasks.scenes.pcb import PCB_V1
 
-__all__ = ["PCBInsertionEnv", "PinMargins"]
+__all__ = ["PCBInsertionEnv", "PinMargins", "PCB_VERSIONS", "FEATURE_GROUPS"]
+
+#: the task versions and what they fix (the module docstring): geometry, the assembly-zone speed
+#: limit [m/s] (None: none) and the teacher's minimum approach clearance [m] (None: not checked)
+PCB_VERSIONS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {
+        "v0": MappingProxyType({"pcb": PCBSpec(), "assembly_speed_limit": None, "approach_clearance": None}),
+        "v1": MappingProxyType({"pcb": PCB_V1, "assembly_speed_limit": 0.008, "approach_clearance": 0.0005}),
+    }
+)
+
+#: the fixture / scene features whose clearance to the board is measured
+#: (:meth:`PCBInsertionEnv.feature_clearances`), by geom-name prefix
+FEATURE_GROUPS: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "pins": ("case_pin",),
+        "walls": ("case_wall", "case_leadin"),
+        "lip": ("holder_",),
+        "seat": ("case_floor", "case_standoff"),
+        "obstacles": ("obstacle_", "table"),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -57,9 +102,13 @@ class PCBInsertionEnv(AssemblyEnv):
 
     :param clearance: board-to-case / notch-to-pin / slot clearance [m] (0.5 mm nominal; the paper's
         tolerance is 0.5 +- 0.1 mm).
-    :param pcb: full :class:`PCBSpec` (overrides ``clearance``).
+    :param pcb: full :class:`PCBSpec` (overrides ``clearance`` and the version's geometry).
     :param pre_assembly_height: height of the board bottom above the case walls at the pre-assembly
         pose [m].
+    :param version: ``"v0"`` or ``"v1"`` (:data:`PCB_VERSIONS`, module docstring): the geometry, the
+        speed limit and the teacher's approach clearance of that task version.
+    :param assembly_speed_limit: override of the version's assembly-zone speed limit [m/s] (None: the
+        version's; ``0`` or ``inf``: no limit) -- a variant of the task, not the task.
     """
 
     action_modes = ("pose", "delta")
@@ -78,14 +127,33 @@ class PCBInsertionEnv(AssemblyEnv):
         pcb: PCBSpec | None = None,
         pre_assembly_height: float = 0.015,
         contact: ContactParams = STIFF_CONTACT,
+        version: str = "v0",
+        assembly_speed_limit: float | None = None,
         config: TaskConfig | None = None,
         render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
-        self.pcb = pcb or PCBSpec(clearance=float(clearance))
+        if version not in PCB_VERSIONS:
+            raise ValueError(f"version must be one of {sorted(PCB_VERSIONS)}, got {version!r}")
+        v = PCB_VERSIONS[version]
+        self.version = version
+        base_spec: PCBSpec = v["pcb"]
+        if pcb is None and float(clearance) != base_spec.clearance:
+            pcb = dataclasses.replace(base_spec, clearance=float(clearance))
+        self.pcb = pcb or base_spec
         self.contact = contact
         self.pre_assembly_height = float(pre_assembly_height)
+        limit = v["assembly_speed_limit"] if assembly_speed_limit is None else float(assembly_speed_limit)
+        if limit is not None and not (limit >= 0.0):
+            raise ValueError(f"assembly_speed_limit must be >= 0 [m/s] or None, got {assembly_speed_limit!r}")
+        #: the largest Cartesian speed [m/s] of the commanded target while the board or the target is in
+        #: the assembly zone (None: no limit; see :meth:`_limit_target`)
+        self.assembly_speed_limit: float | None = None if not limit or math.isinf(limit) else float(limit)
+        #: the teacher's minimum clearance to every feature while approaching [m] (None: not checked)
+        self.approach_clearance: float | None = v["approach_clearance"]
         super().__init__(config, render_mode, **kwargs)
+        self._limit_step = None if self.assembly_speed_limit is None else self.assembly_speed_limit * self.dt
+        self._make_feature_pairs()
 
     def _make_scene(self) -> SceneSpec:
         return pcb_insertion_scene(self.pcb, self.contact)
@@ -117,6 +185,139 @@ class PCBInsertionEnv(AssemblyEnv):
         )
         _, q = self.fixture_to_ee_pose(np.zeros(3), q_rel)
         return p, q
+
+    # ------------------------------------------------------------------ speed limit
+    def _apply_action(self, a: np.ndarray) -> None:
+        if self._limit_step is not None and self.cfg.action_mode in ("pose", "delta"):
+            a = self._limit_target(a)
+        super()._apply_action(a)
+
+    def _limit_target(self, a: np.ndarray) -> np.ndarray:
+        """The action with its target step capped at ``assembly_speed_limit * dt`` (Euclidean, position)
+        while the board or the new target is in the assembly zone (:meth:`_in_assembly_zone` of the part
+        site); elsewhere, and for the orientation, the action is unchanged. The same for every method:
+        ``"pose"`` caps the step from the current target, ``"delta"`` the increment."""
+        step_max = self._limit_step
+        assert step_max is not None
+        if self.cfg.action_mode == "pose":
+            q = a[3:7]
+            n = math.sqrt(q.dot(q))
+            q = self._target_quat if n < 1e-6 else q / n
+            step = a[:3] - self._target_pos
+        else:
+            q = self._target_quat
+            step = a[:3] * self.delta_scale[0]
+        d = math.sqrt(step.dot(step))
+        if d <= step_max:
+            return a
+        target = self._target_pos + step
+        part = target + quat_to_matrix(q) @ self.spec_scene.part_offset
+        in_zone = self._in_assembly_zone(
+            self.fixture_rot.T @ (part - self.fixture_pos)
+        ) or self._in_assembly_zone(self.part_in_fixture())
+        if not in_zone:
+            return a
+        out = a.copy()
+        out[:3] = (
+            (self._target_pos + step * (step_max / d))
+            if self.cfg.action_mode == "pose"
+            else a[:3] * (step_max / d)
+        )
+        return out
+
+    # ------------------------------------------------------------------ clearances
+    #: clearances farther than this are reported as this [m]
+    clearance_range: float = 0.01
+
+    def _make_feature_pairs(self) -> None:
+        """Build the clearance model (the task scene with the held part on a free carrier, for the geoms'
+        world poses without touching the simulation) and the feature geom tables per group."""
+        m = mujoco.MjModel.from_xml_string(
+            floating_scene_xml(self.spec_scene, np.zeros(3), np.array([1.0, 0, 0, 0]))
+        )
+        carrier = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "held_part")
+        self._clear_model, self._clear_data = m, mujoco.MjData(m)
+        self._clear_fixture = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "fixture")
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(m.ngeom)]
+        part = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) == carrier]
+        group = {}
+        for g in range(m.ngeom):
+            for k, prefixes in enumerate(FEATURE_GROUPS.values()):
+                if g not in part and names[g].startswith(prefixes):
+                    group[g] = k
+                    break
+        box_t, cap_t = int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+        for g in list(group) + part:
+            if int(m.geom_type[g]) not in (box_t, cap_t, int(mujoco.mjtGeom.mjGEOM_CYLINDER)):
+                raise ValueError(f"clearances: geom {names[g]!r} is not a box, capsule or cylinder")
+        self._clear_part = np.array(part)
+        self._clear_boxes = np.array([g for g in group if int(m.geom_type[g]) == box_t], dtype=np.int64)
+        self._clear_caps = np.array([g for g in group if int(m.geom_type[g]) == cap_t], dtype=np.int64)
+        self._clear_box_group = np.array([group[g] for g in self._clear_boxes], dtype=np.int64)
+        self._clear_cap_group = np.array([group[g] for g in self._clear_caps], dtype=np.int64)
+
+    def feature_clearances(
+        self,
+        groups: tuple[str, ...] | None = None,
+        pose: tuple[np.ndarray, np.ndarray] | None = None,
+        distmax: float | None = None,
+    ) -> dict[str, float]:
+        """Smallest signed distance [m] between the held board (and its stem) and each feature group of
+        :data:`FEATURE_GROUPS` (pins, walls, lip, seat, obstacles; ``groups``: only these) at the current
+        EE pose (``pose``: at this EE position (3,) and quaternion (4,) instead; negative:
+        penetration; capped at ``distmax``, default :attr:`clearance_range`): exact for boxes and capsules
+        (:mod:`~lfd_torch.sim.tasks.clearance`); the stem cylinder counts as its bounding box (up to
+        2.5 mm conservative at its corners). The geoms' poses come from a separate clearance model (the
+        same scene, the part on a free carrier at the EE pose, the fixture where the env's is), so the
+        simulation state is not touched."""
+        m, d = self._clear_model, self._clear_data
+        p, q = (
+            self.driver.ee_pose()
+            if pose is None
+            else (np.asarray(pose[0], float), np.asarray(pose[1], float))
+        )
+        d.qpos[:3] = p
+        d.qpos[3:7] = q
+        m.body_pos[self._clear_fixture] = self.model.body_pos[self._fixture]
+        m.body_quat[self._clear_fixture] = self.model.body_quat[self._fixture]
+        mujoco.mj_kinematics(m, d)
+        xmat = d.geom_xmat.reshape(-1, 3, 3)
+        part = self._clear_part
+        size = m.geom_size[part].copy()
+        cyl = m.geom_type[part] == int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+        size[cyl] = np.c_[size[cyl, 0], size[cyl, 0], size[cyl, 1]]  # (radius, half height) -> box
+        pc, pr = d.geom_xpos[part], xmat[part]
+        pe = np.einsum("nij,nj->ni", np.abs(pr), size)  # world AABB half extents
+        names = list(FEATURE_GROUPS)
+        want = names if groups is None else list(groups)
+        unknown = sorted(set(want) - set(names))
+        if unknown:
+            raise ValueError(f"unknown feature group(s) {unknown}; the groups are {names}")
+        ks = [names.index(g) for g in want]
+        cap = self.clearance_range if distmax is None else float(distmax)
+        out = np.full(len(FEATURE_GROUPS), cap)
+        keep = np.isin(self._clear_box_group, ks)
+        fb, fbg = self._clear_boxes[keep], self._clear_box_group[keep]
+        keep = np.isin(self._clear_cap_group, ks)
+        fk, fkg = self._clear_caps[keep], self._clear_cap_group[keep]
+        if fb.size:
+            fc, fr, fh = d.geom_xpos[fb], xmat[fb], m.geom_size[fb]
+            fe = np.einsum("nij,nj->ni", np.abs(fr), fh)
+            i, j = np.nonzero(aabb_gap(pc[:, None], pe[:, None], fc[None], fe[None]) < cap)
+            if i.size:
+                dist = box_box_distance(Boxes(pc[i], pr[i], size[i]), Boxes(fc[j], fr[j], fh[j]))
+                np.minimum.at(out, fbg[j], dist)
+        if fk.size:
+            axis = xmat[fk][:, :, 2] * m.geom_size[fk, 1:2]
+            cc, rad = d.geom_xpos[fk], m.geom_size[fk, 0]
+            ce = np.abs(axis) + rad[:, None]
+            i, j = np.nonzero(aabb_gap(pc[:, None], pe[:, None], cc[None], ce[None]) < cap)
+            if i.size:
+                dist = box_capsule_distance(
+                    Boxes(pc[i], pr[i], size[i]), cc[j] - axis[j], cc[j] + axis[j], rad[j]
+                )
+                np.minimum.at(out, fkg[j], dist)
+        return {names[k]: float(out[k]) for k in ks}
 
     # ------------------------------------------------------------------ task geometry
     def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:

@@ -6,10 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams, box
+from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams, box, fmt
 from lfd_torch.sim.tasks.scenes.common import _TABLE, FIXTURE_BODY, PART_SITE, SceneSpec, _check_clearance
 
-__all__ = ["PCBSpec", "pcb_insertion_scene"]
+__all__ = ["PCBSpec", "PCB_V1", "PIN_NOSES", "pcb_insertion_scene"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,16 @@ class PCBSpec:
     :param lead_in: 45 degree chamfer on the inner top edges of the case's long walls.
     :param stem: length of the suction stem between the tool tip and the board (keeps the tool above
         the case walls when the board is seated).
+    :param pin_nose: ``"flat"``: box pins with square tops against the wall (v0); ``"bullet"``: round
+        free-standing pins of diameter ``notch - clearance`` with a hemispherical nose (one capsule each:
+        a lead-in as wide as the pin radius, 1.25 mm, on every side), as real locating pins have (v1).
+    :param lip_chamfer: width of a 45 degree chamfer on the holder lip's entry (-x) underside edge
+        (0: square edge, v0).
+    :param slide_margin: height of the board bottom above the pin tops on the slide under the lip;
+        None: v0's ``0.35 clearance + 0.1 mm`` (0.275 mm).
+    :param slot_over_slide: where the holder slot's clearance is measured from: False (v0) the lip
+        underside is ``thickness + clearance`` above the pin tops; True (v1) ``thickness + clearance``
+        above the slide path's board bottom (the board passes ``clearance`` under the lip).
     """
 
     length: float = 0.060
@@ -40,9 +50,43 @@ class PCBSpec:
     lead_in: float = 0.0015
     mass: float = 0.03
     stem: float = 0.018
+    pin_nose: str = "flat"
+    lip_chamfer: float = 0.0
+    slide_margin: float | None = None
+    slot_over_slide: bool = False
 
     def __post_init__(self) -> None:
         _check_clearance("PCBSpec", self.clearance)
+        if self.pin_nose not in PIN_NOSES:
+            raise ValueError(f"PCBSpec.pin_nose must be one of {PIN_NOSES}, got {self.pin_nose!r}")
+        if not 0.0 <= float(self.lip_chamfer) <= 0.0015:
+            raise ValueError(
+                f"PCBSpec.lip_chamfer must be in [0, 1.5 mm] (the lip is 3 mm), got {self.lip_chamfer!r}"
+            )
+        if self.slide_margin is not None and not float(self.slide_margin) > 0.0:
+            raise ValueError(f"PCBSpec.slide_margin must be > 0 [m] or None, got {self.slide_margin!r}")
+
+    @property
+    def slide_height(self) -> float:
+        """Board-bottom height of the slide under the lip, fixture frame [m]."""
+        if self.slide_margin is None:
+            return self.pin_height + 0.35 * self.clearance + 0.0001
+        return self.pin_height + self.slide_margin
+
+    @property
+    def lip_bottom(self) -> float:
+        """Height of the holder lip's underside, fixture frame [m]."""
+        base = self.slide_height if self.slot_over_slide else self.pin_height
+        return base + self.thickness + self.clearance
+
+
+#: the pin shapes of :class:`PCBSpec` (``pin_nose``)
+PIN_NOSES = ("flat", "bullet")
+#: PCB task v1 (``lfd_torch/PCBInsertion-v1``, frozen): bullet-nosed pins, a 1 mm lip chamfer, the board
+#: 0.5 mm above the pin tops and 0.5 mm below the lip on its slide; clearances as v0 (0.5 mm).
+
+
+PCB_V1 = PCBSpec(pin_nose="bullet", lip_chamfer=0.001, slide_margin=0.0005, slot_over_slide=True)
 
 
 def _board_boxes(spec: PCBSpec, rgba: str) -> list[str]:
@@ -156,27 +200,60 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
     n = spec.notch
     hp = spec.pin_height
     for sgn, xn, tag in ((1.0, 0.015, "p"), (-1.0, -0.020, "n")):
-        py = sgn * (yin - (n - c / 2) / 2)
-        g.append(
-            box(
-                f"case_pin{tag}",
-                ((n - c) / 2, (n - c / 2) / 2, (hp - floor_z) / 2),
-                (xn, py, (hp + floor_z) / 2),
-                rgba="0.85 0.75 0.3 1",
+        if spec.pin_nose == "flat":
+            py = sgn * (yin - (n - c / 2) / 2)
+            g.append(
+                box(
+                    f"case_pin{tag}",
+                    ((n - c) / 2, (n - c / 2) / 2, (hp - floor_z) / 2),
+                    (xn, py, (hp + floor_z) / 2),
+                    rgba="0.85 0.75 0.3 1",
+                )
             )
-        )
-    # holder lip over the +x end: slot of height thickness + clearance above the pin tops
-    lip_bottom = hp + t + c
+        else:
+            # round pin, c / 2 from the notch sides and c from the notch bottom (board centred); the
+            # capsule's top hemisphere is the bullet nose (top at pin_height), the bottom one in the floor
+            r = (n - c) / 2
+            py = sgn * (W / 2 - n + c + r)
+            g.append(
+                f'<geom name="case_pin{tag}" type="capsule" size="{fmt(r)}" '
+                f'fromto="{fmt(xn, py, floor_z)} {fmt(xn, py, hp - r)}" rgba="0.85 0.75 0.3 1"/>'
+            )
+    # holder lip over the +x end: slot of height thickness + clearance (PCBSpec.lip_bottom)
+    lip_bottom = spec.lip_bottom
     lip_top = lip_bottom + 0.003
     lx0 = L / 2 - spec.lip_length
+    ch = float(spec.lip_chamfer)
+    lip_rgba = "0.2 0.45 0.7 1"
     g.append(
         box(
             "holder_lip",
-            ((x1 + wall - lx0) / 2, yin + wall, (lip_top - lip_bottom) / 2),
-            ((x1 + wall + lx0) / 2, 0, (lip_top + lip_bottom) / 2),
-            rgba="0.2 0.45 0.7 1",
+            ((x1 + wall - lx0 - ch) / 2, yin + wall, (lip_top - lip_bottom) / 2),
+            ((x1 + wall + lx0 + ch) / 2, 0, (lip_top + lip_bottom) / 2),
+            rgba=lip_rgba,
         )
     )
+    if ch > 0:
+        # entry chamfer: the block above it and a square rod rotated 45 deg about y whose lower-left face
+        # runs from (lx0, lip_bottom + ch) to (lx0 + ch, lip_bottom); the rest of the rod is inside the lip
+        g.append(
+            box(
+                "holder_lip_entry",
+                (ch / 2, yin + wall, (lip_top - lip_bottom - ch) / 2),
+                (lx0 + ch / 2, 0, (lip_top + lip_bottom + ch) / 2),
+                rgba=lip_rgba,
+            )
+        )
+        a = np.pi / 4
+        g.append(
+            box(
+                "holder_lip_chamfer",
+                (ch / np.sqrt(2), yin + wall, ch / np.sqrt(2)),
+                (lx0 + ch, 0, lip_bottom + ch),
+                np.array([np.cos(a / 2), 0.0, np.sin(a / 2), 0.0]),
+                rgba=lip_rgba,
+            )
+        )
     g.append(
         box(
             "holder_block",
@@ -220,7 +297,7 @@ def pcb_insertion_scene(spec: PCBSpec = PCBSpec(), contact: ContactParams = STIF
             "clearance": c,
             "slide": s,
             "pin_height": hp,
-            "slide_height": hp + 0.35 * c + 0.0001,
+            "slide_height": spec.slide_height,
             "lip_bottom": lip_bottom,
             "wall_height": top,
             "thickness": t,
