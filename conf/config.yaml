@@ -4,7 +4,7 @@
 defaults:
   - experiment_schema
   - _self_
-  - env: pcb_insertion
+  - env: pcb_insertion_v1   # PCB task v1 (frozen); env=pcb_insertion is v0
   - dataset: pcb_demonstrator
   - method: two_phase
   - eval: full

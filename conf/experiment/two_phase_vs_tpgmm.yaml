@@ -4,6 +4,7 @@
 # `python experiments/run.py experiment=two_phase_vs_tpgmm` runs the whole sweep (joblib, 2 jobs)
 # and writes outputs/two_phase_vs_tpgmm/multirun/comparison.{md,csv}.
 defaults:
+  - override /env: pcb_insertion   # task v0 (the golden records); v1: two_phase_vs_tpgmm_v1*
   - override /eval: full
   - override /launcher: joblib
 
