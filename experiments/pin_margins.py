@@ -10,16 +10,26 @@ the plan and the demonstration through :meth:`~lfd_torch.sim.tasks.AssemblyEnv.e
 reports :meth:`~lfd_torch.sim.tasks.PCBInsertionEnv.pin_margins`: the smallest height of the board
 above the pin tops while the notches are not over the pins (``over_pins``, < 0: the plan runs the
 board into them) and the board's offset where it drops past the pin tops (``drop``, limit
-``clearance / 2``). ``--rollouts N`` also rolls out the first N retrieval episodes and reports the
-same margin of the *executed* board path (up to the stop) and the board's descent speed where it
-passes 1 mm above the slide height at the corner (the compliant controller overshoots more the faster
-it arrives). With ``--results`` the retrieval success of the same sets is joined in. Prints a
-markdown table (mm, mm/s).
+``clearance / 2``), and the height of the board above its seat at the plan's and the demonstrations'
+last point (``end``; seated means < 0.3 mm). ``--rollouts N`` also rolls out the first N retrieval
+episodes and reports the same margin of the *executed* board path (up to the stop) and the board's
+descent speed where it passes 1 mm above the slide height at the corner (the compliant controller
+overshoots more the faster it arrives). With ``--results`` the retrieval success of the same sets is
+joined in. Prints a markdown table (mm, mm/s).
+
+    python experiments/pin_margins.py --teacher outputs/two_phase_vs_tpgmm_v1/multirun
+
+prints the teacher's report of every demonstration set found under a sweep directory (the
+``dataset.teacher.json`` each job writes where the task version measures clearances, PCB v1): per set
+the smallest clearance of its demonstrations to each feature group while approaching and, for the
+features not touched on purpose, while assembling (lip, obstacles, pins until the board is over them),
+and the candidates discarded for an approach closer than the limit.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 from pathlib import Path
 
@@ -93,13 +103,17 @@ def margins_for_set(
     policy.fit(demos)
     env = make_env(cfg, policy.env_requirements())
     env.reset(seed=0)
-    plan_m, demo_m = [], []
+    plan_m, demo_m, plan_end, demo_end = [], [], [], []
     for d in demos:
         g = d.goal_pose
         env.set_goal(*fixture_from_goal(env, g.position.double().numpy(), g.quaternion.double().numpy()))
         plan = policy.plan(EpisodeFrames(initial=d.initial_pose, goal=g))
-        plan_m.append(env.pin_margins(env.ee_to_fixture(plan.positions.numpy(), plan.quaternions.numpy())))
-        demo_m.append(env.pin_margins(env.ee_to_fixture(d.ee_position.numpy(), d.ee_quaternion.numpy())))
+        pf = env.ee_to_fixture(plan.positions.numpy(), plan.quaternions.numpy())
+        df = env.ee_to_fixture(d.ee_position.numpy(), d.ee_quaternion.numpy())
+        plan_m.append(env.pin_margins(pf))
+        demo_m.append(env.pin_margins(df))
+        plan_end.append(float(pf[-1, 2]))
+        demo_end.append(float(df[-1, 2]))
     exec_m, speeds = _executed(env, policy, demos, cfg, rollouts) if rollouts else ([], [])
     env.close()
     info = getattr(policy, "fit_info", {})
@@ -111,9 +125,47 @@ def margins_for_set(
         "plan_drop": float(np.nanmax([m.drop_offset for m in plan_m])),
         "demo_drop": float(np.nanmax([m.drop_offset for m in demo_m])),
         "pin_clearance": plan_m[0].pin_clearance,
+        "plan_end": (min(plan_end), max(plan_end)),
+        "demo_end": (min(demo_end), max(demo_end)),
         "exec_over_pins": exec_m,
         "corner_speed": speeds,
     }
+
+
+def teacher_table(sweep: Path) -> list[str]:
+    """Markdown rows of the teacher's clearance report per demonstration set (module docstring) [mm]."""
+    reports: dict[int, dict] = {}
+    for path in sorted(Path(sweep).glob("*/seed_*/dataset.teacher.json")):
+        seed = int(path.parent.name.removeprefix("seed_"))
+        reports.setdefault(seed, json.loads(path.read_text()))  # every method's job records the same set
+    if not reports:
+        raise FileNotFoundError(f"no */seed_*/dataset.teacher.json under {sweep}")
+    groups = ["pins", "walls", "lip", "seat", "obstacles"]
+    late = ["pins", "lip", "obstacles"]
+    lines = [
+        "| set | demos | discarded | "
+        + " | ".join(f"approach: {g}" for g in groups)
+        + " | "
+        + " | ".join(f"assembling: {g}" for g in late)
+        + " |",
+        "|---:|---:|---|" + "---:|" * (len(groups) + len(late)),
+    ]
+    for seed, r in sorted(reports.items()):
+        cl = r["clearances"]
+        app = [min(c["approach"][g] for c in cl) for g in groups]
+        asm = [min(c["assembly"].get(g, float("inf")) for c in cl) for g in late]
+        disc = (
+            ", ".join(f"{d['seed']} ({d['feature']} {1e3 * d['clearance']:.2f})" for d in r["discarded"])
+            or "0"
+        )
+        lines.append(
+            f"| {seed} | {len(cl)} | {disc} | "
+            + " | ".join(f"{1e3 * v:.2f}" for v in app)
+            + " | "
+            + " | ".join(f"{1e3 * v:.2f}" for v in asm)
+            + " |"
+        )
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,13 +175,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", default="outputs/pin_margins", help="cache of the recorded demonstration sets")
     ap.add_argument("--results", default=None, help="a sweep directory to join the retrieval success from")
     ap.add_argument("--rollouts", type=int, default=0, help="retrieval episodes to roll out per set")
+    ap.add_argument("--teacher", default=None, help="a sweep directory: print the teacher's clearance report")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of the experiment config")
     args = ap.parse_args(argv)
+    if args.teacher:
+        print("\n".join(teacher_table(Path(args.teacher))))
+        print("\n(mm; 10.00 = 10 mm or farther, the measuring range; approach limit 0.5 mm)")
+        return 0
     logging.getLogger().setLevel(logging.ERROR)
     lines = [
         "| set | K | plan over pins | demos over pins | plan drop offset | demos drop offset "
-        f"| executed over pins | corner speed | retrieval ({args.method}) |",
-        "|---:|---|---:|---:|---:|---:|---|---|---:|",
+        "| executed over pins | corner speed | plan end height | demos end height "
+        f"| retrieval ({args.method}) |",
+        "|---:|---|---:|---:|---:|---:|---|---|---|---|---:|",
     ]
     episodes = collect_episodes(args.results)[0] if args.results else []
     for seed in args.seeds:
@@ -140,7 +198,9 @@ def main(argv: list[str] | None = None) -> int:
             f"| {seed} | {ks} | {1e3 * r['plan_over_pins']:.2f} | {1e3 * r['demo_over_pins']:.2f} | "
             f"{1e3 * r['plan_drop']:.2f} | {1e3 * r['demo_drop']:.2f} | "
             f"{' '.join(f'{1e3 * m:.2f}' for m in r['exec_over_pins']) or '-'} | "
-            f"{' '.join(f'{1e3 * v:.0f}' for v in r['corner_speed']) or '-'} | {ok} |"
+            f"{' '.join(f'{1e3 * v:.0f}' for v in r['corner_speed']) or '-'} | "
+            f"{1e3 * r['plan_end'][0]:.2f}-{1e3 * r['plan_end'][1]:.2f} | "
+            f"{1e3 * r['demo_end'][0]:.2f}-{1e3 * r['demo_end'][1]:.2f} | {ok} |"
         )
         print(lines[-1], flush=True)
     print(f"\n(mm; drop offset limit {1e3 * r['pin_clearance']:.2f} mm)\n")

@@ -224,6 +224,7 @@ def _plots(
     demo_pos = [] if demos is None else [d.ee_position for d in demos]
     goal = demos[0].goal_pose.position if demos and demos[0].goal_pose is not None else None
     n = int(cfg.eval.plot_episodes)
+    outlines = _fixture_outlines(cfg, method)
     for cond, tr in traces.items():
         tr = tr[:n]
         if not tr:
@@ -237,6 +238,8 @@ def _plots(
             executed=[t.executed for t in tr],
             goal=goal,
             title=f"{name}, seed {cfg.seed}, {cond}: {ok}/{len(tr)} plotted episodes succeeded",
+            # the fixture stays at its nominal pose in these conditions (novel_goal moves it)
+            outlines=outlines if cond in ("retrieval", "novel_initial") else (),
         )
     views = component_views_of(method)
     if views:
@@ -248,6 +251,23 @@ def _plots(
             [r.as_dict() for r in train], out / "learning_curve.png", title=f"{name}, seed {cfg.seed}"
         )
     return notes
+
+
+def _fixture_outlines(cfg: DictConfig, method: Method) -> list[tuple[str, Any]]:
+    """The task's x-z outlines of where the part cannot go (``cspace_outlines_xz``), shifted from the part
+    site to the end-effector at the nominal fixture pose; [] for tasks without them."""
+    try:
+        env = make_env(cfg, method.env_requirements())
+    except Exception:  # noqa: BLE001 - plots only
+        return []
+    try:
+        if not hasattr(env, "cspace_outlines_xz"):
+            return []
+        env.reset(seed=0)
+        shift = env.fixture_pos + np.array([0.0, 0.0, float(env.spec_scene.part_offset[2])])
+        return [(label, line + shift[[0, 2]]) for label, line in env.cspace_outlines_xz()]
+    finally:
+        env.close()
 
 
 class _PeriodicEvaluation:

@@ -153,30 +153,54 @@ def plot_trajectories(
     goal: Any | None = None,
     title: str = "",
     zoom_radius: float = 0.04,
+    outlines: Sequence[tuple[str, Any]] = (),
 ) -> Path:
     """Demonstrated (grey) vs generated (coloured, solid) and executed (dashed) positions (Figs. 9, 12).
 
     Left: the whole task in 3-D, ``*`` start and ``o`` end of every generated trajectory. Right: x-z
-    view around ``goal`` (the assembling phase), ``zoom_radius`` [m] around it.
+    view around ``goal`` (the assembling phase), ``zoom_radius`` [m] around it. Both with equal axis
+    scaling. ``outlines``: ``(label, (K, 2) x-z polyline)`` drawn in the right panel in the plot's
+    coordinates (e.g. where the part cannot go, :meth:`PCBInsertionEnv.cspace_outlines_xz` shifted
+    to the end-effector).
     """
     fig = plt.figure(figsize=(12, 5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
+    pts = []
     for d in demos:
         d = _np(d)
+        pts.append(d)
         ax.plot(d[:, 0], d[:, 1], d[:, 2], color="0.65", lw=0.8)
         ax2.plot(d[:, 0], d[:, 2], color="0.65", lw=0.8)
     colors = plt.cm.tab10(np.arange(max(len(generated), 1)) % 10)
     for i, g in enumerate(generated):
         g = _np(g)
+        pts.append(g)
         ax.plot(g[:, 0], g[:, 1], g[:, 2], color=colors[i], lw=1.3)
         ax.scatter(*g[0], marker="*", color=colors[i], s=40)
         ax.scatter(*g[-1], marker="o", facecolors="none", edgecolors=colors[i], s=30)
         ax2.plot(g[:, 0], g[:, 2], color=colors[i], lw=1.3)
     for i, e in enumerate(executed):
         e = _np(e)
+        pts.append(e)
         ax.plot(e[:, 0], e[:, 1], e[:, 2], color=colors[i % len(colors)], lw=0.8, ls="--")
         ax2.plot(e[:, 0], e[:, 2], color=colors[i % len(colors)], lw=0.8, ls="--")
+    colours: dict[str, Any] = {}
+    for label, line in outlines:
+        line = _np(line)
+        first = label not in colours
+        colour = colours.setdefault(label, plt.cm.Dark2(len(colours) % 8))
+        ax2.plot(line[:, 0], line[:, 1], color=colour, lw=1.6, label=label if first else None)
+    if colours:
+        ax2.legend(fontsize=7, loc="upper right")
+    if pts:  # equal scaling in 3-D: a cube around the data
+        allp = np.concatenate([p.reshape(-1, 3) for p in pts])
+        lo, hi = allp.min(0), allp.max(0)
+        ctr, span = (lo + hi) / 2, max(float((hi - lo).max()), 1e-3) / 2
+        ax.set_xlim(ctr[0] - span, ctr[0] + span)
+        ax.set_ylim(ctr[1] - span, ctr[1] + span)
+        ax.set_zlim(ctr[2] - span, ctr[2] + span)
+        ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
@@ -185,9 +209,10 @@ def plot_trajectories(
         gx = _np(goal)
         ax2.set_xlim(gx[0] - 2 * zoom_radius, gx[0] + zoom_radius)
         ax2.set_ylim(gx[2] - 0.5 * zoom_radius, gx[2] + zoom_radius)
+    ax2.set_aspect("equal", adjustable="box")
     ax2.set_xlabel("x [m]")
     ax2.set_ylabel("z [m]")
-    ax2.set_title("around the goal (assembling phase), x-z", fontsize=8)
+    ax2.set_title("around the goal (assembling phase), x-z, equal scale", fontsize=8)
     return save_figure(fig, path, title)
 
 

@@ -43,6 +43,7 @@ def test_pin_margins_table_for_one_set(tmp_path: Path) -> None:
             str(tmp_path / "sweep"),
             "--rollouts",
             "1",
+            "env=pcb_insertion",  # task v0: the margins asserted below are v0's
             "dataset.n_demos=3",
             "method.params.approach.ks=[6]",
             "method.params.assembly.ks=[8]",
@@ -64,5 +65,37 @@ def test_pin_margins_table_for_one_set(tmp_path: Path) -> None:
     executed, speed = float(cells[6]), float(cells[7])  # one rolled-out episode each
     assert 0.0 <= executed < 1.0  # it comes down to the pins (it cannot go through them)
     assert 1.0 < speed < 100.0  # mm/s where it comes down at the corner
-    assert cells[8] == "2/3"  # retrieval episodes only, joined from --results
+    lo, hi = (float(x) for x in cells[8].split("-"))  # the plans' last point above the seat [mm]
+    assert 0.0 <= lo <= hi < 3.0
+    assert cells[10] == "2/3"  # retrieval episodes only, joined from --results
     assert (tmp_path / "work" / "seed_0" / "dataset" / "meta" / "info.json").exists()
+
+
+def test_teacher_table_reports_each_set(tmp_path: Path) -> None:
+    import json
+
+    sys.path.insert(0, str(ROOT / "experiments"))
+    from pin_margins import teacher_table
+
+    groups = {"pins": 0.02, "walls": 0.008, "lip": 0.01, "seat": 0.01, "obstacles": 0.01}
+    rep = {
+        "seeds": [1000, 1002],
+        "discarded": [{"seed": 1001, "feature": "obstacles", "clearance": 0.0003}],
+        "clearances": [
+            {"approach": groups, "assembly": {"pins": 0.00041, "lip": 0.00046, "obstacles": 0.006}},
+            {
+                "approach": {**groups, "walls": 0.0075},
+                "assembly": {"pins": 0.0004, "lip": 0.00047, "obstacles": 0.006},
+            },
+        ],
+        "approach_clearance": 0.0005,
+    }
+    for method in ("two_phase", "tpgmm_k8"):  # every method's job of a set records the same set
+        d = tmp_path / method / "seed_1"
+        d.mkdir(parents=True)
+        (d / "dataset.teacher.json").write_text(json.dumps(rep))
+    lines = teacher_table(tmp_path)
+    assert len(lines) == 3
+    cells = [c.strip() for c in lines[2].strip("|").split("|")]
+    assert cells[:3] == ["1", "2", "1001 (obstacles 0.30)"]
+    assert cells[4] == "7.50" and cells[8] == "0.40" and cells[9] == "0.46"

@@ -328,6 +328,37 @@ class PCBInsertionEnv(AssemblyEnv):
             and p_fix[2] < s.wall_height + 0.01
         )
 
+    def cspace_outlines_xz(self) -> list[tuple[str, np.ndarray]]:
+        """Where the board's bottom centre (the part site) cannot go in the fixture's x-z plane (y = 0,
+        board level): ``(label, (K, 2) polyline [m])`` per feature, for plots of the assembling phase --
+        the pins (the board's notches pass them only within the clearance, funnelled by the v1
+        pin noses), the holder lip's underside (minus the board thickness, from where the board's +x
+        end reaches it, with its chamfer), the case's x walls below their tops, and the seat."""
+        s = self.pcb
+        c, t, hp, top = s.clearance, s.thickness, s.pin_height, s.wall_height
+        x_lo, x_hi = -s.length / 2 - s.slide - 0.002 + s.length / 2, c / 2  # x walls (board ends)
+        half = c / 2
+        # the +x wall keeps the board at x <= c / 2, so only the pins' -x side bounds it: the notch edge
+        # meets the pin's flank at x = -c / 2 and its top (or, v1, its nose) from there on
+        if s.pin_nose == "bullet":
+            r = (s.notch - c) / 2
+            a = np.linspace(0.0, np.pi / 2, 12)
+            nose = np.c_[
+                -half - r * (1 - np.cos(a)), hp - r + r * np.sin(a)
+            ]  # (-half, hp - r) ... (-half - r, hp)
+            pins = np.vstack([[x_lo, hp], nose[::-1], [-half, 0.0]])
+        else:
+            pins = np.array([[x_lo, hp], [-half, hp], [-half, 0.0]])
+        lx0 = s.length / 2 - s.lip_length - s.length / 2  # board x where its +x end reaches the lip
+        zl = s.lip_bottom - t
+        ch = s.lip_chamfer
+        lip = np.array([[x_hi, zl], [lx0 + ch, zl], [lx0, zl + ch], [lx0, zl + 0.003 + t]])
+        return [
+            ("pins", pins),
+            ("lip", lip),
+            ("x walls", np.array([[x_lo, top], [x_lo, 0.0], [x_hi, 0.0], [x_hi, top]])),
+        ]
+
     def pin_margins(self, part_points: np.ndarray) -> PinMargins:
         """Margins of a path of part-site fixture points ``(N, 3)`` (e.g. :meth:`ee_to_fixture` of a plan
         or of a demonstration) to the locating pins: see :class:`PinMargins`."""
