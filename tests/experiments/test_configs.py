@@ -39,6 +39,7 @@ def test_configs_ship_inside_the_package():
         assert _options(g), g
     assert set(_options("method")) == {
         "two_phase",
+        "two_phase_k8_5",
         "tpgmm_k8",
         "tpgmm_k13",
         "tpgmm_bic",
