@@ -83,10 +83,16 @@ def test_every_experiment_composes_as_a_sweep(experiment):
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
             assert list(ang.angles_deg) == [0, 1, 2, 3, 4, 5, 6] and ang.episodes_per_angle >= 20
         return
-    assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
+    methods = {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
+    if experiment == "two_phase_vs_tpgmm_v1":  # issue 10: the paper's K beside the BIC choice
+        methods |= {"two_phase_k8_5"}
+    assert set(str(params.method).split(",")) == methods
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]
     assert cfg.dataset.n_demos == 9
-    if experiment == "two_phase_vs_tpgmm":
+    # v0 experiments pin task v0 (the golden records), the v1 ones task v1
+    v1 = experiment.startswith("two_phase_vs_tpgmm_v1")
+    assert cfg.env.env_id == ("lfd_torch/PCBInsertion-v1" if v1 else "lfd_torch/PCBInsertion-v0")
+    if experiment in ("two_phase_vs_tpgmm", "two_phase_vs_tpgmm_v1"):
         assert (
             str(params.seed) == "range(5)" and cfg.eval.n_novel_initial >= 50 and cfg.eval.n_novel_goal >= 50
         )
