@@ -29,9 +29,32 @@ FAST_DEFAULT = {
     "sac_peg": ("sac",),
     "ddpg_snap_fit_quick": ("ddpg",),
     "ddpg_snap_fit": ("ddpg",),
+    "sac_gp_peg_quick": ("sac_gp",),
+    "corrections_insert_rotate_quick": ("corrections",),
+    "trunk_point_to_point_quick": ("trunk_quaternion",),
 }
 #: experiments on the peg-in-hole (seed 003): no demonstrations, a training stage, the angle grid
-PEG = ("sac_peg", "sac_peg_quick")
+PEG = ("sac_peg", "sac_peg_quick", "sac_gp_peg", "sac_gp_peg_quick")
+#: the SAC-family methods (a training stage with periodic evaluation)
+SAC_METHODS = ("sac", "sac_gp")
+#: seed 001's corrections experiments: demonstrations recorded by the run, a correction loop, one start
+CORR = ("corrections_insert_rotate", "corrections_insert_rotate_quick")
+CORR_FAST = [
+    "dataset.n_demos=3",
+    "budget.episodes=2",
+    "eval.condition_params.insert_rotate_start.n_episodes=1",
+    "eval.progress=false",
+    "eval.plot_episodes=1",
+]
+#: seed 004's trunk experiments: the trunk's own teacher, retrieval and new situations
+TRUNK = ("trunk_point_to_point", "trunk_point_to_point_quick", "trunk_tracking", "trunk_tracking_quick")
+TRUNK_FAST = [
+    "dataset.n_demos=3",
+    "eval.n_retrieval=1",
+    "eval.condition_params.trunk_novel.n_episodes=1",
+    "eval.progress=false",
+    "eval.plot_episodes=1",
+]
 #: the fast peg variant: 4-step episodes, 2 training episodes with 2 updates each, 0 and 6 deg
 PEG_FAST = [
     "env.max_episode_time=2.0",
@@ -85,12 +108,16 @@ def small_dataset(tmp_path_factory):
 
 
 def _fast(experiment: str, method: str, dataset) -> object:
+    for family, fast in ((CORR, CORR_FAST), (TRUNK, TRUNK_FAST)):
+        if experiment in family:
+            with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
+                return compose("config", overrides=[f"experiment={experiment}", f"method={method}", *fast])
     if experiment in SNAP:
         with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
             return compose("config", overrides=[f"experiment={experiment}", f"method={method}", *SNAP_FAST])
     if experiment in PEG:
         overrides = [f"experiment={experiment}", f"method={method}", *PEG_FAST]
-        overrides += SAC_FAST if method == "sac" else []
+        overrides += SAC_FAST if method in SAC_METHODS else []
         with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
             return compose("config", overrides=overrides)
     overrides = [
@@ -129,7 +156,7 @@ def _check_peg_run(res, method: str, out) -> None:
     assert all(e.condition == "angular_error" and e.n_steps > 0 for e in final)
     for e in final:
         assert abs(e.extras["lateral"][0]) <= 1e-4 and abs(e.extras["lateral"][1]) <= 1e-4
-    if method == "sac":
+    if method in SAC_METHODS:
         assert [e.episode for e in train] == [0, 1] and all(e.condition == "train" for e in train)
         # evaluated after each of the 2 training episodes (eval.periodic.every=1), through run_episode
         assert [e.extras["train_episodes"] for e in periodic] == [1, 2]
@@ -150,7 +177,7 @@ def _check_peg_run(res, method: str, out) -> None:
 @pytest.mark.parametrize("experiment, method", CASES)
 def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
     # the PCB experiments read a small recorded dataset; the peg ones have no demonstrations
-    dataset = None if experiment in PEG + SNAP else request.getfixturevalue("small_dataset")
+    dataset = None if experiment in PEG + SNAP + CORR + TRUNK else request.getfixturevalue("small_dataset")
     cfg = _fast(experiment, method, dataset)
     if experiment in SNAP:
         out = tmp_path / experiment / method / "seed_0"
@@ -177,7 +204,20 @@ def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
             (method, "angular_error (0 deg)"),
             (method, "angular_error (6 deg)"),
         }
-        assert ("Evaluation during training" in md) == (method == "sac")
+        assert ("Evaluation during training" in md) == (method in SAC_METHODS)
+        return
+    if experiment in CORR + TRUNK:
+        out = tmp_path / experiment / method / "seed_0"
+        res = run_experiment(cfg, out)
+        assert res.complete and res.method == method and res.experiment == experiment
+        final = [e for e in res.episodes if e.stage == "eval"]
+        conditions = ["insert_rotate_start"] if experiment in CORR else ["trunk_retrieval", "trunk_novel"]
+        assert [e.condition for e in final] == conditions and all(e.n_steps > 0 for e in final)
+        if experiment in CORR:
+            train = [e for e in res.episodes if e.stage == "train"]
+            assert train and all("corrections_used" in e.metrics for e in train)
+        md, rows = compare_dir(tmp_path)
+        assert {r.condition for r in rows} == set(conditions)
         return
     out = tmp_path / experiment / method / "seed_0"
     res = run_experiment(cfg, out)

@@ -39,7 +39,7 @@ import numpy as np
 
 from lfd_torch.geometry.quat_np import axis_angle_to_quat, quat_mul
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams, box, cylinder
-from lfd_torch.sim.tasks.scenes import _TABLE, FIXTURE_BODY, PART_SITE, SceneSpec, _check_clearance
+from lfd_torch.sim.tasks.scenes.common import _TABLE, FIXTURE_BODY, PART_SITE, SceneSpec, _check_clearance
 
 __all__ = ["BayonetSpec", "insert_rotate_scene", "GEOM_GROUPS"]
 
