@@ -161,6 +161,24 @@ def test_workspace_violation_names_each_bound():
     env.close()
 
 
+def test_envelope_coordinates_of_known_poses():
+    env = PegInHoleEnv()
+    env.reset(seed=0, options={"initial_error": {"lateral": (3e-4, -4e-4), "angle_deg": 3.0, "axis_deg": 30.0}})
+    from lfd_torch.sim.tasks.base import quat_from_axis_angle
+
+    tilt = quat_from_axis_angle(np.array([np.cos(0.4), np.sin(0.4), 0.0]), np.radians(7.0))
+    lat, ang, h = env.envelope_coordinates(*env.fixture_to_ee_pose(np.array([0.003, 0.004, -0.012]), tilt))
+    assert lat == pytest.approx(0.005, abs=1e-9)
+    assert ang == pytest.approx(7.0, abs=1e-6)
+    assert h == pytest.approx(-0.012, abs=1e-9)
+    # the start: the reset's initial error, tip chamfer + start height above the bore top
+    lat0, ang0, h0 = env.envelope_coordinates(*env.initial_pose)
+    assert lat0 == pytest.approx(5e-4, abs=1e-9)
+    assert ang0 == pytest.approx(3.0, abs=1e-6)
+    assert h0 == pytest.approx(env.peg.chamfer + env.start_height, abs=1e-9)
+    env.close()
+
+
 def test_start_outside_the_envelope_is_refused():
     env = PegInHoleEnv()
     with pytest.raises(ValueError, match="safety envelope"):

@@ -236,6 +236,19 @@ class PegInHoleEnv(AssemblyEnv):
                 )
 
     # ------------------------------------------------------------------ safety envelope
+    def envelope_coordinates(self, pos: np.ndarray, quat: np.ndarray) -> tuple[float, float, float]:
+        """The safety envelope's coordinates of an EE pose (world, (3,) and (4,) w-x-y-z): the peg tip's
+        distance from the hole axis [m], the angle between the peg axis and the hole axis [deg] and the
+        tip's height above the bore top [m] (negative inside the bore)."""
+        r = quat_to_mat(quat)
+        axis = r[:, 2]  # the peg axis (EE z, root -> tip)
+        tip = self.fixture_rot.T @ (
+            np.asarray(pos, float) + r @ self.spec_scene.part_offset - self.fixture_pos
+        )
+        cos_t = float(axis @ self._hole_axis)
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_t))))
+        return math.hypot(tip[0], tip[1]), tilt, float(tip[2])
+
     def workspace_violation(self, pos: np.ndarray, quat: np.ndarray) -> str | None:
         """Which bound of :attr:`workspace` an EE pose (world, (3,) and (4,) w-x-y-z) breaks, or None."""
         ws = self.workspace
