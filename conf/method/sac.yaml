@@ -20,6 +20,7 @@ params:
     train_freq_episodes: 1
     learning_starts: 64
     ent_coef_init: 1.0
+    observation_scale: null   # the raw eq. 6 state (conf/method/sac_scaled.yaml scales it)
     device: cpu
     torch_threads: 1
     progress: true

@@ -75,7 +75,7 @@ from lfd_torch.eval.results import EpisodeRecord
 from lfd_torch.rl.checkpoint import algorithm_state, load_algorithm_state, load_checkpoint, save_checkpoint
 from lfd_torch.rl.episodes import EpisodeTracker, EvaluationTraces, TraceRecorder, training_record
 
-__all__ = ["SAC", "SACConfig", "SACAgent", "UPDATE_KEYS"]
+__all__ = ["SAC", "SACConfig", "SACAgent", "ScaledObservation", "UPDATE_KEYS"]
 
 #: per-gradient-step quantities kept in :attr:`SAC.update_history`
 UPDATE_KEYS = ("q1_loss", "q2_loss", "critic_loss", "actor_loss", "ent_coef", "ent_coef_loss")
@@ -218,6 +218,30 @@ class SAC(_SB3SAC):
         )
 
 
+class ScaledObservation(gym.ObservationWrapper):
+    """The env's observation times fixed per-component factors (:attr:`SACConfig.observation_scale`).
+
+    :param env: an env with a 1-d Box observation space of ``len(scale)`` components.
+    :param scale: factors (D,), positive.
+    """
+
+    def __init__(self, env: gym.Env, scale: Sequence[float]) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        self.scale = np.asarray(scale, dtype=np.float64)
+        if not isinstance(space, gym.spaces.Box) or space.shape != self.scale.shape:
+            raise ValueError(
+                f"observation_scale has {self.scale.size} factors but the observation space is {space}"
+            )
+        self.observation_space = gym.spaces.Box(
+            space.low * self.scale, space.high * self.scale, dtype=space.dtype
+        )
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        """``observation * scale`` (D,)."""
+        return (np.asarray(observation) * self.scale).astype(self.observation_space.dtype)
+
+
 @dataclass(frozen=True)
 class SACConfig:
     """SAC hyper-parameters (seed 003 Table 1 defaults, see the module docstring) and run settings.
@@ -228,6 +252,11 @@ class SACConfig:
     :param train_freq_episodes: episodes collected between update rounds.
     :param learning_starts: env steps before the first update (uniform random actions until then).
     :param ent_coef_init: initial entropy coefficient alpha (learned).
+    :param observation_scale: per-component factors (one per state component) the agent multiplies
+        the env's observation by before the networks see it (training, replay buffer and ``act``
+        alike); None (default): the raw state. Seed 003's eq. 6 state mixes N, Nm and m
+        (``[f_x, f_y, f_z, m_x, m_y, p_z, delta p_z]``: tens of N beside a depth of at most 0.03 m
+        and a per-step change of ~1e-4 m); see the README's RL section for what that does to the critic.
     :param device: torch device of the networks; :param torch_threads: torch CPU threads (1 per job).
     :param log_dir: folder of SB3's CSV / TensorBoard logs (None: no log files);
         :param log_formats: SB3 logger formats.
@@ -249,6 +278,7 @@ class SACConfig:
     train_freq_episodes: int = 1
     learning_starts: int = 64
     ent_coef_init: float = 1.0
+    observation_scale: tuple[float, ...] | None = None
     device: str = "cpu"
     torch_threads: int = 1
     log_dir: str | None = None
@@ -262,6 +292,13 @@ class SACConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
         object.__setattr__(self, "log_formats", tuple(str(f) for f in self.log_formats))
+        if self.observation_scale is not None:
+            scale = tuple(float(x) for x in self.observation_scale)
+            if not scale or not all(math.isfinite(x) and x > 0 for x in scale):
+                raise ValueError(
+                    f"SACConfig.observation_scale must be positive finite factors, got {self.observation_scale!r}"
+                )
+            object.__setattr__(self, "observation_scale", scale)
         for name in ("batch_size", "buffer_size", "train_freq_episodes", "torch_threads"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"SACConfig.{name} must be >= 1, got {getattr(self, name)!r}")
@@ -475,9 +512,10 @@ class SACAgent(EvaluationTraces, Method):
         ``Monitor``); also sets :attr:`model` and :attr:`tracker`."""
         torch.set_num_threads(self.config.torch_threads)
         self.tracker = EpisodeTracker(env, seed=self.seed)
-        self.model = SAC(
-            "MlpPolicy", Monitor(self.tracker), seed=self.seed, verbose=0, **self.config.sb3_kwargs()
-        )
+        env_sb3: gym.Env = Monitor(self.tracker)
+        if self.config.observation_scale is not None:
+            env_sb3 = ScaledObservation(env_sb3, self.config.observation_scale)
+        self.model = SAC("MlpPolicy", env_sb3, seed=self.seed, verbose=0, **self.config.sb3_kwargs())
         if self.config.log_dir is not None:
             self.model.set_logger(configure(str(self.config.log_dir), list(self.config.log_formats)))
         return self.model
@@ -565,8 +603,10 @@ class SACAgent(EvaluationTraces, Method):
         """The deterministic actor's action (tanh of the Gaussian mean, in the env's action units)."""
         if self.model is None:
             raise RuntimeError("SACAgent.act: no trained model (call learn() or load_checkpoint() first)")
-        obs = getattr(observation, "obs", observation)
-        action, _ = self.model.predict(np.asarray(obs, dtype=np.float64), deterministic=True)
+        obs = np.asarray(getattr(observation, "obs", observation), dtype=np.float64)
+        if self.config.observation_scale is not None:
+            obs = obs * np.asarray(self.config.observation_scale)
+        action, _ = self.model.predict(obs, deterministic=True)
         return np.asarray(action, dtype=np.float64)
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:

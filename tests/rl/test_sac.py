@@ -212,3 +212,42 @@ def test_killed_run_resumes_to_the_records_and_weights_of_an_uninterrupted_run(t
     assert w_full.keys() == w_res.keys()
     for k in w_full:
         assert torch.equal(w_full[k], w_res[k]), k
+
+
+def test_time_limit_end_is_stored_as_a_timeout_not_a_terminal():
+    # seed 003's N_max ends an episode without a terminal state (time is not in the state): SB3 must
+    # bootstrap there, i.e. store the last transition with timeout = 1, while a success or a failure
+    # (excessive force, envelope) is terminal with timeout = 0
+    agent = SACAgent({**_SMALL, "learning_starts": 10_000, "gradient_steps": 0}, seed=1)
+    recs = agent.learn(lambda: PegInHoleEnv(max_episode_time=1.5), None, Budget(episodes=6))
+    rb = agent.model.replay_buffer
+    ends = np.cumsum([r.n_steps for r in recs]) - 1
+    assert rb.pos == ends[-1] + 1
+    reasons = [r.failure_reason for r in recs]
+    assert "timeout" in reasons and any(x != "timeout" for x in reasons), reasons
+    for r, i in zip(recs, ends, strict=True):
+        assert rb.dones[i, 0] == 1.0
+        assert rb.timeouts[i, 0] == float(r.failure_reason == "timeout"), (r.failure_reason, i)
+    inner = np.setdiff1d(np.arange(rb.pos), ends)
+    assert not rb.dones[inner, 0].any()
+
+
+def test_observation_scale_reaches_the_replay_buffer_and_act():
+    scale = (1 / 70, 1 / 70, 1 / 70, 1 / 4, 1 / 4, 1 / 0.03, 1 / 0.03)
+    agent = SACAgent({**_SMALL, "observation_scale": list(scale)}, seed=2)
+    agent.learn(_short_env, None, Budget(episodes=2))
+    m = agent.model
+    env = _short_env()
+    obs, _ = env.reset(seed=5)
+    a = agent.act(obs)
+    ref, _ = m.predict(obs * np.asarray(scale), deterministic=True)
+    np.testing.assert_array_equal(a, ref)
+    assert m.observation_space.shape == (7,)
+    # the buffer holds the scaled state: depth p_z / H in [0, 1], forces / 70 N
+    stored = m.replay_buffer.observations[: m.replay_buffer.pos, 0]
+    assert np.all((stored[:, 5] >= 0) & (stored[:, 5] <= 1.0 + 1e-9))
+    env.close()
+    with pytest.raises(ValueError, match="observation_scale"):
+        SACConfig(observation_scale=(1.0, -1.0))
+    with pytest.raises(ValueError, match="7-d|factors"):
+        SACAgent({**_SMALL, "observation_scale": [1.0, 2.0]}, seed=0).build(_short_env())
