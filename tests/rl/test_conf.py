@@ -32,6 +32,20 @@ def test_sac_yaml_is_seed003_table1():
     assert asdict(agent.config) == asdict(SACConfig())
 
 
+def test_sac_scaled_yaml_differs_from_table1_only_in_alpha0_and_the_state_scale():
+    cfg = _compose("method=sac_scaled", "env=peg_in_hole", "seed=3")
+    agent = _build(cfg.method)
+    assert agent.name == cfg.method.name == "sac_scaled" and agent.seed == 3
+    diff = {k: v for k, v in asdict(agent.config).items() if v != asdict(SACConfig())[k]}
+    assert set(diff) == {"ent_coef_init", "observation_scale"}
+    assert agent.config.ent_coef_init == 0.005
+    e = cfg.env
+    np.testing.assert_allclose(
+        agent.config.observation_scale,
+        [1 / e.force_limit] * 3 + [1 / 4.0] * 2 + [1 / e.task_kwargs.goal_depth] * 2,
+    )
+
+
 def test_impedance_yaml_builds_the_fixed_force_baseline():
     cfg = _compose("method=impedance", "env=peg_in_hole")
     m = _build(cfg.method)

@@ -214,7 +214,7 @@ def test_killed_run_resumes_to_the_records_and_weights_of_an_uninterrupted_run(t
         assert torch.equal(w_full[k], w_res[k]), k
 
 
-def test_time_limit_end_is_stored_as_a_timeout_not_a_terminal():
+def test_time_limit_end_is_stored_as_a_timeout_not_a_terminal_and_actions_in_unit_box():
     # seed 003's N_max ends an episode without a terminal state (time is not in the state): SB3 must
     # bootstrap there, i.e. store the last transition with timeout = 1, while a success or a failure
     # (excessive force, envelope) is terminal with timeout = 0
@@ -230,6 +230,12 @@ def test_time_limit_end_is_stored_as_a_timeout_not_a_terminal():
         assert rb.timeouts[i, 0] == float(r.failure_reason == "timeout"), (r.failure_reason, i)
     inner = np.setdiff1d(np.arange(rb.pos), ends)
     assert not rb.dones[inner, 0].any()
+    # SB3 stores the actions scaled to [-1, 1]; unscaled they are the wrenches the env executed
+    last = slice(ends[-1] + 1 - recs[-1].n_steps, ends[-1] + 1)
+    assert np.all(np.abs(rb.actions[: rb.pos]) <= 1.0)
+    np.testing.assert_allclose(
+        agent.model.policy.unscale_action(rb.actions[last, 0]), agent.last_trace["action"], rtol=1e-6, atol=1e-6
+    )
 
 
 def test_observation_scale_reaches_the_replay_buffer_and_act():
