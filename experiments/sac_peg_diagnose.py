@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -122,8 +121,9 @@ def commanded_margins(env: PegInHoleEnv) -> tuple[float, float, float]:
     return lat * 1e3, tilt, h * 1e3
 
 
-def envelope(episodes: int, seed: int) -> dict[str, Any]:
-    """Fixed / random policies from the training start distribution (see the module docstring)."""
+def envelope(episodes: int, seed: int, keep_steps: bool = False) -> dict[str, Any]:
+    """Fixed / random policies from the training start distribution (see the module docstring);
+    ``keep_steps`` keeps every step's reward terms and commanded envelope coordinates in the output."""
     env = PegInHoleEnv(force_limit=70.0, action_mode="force", observation_mode="hole_state")
     rng = np.random.default_rng(seed)
     out: dict[str, Any] = {}
@@ -175,7 +175,7 @@ def envelope(episodes: int, seed: int) -> dict[str, Any]:
                         "max_cmd_tilt_deg": float(max(s["cmd_tilt_deg"] for s in steps)),
                         "max_cmd_lateral_mm": float(max(s["cmd_lateral_mm"] for s in steps)),
                         "final_depth_mm": float(steps[-1]["depth_mm"]),
-                        "steps": steps,
+                        **({"steps": steps} if keep_steps else {}),
                     }
                 )
             n = np.array([e["n_steps"] for e in eps])
@@ -279,7 +279,8 @@ def train(episodes: int, seed: int, overrides: dict[str, Any]) -> dict[str, Any]
         print(
             f"ep {row['episode']:3d} {row['outcome']:26s} n {row['n_steps']:2d} R {row['return']:+.2f}"
             + (
-                f" alpha {row['alpha']:.3f} logp {row['logp_mean']:+.2f} bonus {row['soft_bonus_per_step']:+.3f}"
+                f" alpha {row['alpha']:.3f} logp {row['logp_mean']:+.2f}"
+                f" bonus {row['soft_bonus_per_step']:+.3f}"
                 f" r {row['reward_per_step']:+.3f} Q0 {row['q_start']:+.2f} Qpi {row['q_pi_mean']:+.2f}"
                 f" a0 {np.round(row['start_action'], 2).tolist()} term {row['buffer_terminal_not_timeout']}"
                 f" tout {row['buffer_timeouts']} dQ {np.round(row['q_sensitivity'], 2).tolist()}"
@@ -291,8 +292,12 @@ def train(episodes: int, seed: int, overrides: dict[str, Any]) -> dict[str, Any]
 
     agent.evaluation_hook = hook
     agent.learn(lambda: PegInHoleEnv(force_limit=70.0), None, Budget(episodes=episodes))
-    return {"config": agent.config.__dict__ | {"hidden_sizes": list(agent.config.hidden_sizes)},
-            "seed": seed, "start_obs": start_obs.tolist(), "rows": rows}
+    return {
+        "config": agent.config.__dict__ | {"hidden_sizes": list(agent.config.hidden_sizes)},
+        "seed": seed,
+        "start_obs": start_obs.tolist(),
+        "rows": rows,
+    }
 
 
 def _parse_set(items: list[str]) -> dict[str, Any]:
@@ -311,6 +316,7 @@ def main() -> None:
     e = sub.add_parser("envelope")
     e.add_argument("--episodes", type=int, default=10)
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--keep-steps", action="store_true", help="every step's terms in the JSON")
     t = sub.add_parser("train")
     t.add_argument("--episodes", type=int, default=40)
     t.add_argument("--seed", type=int, default=0)
@@ -326,7 +332,7 @@ def main() -> None:
         for s, v in sorted(res["sac"].items()):
             print("sac seed", s, {g: round(x, 3) for g, x in v["final_return_by_angle"].items()})
     elif args.cmd == "envelope":
-        res = envelope(args.episodes, args.seed)
+        res = envelope(args.episodes, args.seed, args.keep_steps)
     else:
         res = train(args.episodes, args.seed, _parse_set(args.set))
     if args.out is not None:

@@ -296,7 +296,8 @@ class SACConfig:
             scale = tuple(float(x) for x in self.observation_scale)
             if not scale or not all(math.isfinite(x) and x > 0 for x in scale):
                 raise ValueError(
-                    f"SACConfig.observation_scale must be positive finite factors, got {self.observation_scale!r}"
+                    "SACConfig.observation_scale must be positive finite factors, "
+                    f"got {self.observation_scale!r}"
                 )
             object.__setattr__(self, "observation_scale", scale)
         for name in ("batch_size", "buffer_size", "train_freq_episodes", "torch_threads"):

@@ -234,7 +234,10 @@ def test_time_limit_end_is_stored_as_a_timeout_not_a_terminal_and_actions_in_uni
     last = slice(ends[-1] + 1 - recs[-1].n_steps, ends[-1] + 1)
     assert np.all(np.abs(rb.actions[: rb.pos]) <= 1.0)
     np.testing.assert_allclose(
-        agent.model.policy.unscale_action(rb.actions[last, 0]), agent.last_trace["action"], rtol=1e-6, atol=1e-6
+        agent.model.policy.unscale_action(rb.actions[last, 0]),
+        agent.last_trace["action"],
+        rtol=1e-6,
+        atol=1e-6,
     )
 
 

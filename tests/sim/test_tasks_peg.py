@@ -163,7 +163,9 @@ def test_workspace_violation_names_each_bound():
 
 def test_envelope_coordinates_of_known_poses():
     env = PegInHoleEnv()
-    env.reset(seed=0, options={"initial_error": {"lateral": (3e-4, -4e-4), "angle_deg": 3.0, "axis_deg": 30.0}})
+    env.reset(
+        seed=0, options={"initial_error": {"lateral": (3e-4, -4e-4), "angle_deg": 3.0, "axis_deg": 30.0}}
+    )
     from lfd_torch.sim.tasks.base import quat_from_axis_angle
 
     tilt = quat_from_axis_angle(np.array([np.cos(0.4), np.sin(0.4), 0.0]), np.radians(7.0))
