@@ -44,6 +44,7 @@ def test_configs_ship_inside_the_package():
         "tpgmm_bic",
         "custom",
         "sac",
+        "sac_scaled",
         "impedance",
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
@@ -72,12 +73,18 @@ def test_every_experiment_composes_as_a_sweep(experiment):
     assert "joblib" in cfg.hydra.launcher._target_
     validate_config(_compose([f"experiment={experiment}"]))
     if experiment.startswith("sac_peg"):
-        # seed 003: SAC against the pure impedance baseline, angle grid with the sec. 5.1 lateral noise
-        assert set(str(params.method).split(",")) == {"sac", "impedance"}
+        # seed 003: SAC against the pure impedance baseline, angle grid with the sec. 5.1 lateral noise;
+        # sac_peg_scaled runs the SAC variant alone under sac_peg's conditions (its baseline: sac_peg's)
+        methods = {"sac_scaled"} if experiment == "sac_peg_scaled" else {"sac", "impedance"}
+        assert set(str(params.method).split(",")) == methods
         assert cfg.env.env_id == "lfd_torch/PegInHole-v0" and cfg.dataset.source == "none"
         assert cfg.eval.conditions == ["angular_error"] and cfg.eval.periodic.condition == "peg_start"
         ang = cfg.eval.condition_params.angular_error
         assert min(ang.angles_deg) == 0 and max(ang.angles_deg) == 6 and ang.lateral_error == 1e-4
+        if experiment == "sac_peg_scaled":
+            ref = _compose(["experiment=sac_peg"])
+            assert cfg.eval == ref.eval and cfg.budget == ref.budget and cfg.env == ref.env
+            assert str(params.seed) == "range(5)"
         if experiment == "sac_peg":
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
             assert list(ang.angles_deg) == [0, 1, 2, 3, 4, 5, 6] and ang.episodes_per_angle >= 20
