@@ -236,16 +236,21 @@ class PegInHoleEnv(AssemblyEnv):
                 )
 
     # ------------------------------------------------------------------ safety envelope
-    def envelope_coordinates(self, pos: np.ndarray, quat: np.ndarray) -> tuple[float, float, float]:
-        """The safety envelope's coordinates of an EE pose (world, (3,) and (4,) w-x-y-z): the peg tip's
-        distance from the hole axis [m], the angle between the peg axis and the hole axis [deg] and the
-        tip's height above the bore top [m] (negative inside the bore)."""
+    def _tip_and_tilt_cosine(self, pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, float]:
+        """The peg tip of an EE pose in the hole frame (3,) [m] and the cosine of the angle between
+        the peg axis and the hole axis."""
         r = quat_to_mat(quat)
         axis = r[:, 2]  # the peg axis (EE z, root -> tip)
         tip = self.fixture_rot.T @ (
             np.asarray(pos, float) + r @ self.spec_scene.part_offset - self.fixture_pos
         )
-        cos_t = float(axis @ self._hole_axis)
+        return tip, float(axis @ self._hole_axis)
+
+    def envelope_coordinates(self, pos: np.ndarray, quat: np.ndarray) -> tuple[float, float, float]:
+        """The safety envelope's coordinates of an EE pose (world, (3,) and (4,) w-x-y-z): the peg tip's
+        distance from the hole axis [m], the angle between the peg axis and the hole axis [deg] and the
+        tip's height above the bore top [m] (negative inside the bore)."""
+        tip, cos_t = self._tip_and_tilt_cosine(pos, quat)
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_t))))
         return math.hypot(tip[0], tip[1]), tilt, float(tip[2])
 
@@ -254,15 +259,10 @@ class PegInHoleEnv(AssemblyEnv):
         ws = self.workspace
         if ws is None:
             return None
-        r = quat_to_mat(quat)
-        axis = r[:, 2]  # the peg axis (EE z, root -> tip)
-        tip = self.fixture_rot.T @ (
-            np.asarray(pos, float) + r @ self.spec_scene.part_offset - self.fixture_pos
-        )
+        tip, cos_t = self._tip_and_tilt_cosine(pos, quat)
         lat = math.hypot(tip[0], tip[1])
         if lat > ws.lateral:
             return f"commanded tip {lat * 1e3:.2f} mm off the hole axis (limit {ws.lateral * 1e3:g} mm)"
-        cos_t = float(axis @ self._hole_axis)
         if cos_t < self._cos_tilt:
             tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_t))))
             return f"commanded tilt {tilt:.2f} deg (limit {ws.tilt_deg:g} deg)"
