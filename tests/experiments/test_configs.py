@@ -45,6 +45,7 @@ def test_configs_ship_inside_the_package():
         "custom",
         "sac",
         "impedance",
+        "ddpg",
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
@@ -81,6 +82,16 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         if experiment == "sac_peg":
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
             assert list(ang.angles_deg) == [0, 1, 2, 3, 4, 5, 6] and ang.episodes_per_angle >= 20
+        return
+    if experiment.startswith("ddpg_snap_fit"):
+        # seed 002: DDPG pose adjustment, the snap-fit's own start distribution and Table 1's positions
+        assert str(params.method) == "ddpg"
+        assert cfg.env.env_id == "lfd_torch/SnapFit-v0" and cfg.dataset.source == "none"
+        assert cfg.eval.conditions == ["snap_start", "snap_positions"]
+        assert cfg.eval.periodic.condition == "snap_start"
+        if experiment == "ddpg_snap_fit":
+            assert str(params.seed) == "range(5)" and cfg.budget.episodes == 1200
+            assert cfg.eval.condition_params.snap_positions.episodes_per_position >= 200
         return
     assert set(str(params.method).split(",")) == {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]
