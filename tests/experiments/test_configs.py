@@ -126,9 +126,14 @@ def test_every_experiment_composes_as_a_sweep(experiment):
             assert str(params.seed) == "range(5)" and cfg.eval.condition_params.trunk_novel.n_episodes >= 50
         return
     if experiment.startswith("ddpg_snap_fit"):
-        # seed 002: DDPG pose adjustment on the snap-fit (its own compose tests: tests/rl/test_conf_ddpg.py)
-        assert set(str(params.method).split(",")) == {"ddpg"}
+        # seed 002: DDPG pose adjustment, the snap-fit's own start distribution and Table 1's positions
+        assert str(params.method) == "ddpg"
         assert cfg.env.env_id == "lfd_torch/SnapFit-v0" and cfg.dataset.source == "none"
+        assert cfg.eval.conditions == ["snap_start", "snap_positions"]
+        assert cfg.eval.periodic.condition == "snap_start"
+        if experiment == "ddpg_snap_fit":
+            assert str(params.seed) == "range(5)" and cfg.budget.episodes == 1200
+            assert cfg.eval.condition_params.snap_positions.episodes_per_position >= 200
         return
     if experiment.startswith("corrections_insert_rotate"):
         # seed 001: corrections (both readings of eq. 8's sigma_x) against re-demonstration / none
