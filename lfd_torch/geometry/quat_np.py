@@ -126,10 +126,21 @@ def quat_to_matrix(q: object) -> np.ndarray:
     """Rotation matrix ``(..., 3, 3)`` of unit quaternions ``(..., 4)`` (the expressions of
     ``mju_quat2Mat``; active: ``v' = R v``)."""
     q = _q(q, "q")
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    if q.ndim == 1:  # one quaternion (the peg's safety envelope at 125 Hz): scalar math, same expressions
+        w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    else:
+        w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     q00, q01, q02, q03 = w * w, w * x, w * y, w * z
     q11, q12, q13 = x * x, x * y, x * z
     q22, q23, q33 = y * y, y * z, z * z
+    if q.ndim == 1:
+        return np.array(
+            [
+                [q00 + q11 - q22 - q33, 2 * (q12 - q03), 2 * (q13 + q02)],
+                [2 * (q12 + q03), q00 - q11 + q22 - q33, 2 * (q23 - q01)],
+                [2 * (q13 - q02), 2 * (q23 + q01), q00 - q11 - q22 + q33],
+            ]
+        )
     m = np.stack(
         (
             q00 + q11 - q22 - q33, 2 * (q12 - q03), 2 * (q13 + q02),

@@ -29,6 +29,10 @@ __all__ = [
     "filter_wrench",
     "decay_filter",
     "classify_contacts",
+    "in_fixture_zone",
+    "contact_checks",
+    "ZONE_SIZE",
+    "admittance_update",
 ]
 
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, boundscheck=False)
@@ -274,3 +278,124 @@ def classify_contacts(geom: np.ndarray, pair_code: np.ndarray, out: np.ndarray) 
         elif c == 2:
             flags |= 2
     return flags
+
+
+#: layout of a fixture-zone vector (:class:`lfd_torch.sim.tasks.monitor.FixtureZone`): lower bounds
+#: (3), upper bounds (3), radius of the cylinder about the fixture z axis (inf: none)
+ZONE_LO, ZONE_HI, ZONE_RADIUS, ZONE_SIZE = 0, 3, 6, 7
+
+
+@_jit
+def in_fixture_zone(zone: np.ndarray, part_xpos: np.ndarray, frame: np.ndarray) -> bool:
+    """Whether the part site is in the assembly zone: ``p = R^T (x - c)`` (``frame`` = ``[c (3),
+    R (9) row-major]``, world from fixture), ``lo < p < hi`` per axis and ``hypot(p_x, p_y) <
+    radius`` (NaN: outside)."""
+    d0 = part_xpos[0] - frame[0]
+    d1 = part_xpos[1] - frame[1]
+    d2 = part_xpos[2] - frame[2]
+    p0 = frame[3] * d0 + frame[6] * d1 + frame[9] * d2
+    p1 = frame[4] * d0 + frame[7] * d1 + frame[10] * d2
+    p2 = frame[5] * d0 + frame[8] * d1 + frame[11] * d2
+    if not (zone[ZONE_LO] < p0 < zone[ZONE_HI]):
+        return False
+    if not (zone[ZONE_LO + 1] < p1 < zone[ZONE_HI + 1]):
+        return False
+    if not (zone[ZONE_LO + 2] < p2 < zone[ZONE_HI + 2]):
+        return False
+    r = zone[ZONE_RADIUS]
+    if r < math.inf and not math.hypot(p0, p1) < r:
+        return False
+    return True
+
+
+@_jit
+def contact_checks(
+    force: np.ndarray,
+    torque: np.ndarray,
+    ft_xmat: np.ndarray,
+    ft_xpos: np.ndarray,
+    ee_xpos: np.ndarray,
+    com: np.ndarray,
+    weight: np.ndarray,
+    w: np.ndarray,
+    wf: np.ndarray,
+    wsum: np.ndarray,
+    alpha: float,
+    stats: np.ndarray,
+    geom: np.ndarray,
+    pair_code: np.ndarray,
+    codes: np.ndarray,
+    zone: np.ndarray,
+    part_xpos: np.ndarray,
+    frame: np.ndarray,
+) -> int:
+    """The task monitor's checks of one physics step with contacts, in one call: the F/T wrench
+    (:func:`ft_wrench` into ``w``), the force filter (:func:`filter_wrench`), the contact
+    classification (:func:`classify_contacts` into ``codes``) and, when a contact touches a target
+    feature, the zone check (:func:`in_fixture_zone`; skipped for an empty ``zone``).
+
+    :returns: -1 when the wrench is not finite (nothing else done); else the flags of
+        :func:`classify_contacts`, plus 4 when a target feature is touched outside the zone.
+    """
+    ft_wrench(force, torque, ft_xmat, ft_xpos, ee_xpos, com, weight, w)
+    if not filter_wrench(w, wf, wsum, alpha, stats):
+        return -1
+    flags = classify_contacts(geom, pair_code, codes)
+    if flags & 2 and zone.shape[0] > 0 and not in_fixture_zone(zone, part_xpos, frame):
+        flags |= 4
+    return flags
+
+
+@_jit
+def admittance_update(
+    f_e: np.ndarray,
+    desired: np.ndarray,
+    stiff: np.ndarray,
+    has_stiffness: bool,
+    disp: np.ndarray,
+    vel: np.ndarray,
+    coef: np.ndarray,
+    vmax_p: float,
+    vmax_r: float,
+    rot: np.ndarray,
+    rot_identity: bool,
+    pos_d: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The arithmetic of one outer step of the admittance (seed 003 eq. 3 in the exact or Euler
+    form of :class:`~lfd_torch.sim.controllers.AdmittanceController`), up to the new command's
+    position and rotation increment (the caller composes the quaternion and checks the envelope).
+
+    ``u = f_e - f_d (- K_P disp)`` (task axes); ``xd' = A xd + B u``, ``dx = C xd + E u`` (``coef``
+    rows ``A, B, C, E``, (4, 6)); each 3-block of ``xd'`` and ``dx`` scaled by ``vmax / |xd'_block|``
+    where that norm exceeds ``vmax``. ``out`` (18,): ``xd'`` (6), ``dx`` (6), the new position
+    ``pos_d + R dx[:3]`` (3) and the world rotation increment ``R dx[3:]`` (3), ``R`` = ``rot``
+    (3, 3) world-from-task (not applied when ``rot_identity``). The expressions and their order are
+    those of the numpy code this replaced (bitwise equal where ``R`` is the identity).
+    """
+    v1 = out[0:6]
+    dx = out[6:12]
+    for i in range(6):
+        u = f_e[i] - desired[i]
+        if has_stiffness:
+            u -= stiff[i] * disp[i]
+        v1[i] = coef[0, i] * vel[i] + coef[1, i] * u
+        dx[i] = coef[2, i] * vel[i] + coef[3, i] * u
+    for i0 in (0, 3):
+        vmax = vmax_p if i0 == 0 else vmax_r
+        nrm = math.sqrt(v1[i0] ** 2 + v1[i0 + 1] ** 2 + v1[i0 + 2] ** 2)
+        if nrm > vmax:
+            sc = vmax / nrm
+            for k in range(i0, i0 + 3):
+                v1[k] *= sc
+                dx[k] *= sc
+    pos = out[12:15]
+    dr = out[15:18]
+    if rot_identity:
+        for i in range(3):
+            pos[i] = pos_d[i] + dx[i]
+            dr[i] = dx[3 + i]
+    else:
+        for i in range(3):
+            pos[i] = pos_d[i] + (rot[i, 0] * dx[0] + rot[i, 1] * dx[1] + rot[i, 2] * dx[2])
+            dr[i] = rot[i, 0] * dx[3] + rot[i, 1] * dx[4] + rot[i, 2] * dx[5]

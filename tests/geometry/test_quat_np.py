@@ -81,6 +81,16 @@ def test_product_and_matrix_equal_mujoco_bitwise() -> None:
         assert np.array_equal(quat_np.quat_to_matrix(a).ravel(), mat)
 
 
+def test_one_quaternion_paths_equal_the_batched_expressions_bitwise() -> None:
+    """``quat_to_matrix`` / ``rotvec_to_quat`` of one input (scalar math, for the 125 Hz loop) give
+    the bits of the batched version, also for unnormalised, tiny and identity input."""
+    q = np.concatenate([_unit(300), RNG.normal(size=(50, 4)), 1e-200 * _unit(5), [[1.0, 0, 0, 0]]])
+    batched = quat_np.quat_to_matrix(q)
+    assert np.array_equal(np.stack([quat_np.quat_to_matrix(x) for x in q]), batched)
+    r = np.concatenate([RNG.normal(size=(300, 3)), 1e-13 * RNG.normal(size=(5, 3)), np.zeros((1, 3))])
+    assert np.array_equal(np.stack([quat_np.rotvec_to_quat(x) for x in r]), quat_np.rotvec_to_quat(r))
+
+
 def test_matrix_to_quat_round_trip_and_hemisphere() -> None:
     q = _unit(50)
     back = quat_np.matrix_to_quat(quat_np.quat_to_matrix(q))

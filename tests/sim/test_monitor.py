@@ -100,3 +100,57 @@ def test_pair_table_applies_the_per_contact_rule(seed: int) -> None:
             bad = robot or (part and other in (OBSTACLE, OTHER))
             want = 1 if bad else (2 if part and other == TARGET else 0)
             assert codes[g1, g2] == want, (c1, c2)
+
+
+def _zone_probe_points(env, rng: np.random.Generator) -> np.ndarray:
+    """Fixture-frame points around the task's zone: random, and 1e-9 m inside / outside each bound."""
+    zone = env._assembly_zone()
+    pts = [rng.uniform(-0.08, 0.08, size=(400, 3))]
+    for i in range(3):
+        for b in (zone.lo[i], zone.hi[i]):
+            if np.isfinite(b):
+                p = rng.uniform(-0.01, 0.01, size=(40, 3))
+                p[:, i] = b + rng.choice([-1e-9, 1e-9], size=40)
+                pts.append(p)
+    if np.isfinite(zone.radius):
+        ang = rng.uniform(0, 2 * np.pi, size=80)
+        r = zone.radius + rng.choice([-1e-9, 1e-9], size=80)
+        pts.append(np.stack([r * np.cos(ang), r * np.sin(ang), rng.uniform(-0.02, 0.02, 80)], axis=1))
+    return np.concatenate(pts)
+
+
+@pytest.mark.parametrize("task", ["PCBInsertionEnv", "PegInHoleEnv", "SnapFitEnv"])
+def test_compiled_zone_check_agrees_with_the_task_predicate(task: str) -> None:
+    """The monitor's compiled zone (the task's ``FixtureZone``, through the fixture frame) answers as
+    the task's ``_in_assembly_zone`` of ``part_in_fixture`` -- also 1e-9 m either side of each
+    bound and with the goal moved and turned."""
+    from lfd_torch.sim import _kernels as _k
+    from lfd_torch.sim import tasks
+
+    env = getattr(tasks, task)(randomize_goal=True)
+    rng = np.random.default_rng(5)
+    for seed in range(2):
+        env.reset(seed=seed)
+        assert env.monitor._zone is not None
+        world = env.fixture_pos + _zone_probe_points(env, rng) @ env.fixture_rot.T
+        for x in world:
+            p_fix = env.fixture_rot.T @ (x - env.fixture_pos)
+            want = env._in_assembly_zone(p_fix)
+            assert _k.in_fixture_zone(env.monitor._zone, x, env.monitor._frame) == want
+            assert env._assembly_zone().contains(p_fix) == want
+
+
+def test_a_subclass_with_its_own_zone_predicate_is_checked_in_python() -> None:
+    """A task that overrides ``_in_assembly_zone`` below the class that declared the ``FixtureZone``
+    (a new task version with other margins) is not checked with the inherited zone."""
+    from lfd_torch.sim.tasks import PCBInsertionEnv
+
+    class Wider(PCBInsertionEnv):
+        def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:
+            return bool(np.all(np.abs(p_fix) < 1.0))
+
+    assert PCBInsertionEnv().monitor._zone is not None
+    env = Wider()
+    assert env.monitor._zone is None
+    env.reset(seed=0)
+    assert env.monitor.unexpected_contacts() == []

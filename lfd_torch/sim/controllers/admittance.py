@@ -28,7 +28,6 @@ Fixed-force use (a constant ``f_d``, no learning) is seed 003's "pure impedance 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Literal
 
@@ -36,6 +35,7 @@ import mujoco
 import numpy as np
 
 from lfd_torch.geometry.quat_np import rotvec_to_quat
+from lfd_torch.sim import _kernels as _k
 from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceController, ImpedanceGains
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.wrench import FTReader, contact_wrench
@@ -136,7 +136,9 @@ class AdmittanceController:
             handles=self.handles,
         )
         self._A, self._B, self._C, self._E = self._coefficients()
+        self._coef = np.stack([self._A, self._B, self._C, self._E])
         self._has_stiffness = bool(np.any(self.stiff > 0))
+        self._upd = np.zeros(18)  # the compiled outer step's output
         self.desired = np.zeros(6)
         #: safety envelope on the commanded pose (see the class docstring); None = unbounded
         self.workspace: Callable[[np.ndarray, np.ndarray], str | None] | None = None
@@ -191,6 +193,7 @@ class AdmittanceController:
         if stiffness is not None:
             self.stiff = self._diag6(stiffness, "stiffness", positive=False)
         self._A, self._B, self._C, self._E = self._coefficients()
+        self._coef = np.stack([self._A, self._B, self._C, self._E])
         self._has_stiffness = bool(np.any(self.stiff > 0))
 
     @staticmethod
@@ -265,35 +268,28 @@ class AdmittanceController:
         """One outer-loop step of eq. 3 (task axes), then the command pose in world axes."""
         if self.violation is not None:
             return  # frozen at the last command inside the safety envelope
-        u = f_e - self.desired
-        if self._has_stiffness:
-            u -= self.stiff * self._disp
-        vel = self._A * self._vel + self._B * u
-        step = self._C * self._vel + self._E * u
-        # speed bounds (safety: a free-space command cannot run away)
-        vmax_p, vmax_r = self.max_velocity
-        for i0, vmax in ((0, vmax_p), (3, vmax_r)):
-            n = math.sqrt(float(vel[i0] ** 2 + vel[i0 + 1] ** 2 + vel[i0 + 2] ** 2))
-            if n > vmax:
-                vel[i0 : i0 + 3] *= vmax / n
-                step[i0 : i0 + 3] *= vmax / n
         assert self.inner.pos_d is not None and self.inner.quat_d is not None
-        if self._rot_identity:
-            dp, dr = step[:3], step[3:]
-        else:
-            dp, dr = self._rot @ step[:3], self._rot @ step[3:]
-        pos = self.inner.pos_d + dp
+        # u, the new velocity and step, the speed bounds (safety: a free-space command cannot run
+        # away) and the new position, compiled (lfd_torch.sim._kernels.admittance_update)
+        out = self._upd
+        _k.admittance_update(
+            f_e, self.desired, self.stiff, self._has_stiffness, self._disp, self._vel, self._coef,
+            self.max_velocity[0], self.max_velocity[1], self._rot, self._rot_identity,
+            self.inner.pos_d, out,
+        )  # fmt: skip
         q = np.empty(4)
-        mujoco.mju_mulQuat(q, rotvec_to_quat(dr), self.inner.quat_d)  # world increment: exp(dr) * q_c
+        # world increment: exp(dr) * q_c
+        mujoco.mju_mulQuat(q, rotvec_to_quat(out[15:18]), self.inner.quat_d)
         mujoco.mju_normalize4(q)
+        pos = out[12:15].copy()
         if self.workspace is not None:
             reason = self.workspace(pos, q)
             if reason is not None:
                 self.violation = reason
                 self._vel[:] = 0.0
                 return
-        self._vel = vel
-        self._disp += step
+        self._vel[:] = out[0:6]
+        self._disp += out[6:12]
         self.inner.pos_d = pos
         self.inner.quat_d = q
 

@@ -139,9 +139,11 @@ class CartesianImpedanceController(TorqueController):
         self._y = np.zeros(6)
         self._x = self._w[_k.W_X : _k.W_X + 12]
         self._x_p, self._x_r, self._x_v = self._x[:3], self._x[3:6], self._x[6:]
-        self._K = np.zeros((6, 6))
-        self._D = np.zeros((6, 6))
+        # K and D live only in [K, -D] (exactly: -(-d) = d)
         self._KD = self._p[_k.P_KD : _k.P_KD + 72].reshape(6, 12)
+        # flat indices of the diagonals of K and -D in the parameter vector, and whether the rest is 0
+        self._diag_idx = _k.P_KD + np.r_[13 * np.arange(6), 13 * np.arange(6) + 6]
+        self._kd_diagonal = True
         self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
         self._gains: ImpedanceGains | None = None  # the ImpedanceGains now in force (None: K, D given)
         self.set_gains(ImpedanceGains.approaching() if gains is None else gains)
@@ -215,12 +217,12 @@ class CartesianImpedanceController(TorqueController):
     @property
     def stiffness(self) -> np.ndarray:
         """Current ``K``, shape (6, 6) (a copy)."""
-        return self._K.copy()
+        return self._KD[:, :6].copy()
 
     @property
     def damping(self) -> np.ndarray:
         """Current ``D``, shape (6, 6) (a copy)."""
-        return self._D.copy()
+        return -self._KD[:, 6:]
 
     def set_gains(
         self,
@@ -234,8 +236,10 @@ class CartesianImpedanceController(TorqueController):
             (0 = switch at the next call).
         """
         if isinstance(gains, ImpedanceGains):
-            if ramp_steps == 0 and self._ramp is None and gains == self._gains:
-                return  # the same gains again (the envs set them at every policy step)
+            if ramp_steps == 0 and self._ramp is None:
+                if gains != self._gains:  # (the envs set the same gains again at every policy step)
+                    self._store_diagonal(gains)
+                return
             k, d = gains.matrices()
         else:
             if len(gains) != 2:
@@ -248,7 +252,7 @@ class CartesianImpedanceController(TorqueController):
             self._ramp = None
             self._gains = gains if isinstance(gains, ImpedanceGains) else None
         else:
-            self._ramp = (self._K.copy(), self._D.copy(), k, d, 0, int(ramp_steps))
+            self._ramp = (self.stiffness, self.damping, k, d, 0, int(ramp_steps))
 
     def set_target(
         self,
@@ -394,6 +398,15 @@ class CartesianImpedanceController(TorqueController):
 
     def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
         self._gains = None
-        self._K, self._D = k, d
         self._KD[:, :6] = k  # (6, 12): wrench = [K, -D] [e; twist]
         self._KD[:, 6:] = -d
+        self._kd_diagonal = False
+
+    def _store_diagonal(self, g: ImpedanceGains) -> None:
+        """:meth:`_store_gains` of ``g.matrices()`` without building them (the diagonals in place)."""
+        if not self._kd_diagonal:
+            self._KD[:] = 0.0
+            self._kd_diagonal = True
+        kp, ko, dp, do = g.k_pos, g.k_ori, -g.d_pos, -g.d_ori
+        self._p[self._diag_idx] = (kp, kp, kp, ko, ko, ko, dp, dp, dp, do, do, do)
+        self._gains = g

@@ -112,6 +112,12 @@ class FTReader:
         self._com = data.subtree_com[h.ft_body_id]
         self._weight = model.body_subtreemass[h.ft_body_id] * model.opt.gravity
 
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The arguments of :func:`lfd_torch.sim._kernels.ft_wrench` before ``out``: the sensor
+        views and the weight (force (3,), torque (3,), sensor rotation (9,), sensor position (3,),
+        EE-site position (3,), subtree centre of mass (3,), ``m g`` (3,)); views of ``data``."""
+        return self._force, self._torque, self._xmat, self._ps, self._pe, self._com, self._weight
+
     def read(self, out: np.ndarray | None = None, raw: np.ndarray | None = None) -> np.ndarray:
         """The wrench ``[f; m]`` (6,) into ``out`` (a new array when None).
 

@@ -45,7 +45,13 @@ from lfd_torch.geometry.quat_np import axis_angle_to_quat, quat_conj, quat_mul, 
 from lfd_torch.sim._kernels import abs_max
 from lfd_torch.sim.controllers.cartesian_impedance import ImpedanceGains
 from lfd_torch.sim.tasks.drivers import Driver, make_driver
-from lfd_torch.sim.tasks.monitor import CollisionEvent, FailureReason, TaskMonitor, geom_categories
+from lfd_torch.sim.tasks.monitor import (
+    CollisionEvent,
+    FailureReason,
+    FixtureZone,
+    TaskMonitor,
+    geom_categories,
+)
 from lfd_torch.sim.tasks.scenes import FIXTURE_BODY, PART_SITE, SceneSpec
 
 __all__ = [
@@ -320,6 +326,7 @@ class AssemblyEnv(gym.Env, ABC):
         self.monitor = TaskMonitor(
             m, self.driver.data, self.driver, self._geom_cat, cfg,
             self._is_success, self._in_assembly_zone, self.part_in_fixture,
+            self._compiled_zone(), self._part_xpos,
         )  # fmt: skip
         self._renderer: mujoco.Renderer | None = None
         self.action_space = self._make_action_space()
@@ -362,6 +369,21 @@ class AssemblyEnv(gym.Env, ABC):
     @abstractmethod
     def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:
         """Whether the part site (fixture-frame position) is where fixture contact is expected."""
+
+    def _assembly_zone(self) -> FixtureZone | None:
+        """``_in_assembly_zone`` as a :class:`FixtureZone` (checked in compiled code at every physics
+        step in contact), or None (the default: the monitor calls ``_in_assembly_zone``)."""
+        return None
+
+    def _compiled_zone(self) -> FixtureZone | None:
+        """:meth:`_assembly_zone`, unless a subclass overrides ``_in_assembly_zone`` below the class
+        that declared the zone (its zone then differs: the monitor calls the Python predicate)."""
+        zone = self._assembly_zone()
+        mro = type(self).__mro__
+        owner = {
+            name: next(c for c in mro if name in vars(c)) for name in ("_assembly_zone", "_in_assembly_zone")
+        }
+        return zone if owner["_assembly_zone"] is owner["_in_assembly_zone"] else None
 
     @abstractmethod
     def _insertion_depth(self) -> float:
@@ -434,6 +456,7 @@ class AssemblyEnv(gym.Env, ABC):
         self.fixture_pos = np.asarray(pos, float).copy()
         self.fixture_rot = quat_to_matrix(m.body_quat[self._fixture])
         self.goal_quat = quat_mul(m.body_quat[self._fixture], EE_DOWN)
+        self.monitor.set_fixture_frame(self.fixture_pos, self.fixture_rot)
         r_goal = self.goal_rot = quat_to_matrix(self.goal_quat)
         self.goal_pos = (
             self.fixture_pos + self.fixture_rot @ self._goal_point() - r_goal @ self.spec_scene.part_offset
@@ -608,7 +631,8 @@ class AssemblyEnv(gym.Env, ABC):
         if mon.failure != FailureReason.PHYSICS_INSTABILITY:
             # (a failure is only ever set when the episode stops: collisions without
             # abort_on_collision are logged in info["collisions"], success is judged geometrically)
-            success = (mon.reached or self._is_success()) and mon.failure == FailureReason.NONE
+            # (the geometric check only without a failure: it is side-effect free)
+            success = mon.failure == FailureReason.NONE and (mon.reached or self._is_success())
         terminated = bool((success and self.cfg.terminate_on_success) or stop)
         truncated = False
         if not terminated and mon.policy_steps >= self.max_policy_steps:

@@ -137,6 +137,11 @@ class PandaDriver(Driver):
         self.q_init = Q_HOME.copy()
         self._ft = FTReader(self.model, self.data, self.handles)
 
+    @property
+    def ft_reader(self) -> FTReader:
+        """The F/T reader of :meth:`wrench` (its views feed the monitor's compiled checks)."""
+        return self._ft
+
     def reset(
         self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0
     ) -> bool:

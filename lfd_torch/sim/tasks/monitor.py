@@ -15,13 +15,16 @@ calls :meth:`TaskMonitor.after_step` after every physics step. Checks, in this o
    a target feature while it is outside the task's assembly zone. An event is logged when a pair
    starts touching (not at every step of a sustained contact).
 
-The common case costs three compiled calls per step (:mod:`lfd_torch.sim._kernels`); Python runs
-only when something is found.
+The common case costs two compiled calls per step (:mod:`lfd_torch.sim._kernels`: ``max |qvel|``,
+then with contacts one call for the F/T wrench, the filter, the classification and -- for a task
+that declares its zone as a :class:`FixtureZone` -- the zone check); Python runs only when something
+is found.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -32,7 +35,14 @@ import numpy as np
 from lfd_torch.sim import _kernels as _k
 from lfd_torch.sim.tasks.scenes import SceneSpec
 
-__all__ = ["FailureReason", "CollisionEvent", "TaskMonitor", "geom_categories", "pair_codes"]
+__all__ = [
+    "FailureReason",
+    "CollisionEvent",
+    "FixtureZone",
+    "TaskMonitor",
+    "geom_categories",
+    "pair_codes",
+]
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
@@ -73,6 +83,39 @@ class CollisionEvent:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class FixtureZone:
+    """A task's assembly zone in the fixture frame, in a form the monitor checks in compiled code.
+
+    A part-site position ``p`` (fixture frame) is in the zone when ``lo[i] < p[i] < hi[i]`` for each
+    axis and ``hypot(p_x, p_y) < radius`` (strict, NaN outside). A task whose ``_in_assembly_zone``
+    is this predicate returns it from ``_assembly_zone`` (bounds written with the same expressions,
+    so both give the same answer; ``tests/sim/test_monitor.py`` checks it per task).
+
+    :ivar lo / hi: bounds (3,) [m]; ``-inf`` / ``inf`` for none. :ivar radius: [m], ``inf`` for none.
+    """
+
+    lo: tuple[float, float, float] = (-math.inf, -math.inf, -math.inf)
+    hi: tuple[float, float, float] = (math.inf, math.inf, math.inf)
+    radius: float = math.inf
+
+    def __post_init__(self) -> None:
+        if len(self.lo) != 3 or len(self.hi) != 3:
+            raise ValueError(f"FixtureZone bounds must have 3 entries, got lo={self.lo}, hi={self.hi}")
+        if any(math.isnan(float(x)) for x in (*self.lo, *self.hi, self.radius)):
+            raise ValueError("FixtureZone bounds must not be NaN")
+
+    def contains(self, p_fix: np.ndarray) -> bool:
+        """The zone predicate in Python, for one fixture-frame point (3,)."""
+        p = [float(x) for x in p_fix]
+        box = all(self.lo[i] < p[i] < self.hi[i] for i in range(3))
+        return bool(box and (self.radius == math.inf or math.hypot(p[0], p[1]) < self.radius))
+
+    def as_array(self) -> np.ndarray:
+        """The kernel's zone vector (:data:`lfd_torch.sim._kernels.ZONE_SIZE`,)."""
+        return np.array([*self.lo, *self.hi, self.radius], dtype=np.float64)
 
 
 def geom_categories(
@@ -126,6 +169,8 @@ class TaskMonitor:
     :param is_success: the task's success predicate.
     :param in_zone: whether the part is in the assembly zone (part site in the fixture frame, (3,)).
     :param part_in_fixture: the part site in the fixture frame, (3,).
+    :param zone: ``in_zone`` as a :class:`FixtureZone` (then checked in compiled code, with the
+        part-site view ``part_xpos`` (3,) and the frame of :meth:`set_fixture_frame`), or None.
     """
 
     #: the fields :meth:`snapshot` copies (every piece of episode state the monitor owns)
@@ -157,6 +202,8 @@ class TaskMonitor:
         is_success: Callable[[], bool],
         in_zone: Callable[[np.ndarray], bool],
         part_in_fixture: Callable[[], np.ndarray],
+        zone: FixtureZone | None = None,
+        part_xpos: np.ndarray | None = None,
     ) -> None:
         self.model, self.data, self.driver = model, data, driver
         self.cat = cat
@@ -179,7 +226,21 @@ class TaskMonitor:
         self._stats = np.zeros(2)
         self._dicts: dict[int, tuple[CollisionEvent, dict[str, Any]]] = {}
         self._code_buf = np.zeros(64, dtype=np.int8)
+        if zone is not None and part_xpos is None:
+            raise ValueError("a FixtureZone needs the part site's position view part_xpos")
+        self._zone = None if zone is None else zone.as_array()
+        self._part_xpos = part_xpos
+        self._frame = np.zeros(12)
+        self._frame[3::4] = 1.0  # identity rotation until set_fixture_frame
+        # the compiled contact path needs the Panda's F/T views (the floating carrier sums contacts)
+        ft = getattr(driver, "ft_reader", None)
+        self._ft_args = None if ft is None else ft.kernel_args()
         self.reset()
+
+    def set_fixture_frame(self, pos: np.ndarray, rot: np.ndarray) -> None:
+        """The fixture frame of the zone check: position (3,), world-from-fixture rotation (3, 3)."""
+        self._frame[:3] = pos
+        self._frame[3:] = np.asarray(rot, dtype=np.float64).reshape(9)
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -234,12 +295,49 @@ class TaskMonitor:
             if self.wf_active:
                 self.wf_active = _k.decay_filter(self.wf, self.alpha)
             return False
+        if self._ft_args is not None:
+            return self._contact_checks()
         w = self.driver.wrench_into(self._w)
         if not _k.filter_wrench(w, self.wf, self.wsum, self.alpha, self._stats):
-            self.failure = FailureReason.PHYSICS_INSTABILITY
-            self.failure_detail = f"non-finite wrench at t = {self.data.time:.4f} s"
+            return self._non_finite_wrench()
+        if self._force_checks():
             return True
+        return self._collision_checks(self.unexpected_contacts())
+
+    def _contact_checks(self) -> bool:
+        """The contact part of :meth:`after_step` in one compiled call (Panda F/T views)."""
+        n = self.data.ncon
+        codes = self._code_buf
+        if n > codes.shape[0]:
+            codes = self._code_buf = np.zeros(2 * n, dtype=np.int8)
+        zone = self._zone
+        r = _k.contact_checks(
+            *self._ft_args, self._w, self.wf, self.wsum, self.alpha, self._stats,
+            self.data.contact.geom, self.codes, codes,
+            _NO_ZONE if zone is None else zone, self._frame if zone is None else self._part_xpos,
+            self._frame,
+        )  # fmt: skip
+        if r < 0:
+            return self._non_finite_wrench()
+        if self._force_checks():
+            return True
+        if r & 2 and zone is None and not self._in_zone(self._part_in_fixture()):
+            r |= 4  # (the task's zone predicate in Python)
+        if r & 4:
+            return self._collision_checks([int(i) for i in np.flatnonzero(codes[:n])])
+        if r & 1:
+            return self._collision_checks([int(i) for i in np.flatnonzero(codes[:n] == 1)])
+        return self._collision_checks([])
+
+    def _non_finite_wrench(self) -> bool:
+        self.failure = FailureReason.PHYSICS_INSTABILITY
+        self.failure_detail = f"non-finite wrench at t = {self.data.time:.4f} s"
+        return True
+
+    def _force_checks(self) -> bool:
+        """Peak and limit checks of the filtered wrench (in ``_stats``); True on excessive force."""
         self.wf_active = True
+        lim = self.lim
         f, mo = float(self._stats[0]), float(self._stats[1])
         if f > self.max_force:
             self.max_force = f
@@ -249,7 +347,9 @@ class TaskMonitor:
             self.failure = FailureReason.EXCESSIVE_FORCE
             self.failure_detail = f"|f| = {f:.1f} N, |m| = {mo:.2f} Nm at t = {self.data.time:.4f} s"
             return True
-        bad = self.unexpected_contacts()
+        return False
+
+    def _collision_checks(self, bad: list[int]) -> bool:
         if not bad:
             if self.active_pairs:
                 self.active_pairs = set()
@@ -265,8 +365,14 @@ class TaskMonitor:
         if n > codes.shape[0]:
             codes = self._code_buf = np.zeros(2 * n, dtype=np.int8)
         flags = _k.classify_contacts(self.data.contact.geom, self.codes, codes)
-        if flags & 2 and not self._in_zone(self._part_in_fixture()):
-            return [int(i) for i in np.flatnonzero(codes[:n])]
+        if flags & 2:
+            zone = self._zone
+            if zone is None:
+                outside = not self._in_zone(self._part_in_fixture())
+            else:
+                outside = not _k.in_fixture_zone(zone, self._part_xpos, self._frame)
+            if outside:
+                return [int(i) for i in np.flatnonzero(codes[:n])]
         if not flags & 1:
             return []
         return [int(i) for i in np.flatnonzero(codes[:n] == 1)]
@@ -325,6 +431,10 @@ class TaskMonitor:
             position=tuple(float(x) for x in con.pos),
             penetration=float(max(0.0, -con.dist)),
         )
+
+
+#: the compiled call's zone argument when the task has none (its zone check then runs in Python)
+_NO_ZONE = np.zeros(0)
 
 
 def _copy(v: Any) -> Any:

@@ -29,6 +29,7 @@ import numpy as np
 
 from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
+from lfd_torch.sim.tasks.monitor import FixtureZone
 from lfd_torch.sim.tasks.scenes import PCBSpec, SceneSpec, pcb_insertion_scene
 
 __all__ = ["PCBInsertionEnv", "PinMargins"]
@@ -125,6 +126,14 @@ class PCBInsertionEnv(AssemblyEnv):
             -s.length / 2 - s.slide - 0.006 < p_fix[0] < s.length / 2 + 0.006
             and abs(p_fix[1]) < s.width / 2 + 0.006
             and p_fix[2] < s.wall_height + 0.01
+        )
+
+    def _assembly_zone(self) -> FixtureZone:
+        s = self.pcb  # the bounds of _in_assembly_zone, the same expressions
+        w = s.width / 2 + 0.006
+        return FixtureZone(
+            lo=(-s.length / 2 - s.slide - 0.006, -w, -math.inf),
+            hi=(s.length / 2 + 0.006, w, s.wall_height + 0.01),
         )
 
     def pin_margins(self, part_points: np.ndarray) -> PinMargins:

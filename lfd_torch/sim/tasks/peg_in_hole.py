@@ -67,6 +67,7 @@ from lfd_torch.sim.tasks.base import (
     quat_to_mat,
 )
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
+from lfd_torch.sim.tasks.monitor import FixtureZone
 from lfd_torch.sim.tasks.scenes import PEG_ALU_30, PEG_STEEL_15, PegSpec, SceneSpec, peg_in_hole_scene
 
 __all__ = ["PegInHoleEnv", "PegWorkspace", "PEGS"]
@@ -290,6 +291,10 @@ class PegInHoleEnv(AssemblyEnv):
     # ------------------------------------------------------------------ task geometry
     def _in_assembly_zone(self, p_fix: np.ndarray) -> bool:
         return bool(np.hypot(p_fix[0], p_fix[1]) < self.peg.radius + 0.004 and p_fix[2] < 0.03)
+
+    def _assembly_zone(self) -> FixtureZone:
+        # the bounds of _in_assembly_zone, the same expressions
+        return FixtureZone(hi=(math.inf, math.inf, 0.03), radius=self.peg.radius + 0.004)
 
     def _goal_point(self) -> np.ndarray:
         return np.array([0.0, 0.0, -self.goal_depth])

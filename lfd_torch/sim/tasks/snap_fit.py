@@ -42,6 +42,7 @@ from lfd_torch.sim.tasks.base import (
     quat_from_axis_angle,
 )
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
+from lfd_torch.sim.tasks.monitor import FixtureZone
 from lfd_torch.sim.tasks.scenes import SceneSpec, SnapFitSpec, snap_fit_scene
 
 __all__ = ["SnapFitEnv"]
@@ -147,6 +148,11 @@ class SnapFitEnv(AssemblyEnv):
             and abs(p_fix[1]) < s.width / 2 + 0.008
             and p_fix[2] < s.wall_height + 0.02
         )
+
+    def _assembly_zone(self) -> FixtureZone:
+        s = self.snap  # the bounds of _in_assembly_zone, the same expressions
+        x, y = s.length / 2 + 0.008, s.width / 2 + 0.008
+        return FixtureZone(lo=(-x, -y, -np.inf), hi=(x, y, s.wall_height + 0.02))
 
     def _insertion_depth(self) -> float:
         """Depth of the cover bottom below the wall tops [m] (= wall height when seated)."""
