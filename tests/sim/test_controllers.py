@@ -339,3 +339,61 @@ def test_checked_set_target_equals_validated_set_target_bitwise() -> None:
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
         assert a._flags == b._flags
         assert np.array_equal(a.compute(d), b.compute(d))
+
+
+def _generic_loop(ctrl, data, n: int, monitor) -> None:
+    """The per-step loop the envs ran before ``run`` (``mj_step1`` -> ``ctrl(data)`` -> ``mj_step2``)."""
+    for i in range(n):
+        mujoco.mj_step1(ctrl.model, data)
+        ctrl(data)
+        mujoco.mj_step2(ctrl.model, data)
+        if monitor is not None and monitor(i):
+            return
+
+
+@pytest.mark.parametrize(
+    ("task", "action"),
+    [
+        ("PCBInsertionEnv", "pose"),
+        ("PegInHoleEnv", "force"),
+        ("PegInHoleEnv", "pose"),
+        ("SnapFitEnv", "joint_delta"),
+    ],
+)
+def test_run_loop_equals_the_per_step_loop_bitwise(task: str, action: str) -> None:
+    """``controller.run`` (the env's physics loop, ``compute``'s calls inlined) gives the same bits
+    as calling the controller once per step: state, torques, admittance command, monitor stop."""
+    import logging
+
+    from lfd_torch.sim import tasks
+
+    logging.disable(logging.WARNING)
+    envs = [getattr(tasks, task)(action_mode=action) for _ in range(2)]
+    rng = np.random.default_rng(3)
+    for e in envs:
+        e.reset(seed=1)
+        e.action_space.seed(4)
+    for k in range(4):
+        a = envs[0].action_space.sample() if k % 2 else envs[0].holding_action()
+        for e in envs:
+            e._apply_action(np.minimum(np.maximum(a, e.action_space.low), e.action_space.high))
+        n = int(rng.integers(50, 400))
+        stops = []
+        for e, fast in zip(envs, (True, False), strict=True):
+            mon = e.monitor.after_step
+            if fast:
+                e.driver.step(n, monitor=mon)
+            else:
+                _generic_loop(e.driver.active, e.data, n, mon)
+            stops.append((e.monitor.physics_steps, e.monitor.failure))
+        assert stops[0] == stops[1]
+        d0, d1 = envs[0].data, envs[1].data
+        for f in ("qpos", "qvel", "ctrl", "qacc_warmstart", "sensordata"):
+            assert np.array_equal(getattr(d0, f), getattr(d1, f)), f
+        adm = [e.driver.admittance for e in envs]
+        if adm[0] is not None:
+            for a0, a1 in zip(adm[0].commanded_pose, adm[1].commanded_pose, strict=True):
+                assert np.array_equal(a0, a1)
+        if stops[0][1] != tasks.FailureReason.NONE:
+            break
+    logging.disable(logging.NOTSET)

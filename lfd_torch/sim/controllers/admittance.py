@@ -306,7 +306,6 @@ class AdmittanceController:
         """Joint torques for this physics step (7,); runs the outer update every ``inner_steps`` calls."""
         if not self._ready:
             self.reset(data)
-        h = self.handles
         if self.filter_wrench:
             if self._ft_slice is None:
                 self._acc += data.sensordata[self._ft_idx]
@@ -317,19 +316,68 @@ class AdmittanceController:
             self._nacc += 1
         self._count += 1
         if self._count >= self.inner_steps:
-            self._count = 0
-            if self.filter_wrench:
-                raw = self._acc / max(self._nacc, 1)
-                self._acc[:] = 0.0
-                self._nacc = 0
-                if self._ft is None or self._ft.data is not data:
-                    self._ft = FTReader(self.model, data, h)
-                f_e = self._to_task(self._ft.read(raw=raw))
-            else:
-                f_e = self.measured_wrench(data)
-            self.last_wrench = f_e
-            self._update_command(f_e)
+            self._outer_update(data)
         return self.inner.compute(data)
+
+    def _outer_update(self, data: mujoco.MjData) -> None:
+        """The outer step: the averaged (or current) wrench in task axes, then :meth:`_update_command`."""
+        self._count = 0
+        if self.filter_wrench:
+            raw = self._acc / max(self._nacc, 1)
+            self._acc[:] = 0.0
+            self._nacc = 0
+            if self._ft is None or self._ft.data is not data:
+                self._ft = FTReader(self.model, data, self.handles)
+            f_e = self._to_task(self._ft.read(raw=raw))
+        else:
+            f_e = self.measured_wrench(data)
+        self.last_wrench = f_e
+        self._update_command(f_e)
+
+    def run(self, data: mujoco.MjData, n: int, monitor: Callable[[int], bool] | None = None) -> None:
+        """``n`` physics steps (``mj_step1`` -> controller -> ``mj_step2``, then ``monitor(i)``, stop
+        when it returns True), the calls of :meth:`compute` inlined where the inner law allows it
+        (:meth:`CartesianImpedanceController.run`): the same calls with the same arguments."""
+        if not self._ready:
+            self.reset(data)
+        inner = self.inner
+        args = inner._loop_args(data) if self.filter_wrench and self._ft_slice is not None else None
+        if args is None:
+            for i in range(n):
+                mujoco.mj_step1(self.model, data)
+                self(data)
+                mujoco.mj_step2(self.model, data)
+                if monitor is not None and monitor(i):
+                    return
+            return
+        if data is not self._sd_data:
+            self._sd_data, self._sd_view = data, data.sensordata[self._ft_slice]
+        (jp, jr, sid), sub_args, kernel_args, ctrl = args
+        m, tau, acc, sd, every = self.model, inner._tau, self._acc, self._sd_view, self.inner_steps
+        step1, step2, jac_site, sub_quat = (
+            mujoco.mj_step1,
+            mujoco.mj_step2,
+            mujoco.mj_jacSite,
+            mujoco.mju_subQuat,
+        )
+        kernel = _k.impedance_torque
+        inner.last_tau = tau
+        for i in range(n):
+            step1(m, data)
+            acc += sd
+            self._nacc += 1
+            self._count += 1
+            if self._count >= every:
+                self._outer_update(data)  # a new command: the loop's target arguments again
+                sub_args = (sub_args[0], inner.quat_d, sub_args[2])
+                kernel_args = (*kernel_args[:1], inner.pos_d, *kernel_args[2:])
+            jac_site(m, data, jp, jr, sid)
+            sub_quat(*sub_args)
+            kernel(*kernel_args)
+            ctrl[:] = tau
+            step2(m, data)
+            if monitor is not None and monitor(i):
+                return
 
     def __call__(self, data: mujoco.MjData) -> np.ndarray:
         """Compute and write ``data.ctrl`` at the Panda actuators; returns the torques (7,)."""

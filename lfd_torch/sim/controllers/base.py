@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -145,6 +146,18 @@ class TorqueController(ABC):
         else:
             data.ctrl[self._asl] = tau
         return tau
+
+    def run(self, data: mujoco.MjData, n: int, monitor: Callable[[int], bool] | None = None) -> None:
+        """``n`` physics steps as :meth:`step`, calling ``monitor(i)`` after step ``i`` and stopping
+        when it returns True (the task envs' loop). ``monitor`` must not change this controller's
+        target or gains (subclasses hold them in local variables for the loop)."""
+        m = self.model
+        for i in range(n):
+            mujoco.mj_step1(m, data)
+            self(data)
+            mujoco.mj_step2(m, data)
+            if monitor is not None and monitor(i):
+                return
 
     def step(self, data: mujoco.MjData, n: int = 1) -> None:
         """Run ``n`` physics steps with this controller closing the loop at every step (1 kHz).

@@ -24,6 +24,7 @@ them and :meth:`CartesianImpedanceController.set_gains` switches online (optiona
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -356,6 +357,55 @@ class CartesianImpedanceController(TorqueController):
             self._compute_periodic_null(jac, v, tau)
         self.last_tau = tau
         return tau
+
+    def _loop_args(self, data: mujoco.MjData) -> tuple | None:
+        """The arguments of the per-step calls of :meth:`compute` for a loop in which the target and
+        gains stay fixed, or None where :meth:`compute` takes another path (a gain ramp, the periodic
+        null-space projector, a rotated EE site, robot entries not contiguous or not first)."""
+        if self.pos_d is None or self.quat_d is None:
+            self.hold_current_pose(data)
+        v = self.views(data)
+        if (
+            self._ramp is not None
+            or (self.null_space_period != 1 and self._use_null)
+            or v.site_quat is None
+            or v.ctrl is None
+            or not self._jac_is_full
+        ):
+            return None
+        kernel_args = (
+            self._jfull, self.pos_d, v.site_xpos, v.site_xmat, v.qpos, v.qvel, v.bias,
+            self.wrench_ff, self.q_null, self._p, self._flags, self._w,
+        )  # fmt: skip
+        return (self._jacp, self._jacr, self._sid), (self._rb, self.quat_d, v.site_quat), kernel_args, v.ctrl
+
+    def run(self, data: mujoco.MjData, n: int, monitor: Callable[[int], bool] | None = None) -> None:
+        """``n`` physics steps with this law (:meth:`TorqueController.run`), the calls of
+        :meth:`compute` inlined: ``mj_step1``, ``mj_jacSite``, ``mju_subQuat``, the kernel, the
+        ``ctrl`` copy, ``mj_step2`` (the same calls with the same arguments; no Python call layers)."""
+        args = self._loop_args(data)
+        if args is None:
+            super().run(data, n, monitor)
+            return
+        (jp, jr, sid), sub_args, kernel_args, ctrl = args
+        m, tau = self.model, self._tau
+        step1, step2, jac_site, sub_quat = (
+            mujoco.mj_step1,
+            mujoco.mj_step2,
+            mujoco.mj_jacSite,
+            mujoco.mju_subQuat,
+        )
+        kernel = _k.impedance_torque
+        self.last_tau = tau
+        for i in range(n):
+            step1(m, data)
+            jac_site(m, data, jp, jr, sid)
+            sub_quat(*sub_args)
+            kernel(*kernel_args)
+            ctrl[:] = tau
+            step2(m, data)
+            if monitor is not None and monitor(i):
+                return
 
     def _compute_periodic_null(self, jac: np.ndarray, v: DataViews, tau: np.ndarray) -> None:
         """``null_space_period > 1``: the projector ``N`` is refreshed every that many calls."""

@@ -219,14 +219,7 @@ class PandaDriver(Driver):
 
     def step(self, n: int = 1, monitor: object | None = None) -> None:
         """``n`` physics steps, controller at every step; stop early when ``monitor(i)`` is true."""
-        m, d = self.model, self.data
-        ctrl = self.active
-        for i in range(n):
-            mujoco.mj_step1(m, d)
-            ctrl(d)  # type: ignore[operator]
-            mujoco.mj_step2(m, d)
-            if monitor is not None and monitor(i):  # type: ignore[operator]
-                return
+        self.active.run(self.data, n, monitor)  # type: ignore[attr-defined]
 
     def ee_velocity(self) -> np.ndarray:
         """EE twist [v; w] (6,), world axes."""
