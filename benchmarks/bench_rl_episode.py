@@ -16,6 +16,11 @@ Run on two versions of the code back to back (``PYTHONPATH`` picks the version) 
 shares and the env time per training episode. One torch thread.
 
 Run: ``python benchmarks/bench_rl_episode.py [--episodes 4] [--seed 0]``.
+
+Versions back to back: ``python benchmarks/bench_rl_episode.py --compare DIR_A DIR_B [--pairs 2]``
+runs this script once per version (``PYTHONPATH=DIR``, a checkout of that version, e.g. from
+``git worktree add``), alternating A, B, A, B, ... from one driver process, and prints one table row per
+run (the same columns as a single run's summary).
 """
 
 from __future__ import annotations
@@ -23,9 +28,12 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import json
 import logging
 import os
 import pstats
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -72,15 +80,26 @@ def main() -> None:
         help="the peg env without its safety envelope (workspace=None): the episodes of the code "
         "before the envelope existed, for before / after comparisons",
     )
+    ap.add_argument("--json", action="store_true", help="also print the summary as one JSON line")
+    ap.add_argument("--compare", nargs="+", metavar="DIR", help="run each version (PYTHONPATH=DIR)")
+    ap.add_argument("--pairs", type=int, default=2, help="rounds of --compare (A, B, A, B, ...)")
     args = ap.parse_args()
+    if args.compare:
+        compare(args)
+        return
     torch.set_num_threads(1)
+    import inspect
+
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import configure
 
     import lfd_torch.sim  # noqa: F401  (registers the envs)
+    from lfd_torch.sim.tasks import PegInHoleEnv
 
-    kw = {"workspace": None} if args.no_workspace else {}
+    # (versions before the envelope have no such argument: their episodes are the unbounded ones)
+    has_workspace = "workspace" in inspect.signature(PegInHoleEnv.__init__).parameters
+    kw = {"workspace": None} if args.no_workspace and has_workspace else {}
     train_env = TimedEnv(gym.make("lfd_torch/PegInHole-v0", **kw))
     eval_env = gym.make("lfd_torch/PegInHole-v0", **kw)
     model = SAC(
@@ -220,6 +239,20 @@ def main() -> None:
         f"{1e3 * cpu['cpu_env'] / sum(r['steps'] for r in keep):.1f} ms, gradient updates "
         f"{cpu['cpu_train']:.2f} s; load average {os.getloadavg()[0]:.1f}"
     )
+    if args.json:
+        summary = {
+            "wall_per_episode": tot["wall"] / len(keep),
+            "env_ms_per_policy_step": 1e3 * tot["env"] / sum(r["steps"] for r in keep),
+            "cpu_env_ms_per_policy_step": 1e3 * cpu["cpu_env"] / sum(r["steps"] for r in keep),
+            "cpu_per_episode": cpu["cpu"] / len(keep),
+            "cpu_train_s": cpu["cpu_train"],
+            "train_s": tot["train"],
+            "shares": {k: pct[k] for k in ("env", "train", "eval", "log")},
+            "policy_steps": [r["steps"] for r in rows],
+            "eval_steps": [r["eval_steps"] for r in rows],
+            "load": os.getloadavg()[0],
+        }
+        print("JSON " + json.dumps(summary))
     if prof is not None:
         out = io.StringIO()
         st = pstats.Stats(prof, stream=out)
@@ -231,6 +264,40 @@ def main() -> None:
         for (file, line, fn), (_cc, nc, tt, _ct, _callers) in rows_p:
             where = f"{os.path.basename(file)}:{line}({fn})" if line else fn
             print(f"| `{where}` | {nc} | {tt:.3f} | {100 * tt / total:.0f} % |")
+
+
+def compare(args: argparse.Namespace) -> None:
+    """``--compare``: this script per version, alternating, one row per run (see the docstring)."""
+    cmd = [
+        sys.executable,
+        os.path.abspath(__file__),
+        "--episodes",
+        str(args.episodes),
+        "--seed",
+        str(args.seed),
+    ]
+    cmd += ["--json"] + (["--no-workspace"] if args.no_workspace else [])
+    print(
+        "| run | version | load avg | wall per episode [s] | env per policy step [ms] | env CPU per "
+        "policy step [ms] | gradient updates CPU [s] | env / updates / evaluation / logging [%] "
+        "| policy steps (eval) |"
+    )
+    print("|---:|---|---:|---:|---:|---:|---:|---|---|")
+    k = 0
+    for _ in range(args.pairs):
+        for d in args.compare:
+            env = dict(os.environ, PYTHONPATH=os.path.abspath(d), OMP_NUM_THREADS="1")
+            out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+            r = json.loads(next(ln for ln in out.splitlines() if ln.startswith("JSON "))[5:])
+            sh = r["shares"]
+            k += 1
+            print(
+                f"| {k} | `{d}` | {r['load']:.1f} | {r['wall_per_episode']:.2f} | "
+                f"{r['env_ms_per_policy_step']:.1f} | {r['cpu_env_ms_per_policy_step']:.1f} | "
+                f"{r['cpu_train_s']:.2f} | {sh['env']:.0f} / {sh['train']:.0f} / {sh['eval']:.0f} / "
+                f"{sh['log']:.1f} | {r['policy_steps']} ({r['eval_steps']}) |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":
