@@ -131,9 +131,11 @@ class PandaDriver(Driver):
         self.active: object = self.controller
         self.mode = "cartesian"
         h = self.handles
-        self._dsl = h.dof_adr
-        self._qsl = h.qpos_adr
-        self._asl = h.actuator_ids
+        # the robot's entries as slices where they are consecutive (views, no fancy-index copies)
+        self._dsl, self._qsl, self._asl = (
+            slice(int(a[0]), int(a[0]) + len(a)) if np.all(np.diff(a) == 1) else a
+            for a in (h.dof_adr, h.qpos_adr, h.actuator_ids)
+        )
         self.q_init = Q_HOME.copy()
         self._ft = FTReader(self.model, self.data, self.handles)
 
