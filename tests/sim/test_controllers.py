@@ -397,3 +397,27 @@ def test_run_loop_equals_the_per_step_loop_bitwise(task: str, action: str) -> No
         if stops[0][1] != tasks.FailureReason.NONE:
             break
     logging.disable(logging.NOTSET)
+
+
+def test_diagonal_gains_in_place_equal_the_gain_matrices() -> None:
+    """``set_gains(ImpedanceGains)`` writes the diagonals in place: the law's ``[K, -D]`` and the
+    ``stiffness`` / ``damping`` read back are those of ``gains.matrices()``, also right after full
+    (non-diagonal) gain matrices and after a ramp."""
+    model, _ = _robot_at(FLOOR, np.array([0.4, 0.0, 0.4]))
+    c = CartesianImpedanceController(model)
+    full = (np.eye(6) * 7.0 + 0.1, np.eye(6) * 2.0 + 0.2)
+    for g in (
+        ImpedanceGains.at_phase(0.37),
+        ImpedanceGains(1.0, 2.0, 3.0, 4.0),
+        ImpedanceGains.approaching(),
+    ):
+        for before in ("full", "ramp"):
+            c.set_gains(full)
+            if before == "ramp":
+                c.set_gains(ImpedanceGains.assembling(), ramp_steps=2)
+                c._advance_ramp()
+                c._advance_ramp()
+            c.set_gains(g)
+            k, d = g.matrices()
+            assert np.array_equal(c._KD, np.concatenate([k, -d], axis=1))
+            assert np.array_equal(c.stiffness, k) and np.array_equal(c.damping, d)

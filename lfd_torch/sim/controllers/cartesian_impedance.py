@@ -142,8 +142,9 @@ class CartesianImpedanceController(TorqueController):
         self._x_p, self._x_r, self._x_v = self._x[:3], self._x[3:6], self._x[6:]
         # K and D live only in [K, -D] (exactly: -(-d) = d)
         self._KD = self._p[_k.P_KD : _k.P_KD + 72].reshape(6, 12)
-        # flat indices of the diagonals of K and -D in the parameter vector, and whether the rest is 0
-        self._diag_idx = _k.P_KD + np.r_[13 * np.arange(6), 13 * np.arange(6) + 6]
+        # strided views of the diagonals of K and -D in the parameter vector; whether the rest is 0
+        self._k_diag = self._p[_k.P_KD : _k.P_KD + 72 : 13]
+        self._nd_diag = self._p[_k.P_KD + 6 : _k.P_KD + 72 : 13]
         self._kd_diagonal = True
         self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
         self._gains: ImpedanceGains | None = None  # the ImpedanceGains now in force (None: K, D given)
@@ -458,5 +459,6 @@ class CartesianImpedanceController(TorqueController):
             self._KD[:] = 0.0
             self._kd_diagonal = True
         kp, ko, dp, do = g.k_pos, g.k_ori, -g.d_pos, -g.d_ori
-        self._p[self._diag_idx] = (kp, kp, kp, ko, ko, ko, dp, dp, dp, do, do, do)
+        self._k_diag[:] = (kp, kp, kp, ko, ko, ko)
+        self._nd_diag[:] = (dp, dp, dp, do, do, do)
         self._gains = g
