@@ -162,7 +162,9 @@ class TaskMonitor:
     """Monitoring state and checks of one env's episodes (module docstring).
 
     :param model / data: the env's MuJoCo model and data.
-    :param driver: the env's driver (``wrench_into(out)`` fills the F/T wrench, project convention).
+    :param driver: the env's driver (``wrench_into(out)`` fills the F/T wrench, project convention;
+        a driver with an ``ft_reader`` (:class:`~lfd_torch.sim.robot.wrench.FTReader`, the Panda's)
+        has the same reading computed inside the compiled contact checks).
     :param cat: geom categories (:func:`geom_categories`).
     :param cfg: the env's :class:`~lfd_torch.sim.tasks.base.TaskConfig` (limits, filter, events; read
         once here, as the env reads its rates once).
