@@ -28,7 +28,6 @@ Fixed-force use (a constant ``f_d``, no learning) is seed 003's "pure impedance 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Literal
 
@@ -36,6 +35,7 @@ import mujoco
 import numpy as np
 
 from lfd_torch.geometry.quat_np import rotvec_to_quat
+from lfd_torch.sim import _kernels as _k
 from lfd_torch.sim.controllers.cartesian_impedance import CartesianImpedanceController, ImpedanceGains
 from lfd_torch.sim.robot.handles import PandaHandles
 from lfd_torch.sim.robot.wrench import FTReader, contact_wrench
@@ -136,7 +136,9 @@ class AdmittanceController:
             handles=self.handles,
         )
         self._A, self._B, self._C, self._E = self._coefficients()
+        self._coef = np.stack([self._A, self._B, self._C, self._E])
         self._has_stiffness = bool(np.any(self.stiff > 0))
+        self._upd = np.zeros(18)  # the compiled outer step's output
         self.desired = np.zeros(6)
         #: safety envelope on the commanded pose (see the class docstring); None = unbounded
         self.workspace: Callable[[np.ndarray, np.ndarray], str | None] | None = None
@@ -191,6 +193,7 @@ class AdmittanceController:
         if stiffness is not None:
             self.stiff = self._diag6(stiffness, "stiffness", positive=False)
         self._A, self._B, self._C, self._E = self._coefficients()
+        self._coef = np.stack([self._A, self._B, self._C, self._E])
         self._has_stiffness = bool(np.any(self.stiff > 0))
 
     @staticmethod
@@ -265,35 +268,28 @@ class AdmittanceController:
         """One outer-loop step of eq. 3 (task axes), then the command pose in world axes."""
         if self.violation is not None:
             return  # frozen at the last command inside the safety envelope
-        u = f_e - self.desired
-        if self._has_stiffness:
-            u -= self.stiff * self._disp
-        vel = self._A * self._vel + self._B * u
-        step = self._C * self._vel + self._E * u
-        # speed bounds (safety: a free-space command cannot run away)
-        vmax_p, vmax_r = self.max_velocity
-        for i0, vmax in ((0, vmax_p), (3, vmax_r)):
-            n = math.sqrt(float(vel[i0] ** 2 + vel[i0 + 1] ** 2 + vel[i0 + 2] ** 2))
-            if n > vmax:
-                vel[i0 : i0 + 3] *= vmax / n
-                step[i0 : i0 + 3] *= vmax / n
         assert self.inner.pos_d is not None and self.inner.quat_d is not None
-        if self._rot_identity:
-            dp, dr = step[:3], step[3:]
-        else:
-            dp, dr = self._rot @ step[:3], self._rot @ step[3:]
-        pos = self.inner.pos_d + dp
+        # u, the new velocity and step, the speed bounds (safety: a free-space command cannot run
+        # away) and the new position, compiled (lfd_torch.sim._kernels.admittance_update)
+        out = self._upd
+        _k.admittance_update(
+            f_e, self.desired, self.stiff, self._has_stiffness, self._disp, self._vel, self._coef,
+            self.max_velocity[0], self.max_velocity[1], self._rot, self._rot_identity,
+            self.inner.pos_d, out,
+        )  # fmt: skip
         q = np.empty(4)
-        mujoco.mju_mulQuat(q, rotvec_to_quat(dr), self.inner.quat_d)  # world increment: exp(dr) * q_c
+        # world increment: exp(dr) * q_c
+        mujoco.mju_mulQuat(q, rotvec_to_quat(out[15:18]), self.inner.quat_d)
         mujoco.mju_normalize4(q)
+        pos = out[12:15].copy()
         if self.workspace is not None:
             reason = self.workspace(pos, q)
             if reason is not None:
                 self.violation = reason
                 self._vel[:] = 0.0
                 return
-        self._vel = vel
-        self._disp += step
+        self._vel[:] = out[0:6]
+        self._disp += out[6:12]
         self.inner.pos_d = pos
         self.inner.quat_d = q
 
@@ -310,7 +306,6 @@ class AdmittanceController:
         """Joint torques for this physics step (7,); runs the outer update every ``inner_steps`` calls."""
         if not self._ready:
             self.reset(data)
-        h = self.handles
         if self.filter_wrench:
             if self._ft_slice is None:
                 self._acc += data.sensordata[self._ft_idx]
@@ -321,19 +316,68 @@ class AdmittanceController:
             self._nacc += 1
         self._count += 1
         if self._count >= self.inner_steps:
-            self._count = 0
-            if self.filter_wrench:
-                raw = self._acc / max(self._nacc, 1)
-                self._acc[:] = 0.0
-                self._nacc = 0
-                if self._ft is None or self._ft.data is not data:
-                    self._ft = FTReader(self.model, data, h)
-                f_e = self._to_task(self._ft.read(raw=raw))
-            else:
-                f_e = self.measured_wrench(data)
-            self.last_wrench = f_e
-            self._update_command(f_e)
+            self._outer_update(data)
         return self.inner.compute(data)
+
+    def _outer_update(self, data: mujoco.MjData) -> None:
+        """The outer step: the averaged (or current) wrench in task axes, then :meth:`_update_command`."""
+        self._count = 0
+        if self.filter_wrench:
+            raw = self._acc / max(self._nacc, 1)
+            self._acc[:] = 0.0
+            self._nacc = 0
+            if self._ft is None or self._ft.data is not data:
+                self._ft = FTReader(self.model, data, self.handles)
+            f_e = self._to_task(self._ft.read(raw=raw))
+        else:
+            f_e = self.measured_wrench(data)
+        self.last_wrench = f_e
+        self._update_command(f_e)
+
+    def run(self, data: mujoco.MjData, n: int, monitor: Callable[[int], bool] | None = None) -> None:
+        """``n`` physics steps (``mj_step1`` -> controller -> ``mj_step2``, then ``monitor(i)``, stop
+        when it returns True), the calls of :meth:`compute` inlined where the inner law allows it
+        (:meth:`CartesianImpedanceController.run`): the same calls with the same arguments."""
+        if not self._ready:
+            self.reset(data)
+        inner = self.inner
+        args = inner._loop_args(data) if self.filter_wrench and self._ft_slice is not None else None
+        if args is None:
+            for i in range(n):
+                mujoco.mj_step1(self.model, data)
+                self(data)
+                mujoco.mj_step2(self.model, data)
+                if monitor is not None and monitor(i):
+                    return
+            return
+        if data is not self._sd_data:
+            self._sd_data, self._sd_view = data, data.sensordata[self._ft_slice]
+        (jp, jr, sid), sub_args, kernel_args, ctrl = args
+        m, tau, acc, sd, every = self.model, inner._tau, self._acc, self._sd_view, self.inner_steps
+        step1, step2, jac_site, sub_quat = (
+            mujoco.mj_step1,
+            mujoco.mj_step2,
+            mujoco.mj_jacSite,
+            mujoco.mju_subQuat,
+        )
+        kernel = _k.impedance_torque
+        inner.last_tau = tau
+        for i in range(n):
+            step1(m, data)
+            acc += sd
+            self._nacc += 1
+            self._count += 1
+            if self._count >= every:
+                self._outer_update(data)  # a new command: the loop's target arguments again
+                sub_args = (sub_args[0], inner.quat_d, sub_args[2])
+                kernel_args = (*kernel_args[:1], inner.pos_d, *kernel_args[2:])
+            jac_site(m, data, jp, jr, sid)
+            sub_quat(*sub_args)
+            kernel(*kernel_args)
+            ctrl[:] = tau
+            step2(m, data)
+            if monitor is not None and monitor(i):
+                return
 
     def __call__(self, data: mujoco.MjData) -> np.ndarray:
         """Compute and write ``data.ctrl`` at the Panda actuators; returns the torques (7,)."""

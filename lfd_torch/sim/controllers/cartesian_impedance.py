@@ -24,6 +24,7 @@ them and :meth:`CartesianImpedanceController.set_gains` switches online (optiona
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -139,9 +140,12 @@ class CartesianImpedanceController(TorqueController):
         self._y = np.zeros(6)
         self._x = self._w[_k.W_X : _k.W_X + 12]
         self._x_p, self._x_r, self._x_v = self._x[:3], self._x[3:6], self._x[6:]
-        self._K = np.zeros((6, 6))
-        self._D = np.zeros((6, 6))
+        # K and D live only in [K, -D] (exactly: -(-d) = d)
         self._KD = self._p[_k.P_KD : _k.P_KD + 72].reshape(6, 12)
+        # strided views of the diagonals of K and -D in the parameter vector; whether the rest is 0
+        self._k_diag = self._p[_k.P_KD : _k.P_KD + 72 : 13]
+        self._nd_diag = self._p[_k.P_KD + 6 : _k.P_KD + 72 : 13]
+        self._kd_diagonal = True
         self._ramp: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int] | None = None
         self._gains: ImpedanceGains | None = None  # the ImpedanceGains now in force (None: K, D given)
         self.set_gains(ImpedanceGains.approaching() if gains is None else gains)
@@ -215,12 +219,12 @@ class CartesianImpedanceController(TorqueController):
     @property
     def stiffness(self) -> np.ndarray:
         """Current ``K``, shape (6, 6) (a copy)."""
-        return self._K.copy()
+        return self._KD[:, :6].copy()
 
     @property
     def damping(self) -> np.ndarray:
         """Current ``D``, shape (6, 6) (a copy)."""
-        return self._D.copy()
+        return -self._KD[:, 6:]
 
     def set_gains(
         self,
@@ -234,8 +238,10 @@ class CartesianImpedanceController(TorqueController):
             (0 = switch at the next call).
         """
         if isinstance(gains, ImpedanceGains):
-            if ramp_steps == 0 and self._ramp is None and gains == self._gains:
-                return  # the same gains again (the envs set them at every policy step)
+            if ramp_steps == 0 and self._ramp is None:
+                if gains != self._gains:  # (the envs set the same gains again at every policy step)
+                    self._store_diagonal(gains)
+                return
             k, d = gains.matrices()
         else:
             if len(gains) != 2:
@@ -248,7 +254,7 @@ class CartesianImpedanceController(TorqueController):
             self._ramp = None
             self._gains = gains if isinstance(gains, ImpedanceGains) else None
         else:
-            self._ramp = (self._K.copy(), self._D.copy(), k, d, 0, int(ramp_steps))
+            self._ramp = (self.stiffness, self.damping, k, d, 0, int(ramp_steps))
 
     def set_target(
         self,
@@ -353,6 +359,55 @@ class CartesianImpedanceController(TorqueController):
         self.last_tau = tau
         return tau
 
+    def _loop_args(self, data: mujoco.MjData) -> tuple | None:
+        """The arguments of the per-step calls of :meth:`compute` for a loop in which the target and
+        gains stay fixed, or None where :meth:`compute` takes another path (a gain ramp, the periodic
+        null-space projector, a rotated EE site, robot entries not contiguous or not first)."""
+        if self.pos_d is None or self.quat_d is None:
+            self.hold_current_pose(data)
+        v = self.views(data)
+        if (
+            self._ramp is not None
+            or (self.null_space_period != 1 and self._use_null)
+            or v.site_quat is None
+            or v.ctrl is None
+            or not self._jac_is_full
+        ):
+            return None
+        kernel_args = (
+            self._jfull, self.pos_d, v.site_xpos, v.site_xmat, v.qpos, v.qvel, v.bias,
+            self.wrench_ff, self.q_null, self._p, self._flags, self._w,
+        )  # fmt: skip
+        return (self._jacp, self._jacr, self._sid), (self._rb, self.quat_d, v.site_quat), kernel_args, v.ctrl
+
+    def run(self, data: mujoco.MjData, n: int, monitor: Callable[[int], bool] | None = None) -> None:
+        """``n`` physics steps with this law (:meth:`TorqueController.run`), the calls of
+        :meth:`compute` inlined: ``mj_step1``, ``mj_jacSite``, ``mju_subQuat``, the kernel, the
+        ``ctrl`` copy, ``mj_step2`` (the same calls with the same arguments; no Python call layers)."""
+        args = self._loop_args(data)
+        if args is None:
+            super().run(data, n, monitor)
+            return
+        (jp, jr, sid), sub_args, kernel_args, ctrl = args
+        m, tau = self.model, self._tau
+        step1, step2, jac_site, sub_quat = (
+            mujoco.mj_step1,
+            mujoco.mj_step2,
+            mujoco.mj_jacSite,
+            mujoco.mju_subQuat,
+        )
+        kernel = _k.impedance_torque
+        self.last_tau = tau
+        for i in range(n):
+            step1(m, data)
+            jac_site(m, data, jp, jr, sid)
+            sub_quat(*sub_args)
+            kernel(*kernel_args)
+            ctrl[:] = tau
+            step2(m, data)
+            if monitor is not None and monitor(i):
+                return
+
     def _compute_periodic_null(self, jac: np.ndarray, v: DataViews, tau: np.ndarray) -> None:
         """``null_space_period > 1``: the projector ``N`` is refreshed every that many calls."""
         qd = v.qvel
@@ -394,6 +449,16 @@ class CartesianImpedanceController(TorqueController):
 
     def _store_gains(self, k: np.ndarray, d: np.ndarray) -> None:
         self._gains = None
-        self._K, self._D = k, d
         self._KD[:, :6] = k  # (6, 12): wrench = [K, -D] [e; twist]
         self._KD[:, 6:] = -d
+        self._kd_diagonal = False
+
+    def _store_diagonal(self, g: ImpedanceGains) -> None:
+        """:meth:`_store_gains` of ``g.matrices()`` without building them (the diagonals in place)."""
+        if not self._kd_diagonal:
+            self._KD[:] = 0.0
+            self._kd_diagonal = True
+        kp, ko, dp, do = g.k_pos, g.k_ori, -g.d_pos, -g.d_ori
+        self._k_diag[:] = (kp, kp, kp, ko, ko, ko)
+        self._nd_diag[:] = (dp, dp, dp, do, do, do)
+        self._gains = g

@@ -131,11 +131,18 @@ class PandaDriver(Driver):
         self.active: object = self.controller
         self.mode = "cartesian"
         h = self.handles
-        self._dsl = h.dof_adr
-        self._qsl = h.qpos_adr
-        self._asl = h.actuator_ids
+        # the robot's entries as slices where they are consecutive (views, no fancy-index copies)
+        self._dsl, self._qsl, self._asl = (
+            slice(int(a[0]), int(a[0]) + len(a)) if np.all(np.diff(a) == 1) else a
+            for a in (h.dof_adr, h.qpos_adr, h.actuator_ids)
+        )
         self.q_init = Q_HOME.copy()
         self._ft = FTReader(self.model, self.data, self.handles)
+
+    @property
+    def ft_reader(self) -> FTReader:
+        """The F/T reader of :meth:`wrench` (its views feed the monitor's compiled checks)."""
+        return self._ft
 
     def reset(
         self, pos: np.ndarray, quat: np.ndarray, q_init: np.ndarray | None = None, seed: int = 0
@@ -214,14 +221,7 @@ class PandaDriver(Driver):
 
     def step(self, n: int = 1, monitor: object | None = None) -> None:
         """``n`` physics steps, controller at every step; stop early when ``monitor(i)`` is true."""
-        m, d = self.model, self.data
-        ctrl = self.active
-        for i in range(n):
-            mujoco.mj_step1(m, d)
-            ctrl(d)  # type: ignore[operator]
-            mujoco.mj_step2(m, d)
-            if monitor is not None and monitor(i):  # type: ignore[operator]
-                return
+        self.active.run(self.data, n, monitor)  # type: ignore[attr-defined]
 
     def ee_velocity(self) -> np.ndarray:
         """EE twist [v; w] (6,), world axes."""

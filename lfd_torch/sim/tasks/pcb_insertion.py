@@ -51,6 +51,7 @@ from lfd_torch.geometry.quat_np import quat_to_matrix
 from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
 from lfd_torch.sim.tasks.clearance import Boxes, aabb_gap, box_box_distance, box_capsule_distance
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
+from lfd_torch.sim.tasks.monitor import FixtureZone
 from lfd_torch.sim.tasks.scenes import PCBSpec, SceneSpec, pcb_insertion_scene
 from lfd_torch.sim.tasks.scenes.common import floating_scene_xml
 from lfd_torch.sim.tasks.scenes.pcb import PCB_V1
@@ -358,6 +359,13 @@ class PCBInsertionEnv(AssemblyEnv):
             ("lip", lip),
             ("x walls", np.array([[x_lo, top], [x_lo, 0.0], [x_hi, 0.0], [x_hi, top]])),
         ]
+    def _assembly_zone(self) -> FixtureZone:
+        s = self.pcb  # the bounds of _in_assembly_zone, the same expressions
+        w = s.width / 2 + 0.006
+        return FixtureZone(
+            lo=(-s.length / 2 - s.slide - 0.006, -w, -math.inf),
+            hi=(s.length / 2 + 0.006, w, s.wall_height + 0.01),
+        )
 
     def pin_margins(self, part_points: np.ndarray) -> PinMargins:
         """Margins of a path of part-site fixture points ``(N, 3)`` (e.g. :meth:`ee_to_fixture` of a plan
