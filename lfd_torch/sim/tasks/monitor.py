@@ -236,9 +236,12 @@ class TaskMonitor:
         self._part_xpos = part_xpos
         self._frame = np.zeros(12)
         self._frame[3::4] = 1.0  # identity rotation until set_fixture_frame
-        # the compiled contact path needs the Panda's F/T views (the floating carrier sums contacts)
+        # the compiled contact path needs the Panda's F/T views (the floating carrier sums contacts) and
+        # classifies contacts itself: a subclass with its own classification (``unexpected_contacts``,
+        # e.g. the insert-and-rotate task's contacts allowed by phase) keeps the Python path
         ft = getattr(driver, "ft_reader", None)
-        self._ft_args = None if ft is None else ft.kernel_args()
+        own_rules = type(self).unexpected_contacts is not TaskMonitor.unexpected_contacts
+        self._ft_args = None if ft is None or own_rules else ft.kernel_args()
         self.reset()
 
     def set_fixture_frame(self, pos: np.ndarray, rot: np.ndarray) -> None:
