@@ -88,8 +88,8 @@ def main() -> None:
         out["git"] = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
         ).stdout.strip()
-    except OSError:
-        pass
+    except OSError:  # no git on this machine: the record says so
+        out["git"] = None
     print(
         "| setting | scenes | found | error mean / p95 / max [mm] | time mean / max [ms] "
         "| Hough calls mean / max | strongest circle wrong |"

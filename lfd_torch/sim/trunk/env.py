@@ -44,6 +44,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
+import abc
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -148,7 +150,7 @@ class TrunkDriver:
         return self._env.ee_pose()
 
 
-class TrunkEnvBase(gym.Env):
+class TrunkEnvBase(gym.Env, abc.ABC):
     """Shared machinery of the trunk envs (module docstring)."""
 
     metadata = {"render_modes": []}
@@ -370,7 +372,7 @@ class TrunkEnvBase(gym.Env):
         return ok
 
     def _before_physics_step(self) -> None:
-        """Per physics step hook (the tracking env moves the cup here)."""
+        """Per physics step hook (no-op; the tracking env moves its cup once per policy step)."""
 
     def settle(self, lengths: np.ndarray, time_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Put the trunk straight, command ``lengths`` and simulate ``settle_time``; the EE pose after it.
@@ -420,8 +422,9 @@ class TrunkEnvBase(gym.Env):
         return cc_lengths(params, self.trunk_spec)
 
     # ---------------------------------------------------------------- episode
+    @abc.abstractmethod
     def _target(self) -> tuple[np.ndarray, np.ndarray]:
-        raise NotImplementedError
+        """The current target pose: position (3,), quaternion (4,)."""
 
     def _goal_obs(self) -> np.ndarray:
         p, q = self._target()
@@ -452,8 +455,9 @@ class TrunkEnvBase(gym.Env):
             "posture_updates": self.n_posture_updates,
         }
 
+    @abc.abstractmethod
     def _is_success(self, pe: float, oe: float) -> bool:
-        raise NotImplementedError
+        """Success from the position error ``pe`` [m] and orientation error ``oe`` [deg]."""
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -464,8 +468,9 @@ class TrunkEnvBase(gym.Env):
         self._ready = True
         return self._obs(), self._info()
 
+    @abc.abstractmethod
     def _reset_task(self, options: dict[str, Any]) -> None:
-        raise NotImplementedError
+        """The task's part of :meth:`reset` (start posture, target or object trajectory)."""
 
     def step(self, action: np.ndarray):
         if not self._ready:
@@ -683,9 +688,6 @@ class TrunkTrackEnv(TrunkEnvBase):
         p, q = self.cup_pose(time_s)
         self.data_.mocap_pos[self._cup_mocap] = p
         self.data_.mocap_quat[self._cup_mocap] = q
-
-    def _before_physics_step(self) -> None:
-        pass
 
     def _target(self) -> tuple[np.ndarray, np.ndarray]:
         return self.target_pose()
