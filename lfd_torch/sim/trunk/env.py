@@ -40,11 +40,10 @@ the deformed one: ``u = l + f_hat / kp``, so the chambers hold the new posture w
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
-
-import abc
 
 import gymnasium as gym
 import mujoco
