@@ -22,5 +22,5 @@ hydra:
     n_jobs: 1
   sweeper:
     params:
-      method: trunk_quaternion,trunk_tangent
+      method: trunk_quaternion,trunk_quaternion_outputs,trunk_tangent
       seed: 0

@@ -8,6 +8,7 @@ params:
   name: trunk_quaternion
   task: reach
   orientation: quaternion
+  fusion: components
   n_components: 3
   gains: paper
   n_points: 100

@@ -35,6 +35,20 @@ projected data; for reproduction each frame's component is carried to a common t
 exp(mu_eta))``, covariance rotated by ``R(conj(q_a) q_j)`` (first order), then the product over frames
 and GMR as above, and ``q = q_a exp(eta)``.
 
+**Fusion order** (``ReachModel.fusion``). ``"components"`` is eq. 3: the product of the frames'
+transformed components, then GMR on ``t``. ``"outputs"`` conditions each frame's transformed mixture on
+``t`` first and multiplies the J conditional Gaussians (the TP-GMR form of pbdlib's ``demo_TPGMR01``;
+:meth:`~lfd_torch.mixtures.TPGMM.predict` ``fusion="outputs"``). Time is not transformed by any frame,
+so both are defined, and for one component they agree (``p_1(t, x) p_2(t, x)`` conditioned on ``t`` is
+``p_1(x | t) p_2(x | t)``). With several components they differ in the responsibilities: the joint
+product moves a component's time mean when the frames' world-frame means disagree (the loose frame's
+position-time correlation pulls it), so at ``t = T`` the responsibility can fall on another component,
+whose regression extrapolated to ``T`` lies far off. Measured on the trunk (3 demonstrations, one novel
+start / goal pair, tangent form): each frame alone ends within 0.03 m of the goal; the product moved the
+end component's time mean from 5.00 s to 2.57 s (T = 6.03 s), the responsibility at ``T`` went to a
+component whose fused time mean is 2.94 s, and the reference ended 0.31 m off; per-frame GMR weights
+the end component in both frames (1.00) and ends 0.017 m off.
+
 **Tracking** (experiment 2, time-invariant): ``xi = [o^cup (3), x_hat^p, x_hat^o]`` (D = 10), frame 1
 the moving cup, frame 2 the robot base. With eq. 4's substitution ``b = o^cup``, ``A = R^cup`` for the
 *input* rows too, the cup's position seen from the cup frame is identically zero and carries no
@@ -92,6 +106,7 @@ __all__ = [
 ]
 
 Orientation = Literal["quaternion", "tangent"]
+Fusion = Literal["components", "outputs"]
 
 
 # ------------------------------------------------------------------------------------------ gains
@@ -247,10 +262,13 @@ class ReachModel:
     """Full-pose TP-GMM of the point-to-point task over ``[t, x_hat^p, x_hat^o]`` (module docstring).
 
     :ivar orientation: ``"quaternion"`` (D = 8, eq. 3-4) or ``"tangent"`` (D = 7).
+    :ivar fusion: ``"components"`` (eq. 3: product, then GMR) or ``"outputs"`` (GMR per frame, then
+        product); module docstring, "Fusion order".
     """
 
     n_components: int = 3
     orientation: Orientation = "quaternion"
+    fusion: Fusion = "components"
     n_points: int = 100
     reg_covar: float = 1e-4
     seed: int = 0
@@ -261,6 +279,12 @@ class ReachModel:
     demos_world: list[torch.Tensor] = field(default_factory=list)
     attractors_world: list[torch.Tensor] = field(default_factory=list)
     frame_names: tuple[str, ...] = ("start", "goal")
+
+    def __post_init__(self) -> None:
+        if self.orientation not in ("quaternion", "tangent"):
+            raise ValueError(f"orientation must be 'quaternion' or 'tangent', got {self.orientation!r}")
+        if self.fusion not in ("components", "outputs"):
+            raise ValueError(f"fusion must be 'components' or 'outputs', got {self.fusion!r}")
 
     def fit(
         self,
@@ -348,7 +372,7 @@ class ReachModel:
         if self.orientation == "quaternion":
             A, b, fq = _frames_reach(fp, fq, "quaternion")
             A = self._frames_hemisphere(A)
-            mean, _ = self.tpgmm.predict(t, A, b, in_dims=[0], out_dims=list(range(1, 8)))
+            mean, _ = self.tpgmm.predict(t, A, b, in_dims=[0], out_dims=list(range(1, 8)), fusion=self.fusion)
             ph, qh = mean[:, :3], mean[:, 3:]
             qh = qh / qh.norm(dim=-1, keepdim=True)
         else:
@@ -370,12 +394,16 @@ class ReachModel:
         m, c, _ = self._fuse_tangent(fp, align_to(fq, fq[:1]))
         return m[:, 1:4], c[:, 1:4, 1:4]
 
-    def _fuse_tangent(
+    def _transform_tangent(
         self, fp: torch.Tensor, fq: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The frames' components in world position / tangent-at-``q_a`` coordinates.
+
+        :return: means (J, K, 7), covariances (J, K, 7, 7), ``q_a`` (4,).
+        """
         assert self.tpgmm is not None
         mu, cov, w = self.tpgmm.means, self.tpgmm.covariances, self.tpgmm.weights  # (J, K, 7)
-        J, K, _ = mu.shape
+        J = mu.shape[0]
         qw = torch.stack([exp_map(mu[j, :, 4:], fq[j], form="frame") for j in range(J)])  # (J, K, 4)
         q_a = quat_mean(qw.reshape(-1, 4), weights=w.repeat(J))
         means, covs = [], []
@@ -387,19 +415,34 @@ class ReachModel:
             A[0, 0] = 1.0
             A[1:4, 1:4] = R
             A[4:, 4:] = Rrel
-            m = torch.cat([mu[j, :, :1], mu[j, :, 1:4] @ R.T + fp[j], eta], -1)
-            means.append(m)
+            means.append(torch.cat([mu[j, :, :1], mu[j, :, 1:4] @ R.T + fp[j], eta], -1))
             covs.append(A @ cov[j] @ A.T)
-        fm, fc = product_of_gaussians(torch.stack(means), torch.stack(covs))
+        return torch.stack(means), torch.stack(covs), q_a
+
+    def _fuse_tangent(
+        self, fp: torch.Tensor, fq: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Eq. 3's product of the transformed components: means (K, 7), covariances (K, 7, 7), q_a."""
+        means, covs, q_a = self._transform_tangent(fp, fq)
+        fm, fc = product_of_gaussians(means, covs)
         return fm, fc, q_a
 
     def _predict_tangent(
         self, t: torch.Tensor, fp: torch.Tensor, fq: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         assert self.tpgmm is not None
-        fm, fc, q_a = self._fuse_tangent(fp, fq)
         log_w = torch.log(self.tpgmm.weights)
-        mean, _, _ = condition_shared(log_w, fm, fc, t.unsqueeze(-1), [0], list(range(1, 7)))
+        out = list(range(1, 7))
+        if self.fusion == "components":
+            fm, fc, q_a = self._fuse_tangent(fp, fq)
+            mean, _, _ = condition_shared(log_w, fm, fc, t.unsqueeze(-1), [0], out)
+        else:
+            means, covs, q_a = self._transform_tangent(fp, fq)
+            J = means.shape[0]
+            m_j, c_j, _ = condition_shared(
+                log_w.expand(J, -1), means, covs, t.unsqueeze(-1).expand(J, -1, -1), [0], out
+            )  # (J, n, 6), (J, n, 6, 6)
+            mean, _ = product_of_gaussians(m_j, c_j)
         return mean[:, :3], exp_map(mean[:, 3:], q_a, form="frame")
 
 
@@ -524,6 +567,7 @@ class TrunkAttractorConfig:
 
     :ivar task: ``"reach"`` (experiment 1) or ``"track"`` (experiment 2).
     :ivar orientation: ``"quaternion"`` (eq. 3-4) or ``"tangent"``.
+    :ivar fusion: ``"components"`` (eq. 3) or ``"outputs"`` (reach; :class:`ReachModel`).
     :ivar n_components: K (seed 004: 3 for experiment 1).
     :ivar gains: ``"paper"`` (500 / 50 / 250 / 25) or ``"critical"`` (damping ratio 1).
     :ivar n_points: resampled points per demonstration (reach).
@@ -535,6 +579,7 @@ class TrunkAttractorConfig:
 
     task: str = "reach"
     orientation: str = "quaternion"
+    fusion: str = "components"
     n_components: int = 3
     gains: str = "paper"
     n_points: int = 100
@@ -547,6 +592,7 @@ class TrunkAttractorConfig:
         checks = {
             "task": ("reach", "track"),
             "orientation": ("quaternion", "tangent"),
+            "fusion": ("components", "outputs"),
             "gains": ("paper", "critical"),
             "input_frame": ("world", "object"),
         }
@@ -619,6 +665,7 @@ class TrunkAttractorPolicy(Method):
             self.model = ReachModel(
                 n_components=c.n_components,
                 orientation=c.orientation,  # type: ignore[arg-type]
+                fusion=c.fusion,  # type: ignore[arg-type]
                 n_points=c.n_points,
                 reg_covar=c.reg_covar,
                 seed=c.seed,

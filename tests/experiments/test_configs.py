@@ -49,6 +49,7 @@ def test_configs_ship_inside_the_package():
         "sac_scaled",
         "impedance",
         "trunk_quaternion",  # seed 004 (issue 15)
+        "trunk_quaternion_outputs",
         "trunk_tangent",
         "trunk_track_quaternion",
         "trunk_track_tangent",
@@ -121,7 +122,10 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         assert cfg.dataset.n_demos == (6 if track else 8) and cfg.dataset.randomize_goal
         assert cfg.eval.conditions == ["trunk_retrieval", "trunk_novel"]
         prefix = "trunk_track_" if track else "trunk_"
-        assert set(str(params.method).split(",")) == {prefix + "quaternion", prefix + "tangent"}
+        expected = {prefix + "quaternion", prefix + "tangent"}
+        if not track:  # the paper's product-then-GMR and per-frame GMR for the quaternion form
+            expected.add("trunk_quaternion_outputs")
+        assert set(str(params.method).split(",")) == expected
         if not experiment.endswith("_quick"):
             assert str(params.seed) == "range(5)" and cfg.eval.condition_params.trunk_novel.n_episodes >= 50
         return

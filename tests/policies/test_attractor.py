@@ -238,3 +238,69 @@ def test_config_rejects_bad_values():
         TrunkAttractorConfig(task="fly")
     with pytest.raises(ValueError, match="n_components"):
         TrunkAttractorConfig(n_components=0)
+
+
+def _two_frame_tangent_model(fusion: str) -> ReachModel:
+    """K = 2, two frames at x = 0 and x = 1 (identity orientations). Component 0 (t = 1) agrees in the
+    world (x = 0.2 from both frames). Component 1 (t = 3, the end) disagrees: the start frame puts it at
+    x = 0.5, loosely and anti-correlated with t, the goal frame at x = 1.0, tightly."""
+    z = [0.0] * 5
+    mu = torch.tensor(
+        [[[1.0, 0.2, *z], [3.0, 0.5, *z]], [[1.0, -0.8, *z], [3.0, 0.0, *z]]], dtype=torch.float64
+    )
+    c = torch.eye(7, dtype=torch.float64).repeat(2, 2, 1, 1) * 0.01
+    c[:, :, 0, 0] = 0.25  # t std 0.5
+    c[:, 0, 1, 1] = 1e-4
+    c[0, 1, 1, 1] = 0.04
+    c[0, 1, 0, 1] = c[0, 1, 1, 0] = -0.95 * 0.5 * 0.2  # corr(t, x) = -0.95 in the start frame
+    c[1, 1, 1, 1] = 1e-4
+    tp = TPGMM.from_params(torch.full((2,), 0.5, dtype=torch.float64), mu, c)
+    return ReachModel(n_components=2, orientation="tangent", fusion=fusion, tpgmm=tp, duration=3.0)
+
+
+_FP = torch.tensor([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], dtype=torch.float64)
+_FQ = torch.tensor([[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
+
+
+def test_tangent_output_fusion_multiplies_the_per_frame_gmr_outputs():
+    model = _two_frame_tangent_model("outputs")
+    t, ph, _ = model.predict(_FP, _FQ, n=5)
+    # by hand, per frame: GMR over the two components (1-d input t), then the product over frames
+    m, c, w = model.tpgmm.means, model.tpgmm.covariances, model.tpgmm.weights
+    xs, vs = [], []
+    for j in range(2):
+        lik = torch.stack(
+            [
+                w[k] * torch.exp(-0.5 * (t - m[j, k, 0]) ** 2 / c[j, k, 0, 0]) / c[j, k, 0, 0].sqrt()
+                for k in range(2)
+            ]
+        )
+        h = lik / lik.sum(0)
+        mk = torch.stack(
+            [_FP[j, 0] + m[j, k, 1] + c[j, k, 1, 0] / c[j, k, 0, 0] * (t - m[j, k, 0]) for k in range(2)]
+        )
+        vk = torch.stack([c[j, k, 1, 1] - c[j, k, 1, 0] ** 2 / c[j, k, 0, 0] for k in range(2)])
+        x = (h * mk).sum(0)
+        xs.append(x)
+        vs.append((h * (vk[:, None] + mk**2)).sum(0) - x**2)
+    x, v = torch.stack(xs), torch.stack(vs)
+    expected = (x / v).sum(0) / (1 / v).sum(0)
+    assert torch.allclose(ph[:, 0], expected, atol=1e-6)
+    assert abs(float(ph[-1, 0]) - 1.0) < 0.05  # the tight goal frame holds the end (0.963)
+
+
+def test_component_fusion_moves_the_time_mean_when_frames_disagree():
+    """Eq. 3's joint product pulls the end component's time mean towards component 0 (the start frame's
+    t-x correlation), so GMR at t = T weights component 0's regression: the failure measured on the
+    trunk (module docstring, "Fusion order")."""
+    model = _two_frame_tangent_model("components")
+    fm, _, _ = model._fuse_tangent(_FP, _FQ)
+    assert float(fm[1, 0]) < 2.0  # 1.92; was 3.0 in both frames
+    _, ph_c, _ = model.predict(_FP, _FQ, n=5)
+    _, ph_o, _ = _two_frame_tangent_model("outputs").predict(_FP, _FQ, n=5)
+    assert abs(float(ph_c[-1, 0]) - 1.0) > 0.1 > abs(float(ph_o[-1, 0]) - 1.0)
+
+
+def test_reach_model_rejects_an_unknown_fusion():
+    with pytest.raises(ValueError, match="fusion"):
+        ReachModel(fusion="product")
