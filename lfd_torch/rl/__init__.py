@@ -1,5 +1,9 @@
 """Reinforcement learning agents on the assembly envs (one module per agent, built on stable-baselines3).
 
+* :mod:`lfd_torch.rl.agent` -- what the SB3 agents share: :class:`~lfd_torch.rl.agent.AgentConfig`
+  (run settings, the shared checks, ``from_mapping``), :class:`~lfd_torch.rl.agent.SB3Agent` (the
+  experiment method's life cycle: build, SB3's loop with one record per episode, progress, logs,
+  evaluation hook, checkpoints, resume) and the stop at an episode boundary;
 * :mod:`lfd_torch.rl.sac` -- SAC (seed 003 sec. 3.2) on SB3 2.9.2: :class:`SAC` (SB3's SAC with its
   update split into hooks for the model-accelerated variant), :class:`SACConfig` (seed 003 Table 1),
   :class:`SACAgent` (the experiment method);
@@ -7,6 +11,8 @@
   :class:`~lfd_torch.rl.model_accelerated.ModelAcceleratedSAC` (GP lambda-return targets and imagined
   updates through :class:`SAC`'s hooks), :class:`~lfd_torch.rl.model_accelerated.SACGPAgent` (the
   experiment method); import it from there (it loads gpytorch);
+* :mod:`lfd_torch.rl.ddpg` -- DDPG with adaptive parameter-space noise (seed 002 sec. III-B):
+  :class:`~lfd_torch.rl.ddpg.DDPGAgent`;
 * :mod:`lfd_torch.rl.impedance` -- seed 003's "pure impedance control" baseline (fixed desired force);
 * :mod:`lfd_torch.rl.checkpoint` -- tensor-only checkpoints of SB3 off-policy agents (weights-only load);
 * :mod:`lfd_torch.rl.episodes` -- seeded training resets, per-episode summaries and traces, the one

@@ -21,17 +21,19 @@
     success rate over the last ``window`` training episodes is >= ``success_rate``, or after
     ``max_episodes`` episodes, whichever comes first (``None``: that rule is off). The episode index
     is kept (:attr:`DDPG.switch_episode`) and every training record says which noise it used.
-  - a stop at an episode boundary (:attr:`DDPG.stop_requested`, as :class:`lfd_torch.rl.sac.SAC`).
+  - a stop at an episode boundary (:attr:`DDPG.stop_requested`,
+    :class:`lfd_torch.rl.agent.StopAtEpisodeBoundary`, as :class:`lfd_torch.rl.sac.SAC`).
 
 * :class:`StateTransform` -- the observation the networks see: seed 002 eq. 1's 26-d state, or a
   subset of it (Table 2's ablation: ``"ft"`` force / torque only, ``"ft_pos"`` + position, ``"all"``
   the 26-d state), with the EE position rounded onto a grid of pitch ``c`` around the base (Fig. 9:
   lateral errors within ``c / 2`` of a node read as that node -- robustness to position errors,
   [33]) and fixed per-feature scales (rad, 10 Nm, 10 mm, rad, 10 N, 1 Nm) so no input dominates.
-* :class:`DDPGConfig` -- seed 002 sec. IV-C as defaults; :class:`DDPGAgent` -- the experiment method
-  (a :class:`lfd_torch.eval.method.Method`, same life cycle as :class:`lfd_torch.rl.sac.SACAgent`:
-  SB3's loop, one training record per episode, tensor-only checkpoints with resume, periodic
-  evaluation through the runner).
+* :class:`DDPGConfig` -- seed 002 sec. IV-C as defaults (run settings and shared checks:
+  :class:`lfd_torch.rl.agent.AgentConfig`); :class:`DDPGAgent` -- the experiment method, an
+  :class:`lfd_torch.rl.agent.SB3Agent` (the life cycle it shares with
+  :class:`lfd_torch.rl.sac.SACAgent`: SB3's loop, one training record per episode, tensor-only
+  checkpoints with resume, periodic evaluation through the runner).
 
 Settings (seed 002 sec. IV-C; SB3's DDPG default in brackets): actor / critic MLPs (300, 200) ReLU
 [(400, 300)], Adam, critic lr 1e-4 and actor lr 1e-5 [1e-3 both], gamma 0.9 [0.99], tau 0.001
@@ -51,27 +53,24 @@ from __future__ import annotations
 import copy
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn as nn
 from stable_baselines3 import DDPG as _SB3DDPG
-from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.type_aliases import RolloutReturn
 from stable_baselines3.td3.policies import Actor, TD3Policy
 
-from lfd_torch.eval.method import EnvRequirements, EpisodeContext, Observation, RunContext
+from lfd_torch.eval.method import EnvRequirements, EpisodeContext
 from lfd_torch.eval.results import EpisodeRecord
-from lfd_torch.rl.checkpoint import algorithm_state, load_algorithm_state, load_checkpoint, save_checkpoint
-from lfd_torch.rl.episodes import EpisodeTracker
-from lfd_torch.rl.sac import SACAgent
+from lfd_torch.rl.agent import AgentConfig, SB3Agent, StopAtEpisodeBoundary
 
 __all__ = [
     "DDPG",
@@ -240,7 +239,7 @@ class ExplorationSwitch:
 # ---------------------------------------------------------------------------------------------------
 
 
-class DDPG(_SB3DDPG):
+class DDPG(StopAtEpisodeBoundary, _SB3DDPG):
     """SB3's DDPG with separate learning rates, the OU -> parameter-noise switch and adaptive
     parameter noise (module docstring). Extra keyword arguments (all off by default):
 
@@ -264,7 +263,6 @@ class DDPG(_SB3DDPG):
         self.parameter_noise = parameter_noise
         self.switch = switch
         self.noise_batch_size = int(noise_batch_size)
-        self.stop_requested = False
         #: "ou" or "param": the exploration of the current episode
         self.exploration = "param" if (parameter_noise is not None and switch is None) else "ou"
         self.switch_episode: int | None = 0 if self.exploration == "param" else None
@@ -347,11 +345,8 @@ class DDPG(_SB3DDPG):
 
     def collect_rollouts(self, env, callback, train_freq, replay_buffer, action_noise=None, learning_starts=0,
                          log_interval=None) -> RolloutReturn:  # fmt: skip
-        """SB3's, unless :attr:`stop_requested` (see :meth:`lfd_torch.rl.sac.SAC.collect_rollouts`).
+        """SB3's, unless :attr:`stop_requested` (:class:`~lfd_torch.rl.agent.StopAtEpisodeBoundary`).
         In a parameter-noise episode no OU noise is passed (nor reset) by SB3's loop."""
-        if self.stop_requested:
-            callback.on_rollout_start()
-            return RolloutReturn(0, 0, continue_training=False)
         return super().collect_rollouts(
             env,
             callback=callback,
@@ -409,7 +404,7 @@ class DDPG(_SB3DDPG):
 
 
 @dataclass(frozen=True)
-class DDPGConfig:
+class DDPGConfig(AgentConfig):
     """DDPG hyper-parameters (seed 002 sec. IV-C defaults, see the module docstring) and run settings.
 
     :param critic_learning_rate / actor_learning_rate / gamma / tau / buffer_size / batch_size:
@@ -425,8 +420,15 @@ class DDPGConfig:
         :param switch_window / switch_success_rate / switch_max_episodes: :class:`ExplorationSwitch`.
     :param state_features / grid: :class:`StateTransform`.
     :param device / torch_threads / log_dir / log_formats / progress / checkpoint_dir /
-        checkpoint_every / resume / eval_every: as :class:`lfd_torch.rl.sac.SACConfig`.
+        checkpoint_every / resume / eval_every: the run settings of :class:`lfd_torch.rl.agent.AgentConfig`.
     """
+
+    AT_LEAST_ONE: ClassVar[tuple[str, ...]] = (
+        "batch_size",
+        "buffer_size",
+        "train_freq_steps",
+        "switch_window",
+    )
 
     critic_learning_rate: float = 1e-4
     actor_learning_rate: float = 1e-5
@@ -452,31 +454,9 @@ class DDPGConfig:
     switch_max_episodes: int | None = 300
     state_features: str = "all"
     grid: float = 0.001
-    device: str = "cpu"
-    torch_threads: int = 1
-    log_dir: str | None = None
-    log_formats: tuple[str, ...] = ("csv", "tensorboard")
-    progress: bool = True
-    checkpoint_dir: str | None = None
-    checkpoint_every: int = 1
-    resume: bool = True
-    eval_every: int = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
-        object.__setattr__(self, "log_formats", tuple(str(f) for f in self.log_formats))
-        for name in ("batch_size", "buffer_size", "train_freq_steps", "torch_threads", "switch_window"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("gradient_steps", "learning_starts", "checkpoint_every", "eval_every"):
-            if int(getattr(self, name)) < 0:
-                raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        if not self.hidden_sizes or min(self.hidden_sizes) < 1:
-            raise ValueError(
-                f"DDPGConfig.hidden_sizes must be positive layer widths, got {self.hidden_sizes}"
-            )
-        if not (0.0 < self.tau <= 1.0 and 0.0 < self.gamma <= 1.0):
-            raise ValueError(f"DDPGConfig.tau and gamma must be in (0, 1], got {self.tau}, {self.gamma}")
+        super().__post_init__()
         if not (self.critic_learning_rate > 0 and self.actor_learning_rate > 0):
             raise ValueError("DDPGConfig learning rates must be > 0")
         if self.optimizer not in _OPTIMIZERS:
@@ -491,16 +471,6 @@ class DDPGConfig:
             raise ValueError(
                 f"DDPGConfig.switch_success_rate must be in [0, 1], got {self.switch_success_rate}"
             )
-
-    @classmethod
-    def from_mapping(cls, overrides: Mapping[str, Any] | None = None) -> DDPGConfig:
-        """Defaults with ``overrides`` applied (unknown keys raise, naming them)."""
-        overrides = dict(overrides or {})
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise TypeError(f"unknown DDPGConfig option(s) {unknown}; known: {sorted(names)}")
-        return replace(cls(), **overrides)
 
     @property
     def layer_norm(self) -> bool:
@@ -545,72 +515,48 @@ _OPTIMIZERS: Mapping[str, type[torch.optim.Optimizer]] = {
     "sgd": torch.optim.SGD,
 }
 
-_RUN_FIELDS = {
-    "log_dir",
-    "log_formats",
-    "progress",
-    "checkpoint_dir",
-    "checkpoint_every",
-    "resume",
-    "eval_every",
-}
 
-
-class DDPGAgent(SACAgent):
+class DDPGAgent(SB3Agent):
     """Seed 002's pose-adjustment skill as an experiment method (see the module docstring).
 
     The life cycle (``begin_run``, ``learn`` in SB3's loop with one training record per episode,
-    progress bar, logs, periodic evaluation, checkpoints and resume) is :class:`SACAgent`'s; this
-    class builds the :class:`DDPG` model, transforms the state (:class:`StateTransform`) for training
-    and for :meth:`act`, and keeps the exploration state in its checkpoints. :meth:`act` is the
+    progress bar, logs, periodic evaluation, checkpoints and resume) is
+    :class:`lfd_torch.rl.agent.SB3Agent`'s; this class builds the :class:`DDPG` model, transforms
+    the state (:class:`StateTransform`) for training and for :meth:`act`, adds the exploration to
+    each training record and keeps the exploration state in its checkpoints. :meth:`act` is the
     **unperturbed** actor (``predict``, deterministic): the one that is evaluated.
 
     :param config: :class:`DDPGConfig` or a mapping of its fields (partial overrides keep defaults).
     :param seed: run seed. :param name: the method name in the records.
     """
 
+    config_class = DDPGConfig
+    extension_prefix = "ddpg"
+    config: DDPGConfig
+    model: DDPG | None
+
     def __init__(
         self, config: DDPGConfig | Mapping[str, Any] | None = None, *, seed: int = 0, name: str = "ddpg"
     ) -> None:
-        if config is None or isinstance(config, Mapping):
-            config = DDPGConfig.from_mapping(config)
-        elif not isinstance(config, DDPGConfig):
-            raise TypeError(f"config must be a DDPGConfig or a mapping, got {type(config).__name__}")
-        super().__init__(None, seed=seed, name=name)
-        self.config = config  # type: ignore[assignment]
-        self.transform = StateTransform(config.state_features, config.grid)
-        self.model: DDPG | None = None  # type: ignore[assignment]
+        super().__init__(config, seed=seed, name=name)
+        self.transform = StateTransform(self.config.state_features, self.config.grid)
 
     def env_requirements(self) -> EnvRequirements:
         """Seed 002's MDP: joint-offset actions (eq. 2), the 26-d state (eq. 1)."""
         return EnvRequirements(action_mode="joint_delta", env_kwargs={"observation_mode": "multimodal26"})
 
-    def build(self, env: gym.Env) -> DDPG:  # type: ignore[override]
-        """The SB3 model for ``env`` (wrapped in :class:`EpisodeTracker`, the state transform and
-        SB3's ``Monitor``); also sets :attr:`model` and :attr:`tracker`."""
-        cfg: DDPGConfig = self.config  # type: ignore[assignment]
-        torch.set_num_threads(cfg.torch_threads)
-        self.tracker = EpisodeTracker(env, seed=self.seed)
+    def _make_model(self, env: gym.Env) -> DDPG:
+        """:class:`DDPG` on the tracked env behind the state transform and SB3's ``Monitor``."""
+        cfg = self.config
         wrapped = Monitor(_StateWrapper(self.tracker, self.transform))
         policy: Any = LayerNormTD3Policy if cfg.layer_norm else "MlpPolicy"
-        self.model = DDPG(
+        return DDPG(
             policy, wrapped, seed=self.seed, verbose=0, **cfg.sb3_kwargs(int(env.action_space.shape[0]))
         )
-        if cfg.log_dir is not None:
-            self.model.set_logger(configure(str(cfg.log_dir), list(cfg.log_formats)))
-        return self.model
 
-    def begin_run(self, run: RunContext) -> None:
-        """As :meth:`SACAgent.begin_run` (logs, checkpoints in the run directory; periodic evaluation)."""
-        super().begin_run(run)
-
-    def learn(self, env_factory: Callable[[], gym.Env], demonstrations: Any = None, budget: Any = None,
-              callbacks: Sequence[Any] = ()) -> list[EpisodeRecord]:  # fmt: skip
-        """Train in SB3's loop until the budget is spent (see :meth:`SACAgent.learn`); each record's
-        ``metrics`` gain ``param_noise`` (1 in a parameter-noise episode) and ``sigma``."""
-        return super().learn(env_factory, demonstrations, budget, [self._annotate, *callbacks])
-
-    def _annotate(self, rec: EpisodeRecord) -> None:
+    def annotate_record(self, rec: EpisodeRecord) -> None:
+        """Each training record's ``metrics`` gain ``param_noise`` (1 in a parameter-noise episode),
+        ``sigma`` and ``noise_distance`` (the measured actor distance at the episode start)."""
         m = self.model
         if m is None or not m.noise_history:
             return
@@ -625,17 +571,14 @@ class DDPGAgent(SACAgent):
         super().reset(context)
         self._base_xy = np.asarray(context.env.unwrapped.fixture_pos[:2], float).copy()
 
-    def act(self, observation: Observation | np.ndarray) -> np.ndarray:
-        """The unperturbed actor's action (joint offsets [rad], in the env's action box)."""
-        if self.model is None:
-            raise RuntimeError("DDPGAgent.act: no trained model (call learn() or load_checkpoint() first)")
-        obs = np.asarray(getattr(observation, "obs", observation), dtype=np.float64)
+    def policy_input(self, obs: np.ndarray) -> np.ndarray:
+        """The state transform of the 26-d state around the episode's base position: :meth:`act`
+        is the unperturbed actor's action on it (joint offsets [rad], in the env's action box)."""
         base = getattr(self, "_base_xy", None)
         if base is None:
             env = getattr(self, "_env", None)
             base = np.zeros(2) if env is None else env.unwrapped.fixture_pos[:2]
-        action, _ = self.model.predict(self.transform(obs, base), deterministic=True)
-        return np.asarray(action, dtype=np.float64)
+        return self.transform(obs, base)
 
     def act_on(self, env: Any, state: np.ndarray) -> np.ndarray:
         """The unperturbed actor's action for ``state`` (26,) in ``env`` (a snap-fit env whose base
@@ -656,59 +599,23 @@ class DDPGAgent(SACAgent):
             )
         return paths
 
-    def run_extensions(self) -> dict[str, Any]:
-        """``results.json``'s method extension: the switch episode, the noise history, the per-episode
-        wall-time split and the config."""
+    def _extensions(self) -> dict[str, Any]:
+        """``results.json``'s method extension: the switch episode and the noise history
+        (:meth:`run_extensions` adds the per-episode wall-time split and the config)."""
         m = self.model
         return {
             "ddpg_switch_episode": None if m is None else m.switch_episode,
             "ddpg_noise_history": [] if m is None else [list(x) for x in m.noise_history],
-            "ddpg_timing": list(self.timing),
-            "ddpg_config": asdict(self.config),  # type: ignore[arg-type]
         }
 
-    # ------------------------------------------------------------------ checkpoints
-    def save_checkpoint(self, path: str | Path | None = None) -> Path:
-        """Write the full training state (tensors only) to ``path`` (default :attr:`checkpoint_path`)."""
-        if self.model is None:
-            raise RuntimeError("DDPGAgent.save_checkpoint: nothing to save (no model)")
-        path = Path(path) if path is not None else self.checkpoint_path
-        if path is None:
-            raise ValueError("DDPGAgent.save_checkpoint: no path and no config.checkpoint_dir")
-        state = {
-            "algorithm": algorithm_state(self.model),
-            "agent": {
-                "name": self.name,
-                "seed": self.seed,
-                "config": json.dumps(asdict(self.config)),  # type: ignore[arg-type]
-                "records": json.dumps([r.as_dict() for r in self.records]),
-                "exploration": self.model.exploration_state(),
-            },
-        }
-        return save_checkpoint(path, state)
+    def _checkpoint_extra(self) -> dict[str, Any]:
+        """The exploration state (:meth:`DDPG.exploration_state`)."""
+        assert self.model is not None
+        return {"exploration": self.model.exploration_state()}
 
-    def load_checkpoint(self, path: str | Path, env: gym.Env | None = None) -> None:
-        """Restore a :meth:`save_checkpoint` (weights-only load); builds the model on ``env`` first
-        when none exists."""
-        state = load_checkpoint(path)
-        ag = state["agent"]
-        if int(ag["seed"]) != self.seed:
-            raise ValueError(f"checkpoint {path} is of seed {ag['seed']}, this agent has seed {self.seed}")
-        saved = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(ag["config"]).items()}
-        mine = asdict(self.config)  # type: ignore[arg-type]
-        hyper = {k: v for k, v in saved.items() if k not in _RUN_FIELDS}
-        if hyper != {k: v for k, v in mine.items() if k not in _RUN_FIELDS}:
-            raise ValueError(f"checkpoint {path} was written with other hyper-parameters: {hyper}")
-        if self.model is None:
-            if env is None:
-                raise ValueError("DDPGAgent.load_checkpoint: no model yet, pass the env to build it on")
-            self.build(env)
-        assert self.model is not None and self.tracker is not None
-        load_algorithm_state(self.model, state["algorithm"])
-        self.model.load_exploration_state(ag["exploration"])
-        self.records = [EpisodeRecord.from_dict(d) for d in json.loads(ag["records"])]
-        self.tracker.next_episode = len(self.records)
-        self.resumed_from = len(self.records)
+    def _restore_extra(self, agent_state: Mapping[str, Any]) -> None:
+        assert self.model is not None
+        self.model.load_exploration_state(agent_state["exploration"])
 
 
 def _plot_exploration(model: DDPG, path: Path, title: str) -> Path:

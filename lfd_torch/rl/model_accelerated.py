@@ -59,20 +59,19 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
-from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from lfd_torch.gp import DynamicsGP
+from lfd_torch.rl.agent import config_from_mapping
 from lfd_torch.rl.checkpoint import load_checkpoint, save_checkpoint
-from lfd_torch.rl.episodes import EpisodeTracker
 from lfd_torch.rl.sac import SAC, UPDATE_KEYS, SACAgent, SACConfig
 
 __all__ = ["ModelAccelerationConfig", "ModelAcceleratedSAC", "PegReward", "SACGPAgent", "lambda_return"]
@@ -197,12 +196,7 @@ class ModelAccelerationConfig:
     @classmethod
     def from_mapping(cls, overrides: Mapping[str, Any] | None = None) -> ModelAccelerationConfig:
         """Defaults with ``overrides`` applied (unknown keys raise, naming them)."""
-        overrides = dict(overrides or {})
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise TypeError(f"unknown ModelAccelerationConfig option(s) {unknown}; known: {sorted(names)}")
-        return replace(cls(), **overrides)
+        return config_from_mapping(cls, overrides)
 
 
 class ModelAcceleratedSAC(SAC):
@@ -419,7 +413,8 @@ class ModelAcceleratedSAC(SAC):
 
 class SACGPAgent(SACAgent):
     """Model-accelerated SAC as an experiment method: :class:`~lfd_torch.rl.sac.SACAgent` (same
-    training loop, records, logging, evaluation hook, checkpoints) on a :class:`ModelAcceleratedSAC`.
+    training loop, records, logging, evaluation hook, checkpoints: :class:`lfd_torch.rl.agent.SB3Agent`)
+    on a :class:`ModelAcceleratedSAC`.
 
     :param config: :class:`~lfd_torch.rl.sac.SACConfig` or a mapping (the same SAC hyper-parameters as
         plain SAC: seed 003 Table 1).
@@ -431,6 +426,8 @@ class SACGPAgent(SACAgent):
     hyper-parameters, so a resumed run's next refit warm-starts as the uninterrupted run's does; the
     update counters; the imagined updates' losses).
     """
+
+    model: ModelAcceleratedSAC | None
 
     def __init__(
         self,
@@ -449,14 +446,12 @@ class SACGPAgent(SACAgent):
                 f"got {type(acceleration).__name__}"
             )
         self.acceleration: ModelAccelerationConfig = acceleration
-        self.model: ModelAcceleratedSAC | None = None
 
-    def build(self, env: gym.Env) -> ModelAcceleratedSAC:
-        """The :class:`ModelAcceleratedSAC` for ``env`` (wrapped as in :meth:`SACAgent.build`); the
-        reward on predicted states takes N_max, H and the limits from ``env``."""
-        torch.set_num_threads(self.config.torch_threads)
-        self.tracker = EpisodeTracker(env, seed=self.seed)
-        self.model = ModelAcceleratedSAC(
+    def _make_model(self, env: gym.Env) -> ModelAcceleratedSAC:
+        """The :class:`ModelAcceleratedSAC` on the tracked env in SB3's ``Monitor`` (no
+        :class:`~lfd_torch.rl.sac.ScaledObservation`: the GP and the reward work on the env's state);
+        the reward on predicted states takes N_max, H and the limits from ``env``."""
+        return ModelAcceleratedSAC(
             "MlpPolicy",
             Monitor(self.tracker),
             seed=self.seed,
@@ -465,16 +460,14 @@ class SACGPAgent(SACAgent):
             reward_fn=PegReward.from_env(env),
             **self.config.sb3_kwargs(),
         )
-        if self.config.log_dir is not None:
-            self.model.set_logger(configure(str(self.config.log_dir), list(self.config.log_formats)))
-        return self.model
 
     @staticmethod
     def _model_path(path: Path) -> Path:
         return path.with_name(path.stem + "_model" + path.suffix)
 
     def save_checkpoint(self, path: str | Path | None = None) -> Path:
-        """The parent's checkpoint and, beside it, the model acceleration's state (tensors only)."""
+        """The parent's checkpoint and, beside it (``<name>_model.pt``), the model acceleration's
+        state (tensors only)."""
         out = super().save_checkpoint(path)
         assert self.model is not None
         state = dict(self.model.acceleration_state(), config=json.dumps(asdict(self.acceleration)))

@@ -11,15 +11,19 @@
   ``gradient_step`` on a batch of virtual transitions. Each gradient step's Q1 / Q2 / actor /
   entropy losses go to :attr:`SAC.update_history` (seed 003 Fig. 7) and SB3's logger.
 * :class:`SACConfig`: seed 003 Table 1 as the defaults (every SB3 setting that differs from SB3's
-  defaults is set explicitly).
-* :class:`SACAgent`: the experiment method (a :class:`lfd_torch.eval.method.Method`): ``learn`` runs
-  SB3's own loop (``collect_rollouts``, one episode, then ``gradient_steps`` updates) and turns each
-  finished training episode into one :class:`~lfd_torch.eval.results.EpisodeRecord`
-  (``stage="train"``, :func:`lfd_torch.rl.episodes.training_record`); ``act`` is the deterministic
-  actor (the tanh-squashed mean). Progress bar over episodes, SB3 logger to CSV + TensorBoard, a
-  periodic evaluation hook (the runner's ``evaluate``, through ``run_episode``), tensor-only checkpoints
+  defaults is set explicitly); the run settings and the shared checks are
+  :class:`lfd_torch.rl.agent.AgentConfig`'s.
+* :class:`SACAgent`: the experiment method, an :class:`lfd_torch.rl.agent.SB3Agent` (the life cycle
+  every SB3 agent of the project shares): ``learn`` runs SB3's own loop (``collect_rollouts``, one
+  episode, then ``gradient_steps`` updates) and turns each finished training episode into one
+  :class:`~lfd_torch.eval.results.EpisodeRecord` (``stage="train"``,
+  :func:`lfd_torch.rl.episodes.training_record`); ``act`` is the deterministic actor (the
+  tanh-squashed mean). Progress bar over episodes, SB3 logger to CSV + TensorBoard, a periodic
+  evaluation hook (the runner's ``evaluate``, through ``run_episode``), tensor-only checkpoints
   (:mod:`lfd_torch.rl.checkpoint`) and resume; in an experiment, logs and checkpoints go to the run
-  directory (:meth:`SACAgent.begin_run`).
+  directory (:meth:`~lfd_torch.rl.agent.SB3Agent.begin_run`). What this module adds: the model
+  (:class:`SAC`, with :class:`ScaledObservation` when set), the scaled observation in ``act``, the
+  losses per update round in ``results.json`` and every gradient step's losses in the checkpoint.
 
 Why these settings (seed 003 Table 1 and sec. 5.1; SB3's default in brackets):
 
@@ -43,37 +47,23 @@ Why these settings (seed 003 Table 1 and sec. 5.1; SB3's default in brackets):
 
 from __future__ import annotations
 
-import json
 import math
-import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn.functional as F
 from stable_baselines3 import SAC as _SB3SAC
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.type_aliases import ReplayBufferSamples, RolloutReturn
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
 
-from lfd_torch.eval.method import (
-    Budget,
-    EnvRequirements,
-    EpisodeContext,
-    Method,
-    Observation,
-    RecordCallback,
-    RunContext,
-)
-from lfd_torch.eval.results import EpisodeRecord
-from lfd_torch.rl.checkpoint import algorithm_state, load_algorithm_state, load_checkpoint, save_checkpoint
-from lfd_torch.rl.episodes import EpisodeTracker, EvaluationTraces, TraceRecorder, training_record
+from lfd_torch.eval.method import EnvRequirements
+from lfd_torch.rl.agent import AgentConfig, SB3Agent, StopAtEpisodeBoundary
 
 __all__ = ["SAC", "SACConfig", "SACAgent", "ScaledObservation", "UPDATE_KEYS"]
 
@@ -81,18 +71,18 @@ __all__ = ["SAC", "SACConfig", "SACAgent", "ScaledObservation", "UPDATE_KEYS"]
 UPDATE_KEYS = ("q1_loss", "q2_loss", "critic_loss", "actor_loss", "ent_coef", "ent_coef_loss")
 
 
-class SAC(_SB3SAC):
+class SAC(StopAtEpisodeBoundary, _SB3SAC):
     """SB3's SAC with its update split into hooks (see the module docstring); same constructor.
 
     Extra state: :attr:`update_history` (``{key: [value per gradient step]}`` for :data:`UPDATE_KEYS`)
-    and :attr:`stop_requested` (set by a callback at the end of an episode: SB3 still runs that
-    episode's updates, then :meth:`collect_rollouts` ends the training loop at the episode boundary,
-    which SB3's own ``on_step -> False`` cannot: it skips the last episode's updates).
+    and :attr:`stop_requested` (:class:`lfd_torch.rl.agent.StopAtEpisodeBoundary`: set by a callback
+    at the end of an episode, SB3 still runs that episode's updates, then the training loop ends at
+    the episode boundary, which SB3's own ``on_step -> False`` cannot: it skips the last episode's
+    updates).
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self.update_history: dict[str, list[float]] = {k: [] for k in UPDATE_KEYS}
-        self.stop_requested = False
         super().__init__(*args, **kwargs)
 
     # ------------------------------------------------------------------ the update, with hooks
@@ -198,25 +188,6 @@ class SAC(_SB3SAC):
         """Hook after each real gradient step (default: nothing). The model-accelerated variant runs
         its imagined updates here (seed 003 Algorithm 1, lines 11-16)."""
 
-    # ------------------------------------------------------------------ stopping at an episode boundary
-    def collect_rollouts(self, env, callback, train_freq, replay_buffer, action_noise=None, learning_starts=0,
-                         log_interval=None) -> RolloutReturn:  # fmt: skip
-        """SB3's ``collect_rollouts``, unless :attr:`stop_requested`: then the boundary after the last
-        episode's updates is announced (``callback.on_rollout_start()``: checkpoint, evaluation) and
-        training ends without another env step."""
-        if self.stop_requested:
-            callback.on_rollout_start()
-            return RolloutReturn(0, 0, continue_training=False)
-        return super().collect_rollouts(
-            env,
-            callback=callback,
-            train_freq=train_freq,
-            replay_buffer=replay_buffer,
-            action_noise=action_noise,
-            learning_starts=learning_starts,
-            log_interval=log_interval,
-        )
-
 
 class ScaledObservation(gym.ObservationWrapper):
     """The env's observation times fixed per-component factors (:attr:`SACConfig.observation_scale`).
@@ -243,7 +214,7 @@ class ScaledObservation(gym.ObservationWrapper):
 
 
 @dataclass(frozen=True)
-class SACConfig:
+class SACConfig(AgentConfig):
     """SAC hyper-parameters (seed 003 Table 1 defaults, see the module docstring) and run settings.
 
     :param batch_size / learning_rate / tau / buffer_size / gamma / target_entropy: Table 1.
@@ -257,15 +228,11 @@ class SACConfig:
         alike); None (default): the raw state. Seed 003's eq. 6 state mixes N, Nm and m
         (``[f_x, f_y, f_z, m_x, m_y, p_z, delta p_z]``: tens of N beside a depth of at most 0.03 m
         and a per-step change of ~1e-4 m); see the README's RL section for what that does to the critic.
-    :param device: torch device of the networks; :param torch_threads: torch CPU threads (1 per job).
-    :param log_dir: folder of SB3's CSV / TensorBoard logs (None: no log files);
-        :param log_formats: SB3 logger formats.
-    :param progress: tqdm progress bar over the training episodes.
-    :param checkpoint_dir: folder of ``last.pt`` (None: no checkpoints); :param checkpoint_every:
-        episodes between checkpoints (the last episode always writes one);
-        :param resume: continue from ``checkpoint_dir/last.pt`` when it exists.
-    :param eval_every: training episodes between calls of :attr:`SACAgent.evaluation_hook` (0: never).
+    :param device / torch_threads / log_dir / log_formats / progress / checkpoint_dir /
+        checkpoint_every / resume / eval_every: the run settings of :class:`lfd_torch.rl.agent.AgentConfig`.
     """
+
+    AT_LEAST_ONE: ClassVar[tuple[str, ...]] = ("batch_size", "buffer_size", "train_freq_episodes")
 
     batch_size: int = 64
     learning_rate: float = 3e-4
@@ -279,19 +246,9 @@ class SACConfig:
     learning_starts: int = 64
     ent_coef_init: float = 1.0
     observation_scale: tuple[float, ...] | None = None
-    device: str = "cpu"
-    torch_threads: int = 1
-    log_dir: str | None = None
-    log_formats: tuple[str, ...] = ("csv", "tensorboard")
-    progress: bool = True
-    checkpoint_dir: str | None = None
-    checkpoint_every: int = 1
-    resume: bool = True
-    eval_every: int = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
-        object.__setattr__(self, "log_formats", tuple(str(f) for f in self.log_formats))
+        super().__post_init__()
         if self.observation_scale is not None:
             scale = tuple(float(x) for x in self.observation_scale)
             if not scale or not all(math.isfinite(x) and x > 0 for x in scale):
@@ -300,32 +257,10 @@ class SACConfig:
                     f"got {self.observation_scale!r}"
                 )
             object.__setattr__(self, "observation_scale", scale)
-        for name in ("batch_size", "buffer_size", "train_freq_episodes", "torch_threads"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"SACConfig.{name} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("gradient_steps", "learning_starts", "checkpoint_every", "eval_every"):
-            if int(getattr(self, name)) < 0:
-                raise ValueError(f"SACConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        if not self.hidden_sizes or min(self.hidden_sizes) < 1:
-            raise ValueError(f"SACConfig.hidden_sizes must be positive layer widths, got {self.hidden_sizes}")
-        if not (0.0 < self.tau <= 1.0):
-            raise ValueError(f"SACConfig.tau must be in (0, 1], got {self.tau}")
-        if not (0.0 < self.gamma <= 1.0):
-            raise ValueError(f"SACConfig.gamma must be in (0, 1], got {self.gamma}")
         if not (self.learning_rate > 0 and self.ent_coef_init > 0):
             raise ValueError("SACConfig.learning_rate and ent_coef_init must be > 0")
         if not math.isfinite(self.target_entropy):
             raise ValueError(f"SACConfig.target_entropy must be finite, got {self.target_entropy}")
-
-    @classmethod
-    def from_mapping(cls, overrides: Mapping[str, Any] | None = None) -> SACConfig:
-        """Defaults with ``overrides`` applied (unknown keys raise, naming them)."""
-        overrides = dict(overrides or {})
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise TypeError(f"unknown SACConfig option(s) {unknown}; known: {sorted(names)}")
-        return replace(cls(), **overrides)
 
     def sb3_kwargs(self) -> dict[str, Any]:
         """The keyword arguments of :class:`SAC` for these settings (every one set explicitly)."""
@@ -346,269 +281,49 @@ class SACConfig:
         }
 
 
-class _EpisodeCallback(BaseCallback):
-    """Turns each finished training episode into a record; budget, logging, progress, boundaries."""
-
-    def __init__(self, agent: SACAgent, budget: Budget, callbacks: Sequence[RecordCallback]) -> None:
-        super().__init__()
-        self.agent = agent
-        self.budget = budget
-        self.user_callbacks = list(callbacks)
-        self._t_learn0 = time.perf_counter()
-        self._bar = None
-        self._t_done: float | None = None
-        self._t_rollout_end: float | None = None
-        self._t_rollout_start = time.perf_counter()
-        self._env_s0 = 0.0
-
-    def _on_training_start(self) -> None:
-        a = self.agent
-        if a.config.progress:
-            from tqdm.auto import tqdm
-
-            self._bar = tqdm(
-                total=self.budget.episodes, initial=len(a.records), desc=f"{a.name} training", unit="episode"
-            )
-        self._env_s0 = a.tracker.env_time_s
-
-    def _on_step(self) -> bool:
-        dones = self.locals["dones"]
-        if not dones[0]:
-            return True
-        a = self.agent
-        summ = self.locals["infos"][0]["episode_summary"]
-        rec = training_record(summ, method=a.name, seed=a.seed)
-        a.records.append(rec)
-        a.last_trace = dict(a.tracker.last_trace)
-        for cb in self.user_callbacks:
-            cb(rec)
-        self.logger.record("episode/return", rec.episode_return)
-        self.logger.record("episode/success", float(rec.success))
-        self.logger.record("episode/n_steps", rec.n_steps)
-        self.logger.record("episode/peak_force", rec.peak_force)
-        if self._bar is not None:
-            self._bar.update(1)
-            self._bar.set_postfix(ret=f"{rec.episode_return:.2f}", ok=rec.success, why=rec.failure_reason)
-        n = len(a.records)
-        b = self.budget
-        if (
-            (b.episodes is not None and n >= b.episodes)
-            or (b.env_steps is not None and self.model.num_timesteps >= b.env_steps)
-            or (b.wall_s is not None and time.perf_counter() - self._t_learn0 >= b.wall_s)
-        ):
-            self.model.stop_requested = True
-        self._t_done = time.perf_counter()
-        return True
-
-    def _on_rollout_end(self) -> None:
-        self._t_rollout_end = time.perf_counter()
-
-    def _on_rollout_start(self) -> None:
-        """The boundary after an episode's updates (and before the first episode)."""
-        t = time.perf_counter()
-        a = self.agent
-        if self._t_done is None:  # before the first episode
-            self._t_rollout_start = t
-            return
-        n = len(a.records)
-        env_s = a.tracker.env_time_s - self._env_s0
-        row = {
-            "episode": n - 1,
-            "rollout_s": self._t_done - self._t_rollout_start,
-            "env_s": env_s,
-            "logging_s": (self._t_rollout_end or self._t_done) - self._t_done,
-            "update_s": t - (self._t_rollout_end or self._t_done),
-        }
-        row["policy_s"] = row["rollout_s"] - env_s
-        t_eval = time.perf_counter()
-        cfg = a.config
-        if a.evaluation_hook is not None and cfg.eval_every > 0 and n % cfg.eval_every == 0:
-            a.evaluation_hook(a, n)
-        row["eval_s"] = time.perf_counter() - t_eval
-        t_ck = time.perf_counter()
-        if cfg.checkpoint_dir is not None and (
-            (cfg.checkpoint_every > 0 and n % cfg.checkpoint_every == 0) or self.model.stop_requested
-        ):
-            a.save_checkpoint()
-        row["checkpoint_s"] = time.perf_counter() - t_ck
-        a.timing.append(row)
-        self._env_s0 = a.tracker.env_time_s
-        self._t_rollout_start = time.perf_counter()
-        self._t_done = None
-
-    def _on_training_end(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-
-
-class SACAgent(EvaluationTraces, Method):
-    """SAC as an experiment method (see the module docstring).
+class SACAgent(SB3Agent):
+    """SAC as an experiment method (see the module docstring); the life cycle (``begin_run``,
+    ``learn`` in SB3's loop, records, logs, evaluation hook, checkpoints, resume) is
+    :class:`lfd_torch.rl.agent.SB3Agent`'s.
 
     :param config: :class:`SACConfig` or a mapping of its fields (partial overrides keep defaults).
     :param seed: run seed (SB3's seed; training episode ``k`` is reset with
         :func:`~lfd_torch.rl.episodes.episode_seed` ``(seed, k)``).
     :param name: the method name in the records.
 
-    After :meth:`learn`: :attr:`model` (the SB3 :class:`SAC`), :attr:`records` (training records),
-    :attr:`timing` (per-episode wall-time split: env, policy, logging, update, evaluation,
-    checkpoint [s]), :attr:`last_trace` (traces of the last training episode), and
-    :attr:`evaluation_hook` -- a callable ``(agent, episodes_done)`` called every ``config.eval_every``
-    training episodes (between episodes, after the updates); :meth:`begin_run` sets it to the runner's
-    ``evaluate`` (evaluation episodes through ``run_episode``), whose success rate and return also go
-    to the logger (``eval/success``, ``eval/return``).
+    After :meth:`learn`: :attr:`model` (the SB3 :class:`SAC`, whose ``update_history`` holds every
+    gradient step's losses) and the :class:`~lfd_torch.rl.agent.SB3Agent` attributes (``records``,
+    ``timing``, ``last_trace``, ``evaluation_hook``).
     """
+
+    config_class = SACConfig
+    extension_prefix = "sac"
+    config: SACConfig
+    model: SAC | None
 
     def __init__(
         self, config: SACConfig | Mapping[str, Any] | None = None, *, seed: int = 0, name: str = "sac"
     ):
-        if config is None or isinstance(config, Mapping):
-            config = SACConfig.from_mapping(config)
-        elif not isinstance(config, SACConfig):
-            raise TypeError(f"config must be a SACConfig or a mapping, got {type(config).__name__}")
-        self.config: SACConfig = config
-        self.seed = int(seed)
-        self.name = str(name)
-        self.model: SAC | None = None
-        self.tracker: EpisodeTracker | None = None  # type: ignore[assignment]
-        self.records: list[EpisodeRecord] = []
-        self.timing: list[dict[str, float]] = []
-        self.last_trace: dict[str, np.ndarray] = {}
-        self.evaluation_hook: Callable[[SACAgent, int], None] | None = None
-        self.resumed_from: int | None = None
-        self._trace = TraceRecorder()
-        self._env: Any = None
-
-    # ------------------------------------------------------------------ interface
-    def begin_run(self, run: RunContext) -> None:
-        """In an experiment: SB3's CSV / TensorBoard logs go to ``<run dir>/logs`` and the checkpoints
-        to ``<run dir>/checkpoints`` unless the config names other folders (so rerunning the same
-        command resumes from the last checkpoint), and the runner's ``evaluate`` becomes the
-        :attr:`evaluation_hook`, called every ``run.evaluate_every`` training episodes
-        (``config.eval_every``)."""
-        out = Path(run.output_dir)
-        cfg = self.config
-        self.config = replace(
-            cfg,
-            log_dir=cfg.log_dir if cfg.log_dir is not None else str(out / "logs"),
-            checkpoint_dir=cfg.checkpoint_dir if cfg.checkpoint_dir is not None else str(out / "checkpoints"),
-        )
-        if run.evaluate is not None:
-            evaluate = run.evaluate
-            self.config = replace(self.config, eval_every=int(run.evaluate_every))
-
-            def hook(agent: SACAgent, n_done: int) -> None:
-                recs = evaluate(n_done)
-                if recs and agent.model is not None:
-                    agent.model.logger.record("eval/success", float(np.mean([r.success for r in recs])))
-                    agent.model.logger.record("eval/return", float(np.mean([r.episode_return for r in recs])))
-
-            self.evaluation_hook = hook
+        super().__init__(config, seed=seed, name=name)
 
     def env_requirements(self) -> EnvRequirements:
         """Seed 003's MDP: desired-wrench actions, the 7-d hole-frame state."""
         return EnvRequirements(action_mode="force", env_kwargs={"observation_mode": "hole_state"})
 
-    def build(self, env: gym.Env) -> SAC:
-        """The SB3 model for ``env`` (the env is wrapped in :class:`EpisodeTracker` and SB3's
-        ``Monitor``); also sets :attr:`model` and :attr:`tracker`."""
-        torch.set_num_threads(self.config.torch_threads)
-        self.tracker = EpisodeTracker(env, seed=self.seed)
+    def _make_model(self, env: gym.Env) -> SAC:
+        """:class:`SAC` on the tracked env in SB3's ``Monitor`` (and :class:`ScaledObservation` with
+        ``observation_scale``)."""
         env_sb3: gym.Env = Monitor(self.tracker)
         if self.config.observation_scale is not None:
             env_sb3 = ScaledObservation(env_sb3, self.config.observation_scale)
-        self.model = SAC("MlpPolicy", env_sb3, seed=self.seed, verbose=0, **self.config.sb3_kwargs())
-        if self.config.log_dir is not None:
-            self.model.set_logger(configure(str(self.config.log_dir), list(self.config.log_formats)))
-        return self.model
+        return SAC("MlpPolicy", env_sb3, seed=self.seed, verbose=0, **self.config.sb3_kwargs())
 
-    def _continue_logs(self, n_done: int) -> None:
-        """After a resume: SB3's CSV writer truncates ``progress.csv``, so the resumed part of the run
-        logs to ``progress_from_episode_<n>.csv`` (TensorBoard adds a new event file either way)."""
-        if self.config.log_dir is None or self.model is None:
-            return
-        from stable_baselines3.common.logger import Logger, make_output_format
-
-        old = getattr(self.model, "_logger", None)
-        if old is not None:
-            old.close()
-        formats = [
-            make_output_format(f, str(self.config.log_dir), f"_from_episode_{n_done}" if f == "csv" else "")
-            for f in self.config.log_formats
-        ]
-        self.model.set_logger(Logger(str(self.config.log_dir), formats))
-
-    @property
-    def checkpoint_path(self) -> Path | None:
-        """``checkpoint_dir/last.pt`` (None without a checkpoint folder)."""
-        d = self.config.checkpoint_dir
-        return None if d is None else Path(d) / "last.pt"
-
-    def learn(
-        self,
-        env_factory: Callable[[], gym.Env],
-        demonstrations: Any = None,
-        budget: Budget | None = None,
-        callbacks: Sequence[RecordCallback] = (),
-    ) -> list[EpisodeRecord]:
-        """Train in SB3's loop until the budget is spent; returns the ordered training records.
-
-        :param env_factory: builds the training env (the agent closes it).
-        :param demonstrations: unused (SAC learns from scratch; seed 003).
-        :param budget: episodes / env steps / wall seconds; stops at the end of the episode that
-            reaches any of them (after that episode's updates). Unlimited budgets need a limit.
-        :param callbacks: called with each new training record (records restored from a checkpoint
-            are not passed again).
-        :returns: all training records of the run, restored ones first.
-        """
-        budget = budget or Budget()
-        if budget.episodes is None and budget.env_steps is None and budget.wall_s is None:
-            raise ValueError("SACAgent.learn needs a finite budget (episodes, env_steps or wall_s)")
-        env = env_factory()
-        try:
-            ck = self.checkpoint_path
-            resumed = ck is not None and self.config.resume and ck.exists()
-            log_dir = self.config.log_dir
-            if resumed:  # keep the first part's progress.csv (SB3's CSV writer truncates on open)
-                self.config = replace(self.config, log_dir=None)
-            model = self.build(env)
-            if resumed:
-                assert ck is not None
-                self.load_checkpoint(ck)
-                self.config = replace(self.config, log_dir=log_dir)
-                self._continue_logs(len(self.records))
-            n = len(self.records)
-            if budget.episodes is not None and n >= budget.episodes:
-                model.stop_requested = True
-            if budget.env_steps is not None and model.num_timesteps >= budget.env_steps:
-                model.stop_requested = True
-            cb = _EpisodeCallback(self, budget, callbacks)
-            model.learn(
-                total_timesteps=2**62,
-                callback=cb,
-                log_interval=1,
-                reset_num_timesteps=not resumed,
-                progress_bar=False,
-            )
-        finally:
-            env.close()
-        return list(self.records)
-
-    def reset(self, context: EpisodeContext) -> None:
-        """Nothing to plan: SAC acts from the current state (the episode's traces start here)."""
-        if self.model is None:
-            raise RuntimeError("SACAgent.reset: no trained model (call learn() or load_checkpoint() first)")
-        self._env = context.env
-        self._trace.start(context.env, context.observation.info)
-
-    def act(self, observation: Observation | np.ndarray) -> np.ndarray:
-        """The deterministic actor's action (tanh of the Gaussian mean, in the env's action units)."""
-        if self.model is None:
-            raise RuntimeError("SACAgent.act: no trained model (call learn() or load_checkpoint() first)")
-        obs = np.asarray(getattr(observation, "obs", observation), dtype=np.float64)
+    def policy_input(self, obs: np.ndarray) -> np.ndarray:
+        """The observation times ``observation_scale`` (when set): the deterministic actor's action
+        (tanh of the Gaussian mean) is taken on it."""
         if self.config.observation_scale is not None:
             obs = obs * np.asarray(self.config.observation_scale)
-        action, _ = self.model.predict(obs, deterministic=True)
-        return np.asarray(action, dtype=np.float64)
+        return obs
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
         """``critic_losses.png`` (seed 003 Fig. 7, every gradient step of the run) and
@@ -627,76 +342,26 @@ class SACAgent(EvaluationTraces, Method):
             )
         return paths
 
-    def run_extensions(self) -> dict[str, Any]:
-        """Run-level data for ``results.json``: the losses as means per update round (one round =
+    def _extensions(self) -> dict[str, Any]:
+        """``sac_update_rounds``: the losses as means per update round (one round =
         ``gradient_steps`` updates after an episode; every step's values are in the run's
-        TensorBoard / CSV logs and the checkpoint), the per-episode wall-time split and the config."""
+        TensorBoard / CSV logs and the checkpoint); :meth:`run_extensions` adds the per-episode
+        wall-time split and the config."""
         rounds: dict[str, list[float]] = {}
         if self.model is not None and self.config.gradient_steps > 0:
             g = self.config.gradient_steps
             for k, v in self.model.update_history.items():
                 rounds[k] = [float(np.mean(v[i : i + g])) for i in range(0, len(v), g)]
+        return {"sac_update_rounds": rounds}
+
+    def _checkpoint_extra(self) -> dict[str, Any]:
+        """Every gradient step's losses (``updates``)."""
+        assert self.model is not None
         return {
-            "sac_update_rounds": rounds,
-            "sac_timing": list(self.timing),
-            "sac_config": asdict(self.config),
+            "updates": {k: torch.tensor(v, dtype=torch.float64) for k, v in self.model.update_history.items()}
         }
 
-    # ------------------------------------------------------------------ checkpoints
-    def save_checkpoint(self, path: str | Path | None = None) -> Path:
-        """Write the full training state (tensors only) to ``path`` (default :attr:`checkpoint_path`)."""
-        if self.model is None:
-            raise RuntimeError("SACAgent.save_checkpoint: nothing to save (no model)")
-        path = Path(path) if path is not None else self.checkpoint_path
-        if path is None:
-            raise ValueError("SACAgent.save_checkpoint: no path and no config.checkpoint_dir")
-        state = {
-            "algorithm": algorithm_state(self.model),
-            "agent": {
-                "name": self.name,
-                "seed": self.seed,
-                "config": json.dumps(asdict(self.config)),
-                "records": json.dumps([r.as_dict() for r in self.records]),
-                "updates": {
-                    k: torch.tensor(v, dtype=torch.float64) for k, v in self.model.update_history.items()
-                },
-            },
-        }
-        return save_checkpoint(path, state)
-
-    def load_checkpoint(self, path: str | Path, env: gym.Env | None = None) -> None:
-        """Restore a :meth:`save_checkpoint` (weights-only load). Builds the model on ``env`` first
-        when none exists (e.g. to evaluate a trained policy in a new process)."""
-        state = load_checkpoint(path)
-        ag = state["agent"]
-        if int(ag["seed"]) != self.seed:
-            raise ValueError(f"checkpoint {path} is of seed {ag['seed']}, this agent has seed {self.seed}")
-        saved = SACConfig(
-            **{k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(ag["config"]).items()}
-        )
-        if _hyper(saved) != _hyper(self.config):
-            raise ValueError(f"checkpoint {path} was written with other hyper-parameters: {_hyper(saved)}")
-        if self.model is None:
-            if env is None:
-                raise ValueError("SACAgent.load_checkpoint: no model yet, pass the env to build it on")
-            self.build(env)
-        assert self.model is not None and self.tracker is not None
-        load_algorithm_state(self.model, state["algorithm"])
-        self.records = [EpisodeRecord.from_dict(d) for d in json.loads(ag["records"])]
-        self.model.update_history = {k: [float(x) for x in ag["updates"][k].tolist()] for k in UPDATE_KEYS}
-        self.tracker.next_episode = len(self.records)
-        self.resumed_from = len(self.records)
-
-
-def _hyper(cfg: SACConfig) -> dict[str, Any]:
-    """The settings that change training (not logging, progress or paths)."""
-    skip = {
-        "log_dir",
-        "log_formats",
-        "progress",
-        "checkpoint_dir",
-        "checkpoint_every",
-        "resume",
-        "eval_every",
-    }
-    return {k: v for k, v in asdict(cfg).items() if k not in skip}
+    def _restore_extra(self, agent_state: Mapping[str, Any]) -> None:
+        assert self.model is not None
+        up = agent_state["updates"]
+        self.model.update_history = {k: [float(x) for x in up[k].tolist()] for k in UPDATE_KEYS}
