@@ -336,8 +336,10 @@ class AdmittanceController:
 
     def run(self, data: mujoco.MjData, n: int, monitor: Callable[[int], bool] | None = None) -> None:
         """``n`` physics steps (``mj_step1`` -> controller -> ``mj_step2``, then ``monitor(i)``, stop
-        when it returns True), the calls of :meth:`compute` inlined where the inner law allows it
-        (:meth:`CartesianImpedanceController.run`): the same calls with the same arguments."""
+        when it returns True), the calls of :meth:`compute` inlined where the inner law allows it:
+        the inner impedance's 1 kHz loop (``CartesianImpedanceController._run_loop``, the one
+        :meth:`CartesianImpedanceController.run` runs) with the F/T sum and the outer update before
+        the law at each step: the same calls with the same arguments."""
         if not self._ready:
             self.reset(data)
         inner = self.inner
@@ -352,32 +354,19 @@ class AdmittanceController:
             return
         if data is not self._sd_data:
             self._sd_data, self._sd_view = data, data.sensordata[self._ft_slice]
-        (jp, jr, sid), sub_args, kernel_args, ctrl = args
-        m, tau, acc, sd, every = self.model, inner._tau, self._acc, self._sd_view, self.inner_steps
-        step1, step2, jac_site, sub_quat = (
-            mujoco.mj_step1,
-            mujoco.mj_step2,
-            mujoco.mj_jacSite,
-            mujoco.mju_subQuat,
-        )
-        kernel = _k.impedance_torque
-        inner.last_tau = tau
-        for i in range(n):
-            step1(m, data)
-            acc += sd
+        acc, sd, every = self._acc, self._sd_view, self.inner_steps
+
+        def before_law() -> bool:
+            """The F/T sum, the step count and, every ``inner_steps`` steps, the outer update."""
+            np.add(acc, sd, out=acc)
             self._nacc += 1
             self._count += 1
             if self._count >= every:
-                self._outer_update(data)  # a new command: the loop's target arguments again
-                sub_args = (sub_args[0], inner.quat_d, sub_args[2])
-                kernel_args = (*kernel_args[:1], inner.pos_d, *kernel_args[2:])
-            jac_site(m, data, jp, jr, sid)
-            sub_quat(*sub_args)
-            kernel(*kernel_args)
-            ctrl[:] = tau
-            step2(m, data)
-            if monitor is not None and monitor(i):
-                return
+                self._outer_update(data)  # a new command: the loop takes the new target
+                return True
+            return False
+
+        inner._run_loop(data, n, args, monitor, before_law)
 
     def __call__(self, data: mujoco.MjData) -> np.ndarray:
         """Compute and write ``data.ctrl`` at the Panda actuators; returns the torques (7,)."""

@@ -388,6 +388,21 @@ class CartesianImpedanceController(TorqueController):
         if args is None:
             super().run(data, n, monitor)
             return
+        self._run_loop(data, n, args, monitor)
+
+    def _run_loop(
+        self,
+        data: mujoco.MjData,
+        n: int,
+        args: tuple,
+        monitor: Callable[[int], bool] | None = None,
+        before_law: Callable[[], bool] | None = None,
+    ) -> None:
+        """The 1 kHz loop of :meth:`run` (and of the admittance controller's ``run``, whose outer
+        update goes in ``before_law``) on the :meth:`_loop_args` ``args``: per physics step
+        ``mj_step1``, then ``before_law()`` when given (True: the target ``pos_d`` / ``quat_d`` has
+        changed, the loop takes the new one), ``mj_jacSite``, ``mju_subQuat``, the kernel, the
+        ``ctrl`` copy, ``mj_step2`` and ``monitor(i)`` (stop when it returns True)."""
         (jp, jr, sid), sub_args, kernel_args, ctrl = args
         m, tau = self.model, self._tau
         step1, step2, jac_site, sub_quat = (
@@ -400,6 +415,9 @@ class CartesianImpedanceController(TorqueController):
         self.last_tau = tau
         for i in range(n):
             step1(m, data)
+            if before_law is not None and before_law():
+                sub_args = (sub_args[0], self.quat_d, sub_args[2])
+                kernel_args = (*kernel_args[:1], self.pos_d, *kernel_args[2:])
             jac_site(m, data, jp, jr, sid)
             sub_quat(*sub_args)
             kernel(*kernel_args)
