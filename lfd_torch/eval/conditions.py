@@ -352,8 +352,12 @@ def _snap_positions(req: ConditionRequest) -> list[EpisodeSpec]:
             seed = base + 1000 * j + i
             specs.append(EpisodeSpec("snap_positions", len(specs), seed, {"goal": (pos, 0.0)}, desc))
     return specs
+
+
 # seed 004's trunk conditions (trunk_retrieval, trunk_novel) register themselves on import
 from lfd_torch.sim.trunk import conditions as _trunk_conditions  # noqa: E402,F401
+
+
 # ---------------------------------------------------------------------------------- insert and rotate
 def insert_rotate_specs(
     env: Any, condition: str, n: int, base_seed: int, *, joint3: float | None = None

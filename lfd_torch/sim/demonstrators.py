@@ -567,7 +567,8 @@ def record_demonstrations(
 
     :param task: ``"pcb_insertion"``, ``"peg_in_hole"``, ``"snap_fit"`` or ``"insert_rotate"`` (seed 001's
         joint-space teacher, :func:`lfd_torch.sim.insert_rotate_teacher.record_insert_rotate_demonstrations`),
-        or ``"trunk_reach"`` / ``"trunk_track"`` (:func:`lfd_torch.sim.trunk.teacher.record_trunk_demonstrations`).
+        or ``"trunk_reach"`` / ``"trunk_track"``
+        (:func:`lfd_torch.sim.trunk.teacher.record_trunk_demonstrations`).
     :param n: number of demonstrations.
     :param seed: base seed; demonstration ``i`` uses ``seed + i`` (initial pose, style draws) -- where
         the task version checks the teacher's approach (PCB v1: ``approach_clearance``), a candidate

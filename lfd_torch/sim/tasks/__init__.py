@@ -66,7 +66,6 @@ from lfd_torch.sim.tasks.scenes import (
     snap_fit_scene,
 )
 from lfd_torch.sim.tasks.snap_fit import SnapFitEnv
-from lfd_torch.sim import trunk as _trunk  # noqa: E402,F401 - registers lfd_torch/TrunkReach-v0, TrunkTrack-v0 (seed 004)
 
 __all__ = [
     "AssemblyEnv",
@@ -101,9 +100,11 @@ __all__ = [
     "snap_fit_scene",
 ]
 
-# seed 001's insert-and-rotate task (issue 13), registered here
+# seed 001's insert-and-rotate task (issue 13), registered here; seed 004's trunk tasks
+# (lfd_torch/TrunkReach-v0, TrunkTrack-v0) register themselves when lfd_torch.sim.trunk is imported
 import gymnasium as _gym  # noqa: E402
 
+from lfd_torch.sim import trunk as _trunk  # noqa: E402,F401
 from lfd_torch.sim.tasks.insert_rotate import InsertRotateEnv  # noqa: E402
 from lfd_torch.sim.tasks.insert_rotate_scene import BayonetSpec, insert_rotate_scene  # noqa: E402
 
