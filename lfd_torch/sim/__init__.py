@@ -5,6 +5,8 @@ Importing this package registers the Gymnasium ids
 * ``lfd_torch/PCBInsertion-v0`` -> :class:`~lfd_torch.sim.tasks.PCBInsertionEnv` (seed 000),
 * ``lfd_torch/PCBInsertion-v1`` -> the same class with ``version="v1"`` (the fixture's lead-ins and
   margins, the assembly-zone speed limit; :mod:`lfd_torch.sim.tasks.pcb_insertion`),
+* ``lfd_torch/PCBInsertion-v2`` -> ``version="v2"`` (v1 with the teacher's hold at the seat and its
+  links' clearance check; registered in :mod:`lfd_torch.sim.tasks`),
 * ``lfd_torch/PegInHole-v0`` -> :class:`~lfd_torch.sim.tasks.PegInHoleEnv` (seed 003),
 * ``lfd_torch/SnapFit-v0`` -> :class:`~lfd_torch.sim.tasks.SnapFitEnv` (seed 002),
 

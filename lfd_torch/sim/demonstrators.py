@@ -21,7 +21,11 @@ corrupted wrench of the teaching pass for comparison.
 
 A demonstration ends at the first step at the goal (board seated, peg at depth, cover latched), as
 the episode does; ``record_demonstrations(..., hold_after_success=True)`` records the rest of the
-teacher's motion (the final press and hold) too.
+teacher's motion (the final press and hold) too. PCB task v2's teacher
+(:attr:`PCBInsertionEnv.teacher_seat_hold`) keeps recording its final press for 0.5 s of continuous
+seat after the first seated step, so the demonstration ends at the seat, not at the success threshold,
+and checks its robot's links against the fixed obstacles while approaching
+(:attr:`PCBInsertionEnv.robot_clearance`, the same discard-and-redo rule as the board's clearances).
 
 Recorded at ``fps`` (100 Hz): timestamps, joint positions / velocities / torques, EE pose, wrench
 (project convention: environment on part, world axes, moment about the EE site; the mean over the
@@ -43,7 +47,7 @@ from tqdm.auto import tqdm
 from lfd_torch.data.demonstration import Demonstration, DemonstrationSet, Pose
 from lfd_torch.geometry.quat_np import quat_slerp
 from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
-from lfd_torch.sim.tasks.pcb_insertion import PCBInsertionEnv
+from lfd_torch.sim.tasks.pcb_insertion import PCB_VERSIONS, PCBInsertionEnv
 from lfd_torch.sim.tasks.peg_in_hole import PegInHoleEnv
 from lfd_torch.sim.tasks.snap_fit import SnapFitEnv
 
@@ -106,11 +110,15 @@ class DemoStyle:
 #: the teacher of each PCB task version (:attr:`PCBInsertionEnv.version`): v0 the original one; v1 slows
 #: down near contact, below the task's 8 mm/s assembly-zone limit (4-5.3 mm/s mean from the pre-assembly
 #: pose on; the cubic segments peak at 1.5x their mean, <= 8 mm/s), and pauses 1 mm above the slide height
-#: to creep down the last millimetre at 1.5-2.5 mm/s, as a careful human does; every other draw as v0.
+#: to creep down the last millimetre at 1.5-2.5 mm/s, as a careful human does; every other draw as v0;
+#: v2 draws as v1.
 #: Tasks without versions use ``DemoStyle()``.
 TEACHER_STYLES: dict[str, DemoStyle] = {
     "v0": DemoStyle(),
     "v1": DemoStyle(assembly_speed=(0.004, 0.0053), switch_speed=(0.004, 0.0053), corner_creep=0.001),
+    # v2: v1's draws; the hold at the seat and the links' clearance check are task-version parameters
+    # (PCB_VERSIONS["v2"]: teacher_seat_hold, robot_clearance)
+    "v2": DemoStyle(assembly_speed=(0.004, 0.0053), switch_speed=(0.004, 0.0053), corner_creep=0.001),
 }
 
 
@@ -203,6 +211,13 @@ class ScriptedDemonstrator:
         #: measure the clearances to the task's features at every recorded step (the env must have
         #: ``feature_clearances``; default: where the task version checks the teacher's approach)
         self.measure_clearances = getattr(self.env, "approach_clearance", None) is not None
+        #: also measure the robot's links against the fixed obstacles while approaching (PCB v2)
+        self.measure_robot = getattr(self.env, "robot_clearance", None) is not None
+        #: seconds of continuous seat recorded after the first seated step (PCB v2; None: stop there,
+        #: unless the env does not terminate on success, when the whole reference is recorded)
+        self.seat_hold: float | None = getattr(self.env, "teacher_seat_hold", None)
+        if self.seat_hold is not None and self.env.cfg.terminate_on_success:
+            self.seat_hold = None  # the env ends the episode at the first seated step (v1's protocol)
 
     # ------------------------------------------------------------------ task scripts (fixture frame)
     def _start_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
@@ -357,7 +372,8 @@ class ScriptedDemonstrator:
         hand_ph = rng.uniform(0, 2 * np.pi, size=3)
         rec = _Recorder(env)
         rec.record(0, np.concatenate([env.initial_pose[0], env.initial_pose[1], np.zeros(7)]))
-        clear = _Clearances(env) if self.measure_clearances else None
+        clear = _Clearances(env, self.measure_robot) if self.measure_clearances else None
+        hold_steps = None if self.seat_hold is None else int(round(self.seat_hold * self.fps))
         body = int(env.model.geom_bodyid[env.driver.part_geoms[0]]) if env.driver.part_geoms.size else 0
         snap = None
         info: dict[str, Any] = {}
@@ -365,6 +381,7 @@ class ScriptedDemonstrator:
         for k in range(1, n_total + 1):
             p, q, phase, ff = ref(k * dt)
             actions.append(np.concatenate([p, q, ff, [float(phase)]]))
+        seated = 0  # consecutive seated steps (the v2 teacher's hold)
         for k in range(1, n_total + 1):
             t = k * dt
             a = actions[k - 1]
@@ -386,19 +403,22 @@ class ScriptedDemonstrator:
             rec.record(phase, a, info)
             if clear is not None and (phase == 0 or not self.replay):
                 clear.measure(phase)
-            if term or trunc:
+            seated = seated + 1 if info.get("success", False) else 0
+            if term or trunc or (hold_steps is not None and seated > hold_steps):
                 break
         teach_wrench = np.array([row[5] for row in rec.rows])
         teach_info = info
         if self.replay and snap is not None:
             env.restore(snap[0])
             rec.truncate(snap[1])
+            seated = 0
             for a in actions[n_switch:]:
                 _, _, term, trunc, info = env.step(a)
                 rec.record(int(a[13] > 0.5), a, info)
                 if clear is not None:
                     clear.measure(int(a[13] > 0.5))
-                if term or trunc:
+                seated = seated + 1 if info.get("success", False) else 0
+                if term or trunc or (hold_steps is not None and seated > hold_steps):
                     break
         n = len(rec.rows)
         tw = np.zeros((n, 6))
@@ -428,11 +448,17 @@ class _Clearances:
     features it does not touch on purpose -- the lip, the obstacles, and the pins until the board arrives
     over them (fixture x < -1 mm; afterwards its notches straddle them on purpose). The walls' lead-ins
     and sides (0.25 mm per side) and the seat are touched on purpose while assembling. Clearances up to
-    the env's ``clearance_range`` (10 mm) are resolved; farther ones read as that."""
+    the env's ``clearance_range`` (10 mm) are resolved; farther ones read as that.
 
-    def __init__(self, env: AssemblyEnv) -> None:
+    With ``robot`` (PCB v2) the approach also records ``"robot_obstacles"``: the smallest distance of the
+    robot's links to the fixed obstacles (:meth:`PCBInsertionEnv.robot_clearances`), and in
+    ``robot_pair`` the closest link / obstacle pair (``"link / obstacle"``; None beyond the range)."""
+
+    def __init__(self, env: AssemblyEnv, robot: bool = False) -> None:
         self.env = env
+        self.robot = robot
         self.mins: dict[str, dict[str, float]] = {"approach": {}, "assembly": {}}
+        self.robot_pair: str | None = None
 
     def measure(self, phase: int) -> None:
         env = self.env
@@ -445,9 +471,17 @@ class _Clearances:
         m = self.mins[key]
         for k, v in c.items():
             m[k] = min(m.get(k, math.inf), float(v))
+        if self.robot and phase == 0:
+            r = env.robot_clearances()  # type: ignore[attr-defined]
+            if r["clearance"] < m.get("robot_obstacles", math.inf):
+                m["robot_obstacles"] = float(r["clearance"])
+                self.robot_pair = None if r["link"] is None else f"{r['link']} / {r['obstacle']}"
 
-    def report(self) -> dict[str, dict[str, float]]:
-        return {k: dict(v) for k, v in self.mins.items()}
+    def report(self) -> dict[str, Any]:
+        out: dict[str, Any] = {k: dict(v) for k, v in self.mins.items()}
+        if self.robot:
+            out["robot_pair"] = self.robot_pair
+        return out
 
 
 class _Recorder:
@@ -562,6 +596,7 @@ def record_demonstrations(
     hold_after_success: bool = False,
     report: dict[str, Any] | None = None,
     approach_clearance: float | None = None,
+    robot_clearance: float | None = None,
 ) -> DemonstrationSet:
     """Record ``n`` human-like demonstrations of a task with the Panda (see the module docstring).
 
@@ -573,7 +608,10 @@ def record_demonstrations(
         the task version checks the teacher's approach (PCB v1: ``approach_clearance``), a candidate
         whose approach phase (before the pre-assembly pose) comes closer than that to any feature is
         discarded, as a human would redo it, and the next seed is tried (deterministic: the accepted
-        seeds are the first ``n`` of ``seed, seed + 1, ...`` that pass).
+        seeds are the first ``n`` of ``seed, seed + 1, ...`` that pass). PCB v2 also discards a candidate
+        whose robot links come closer than ``robot_clearance`` to a fixed obstacle while approaching
+        (:meth:`PCBInsertionEnv.robot_clearances`), and records a 0.5 s hold at the seat
+        (``teacher_seat_hold``: the demonstration ends 0.5 s of continuous seat after the first seated step).
     :param fps: recording rate [Hz].
     :param style: :class:`DemoStyle` (default: the task version's teacher, :func:`teacher_style`).
     :param replay: replay the assembling phase for a clean wrench (seed 000 sec. 3.1).
@@ -587,9 +625,13 @@ def record_demonstrations(
     :param report: a dict to fill with the teacher's report where clearances are measured: ``seeds``
         (accepted), ``discarded`` (``{"seed", "feature", "clearance"}`` per discarded candidate),
         ``clearances`` (per accepted demonstration ``{"approach": {group: m}, "assembly": {...}}``,
-        :meth:`PCBInsertionEnv.feature_clearances` groups), ``approach_clearance`` (the limit [m]).
+        :meth:`PCBInsertionEnv.feature_clearances` groups; PCB v2 adds ``approach["robot_obstacles"]``
+        and ``robot_pair``), ``approach_clearance`` (the limit [m]; PCB v2 also ``robot_clearance``;
+        a robot discard has ``feature = "robot_obstacles"`` and its ``pair``).
     :param approach_clearance: override of the task version's approach limit [m] (a variant of the
         teacher, not the task's; only where the task measures clearances).
+    :param robot_clearance: override of the task version's robot-link limit [m] (a variant of the
+        teacher; only where the task checks the robot's links, PCB v2).
     :returns: a :class:`DemonstrationSet` at ``fps`` with ``robot_type="panda"``; every demonstration
         carries its ``success`` flag (failed ones are kept, not filtered).
     """
@@ -609,10 +651,24 @@ def record_demonstrations(
         )
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")
-    config = {"terminate_on_success": not hold_after_success, **(env_kwargs or {})}
+    seat_hold = (
+        PCB_VERSIONS[(task_kwargs or {}).get("version", "v0")].get("teacher_seat_hold")
+        if task == "pcb_insertion" and (task_kwargs or {}).get("version", "v0") in PCB_VERSIONS
+        else None
+    )
+    config = {"terminate_on_success": not (hold_after_success or seat_hold is not None), **(env_kwargs or {})}
     env = make_demo_env(task, fps, task_kwargs, **config)
     demo = ScriptedDemonstrator(task, env, style, fps, replay)
+    if hold_after_success:
+        demo.seat_hold = None  # the whole rest of the teacher's motion
     limit = getattr(env, "approach_clearance", None)
+    robot_limit = getattr(env, "robot_clearance", None) if demo.measure_robot else None
+    if robot_clearance is not None:
+        if robot_limit is None:
+            raise ValueError(
+                f"robot_clearance: task {task!r} (this version) does not check the robot's links"
+            )
+        robot_limit = float(robot_clearance)
     if approach_clearance is not None:
         if limit is None:
             raise ValueError(f"approach_clearance: task {task!r} (this version) does not measure clearances")
@@ -628,9 +684,15 @@ def record_demonstrations(
             )
         rec = demo.demonstrate(s)
         c = rec.get("clearances")
-        if limit is not None and c is not None and c["approach"] and min(c["approach"].values()) < limit:
-            feature = min(c["approach"], key=c["approach"].get)
-            discarded.append({"seed": s, "feature": feature, "clearance": c["approach"][feature]})
+        board = {} if c is None else {k: v for k, v in c["approach"].items() if k != "robot_obstacles"}
+        robot = None if c is None else c["approach"].get("robot_obstacles")
+        if limit is not None and board and min(board.values()) < limit:
+            feature = min(board, key=board.get)
+            discarded.append({"seed": s, "feature": feature, "clearance": board[feature]})
+        elif robot_limit is not None and robot is not None and robot < robot_limit:
+            discarded.append(
+                {"seed": s, "feature": "robot_obstacles", "clearance": robot, "pair": c["robot_pair"]}
+            )
         else:
             demos.append(to_demonstration(rec))
             seeds.append(s)
@@ -642,4 +704,6 @@ def record_demonstrations(
     demo.env.close()
     if report is not None and demo.measure_clearances:
         report.update(seeds=seeds, discarded=discarded, clearances=clearances, approach_clearance=limit)
+        if robot_limit is not None:
+            report["robot_clearance"] = robot_limit
     return DemonstrationSet(demos, fps=fps, robot_type="panda")

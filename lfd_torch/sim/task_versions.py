@@ -5,8 +5,9 @@ demonstration seeds. :func:`pcb_parameters` collects them for the PCB task (the 
 pieces, the :class:`~lfd_torch.sim.tasks.scenes.PCBSpec`, contact parameters, the env's defaults and
 assembly-zone speed limit, the teacher's :class:`~lfd_torch.sim.demonstrators.DemoStyle` and approach
 clearance, the demonstration seeds of the experiments), and :func:`pcb_fingerprint` hashes them;
-``tests/sim/test_pcb_v1.py`` holds v1's hash, so a change to any of them fails a test and has to
-become a new version.
+``tests/sim/test_pcb_v1.py`` holds v1's hash and ``tests/sim/test_pcb_v2.py`` v2's, so a change to any
+of them fails a test and has to become a new version. v2 adds the teacher's robot-link clearance and
+its hold at the seat (:data:`~lfd_torch.sim.tasks.pcb_insertion.PCB_VERSION_KEYS_V2`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,12 @@ import json
 from typing import Any
 
 from lfd_torch.sim.demonstrators import TEACHER_STYLES
-from lfd_torch.sim.tasks.pcb_insertion import FEATURE_GROUPS, PCB_VERSIONS, PCBInsertionEnv
+from lfd_torch.sim.tasks.pcb_insertion import (
+    FEATURE_GROUPS,
+    PCB_VERSION_KEYS_V2,
+    PCB_VERSIONS,
+    PCBInsertionEnv,
+)
 
 __all__ = ["DEMONSTRATION_SEEDS", "pcb_parameters", "pcb_fingerprint"]
 
@@ -61,6 +67,9 @@ def pcb_parameters(version: str) -> dict[str, Any]:
             "clearance_range": env.clearance_range,
             "teacher": dataclasses.asdict(TEACHER_STYLES[version]),
             "demonstration_seeds": DEMONSTRATION_SEEDS,
+            # parameters a later version added: listed where a version has them, so the fingerprint of
+            # an earlier version stays the one it was frozen with
+            **{k: PCB_VERSIONS[version][k] for k in PCB_VERSION_KEYS_V2 if k in PCB_VERSIONS[version]},
         }
     finally:
         env.close()

@@ -153,15 +153,16 @@ def test_every_experiment_composes_as_a_sweep(experiment):
             assert str(params.seed) == "range(0,20)"  # >= 20 demonstration sets
         return
     methods = {"two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"}
-    if experiment == "two_phase_vs_tpgmm_v1":  # issue 10: the paper's K beside the BIC choice
+    if experiment in ("two_phase_vs_tpgmm_v1", "two_phase_vs_tpgmm_v2"):  # issue 10: the paper's K too
         methods |= {"two_phase_k8_5"}
     assert set(str(params.method).split(",")) == methods
     assert cfg.eval.conditions == ["retrieval", "novel_initial", "novel_goal"]
     assert cfg.dataset.n_demos == 9
-    # v0 experiments pin task v0 (the golden records), the v1 ones task v1
-    v1 = experiment.startswith("two_phase_vs_tpgmm_v1")
-    assert cfg.env.env_id == ("lfd_torch/PCBInsertion-v1" if v1 else "lfd_torch/PCBInsertion-v0")
-    if experiment in ("two_phase_vs_tpgmm", "two_phase_vs_tpgmm_v1"):
+    # v0 experiments pin task v0 (the golden records), the v1 / v2 ones task v1 / v2
+    version = next((v for v in ("v1", "v2") if experiment.startswith(f"two_phase_vs_tpgmm_{v}")), "v0")
+    assert cfg.env.env_id == f"lfd_torch/PCBInsertion-{version}"
+    assert cfg.env.task_kwargs.get("version", "v0") == version
+    if experiment in ("two_phase_vs_tpgmm", "two_phase_vs_tpgmm_v1", "two_phase_vs_tpgmm_v2"):
         assert (
             str(params.seed) == "range(5)" and cfg.eval.n_novel_initial >= 50 and cfg.eval.n_novel_goal >= 50
         )

@@ -115,3 +115,12 @@ if "lfd_torch/InsertRotate-v0" not in _gym.registry:
         disable_env_checker=True,
         order_enforce=True,
     )
+# PCB task v2 (issue 10: v1's teacher with a hold at the seat and its links' clearance check; frozen)
+if "lfd_torch/PCBInsertion-v2" not in _gym.registry:
+    _gym.register(
+        id="lfd_torch/PCBInsertion-v2",
+        entry_point="lfd_torch.sim.tasks.pcb_insertion:PCBInsertionEnv",
+        kwargs={"version": "v2"},
+        disable_env_checker=True,
+        order_enforce=True,
+    )

@@ -9,8 +9,13 @@ other, or a point on an edge of each; so the distance of two boxes is the smalle
 to the other solid box, exact by clamping in its frame) and (their 12 x 12 edge pairs, exact segment
 distances). A capsule is its segment swept by its radius: the distance of a box and a capsule is the
 smallest of (the segment's ends to the solid box) and (the segment to the 12 box edges), minus the
-radius. Overlapping boxes get the separating-axis penetration depth (negative). Everything is batched
-over pairs; :func:`aabb_gap` (a lower bound) picks the pairs worth computing.
+radius. Overlapping boxes get the separating-axis penetration depth (negative). A cylinder (the Panda's
+link 7 and its flange, PCB task v2's link clearances) has no such finite candidate set; its distance to a
+box is computed by alternating projections onto the two solids (both projections are closed-form; for
+disjoint convex sets the iterates converge to a closest pair) and certified by the separating plane
+through the last pair: the support functions of box and cylinder give a lower bound, and the value
+returned is that lower bound (conservative, within ``tol`` of the true distance once converged).
+Everything is batched over pairs; :func:`aabb_gap` (a lower bound) picks the pairs worth computing.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ __all__ = [
     "aabb_gap",
     "box_box_distance",
     "box_capsule_distance",
+    "box_cylinder_distance",
     "segment_distance",
     "point_box_distance",
 ]
@@ -131,6 +137,61 @@ def box_capsule_distance(a: Boxes, p: np.ndarray, q: np.ndarray, radius: np.ndar
     d_edge = segment_distance(pa, qa, p[:, None], q[:, None]).min(-1)
     d = np.where(_segment_hits_box(a, p, q), 0.0, np.minimum(d_end, d_edge))
     return d - np.asarray(radius, float)
+
+
+def _project_box(a: Boxes, y: np.ndarray) -> np.ndarray:
+    """The points of solid boxes ``a`` (N) closest to ``y`` (N, 3)."""
+    local = np.einsum("nji,nj->ni", a.r, y - a.c)
+    return a.c + np.einsum("nij,nj->ni", a.r, np.clip(local, -a.h, a.h))
+
+
+def _project_cylinder(c: np.ndarray, axis: np.ndarray, radius: np.ndarray, half: np.ndarray, x: np.ndarray):
+    """The points of solid cylinders (centres ``c`` (N, 3), unit axes (N, 3), radii, half lengths (N,))
+    closest to ``x`` (N, 3)."""
+    v = x - c
+    z = (v * axis).sum(-1)
+    rad = v - z[:, None] * axis
+    n = np.linalg.norm(rad, axis=-1)
+    scale = np.where(n > radius, radius / np.maximum(n, 1e-300), 1.0)
+    return c + np.clip(z, -half, half)[:, None] * axis + scale[:, None] * rad
+
+
+def box_cylinder_distance(
+    a: Boxes,
+    c: np.ndarray,
+    axis: np.ndarray,
+    radius: np.ndarray,
+    half: np.ndarray,
+    tol: float = 1e-7,
+    max_iter: int = 500,
+) -> np.ndarray:
+    """Lower bound [m] of the distance of box ``a[i]`` and the solid cylinder (centre ``c[i]`` (N, 3),
+    axis ``axis[i]`` (N, 3), ``radius[i]``, half length ``half[i]`` (N,)), within ``tol`` of the
+    distance when the alternating projections converge (module docstring); 0 where they touch or
+    overlap. (N,)"""
+    c = np.asarray(c, float)
+    axis = np.asarray(axis, float)
+    axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    radius, half = (
+        np.broadcast_to(np.asarray(radius, float), c.shape[:1]),
+        np.broadcast_to(np.asarray(half, float), c.shape[:1]),
+    )
+    y = _project_cylinder(c, axis, radius, half, a.c)
+    x = _project_box(a, y)
+    lower = np.zeros(c.shape[0])
+    for _ in range(max_iter):
+        y = _project_cylinder(c, axis, radius, half, x)
+        x = _project_box(a, y)
+        d = x - y
+        upper = np.linalg.norm(d, axis=-1)
+        n = d / np.maximum(upper, 1e-300)[:, None]  # from the cylinder towards the box
+        box_min = (n * a.c).sum(-1) - (np.abs(np.einsum("nk,nkj->nj", n, a.r)) * a.h).sum(-1)
+        na = (n * axis).sum(-1)
+        cyl_max = (n * c).sum(-1) + half * np.abs(na) + radius * np.sqrt(np.maximum(0.0, 1.0 - na * na))
+        lower = np.where(upper > 1e-12, np.maximum(box_min - cyl_max, 0.0), 0.0)
+        if np.all(upper - lower <= tol):
+            break
+    return lower
 
 
 def aabb_gap(c1: np.ndarray, e1: np.ndarray, c2: np.ndarray, e2: np.ndarray) -> np.ndarray:

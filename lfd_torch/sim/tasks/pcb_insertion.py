@@ -33,6 +33,13 @@ Task versions (``version``; a published version is frozen, a change is a new ver
   board is guided), at the pin noses and flanks during the drop over the pins, on the standoffs
   (the seat) and in the final press; the nominal path clears the pin tops, the lip, the walls' tops
   and every obstacle by >= 0.5 mm.
+* **v2** (``lfd_torch/PCBInsertion-v2``): v1's geometry, contact parameters, speed limit, teacher draws
+  and demonstration seeds, with the teacher's two fixes of v1's measured flaws (README, "PCB task v2"):
+  it records its final press until the board has been seated for 0.5 s (``teacher_seat_hold``; v1's
+  demonstrations end at the first seated step, at the 0.3 mm success threshold, and the assembling
+  TP-GMR's plan ended 0.2-0.56 mm above the seat), and its approach keeps the robot's links >= 0.5 mm
+  from the fixed obstacles (``robot_clearance``, :meth:`PCBInsertionEnv.robot_clearances`; closer
+  demonstrations are redone like v1's close board approaches).
 """
 
 from __future__ import annotations
@@ -49,14 +56,20 @@ import numpy as np
 
 from lfd_torch.geometry.quat_np import quat_to_matrix
 from lfd_torch.sim.tasks.base import AssemblyEnv, TaskConfig, quat_from_axis_angle, quat_mul
-from lfd_torch.sim.tasks.clearance import Boxes, aabb_gap, box_box_distance, box_capsule_distance
+from lfd_torch.sim.tasks.clearance import (
+    Boxes,
+    aabb_gap,
+    box_box_distance,
+    box_capsule_distance,
+    box_cylinder_distance,
+)
 from lfd_torch.sim.tasks.contact import STIFF_CONTACT, ContactParams
 from lfd_torch.sim.tasks.monitor import FixtureZone
 from lfd_torch.sim.tasks.scenes import PCBSpec, SceneSpec, pcb_insertion_scene
 from lfd_torch.sim.tasks.scenes.common import floating_scene_xml
 from lfd_torch.sim.tasks.scenes.pcb import PCB_V1
 
-__all__ = ["PCBInsertionEnv", "PinMargins", "PCB_VERSIONS", "FEATURE_GROUPS"]
+__all__ = ["PCBInsertionEnv", "PinMargins", "PCB_VERSIONS", "PCB_VERSION_KEYS_V2", "FEATURE_GROUPS"]
 
 #: the task versions and what they fix (the module docstring): geometry, the assembly-zone speed
 #: limit [m/s] (None: none) and the teacher's minimum approach clearance [m] (None: not checked)
@@ -64,8 +77,22 @@ PCB_VERSIONS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
     {
         "v0": MappingProxyType({"pcb": PCBSpec(), "assembly_speed_limit": None, "approach_clearance": None}),
         "v1": MappingProxyType({"pcb": PCB_V1, "assembly_speed_limit": 0.008, "approach_clearance": 0.0005}),
+        # v2 = v1 + the teacher's two fixes of v1's measured flaws (module docstring): its links keep
+        # >= 0.5 mm from the fixed obstacles while approaching, and it records a hold at the seat [s]
+        "v2": MappingProxyType(
+            {
+                "pcb": PCB_V1,
+                "assembly_speed_limit": 0.008,
+                "approach_clearance": 0.0005,
+                "robot_clearance": 0.0005,
+                "teacher_seat_hold": 0.5,
+            }
+        ),
     }
 )
+
+#: the keys a later version added to :data:`PCB_VERSIONS` (absent = None in the earlier versions)
+PCB_VERSION_KEYS_V2: tuple[str, ...] = ("robot_clearance", "teacher_seat_hold")
 
 #: the fixture / scene features whose clearance to the board is measured
 #: (:meth:`PCBInsertionEnv.feature_clearances`), by geom-name prefix
@@ -106,8 +133,8 @@ class PCBInsertionEnv(AssemblyEnv):
     :param pcb: full :class:`PCBSpec` (overrides ``clearance`` and the version's geometry).
     :param pre_assembly_height: height of the board bottom above the case walls at the pre-assembly
         pose [m].
-    :param version: ``"v0"`` or ``"v1"`` (:data:`PCB_VERSIONS`, module docstring): the geometry, the
-        speed limit and the teacher's approach clearance of that task version.
+    :param version: ``"v0"``, ``"v1"`` or ``"v2"`` (:data:`PCB_VERSIONS`, module docstring): the
+        geometry, the speed limit and the teacher's clearances / hold of that task version.
     :param assembly_speed_limit: override of the version's assembly-zone speed limit [m/s] (None: the
         version's; ``0`` or ``inf``: no limit) -- a variant of the task, not the task.
     """
@@ -152,9 +179,16 @@ class PCBInsertionEnv(AssemblyEnv):
         self.assembly_speed_limit: float | None = None if not limit or math.isinf(limit) else float(limit)
         #: the teacher's minimum clearance to every feature while approaching [m] (None: not checked)
         self.approach_clearance: float | None = v["approach_clearance"]
+        #: the teacher's minimum clearance of the robot's links to the fixed obstacles while approaching
+        #: [m] (:meth:`robot_clearances`; None: not checked, v0 / v1)
+        self.robot_clearance: float | None = v.get("robot_clearance")
+        #: how long [s] the teacher keeps recording with the board seated after the first seated step
+        #: (None: the demonstration ends at that step, v0 / v1)
+        self.teacher_seat_hold: float | None = v.get("teacher_seat_hold")
         super().__init__(config, render_mode, **kwargs)
         self._limit_step = None if self.assembly_speed_limit is None else self.assembly_speed_limit * self.dt
         self._make_feature_pairs()
+        self._make_robot_pairs()
 
     def _make_scene(self) -> SceneSpec:
         return pcb_insertion_scene(self.pcb, self.contact)
@@ -256,6 +290,73 @@ class PCBInsertionEnv(AssemblyEnv):
         self._clear_caps = np.array([g for g in group if int(m.geom_type[g]) == cap_t], dtype=np.int64)
         self._clear_box_group = np.array([group[g] for g in self._clear_boxes], dtype=np.int64)
         self._clear_cap_group = np.array([group[g] for g in self._clear_caps], dtype=np.int64)
+
+    def _make_robot_pairs(self) -> None:
+        """The robot-link / fixed-obstacle geom pairs of :meth:`robot_clearances`: every robot collision
+        geom (capsules and cylinders) against every geom named ``obstacle_*`` (the camera post, the camera,
+        the cable duct; boxes) and the table (except the links bolted to it: link 0 and link 1)."""
+        m = self.model
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(m.ngeom)]
+        robot = [int(g) for g in self.driver.robot_geoms]
+        obstacles = [g for g in range(m.ngeom) if names[g].startswith(("obstacle_", "table"))]
+        box_t = int(mujoco.mjtGeom.mjGEOM_BOX)
+        kinds = {int(mujoco.mjtGeom.mjGEOM_CAPSULE): 0, int(mujoco.mjtGeom.mjGEOM_CYLINDER): 1}
+        base = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in ("panda_link0", "panda_link1")}
+        pairs = []
+        for o in obstacles:
+            if int(m.geom_type[o]) != box_t:
+                raise ValueError(f"robot clearances: obstacle geom {names[o]!r} is not a box")
+            for g in robot:
+                if int(m.geom_type[g]) not in kinds:
+                    raise ValueError(
+                        f"robot clearances: robot geom {names[g]!r} is not a capsule or cylinder"
+                    )
+                if names[o].startswith("table") and int(m.geom_bodyid[g]) in base:
+                    continue
+                pairs.append((g, o, kinds[int(m.geom_type[g])]))
+        p = np.array(pairs, dtype=np.int64).reshape(-1, 3)
+        self._robot_pairs = p
+        self._robot_pair_names = [(names[g], names[o]) for g, o, _ in pairs]
+        self._robot_obstacles = sorted({names[o] for o in obstacles})
+        self._robot_data = mujoco.MjData(m)
+
+    def robot_clearances(self, distmax: float | None = None) -> dict[str, Any]:
+        """Smallest distance [m] of the robot's collision geoms (links, flange, tool) to the fixed
+        obstacles (:meth:`_make_robot_pairs`) at the current joint positions: ``{"clearance": m, "link":
+        geom name, "obstacle": geom name}`` of the closest pair (capped at ``distmax``, default
+        :attr:`clearance_range`; then ``link`` / ``obstacle`` are None). Capsule-box distances are exact,
+        cylinder-box ones a certified lower bound within 0.1 um (:mod:`~lfd_torch.sim.tasks.clearance`);
+        touching or overlapping reads <= 0. The link poses come from forward kinematics of the current
+        ``qpos`` in a separate ``MjData`` (the simulation state is not touched)."""
+        m, d = self.model, self._robot_data
+        d.qpos[:] = self.data.qpos
+        mujoco.mj_kinematics(m, d)
+        cap = self.clearance_range if distmax is None else float(distmax)
+        g, o, kind = self._robot_pairs.T
+        xmat = d.geom_xmat.reshape(-1, 3, 3)
+        gc, ga = d.geom_xpos[g], xmat[g][:, :, 2]
+        rad, half = m.geom_size[g, 0], m.geom_size[g, 1]
+        oc, orot, oh = d.geom_xpos[o], xmat[o], m.geom_size[o]
+        ge = np.abs(ga) * half[:, None] + rad[:, None]  # the capsule's world AABB (covers the cylinder's)
+        oe = np.einsum("nij,nj->ni", np.abs(orot), oh)
+        near = np.flatnonzero(aabb_gap(gc, ge, oc, oe) < cap)
+        dist = np.full(len(g), cap)
+        caps = near[kind[near] == 0]
+        if caps.size:
+            axis = ga[caps] * half[caps, None]
+            dist[caps] = box_capsule_distance(
+                Boxes(oc[caps], orot[caps], oh[caps]), gc[caps] - axis, gc[caps] + axis, rad[caps]
+            )
+        cyls = near[kind[near] == 1]
+        if cyls.size:
+            dist[cyls] = box_cylinder_distance(
+                Boxes(oc[cyls], orot[cyls], oh[cyls]), gc[cyls], ga[cyls], rad[cyls], half[cyls]
+            )
+        k = int(np.argmin(dist))
+        if dist[k] >= cap:
+            return {"clearance": cap, "link": None, "obstacle": None}
+        link, obstacle = self._robot_pair_names[k]
+        return {"clearance": float(dist[k]), "link": link, "obstacle": obstacle}
 
     def feature_clearances(
         self,
