@@ -20,10 +20,11 @@ joined in. Prints a markdown table (mm, mm/s).
     python experiments/pin_margins.py --teacher outputs/two_phase_vs_tpgmm_v1/multirun
 
 prints the teacher's report of every demonstration set found under a sweep directory (the
-``dataset.teacher.json`` each job writes where the task version measures clearances, PCB v1): per set
+``dataset.teacher.json`` each job writes where the task version measures clearances, PCB v1 / v2): per set
 the smallest clearance of its demonstrations to each feature group while approaching and, for the
 features not touched on purpose, while assembling (lip, obstacles, pins until the board is over them),
-and the candidates discarded for an approach closer than the limit.
+and the candidates discarded for an approach closer than the limit; for PCB v2 also the robot links'
+smallest distance to the fixed obstacles while approaching, with its link / obstacle pair.
 """
 
 from __future__ import annotations
@@ -142,13 +143,15 @@ def teacher_table(sweep: Path) -> list[str]:
         raise FileNotFoundError(f"no */seed_*/dataset.teacher.json under {sweep}")
     groups = ["pins", "walls", "lip", "seat", "obstacles"]
     late = ["pins", "lip", "obstacles"]
+    # PCB v2: the robot's links to the fixed obstacles while approaching (and the closest pair)
+    links = any("robot_clearance" in r for r in reports.values())
     lines = [
         "| set | demos | discarded | "
         + " | ".join(f"approach: {g}" for g in groups)
         + " | "
         + " | ".join(f"assembling: {g}" for g in late)
-        + " |",
-        "|---:|---:|---|" + "---:|" * (len(groups) + len(late)),
+        + (" | approach: robot links (closest pair) |" if links else " |"),
+        "|---:|---:|---|" + "---:|" * (len(groups) + len(late)) + ("---|" if links else ""),
     ]
     for seed, r in sorted(reports.items()):
         cl = r["clearances"]
@@ -158,13 +161,18 @@ def teacher_table(sweep: Path) -> list[str]:
             ", ".join(f"{d['seed']} ({d['feature']} {1e3 * d['clearance']:.2f})" for d in r["discarded"])
             or "0"
         )
-        lines.append(
+        row = (
             f"| {seed} | {len(cl)} | {disc} | "
             + " | ".join(f"{1e3 * v:.2f}" for v in app)
             + " | "
             + " | ".join(f"{1e3 * v:.2f}" for v in asm)
             + " |"
         )
+        if links:
+            k = int(np.argmin([c["approach"]["robot_obstacles"] for c in cl]))
+            pair = cl[k].get("robot_pair") or "-"
+            row += f" {1e3 * cl[k]['approach']['robot_obstacles']:.2f} ({pair}, demo {k}) |"
+        lines.append(row)
     return lines
 
 

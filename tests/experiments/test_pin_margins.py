@@ -99,3 +99,43 @@ def test_teacher_table_reports_each_set(tmp_path: Path) -> None:
     cells = [c.strip() for c in lines[2].strip("|").split("|")]
     assert cells[:3] == ["1", "2", "1001 (obstacles 0.30)"]
     assert cells[4] == "7.50" and cells[8] == "0.40" and cells[9] == "0.46"
+
+
+def test_teacher_table_reports_the_robot_links_on_v2(tmp_path: Path) -> None:
+    """PCB v2's report adds the robot links' smallest distance to the fixed obstacles and its pair."""
+    import json
+
+    sys.path.insert(0, str(ROOT / "experiments"))
+    from pin_margins import teacher_table
+
+    groups = {"pins": 0.02, "walls": 0.008, "lip": 0.01, "seat": 0.01, "obstacles": 0.01}
+    asm = {"pins": 0.0004, "lip": 0.00047, "obstacles": 0.006}
+    rep = {
+        "seeds": [0, 2],
+        "discarded": [
+            {
+                "seed": 1,
+                "feature": "robot_obstacles",
+                "clearance": 0.0002,
+                "pair": "panda_link7_col0 / obstacle_camera",
+            }
+        ],
+        "clearances": [
+            {"approach": {**groups, "robot_obstacles": 0.01}, "assembly": asm, "robot_pair": None},
+            {
+                "approach": {**groups, "robot_obstacles": 0.0015},
+                "assembly": asm,
+                "robot_pair": "panda_link7_col0 / obstacle_camera",
+            },
+        ],
+        "approach_clearance": 0.0005,
+        "robot_clearance": 0.0005,
+    }
+    d = tmp_path / "two_phase" / "seed_0"
+    d.mkdir(parents=True)
+    (d / "dataset.teacher.json").write_text(json.dumps(rep))
+    lines = teacher_table(tmp_path)
+    assert lines[0].endswith("| approach: robot links (closest pair) |")
+    cells = [c.strip() for c in lines[2].strip("|").split("|")]
+    assert cells[2] == "1 (robot_obstacles 0.20)"
+    assert cells[-1] == "1.50 (panda_link7_col0 / obstacle_camera, demo 1)"
