@@ -246,9 +246,9 @@ def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
 def test_quick_experiment_command_line(run_cli, tmp_path):
     """The README's main job: the quick sweep of all methods ends with the table and plots."""
     t0 = time.perf_counter()
-    proc = run_cli("experiment=two_phase_vs_tpgmm_v1_quick", timeout=1800)
+    proc = run_cli("experiment=two_phase_vs_tpgmm_v2_quick", timeout=1800)
     wall = time.perf_counter() - t0
-    sweep = tmp_path / "out" / "two_phase_vs_tpgmm_v1_quick" / "multirun"
+    sweep = tmp_path / "out" / "two_phase_vs_tpgmm_v2_quick" / "multirun"
     table = (sweep / "comparison.md").read_text()
     for m in ("two_phase", "tpgmm_k8", "tpgmm_k13", "tpgmm_bic"):
         (path,) = (sweep / m / "seed_0").rglob("results.json")
