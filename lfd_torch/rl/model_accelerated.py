@@ -8,8 +8,10 @@ into hooks) and overrides three things, nothing else:
   (:class:`lfd_torch.gp.DynamicsGP`, ``(s, a) -> s' - s``, 12 -> 7) is refitted on the latest
   ``gp_window`` (400, sec. 5.1; the paper gives the number, not which ones: we take the latest) real
   transitions of the replay buffer, warm-started from the previous fit. Replay observations are the
-  env's units (float64); stored actions are SB3's scaled ``[-1, 1]`` actions and are unscaled to the
-  env's desired wrench (N, Nm) before they reach the GP or the reward.
+  env's units (float64) -- or, with ``SACConfig.observation_scale`` (the ``sac_scaled`` setting),
+  the env's units times that scale, which is divided out again -- and stored actions are SB3's scaled
+  ``[-1, 1]`` actions, unscaled to the env's desired wrench (N, Nm) before they reach the GP or the
+  reward.
 * :meth:`ModelAcceleratedSAC.critic_target_values` -- the lambda-return (eq. 29) of the n-step targets
   (eq. 28), ``n = horizon`` (4), ``lambda = lam`` (0.8). The ``i = 0`` term is the stored real
   transition ``(s_t, a_t, r_t, s_t+1, d_t)`` (so ``y^0`` is plain SAC's TD(0) target); from ``s_t+1`` on
@@ -58,7 +60,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -73,7 +75,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from lfd_torch.gp import DynamicsGP
 from lfd_torch.rl.checkpoint import load_checkpoint, save_checkpoint
 from lfd_torch.rl.episodes import EpisodeTracker
-from lfd_torch.rl.sac import SAC, UPDATE_KEYS, SACAgent, SACConfig
+from lfd_torch.rl.sac import SAC, UPDATE_KEYS, SACAgent, SACConfig, ScaledObservation
 
 __all__ = ["ModelAccelerationConfig", "ModelAcceleratedSAC", "PegReward", "SACGPAgent", "lambda_return"]
 
@@ -212,6 +214,11 @@ class ModelAcceleratedSAC(SAC):
     :param acceleration: :class:`ModelAccelerationConfig` (or a mapping of its fields).
     :param reward_fn: the task's reward / termination / state consistency on predicted states
         (default: :meth:`PegReward.from_env` of the env).
+    :param observation_scale: the per-component factors (7,) the env's observations were multiplied by
+        before SB3 saw them (:class:`lfd_torch.rl.sac.ScaledObservation`, ``SACConfig.observation_scale``);
+        the replay buffer, actor and critics then hold the scaled state, while the GP is fitted and
+        :class:`PegReward` evaluated in the env's units (states are divided by the scale on the way in
+        and multiplied on the way out). None: the env's units throughout.
 
     :ivar gp: the :class:`~lfd_torch.gp.DynamicsGP`; :ivar dynamics: ``x (B, 12) -> Delta s (B, 7)``
         used by the rollouts (default ``gp.predict_mean``; a test puts the true dynamics here).
@@ -222,6 +229,7 @@ class ModelAcceleratedSAC(SAC):
         *args: Any,
         acceleration: ModelAccelerationConfig | Mapping[str, Any] | None = None,
         reward_fn: PegReward | None = None,
+        observation_scale: Sequence[float] | None = None,
         **kwargs: Any,
     ) -> None:
         if acceleration is None or isinstance(acceleration, Mapping):
@@ -249,16 +257,39 @@ class ModelAcceleratedSAC(SAC):
         low, high = self.action_space.low, self.action_space.high  # type: ignore[union-attr]
         self._a_low = torch.as_tensor(low, dtype=torch.float64, device=self.device)
         self._a_half = torch.as_tensor((high - low) / 2.0, dtype=torch.float64, device=self.device)
+        self._obs_scale: torch.Tensor | None = None
+        if observation_scale is not None:
+            sc = torch.as_tensor(np.asarray(observation_scale, dtype=np.float64), device=self.device)
+            if sc.shape != tuple(self.observation_space.shape or ()):  # type: ignore[union-attr]
+                raise ValueError(
+                    f"observation_scale has shape {tuple(sc.shape)} but the observation space is "
+                    f"{self.observation_space}"
+                )
+            if not bool(torch.isfinite(sc).all() and (sc > 0).all()):
+                raise ValueError(
+                    f"observation_scale must be positive finite factors, got {observation_scale!r}"
+                )
+            self._obs_scale = sc
 
     # ------------------------------------------------------------------ units
     def env_action(self, scaled: torch.Tensor) -> torch.Tensor:
         """SB3's scaled action in ``[-1, 1]`` (B, 5) -> the env's desired wrench (B, 5) float64."""
         return self._a_low + (scaled.to(torch.float64) + 1.0) * self._a_half
 
+    def env_observation(self, obs: torch.Tensor) -> torch.Tensor:
+        """SB3's (possibly scaled) observations (B, 7) -> the env's units (B, 7) float64."""
+        obs = obs.to(torch.float64)
+        return obs if self._obs_scale is None else obs / self._obs_scale
+
+    def sb3_observation(self, obs: torch.Tensor) -> torch.Tensor:
+        """The env's units (B, 7) -> SB3's (possibly scaled) observations (B, 7) float64."""
+        obs = obs.to(torch.float64)
+        return obs if self._obs_scale is None else obs * self._obs_scale
+
     # ------------------------------------------------------------------ the GP
     def latest_transitions(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The latest ``n`` (or fewer) real transitions of the replay buffer, oldest first:
-        observations (k, 7), actions in env units (k, 5), next observations (k, 7)."""
+        """The latest ``n`` (or fewer) real transitions of the replay buffer, oldest first, in the
+        env's units: observations (k, 7), actions (k, 5), next observations (k, 7)."""
         rb = self.replay_buffer
         assert rb is not None
         size = rb.buffer_size if rb.full else rb.pos
@@ -267,6 +298,9 @@ class ModelAcceleratedSAC(SAC):
         obs = np.asarray(rb.observations[idx, 0], dtype=np.float64)
         nxt = np.asarray(rb.next_observations[idx, 0], dtype=np.float64)
         act = self.policy.unscale_action(np.asarray(rb.actions[idx, 0], dtype=np.float64))
+        if self._obs_scale is not None:
+            sc = self._obs_scale.cpu().numpy()
+            obs, nxt = obs / sc, nxt / sc
         return obs, np.asarray(act, dtype=np.float64), nxt
 
     def refit_model(self) -> dict[str, Any]:
@@ -278,14 +312,15 @@ class ModelAcceleratedSAC(SAC):
     def model_step(
         self, s: torch.Tensor, a_scaled: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """One predicted transition: ``s`` (B, 7) float64, ``a_scaled`` (B, 5) in ``[-1, 1]`` ->
-        ``(s' (B, 7) float64, r (B,) float64, done (B,) bool)``."""
-        s = s.to(torch.float64)
+        """One predicted transition: ``s`` (B, 7) as SB3 sees it (scaled by ``observation_scale`` if
+        set), ``a_scaled`` (B, 5) in ``[-1, 1]`` -> ``(s' (B, 7) float64 as SB3 sees it, r (B,) float64,
+        done (B,) bool)``; the GP and the reward work in the env's units."""
+        s = self.env_observation(s)
         x = torch.cat([s, self.env_action(a_scaled)], dim=-1)
         s_next = self.reward_fn.consistent(s, s + self.dynamics(x))
         r, done = self.reward_fn(s, x[:, s.shape[1] :], s_next)
         self._round["model_steps"] = self._round.get("model_steps", 0) + 1
-        return s_next, r, done
+        return self.sb3_observation(s_next), r, done
 
     # ------------------------------------------------------------------ hooks
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
@@ -452,17 +487,22 @@ class SACGPAgent(SACAgent):
         self.model: ModelAcceleratedSAC | None = None
 
     def build(self, env: gym.Env) -> ModelAcceleratedSAC:
-        """The :class:`ModelAcceleratedSAC` for ``env`` (wrapped as in :meth:`SACAgent.build`); the
+        """The :class:`ModelAcceleratedSAC` for ``env`` (wrapped as in :meth:`SACAgent.build`, with
+        :class:`~lfd_torch.rl.sac.ScaledObservation` when ``config.observation_scale`` is set); the
         reward on predicted states takes N_max, H and the limits from ``env``."""
         torch.set_num_threads(self.config.torch_threads)
         self.tracker = EpisodeTracker(env, seed=self.seed)
+        env_sb3: gym.Env = Monitor(self.tracker)
+        if self.config.observation_scale is not None:
+            env_sb3 = ScaledObservation(env_sb3, self.config.observation_scale)
         self.model = ModelAcceleratedSAC(
             "MlpPolicy",
-            Monitor(self.tracker),
+            env_sb3,
             seed=self.seed,
             verbose=0,
             acceleration=self.acceleration,
             reward_fn=PegReward.from_env(env),
+            observation_scale=self.config.observation_scale,
             **self.config.sb3_kwargs(),
         )
         if self.config.log_dir is not None:

@@ -312,3 +312,45 @@ def test_agent_trains_records_counts_and_checkpoints_the_model(tmp_path):
     other = SACGPAgent(cfg, acceleration={"horizon": 3}, seed=1)
     with pytest.raises(ValueError, match="another acceleration config"):
         other.load_checkpoint(agent.checkpoint_path, env=_short_env())
+
+
+def test_observation_scale_trains_on_the_scaled_state_while_the_gp_and_reward_see_env_units():
+    """With ``observation_scale`` (the sac_scaled setting) the actor, critics and replay buffer use the
+    scaled state, as plain SAC's do; the GP is fitted and the reward evaluated in the env's units."""
+    from lfd_torch.eval.method import Budget
+    from lfd_torch.rl.model_accelerated import SACGPAgent
+
+    scale = np.array([1 / 70] * 3 + [1 / 4] * 2 + [1 / 0.03] * 2)
+    agent = SACGPAgent(
+        {**_SMALL, "observation_scale": scale.tolist()},
+        acceleration={"horizon": 2, "imagination": 1, "gp_iterations": 5},
+        seed=2,
+    )
+    recorders: list[_Recorder] = []
+    agent.learn(lambda: recorders.append(_Recorder(_short_env())) or recorders[-1], None, Budget(episodes=3))
+    m = agent.model
+    rb = m.replay_buffer
+    stored = rb.observations[: rb.pos, 0]
+    raw = np.array([o for o, _, _ in recorders[0].seen])  # the env's own observations, env units
+    assert len(raw) == rb.pos
+    env = _short_env()
+    obs, _ = env.reset(seed=5)
+    ref, _ = m.predict(obs * scale, deterministic=True)
+    np.testing.assert_array_equal(agent.act(obs), ref)  # act and training see the same (scaled) state
+    env.close()
+    # the buffer holds the scaled state; the GP's training inputs are the env's units
+    np.testing.assert_allclose(stored, raw * scale, rtol=1e-12, atol=1e-15)
+    obs_env, _, _ = m.latest_transitions(rb.pos)
+    np.testing.assert_allclose(obs_env, raw, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(m.gp.state()["x"][:, :7].numpy(), raw, rtol=1e-12, atol=1e-15)
+    # a model step on scaled states: the GP and PegReward on the env-unit state, the result scaled back
+    s = torch.as_tensor(stored[:6])
+    a = torch.as_tensor(rb.actions[:6, 0], dtype=torch.float32)
+    s_next, r, d = m.model_step(s, a)
+    s_env = s / torch.as_tensor(scale)
+    x = torch.cat([s_env, m.env_action(a)], dim=-1)
+    s_next_env = m.reward_fn.consistent(s_env, s_env + m.gp.predict_mean(x))
+    r_ref, d_ref = m.reward_fn(s_env, x[:, 7:], s_next_env)
+    torch.testing.assert_close(s_next, s_next_env * torch.as_tensor(scale))
+    torch.testing.assert_close(r, r_ref)
+    assert torch.equal(d, d_ref)
