@@ -30,13 +30,21 @@ FAST_DEFAULT = {
     "ddpg_snap_fit_quick": ("ddpg",),
     "ddpg_snap_fit": ("ddpg",),
     "sac_gp_peg_quick": ("sac_gp",),
+    "sac_gp_peg_quick_scaled": ("sac_gp_scaled",),
     "corrections_insert_rotate_quick": ("corrections",),
     "trunk_point_to_point_quick": ("trunk_quaternion",),
 }
 #: experiments on the peg-in-hole (seed 003): no demonstrations, a training stage, the angle grid
-PEG = ("sac_peg", "sac_peg_quick", "sac_peg_scaled", "sac_gp_peg", "sac_gp_peg_quick")
+PEG = (
+    "sac_peg",
+    "sac_peg_quick",
+    "sac_peg_scaled",
+    "sac_gp_peg",
+    "sac_gp_peg_quick",
+    "sac_gp_peg_quick_scaled",
+)
 #: the SAC-family methods (a training stage with periodic evaluation)
-SAC_METHODS = ("sac", "sac_scaled", "sac_gp")
+SAC_METHODS = ("sac", "sac_scaled", "sac_gp", "sac_gp_scaled")
 #: seed 001's corrections experiments: demonstrations recorded by the run, a correction loop, one start
 CORR = ("corrections_insert_rotate", "corrections_insert_rotate_quick")
 CORR_FAST = [

@@ -81,6 +81,15 @@ def test_sac_gp_yaml_is_plain_sac_table1_plus_the_acceleration_defaults():
     assert (a.horizon, a.lam, a.imagination, a.gp_window) == (4, 0.8, 3, 400)  # Table 1, sec. 5.1
 
 
+def test_sac_gp_scaled_yaml_is_sac_gp_with_sac_scaled_settings():
+    gp = _build(_compose("method=sac_gp", "env=peg_in_hole", "seed=3").method)
+    scaled = _build(_compose("method=sac_scaled", "env=peg_in_hole", "seed=3").method)
+    agent = _build(_compose("method=sac_gp_scaled", "env=peg_in_hole", "seed=3").method)
+    assert agent.name == "sac_gp_scaled" and agent.seed == 3
+    assert asdict(agent.config) == asdict(scaled.config)  # alpha_0 0.005 and the state scale
+    assert agent.acceleration == gp.acceleration
+
+
 def test_sac_gp_experiments_compose_and_validate():
     from lfd_torch.eval.config import validate_config
 

@@ -1,0 +1,580 @@
+"""Why model-accelerated SAC (``sac_gp``) drives the peg out of the envelope in the quick run: the
+measurements behind the README's note (GP section, "Why sac_gp leaves the envelope").
+
+Sub-command ``train``: an instrumented :class:`~lfd_torch.rl.model_accelerated.SACGPAgent` run on
+``PegInHole-v0`` with the quick experiment's settings (``conf/method/sac_gp.yaml``, 12 episodes, seed 0;
+``--set`` / ``--accel`` override :class:`~lfd_torch.rl.sac.SACConfig` /
+:class:`~lfd_torch.rl.model_accelerated.ModelAccelerationConfig` fields). After every episode's update
+round it reads the whole replay buffer (the env's transitions only; the buffer does not wrap in these
+runs) and records, in the env's units:
+
+* **GP error on held-out transitions**: the GP as fitted *before* the latest episode (a snapshot kept
+  from the previous round) on that episode's transitions -- one-step RMSE of ``s'`` per state
+  dimension against "no change" (``s' = s``), and the 4-step open-loop error along the episode with
+  the executed actions; predicted states made consistent with eq. 6 as in the rollouts.
+* **Reward on predicted states**: :class:`PegReward` on the real ``s'`` against the stored reward (it
+  must agree except at ``left_workspace``), and on the GP's ``s'`` (reward error, termination
+  confusion against the real outcome of each transition).
+* **Targets on the same batch** (the whole buffer): plain SAC's ``y^0``, each n-step target ``y^k``
+  (k = 1..4) and the lambda-return ``y^lambda``, overall and split by the real transition's
+  successor (terminal by the envelope / other terminal / the step before an envelope exit / the
+  rest); the current critic's Q on the buffer actions beside them.
+* **Imagined transitions**: for the buffer's states and the current policy's actions, how often the
+  model's termination fires per step of a 4-step rollout, against the real per-step termination
+  rate by outcome; Q of the imagined transitions and their targets against the real ones; the share
+  of predicted states outside the range of the real states.
+* **Actor**: alpha, mean ``log pi``, the deterministic action at a fixed start state and over the
+  buffer's states (env units, ``|(f_x, f_y)|``), and ``--eval`` real evaluation episodes of the
+  deterministic actor from fixed training-distribution starts (outcome, steps, actions), each with
+  the model's closed-loop prediction of the same episode (the actor acting on predicted states).
+
+Sub-command ``summary DIR`` tabulates the ``train_*.json`` files of ``DIR`` per round (actor drift,
+Q against its targets, termination rates, evaluation outcomes) and pools the GP's held-out error
+(``--out`` writes it as JSON).
+
+The run writes ``--out`` (one small JSON) and skips a run whose output exists (``--force`` reruns):
+each variant is one resumable piece. Run from the repository root with ``PYTHONPATH=$PWD``, one torch
+thread, e.g. ``python experiments/sac_gp_diagnose.py train --out results/sac_gp_diagnosis/train_seed0.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+from collections import Counter
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+
+from lfd_torch.eval.method import Budget
+from lfd_torch.rl.model_accelerated import ModelAcceleratedSAC, SACGPAgent
+from lfd_torch.rl.sac import SAC
+from lfd_torch.sim.tasks import PegInHoleEnv
+
+DIMS = ["f_x", "f_y", "f_z", "m_x", "m_y", "p_z", "dp_z"]
+UNITS = ["N", "N", "N", "Nm", "Nm", "mm", "mm"]
+TO_UNITS = np.array([1, 1, 1, 1, 1, 1e3, 1e3])  # p_z, dp_z reported in mm
+
+
+def _make_env() -> PegInHoleEnv:
+    return PegInHoleEnv(force_limit=70.0)
+
+
+def _outcome(rec: dict[str, Any]) -> str:
+    if rec["success"]:
+        return "success"
+    if rec["failure_reason"] == "left_workspace":
+        return "left_workspace:" + rec["extras"].get("failure_detail", "").split(" ")[1]
+    return str(rec["failure_reason"])
+
+
+def _r(x: Any, nd: int = 4) -> Any:
+    """Rounded floats for a small JSON."""
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [_r(v, nd) for v in np.asarray(x).tolist()]
+    return round(float(x), nd)
+
+
+# ------------------------------------------------------------------------------------ buffer
+def _buffer(m: ModelAcceleratedSAC, outcomes: list[str]) -> dict[str, Any]:
+    """The replay buffer's transitions in env units, with each transition's episode and the label of its
+    successor: ``env_exit`` (the transition ends the episode at the envelope), ``terminal`` (success or
+    force), ``timeout``, ``pre_exit`` (the next transition ends at the envelope), ``other``."""
+    rb = m.replay_buffer
+    assert rb is not None and not rb.full, "the diagnosis assumes the buffer has not wrapped"
+    n = rb.pos
+    obs_sb3 = np.asarray(rb.observations[:n, 0], np.float64)
+    nxt_sb3 = np.asarray(rb.next_observations[:n, 0], np.float64)
+    obs = m.env_observation(torch.as_tensor(obs_sb3)).numpy()
+    nxt = m.env_observation(torch.as_tensor(nxt_sb3)).numpy()
+    a_scaled = np.asarray(rb.actions[:n, 0], np.float64)
+    rew = np.asarray(rb.rewards[:n, 0], np.float64)
+    done = np.asarray(rb.dones[:n, 0], np.float64)
+    tout = np.asarray(rb.timeouts[:n, 0], np.float64)
+    ends = np.flatnonzero((done > 0) | (tout > 0))
+    ep = np.searchsorted(ends, np.arange(n))  # episode index of each transition
+    label = np.array(["other"] * n, dtype=object)
+    for k, e in enumerate(ends):
+        o = outcomes[k]
+        label[e] = (
+            "timeout" if tout[e] > 0 else ("env_exit" if o.startswith("left_workspace") else "terminal")
+        )
+        if o.startswith("left_workspace") and e > 0 and ep[e - 1] == k:
+            label[e - 1] = "pre_exit"
+    return {
+        "n": n,
+        "obs": obs,
+        "nxt": nxt,
+        "obs_sb3": obs_sb3,
+        "nxt_sb3": nxt_sb3,
+        "a_scaled": a_scaled,
+        "a_env": np.asarray(m.policy.unscale_action(a_scaled), np.float64),
+        "rew": rew,
+        "done": done * (1 - tout),
+        "ep": ep,
+        "label": label,
+        "n_episodes_complete": len(ends),
+    }
+
+
+def _samples(b: dict[str, Any], idx: np.ndarray) -> ReplayBufferSamples:
+    t = lambda x: torch.as_tensor(x[idx], dtype=torch.float64)  # noqa: E731
+    return ReplayBufferSamples(
+        observations=t(b["obs_sb3"]),
+        actions=t(b["a_scaled"]).to(torch.float32),
+        next_observations=t(b["nxt_sb3"]),
+        dones=t(b["done"]).reshape(-1, 1),
+        rewards=t(b["rew"]).reshape(-1, 1),
+    )
+
+
+def _model_next(
+    m: ModelAcceleratedSAC, gp_predict: Any, s: torch.Tensor, a_env: torch.Tensor
+) -> torch.Tensor:
+    """The GP's successor (consistent with eq. 6) of ``s`` (B, 7) under env-unit actions (B, 5)."""
+    x = torch.cat([s, a_env], dim=-1)
+    return m.reward_fn.consistent(s, s + gp_predict(x))
+
+
+# ------------------------------------------------------------------------------------ GP error
+def _gp_heldout(m: ModelAcceleratedSAC, gp_prev: Any, b: dict[str, Any], episode: int) -> dict[str, Any]:
+    """One-step and 4-step error of the previous round's GP on episode ``episode``'s transitions."""
+    idx = np.flatnonzero(b["ep"] == episode)
+    s = torch.as_tensor(b["obs"][idx])
+    a = torch.as_tensor(b["a_env"][idx])
+    s1 = torch.as_tensor(b["nxt"][idx])
+    with torch.no_grad():
+        pred = _model_next(m, gp_prev.predict_mean, s, a)
+        _, var = gp_prev.predict(torch.cat([s, a], -1))
+    err = (pred - s1).numpy() * TO_UNITS
+    nochange = (s - s1).numpy() * TO_UNITS
+    nochange[:, 6] = s1[:, 6].numpy() * 1e3  # "no change" of the state means dp_z' = 0
+    sd = np.sqrt(var.numpy()) * TO_UNITS
+    raw_err = ((s + gp_prev.predict_mean(torch.cat([s, a], -1))) - s1).numpy() * TO_UNITS
+    out: dict[str, Any] = {
+        "episode": int(episode),
+        "n": len(idx),
+        "gp_n_train": int(gp_prev.n_train),
+        "rmse_1step": _r(np.sqrt((err**2).mean(0))),
+        "rmse_nochange": _r(np.sqrt((nochange**2).mean(0))),
+        "within_2sd": _r((np.abs(raw_err) <= 2 * sd + 1e-12).mean(0), 3),
+    }
+    # 4-step open-loop along the episode with the executed actions
+    k = 4
+    if len(idx) > k:
+        starts = np.arange(len(idx) - k)
+        st = s[starts]
+        with torch.no_grad():
+            for j in range(k):
+                st = _model_next(m, gp_prev.predict_mean, st, a[starts + j])
+        e4 = (st - s1[starts + k - 1]).numpy() * TO_UNITS
+        base4 = (s[starts] - s1[starts + k - 1]).numpy() * TO_UNITS
+        out["rmse_4step"] = _r(np.sqrt((e4**2).mean(0)))
+        out["rmse_4step_nochange"] = _r(np.sqrt((base4**2).mean(0)))
+        out["n_4step"] = int(len(starts))
+    return out
+
+
+# ------------------------------------------------------------------------------------ reward
+def _reward_check(m: ModelAcceleratedSAC, gp_prev: Any, b: dict[str, Any], idx: np.ndarray) -> dict[str, Any]:
+    """PegReward on real and on predicted successors against the env's stored reward."""
+    s = torch.as_tensor(b["obs"][idx])
+    a = torch.as_tensor(b["a_env"][idx])
+    s1 = torch.as_tensor(b["nxt"][idx])
+    r_real, d_real = m.reward_fn(s, a, s1)
+    with torch.no_grad():
+        s1p = _model_next(m, gp_prev.predict_mean, s, a)
+    r_pred, d_pred = m.reward_fn(s, a, s1p)
+    rew = b["rew"][idx]
+    lab = b["label"][idx]
+    diff = np.abs(r_real.numpy() - rew)
+    mism = diff > 1e-6  # the buffer stores rewards in float32
+    out: dict[str, Any] = {
+        "n": len(idx),
+        "real_state_mismatch_by_label": dict(Counter(str(x) for x in lab[mism])),
+        "real_state_max_abs_diff_except_env_exit": float(diff[lab != "env_exit"].max()),
+        "pred_reward_rmse": _r(np.sqrt(((r_pred.numpy() - rew) ** 2).mean())),
+        "pred_reward_rmse_nonterminal": _r(
+            np.sqrt(((r_pred.numpy() - rew)[b["done"][idx] == 0] ** 2).mean())
+        ),
+    }
+    conf: dict[str, dict[str, int]] = {}
+    for lbl in ("env_exit", "terminal", "timeout", "pre_exit", "other"):
+        sel = lab == lbl
+        if sel.any():
+            conf[lbl] = {"n": int(sel.sum()), "model_terminates": int(d_pred.numpy()[sel].sum())}
+    out["model_termination_by_real_label"] = conf
+    return out
+
+
+# ------------------------------------------------------------------------------------ targets
+def _targets(m: ModelAcceleratedSAC, b: dict[str, Any], idx: np.ndarray) -> dict[str, Any]:
+    """y^0, y^k (k = 1..horizon), y^lambda and Q on the same batch, overall and by successor label."""
+    batch = _samples(b, idx)
+    alpha = torch.exp(m.log_ent_coef.detach())
+    acc = m.acceleration
+    n = max(acc.horizon, 4)
+    ys: dict[str, np.ndarray] = {}
+    with torch.no_grad():
+        torch.manual_seed(123)
+        ys["y0"] = SAC.critic_target_values(m, batch, alpha).reshape(-1).double().numpy()
+        for k in range(1, n + 1):
+            m.acceleration = replace(acc, horizon=k, lam=1.0)
+            torch.manual_seed(123)
+            ys[f"y{k}"] = m.critic_target_values(batch, alpha).reshape(-1).double().numpy()
+        m.acceleration = replace(acc, horizon=n, lam=acc.lam)
+        torch.manual_seed(123)
+        ys["ylam"] = m.critic_target_values(batch, alpha).reshape(-1).double().numpy()
+        m.acceleration = acc
+        q = torch.min(torch.cat(m.critic(batch.observations, batch.actions), 1), 1).values.double().numpy()
+    lab = b["label"][idx]
+    out: dict[str, Any] = {"alpha": _r(alpha.item()), "q_buffer_mean": _r(q.mean())}
+    for name, y in ys.items():
+        out[name + "_mean"] = _r(y.mean())
+    out["ylam_minus_y0_mean"] = _r((ys["ylam"] - ys["y0"]).mean())
+    by: dict[str, dict[str, Any]] = {}
+    for lbl in ("env_exit", "terminal", "pre_exit", "other", "timeout"):
+        sel = lab == lbl
+        if sel.any():
+            by[lbl] = {"n": int(sel.sum()), "q": _r(q[sel].mean())}
+            by[lbl].update({k: _r(v[sel].mean()) for k, v in ys.items()})
+    out["by_label"] = by
+    return out
+
+
+# ------------------------------------------------------------------------------------ imagination
+def _imagined(m: ModelAcceleratedSAC, b: dict[str, Any], idx: np.ndarray) -> dict[str, Any]:
+    """Termination rate of model rollouts under the current policy vs real termination rates; Q and
+    targets of virtual transitions (as built in ``after_gradient_step``) vs real ones."""
+    s0 = torch.as_tensor(b["obs_sb3"][idx])
+    lo, hi = b["obs_sb3"].min(0), b["obs_sb3"].max(0)
+    alive = torch.ones(len(idx), dtype=torch.bool)
+    step_rate, outside = [], []
+    alpha = torch.exp(m.log_ent_coef.detach())
+    with torch.no_grad():
+        torch.manual_seed(321)
+        a, _ = m.actor.action_log_prob(s0)
+        s1, r1, d1 = m.model_step(s0, a)
+        virtual = ReplayBufferSamples(
+            observations=s0,
+            actions=a,
+            next_observations=s1,
+            dones=d1.double().reshape(-1, 1),
+            rewards=r1.reshape(-1, 1),
+        )
+        q_virtual = torch.min(torch.cat(m.critic(s0, a), 1), 1).values.double()
+        y_virtual = m.critic_target_values(virtual, alpha).reshape(-1).double()
+        s = s0
+        for _ in range(4):
+            a, _ = m.actor.action_log_prob(s)
+            s, _, d = m.model_step(s, a)
+            step_rate.append(float((d & alive).sum()) / max(int(alive.sum()), 1))
+            out_rng = ((s.numpy() < lo - 1e-9) | (s.numpy() > hi + 1e-9)).any(1)
+            outside.append(float(out_rng[alive.numpy()].mean()) if alive.any() else 0.0)
+            alive = alive & ~d
+        r_batch = _samples(b, idx)
+        y_real = m.critic_target_values(r_batch, alpha).reshape(-1).double()
+    lab = b["label"][idx]
+    real_rate = {
+        "all_terminal": float(b["done"][idx].mean()),
+        "env_exit": float((lab == "env_exit").mean()),
+        "terminal_success_or_force": float((lab == "terminal").mean()),
+    }
+    return {
+        "model_termination_rate_per_step": _r(step_rate),
+        "model_rollout_alive_after_4": _r(float(alive.double().mean())),
+        "real_termination_rate_per_step": {k: _r(v) for k, v in real_rate.items()},
+        "predicted_outside_real_range": _r(outside),
+        "virtual_reward_mean": _r(r1.mean()),
+        "real_reward_mean": _r(b["rew"][idx].mean()),
+        "q_virtual_mean": _r(q_virtual.mean()),
+        "y_virtual_mean": _r(y_virtual.mean()),
+        "y_real_mean": _r(y_real.mean()),
+        "virtual_done_rate": _r(d1.double().mean()),
+    }
+
+
+# ------------------------------------------------------------------------------------ actor
+def _actor(m: ModelAcceleratedSAC, b: dict[str, Any], start_obs: np.ndarray) -> dict[str, Any]:
+    with torch.no_grad():
+        s = torch.as_tensor(b["obs_sb3"])
+        a_det = m.actor(s, deterministic=True).numpy()
+        _, logp = m.actor.action_log_prob(s)
+        s0 = m.sb3_observation(torch.as_tensor(start_obs[None]))
+        a0 = m.actor(s0, deterministic=True).numpy()
+        q0 = torch.min(torch.cat(m.critic(s0, torch.as_tensor(a0)), 1), 1).values.item()
+    a_env = m.policy.unscale_action(a_det)
+    fxy = np.linalg.norm(a_env[:, :2], axis=1)
+    return {
+        "alpha": _r(float(torch.exp(m.log_ent_coef.detach()))),
+        "logp_mean": _r(logp.mean()),
+        "start_action": _r(m.policy.unscale_action(a0)[0], 3),
+        "q_start": _r(q0),
+        "buffer_action_mean": _r(a_env.mean(0), 3),
+        "buffer_fxy_mean": _r(fxy.mean(), 3),
+        "buffer_fxy_max": _r(fxy.max(), 3),
+        "buffer_executed_fxy_mean": _r(np.linalg.norm(b["a_env"][:, :2], axis=1).mean(), 3),
+    }
+
+
+def _eval_episodes(m: ModelAcceleratedSAC, env: PegInHoleEnv, n: int) -> list[dict[str, Any]]:
+    """Deterministic-actor episodes from fixed starts, each with the model's closed-loop prediction."""
+    out = []
+    for k in range(n):
+        obs, _ = env.reset(seed=90_000 + k)
+        s_pred = m.sb3_observation(torch.as_tensor(obs[None], dtype=torch.float64))
+        acts, real_states, pred_states, pred_done = [], [obs.copy()], [obs.copy()], None
+        done, steps, info = False, 0, {}
+        while not done:
+            with torch.no_grad():
+                a = m.actor(m.sb3_observation(torch.as_tensor(obs[None])), deterministic=True).numpy()
+            a_env = m.policy.unscale_action(a)[0]
+            obs, _, term, trunc, info = env.step(a_env)
+            done = term or trunc
+            acts.append(a_env)
+            real_states.append(obs.copy())
+            if steps < 8:  # the model's closed-loop prediction of the same episode (8 steps at most)
+                with torch.no_grad():
+                    ap = m.actor(s_pred, deterministic=True)
+                    s_pred, _, dp = m.model_step(s_pred, ap)
+                pred_states.append(m.env_observation(s_pred)[0].numpy().copy())
+                if pred_done is None and bool(dp[0]):
+                    pred_done = steps + 1
+            steps += 1
+        acts_a = np.asarray(acts)
+        reason = "success" if info["success"] else str(info["failure_reason"])
+        if reason == "left_workspace":
+            reason += ":" + str(info.get("failure_detail", "")).split(" ")[1]
+        kk = min(len(pred_states), len(real_states))
+        out.append(
+            {
+                "outcome": reason,
+                "n_steps": steps,
+                "action_mean": _r(acts_a.mean(0), 3),
+                "fxy_max": _r(np.linalg.norm(acts_a[:, :2], axis=1).max(), 3),
+                "real_pz_mm": _r(np.asarray(real_states)[:kk, 5] * 1e3, 3),
+                "pred_pz_mm": _r(np.asarray(pred_states)[:kk, 5] * 1e3, 3),
+                "real_fz": _r(np.asarray(real_states)[:kk, 2], 2),
+                "pred_fz": _r(np.asarray(pred_states)[:kk, 2], 2),
+                "pred_terminates_at_step": pred_done,
+            }
+        )
+    return out
+
+
+# ------------------------------------------------------------------------------------ train
+def train(
+    episodes: int, seed: int, overrides: dict[str, Any], accel: dict[str, Any], n_eval: int
+) -> dict[str, Any]:
+    """Instrumented sac_gp run (see the module docstring)."""
+    torch.set_num_threads(1)
+    probe = _make_env()
+    start_obs, _ = probe.reset(seed=0)
+    probe.close()
+    eval_env = _make_env()
+    cfg = {"progress": False, "log_dir": None, "checkpoint_dir": None, "eval_every": 1, **overrides}
+    agent = SACGPAgent(cfg, acceleration=accel, seed=seed)
+    rows: list[dict[str, Any]] = []
+    state: dict[str, Any] = {"gp_prev": None, "rounds_seen": 0}
+    t0 = time.perf_counter()
+
+    def _read_out(m: ModelAcceleratedSAC, a: SACGPAgent, row: dict[str, Any]) -> None:
+        b = _buffer(m, [_outcome(r.as_dict()) for r in a.records])
+        idx = np.arange(b["n"])
+        row["losses"] = {k: _r(np.mean(m.update_history[k][-50:])) for k in ("critic_loss", "actor_loss")}
+        if m.imagined_history["critic_loss"]:
+            row["imagined_losses"] = {
+                k: _r(np.mean(m.imagined_history[k][-150:])) for k in ("critic_loss", "actor_loss")
+            }
+        if state["gp_prev"] is not None:
+            row["gp_heldout"] = _gp_heldout(m, state["gp_prev"], b, b["n_episodes_complete"] - 1)
+            row["reward"] = _reward_check(m, state["gp_prev"], b, idx)
+        row["targets"] = _targets(m, b, idx)
+        row["imagined"] = _imagined(m, b, idx)
+        row["actor"] = _actor(m, b, start_obs)
+        if n_eval > 0:
+            row["eval"] = _eval_episodes(m, eval_env, n_eval)
+        state["gp_prev"] = copy.deepcopy(m.gp)
+
+    def hook(a: SACGPAgent, n_done: int) -> None:
+        m = a.model
+        assert m is not None
+        rec = a.records[-1].as_dict()
+        row: dict[str, Any] = {
+            "episode": n_done - 1,
+            "outcome": _outcome(rec),
+            "return": _r(rec["return"]),
+            "n_steps": rec["n_steps"],
+            "n_updates": int(m._n_updates),
+            "n_imagined": int(m.n_imagined_updates),
+            "wall_s": _r(time.perf_counter() - t0, 1),
+        }
+        if m._n_updates > 0 and len(m.round_log) > state["rounds_seen"]:
+            state["rounds_seen"] = len(m.round_log)
+            # the read-out must not change the run: its own torch RNG stream, the round's counters kept
+            saved_round = dict(m._round)
+            with torch.random.fork_rng():
+                _read_out(m, a, row)
+            m._round = saved_round
+        rows.append(row)
+        msg = f"ep {row['episode']:3d} {row['outcome']:26s} n {row['n_steps']:2d} R {row['return']:+.2f}"
+        if "actor" in row:
+            t = row["targets"]
+            msg += (
+                f" alpha {row['actor']['alpha']:.3f} a0 {row['actor']['start_action']}"
+                f" y0 {t['y0_mean']:+.2f} ylam {t['ylam_mean']:+.2f} Q {t['q_buffer_mean']:+.2f}"
+                f" model-term/step {row['imagined']['model_termination_rate_per_step']}"
+                f" real {row['imagined']['real_termination_rate_per_step']['all_terminal']:.3f}"
+            )
+            if "eval" in row:
+                msg += " eval " + ",".join(f"{e['outcome']}/{e['n_steps']}" for e in row["eval"])
+            if "gp_heldout" in row:
+                g = row["gp_heldout"]
+                msg += f"\n      gp 1-step rmse {g['rmse_1step']} no-change {g['rmse_nochange']}"
+        print(msg, flush=True)
+
+    agent.evaluation_hook = hook
+    try:
+        agent.learn(_make_env, None, Budget(episodes=episodes))
+    finally:
+        eval_env.close()
+    return {
+        "seed": seed,
+        "episodes": episodes,
+        "sac_overrides": overrides,
+        "acceleration": accel,
+        "start_obs": _r(start_obs, 6),
+        "units": dict(zip(DIMS, UNITS, strict=True)),
+        "rows": rows,
+    }
+
+
+# ------------------------------------------------------------------------------------ summary
+def summary(directory: Path) -> dict[str, Any]:
+    """Per run and round: actor drift, Q / targets, termination rates, evaluation; GP error pooled."""
+    out: dict[str, Any] = {}
+    for f in sorted(directory.glob("train_*.json")):
+        d = json.loads(f.read_text())
+        rounds = []
+        gp_err: list[np.ndarray] = []
+        gp_base: list[np.ndarray] = []
+        gp4: list[np.ndarray] = []
+        gp4_base: list[np.ndarray] = []
+        caught = [0, 0]
+        for r in d["rows"]:
+            if "targets" not in r:
+                continue
+            t, im, ac = r["targets"], r["imagined"], r["actor"]
+            bl = t["by_label"]
+            a0 = np.asarray(ac["start_action"])
+            rounds.append(
+                {
+                    "episode": r["episode"],
+                    "updates_real": r["n_updates"],
+                    "updates_all": r["n_updates"] + r["n_imagined"],
+                    "alpha": ac["alpha"],
+                    "start_action": ac["start_action"],
+                    "start_fxy": _r(np.linalg.norm(a0[:2]), 3),
+                    "buffer_fxy_mean": ac["buffer_fxy_mean"],
+                    "q_buffer": t["q_buffer_mean"],
+                    "y0": t["y0_mean"],
+                    "ylam": t["ylam_mean"],
+                    "q_env_exit": bl.get("env_exit", {}).get("q"),
+                    "target_env_exit": bl.get("env_exit", {}).get("y0"),
+                    "q_other": bl.get("other", {}).get("q"),
+                    "virtual_done_rate": im["virtual_done_rate"],
+                    "real_done_rate": im["real_termination_rate_per_step"]["all_terminal"],
+                    "critic_loss_real": r["losses"]["critic_loss"],
+                    "eval": [e["outcome"] for e in r.get("eval", [])],
+                }
+            )
+            g = r.get("gp_heldout")
+            if g is not None:
+                w = g["n"]
+                gp_err.append(np.asarray(g["rmse_1step"]) ** 2 * w)
+                gp_base.append(np.asarray(g["rmse_nochange"]) ** 2 * w)
+                if "rmse_4step" in g:
+                    w4 = g["n_4step"]
+                    gp4.append(np.asarray(g["rmse_4step"]) ** 2 * w4)
+                    gp4_base.append(np.asarray(g["rmse_4step_nochange"]) ** 2 * w4)
+            rw = r.get("reward")
+            if rw is not None:
+                lab = rw["model_termination_by_real_label"].get("terminal")
+                if lab is not None:
+                    caught[0] += lab["model_terminates"]
+                    caught[1] += lab["n"]
+        res: dict[str, Any] = {"acceleration": d["acceleration"], "sac": d["sac_overrides"], "rounds": rounds}
+        if gp_err:
+            res["gp_heldout_1step_rmse_ratio_to_nochange"] = dict(
+                zip(DIMS, _r(np.sqrt(np.sum(gp_err, 0) / np.sum(gp_base, 0)), 3), strict=True)
+            )
+        if gp4:
+            res["gp_heldout_4step_rmse_ratio_to_nochange"] = dict(
+                zip(DIMS, _r(np.sqrt(np.sum(gp4, 0) / np.sum(gp4_base, 0)), 3), strict=True)
+            )
+        res["real_success_or_force_terminations_the_model_predicts"] = caught
+        out[f.stem] = res
+        print(f.stem, d["acceleration"], d["sac_overrides"])
+        for x in rounds:
+            print(
+                f"  ep {x['episode']:2d} upd {x['updates_all']:4d} a0 {x['start_action']} |fxy| "
+                f"{x['start_fxy']:.2f} Q {x['q_buffer']:+.2f} Q_exit {x['q_env_exit']}"
+                f" (y {x['target_env_exit']})"
+                f" y0 {x['y0']:+.2f} ylam {x['ylam']:+.2f} done virt/real {x['virtual_done_rate']:.3f}/"
+                f"{x['real_done_rate']:.3f} eval {x['eval']}"
+            )
+        for k in ("gp_heldout_1step_rmse_ratio_to_nochange", "gp_heldout_4step_rmse_ratio_to_nochange"):
+            if k in res:
+                print("  ", k, res[k])
+        print("   model predicts real success/force terminations:", caught)
+    return out
+
+
+def _parse_set(items: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for it in items:
+        k, _, v = it.partition("=")
+        if not _:
+            raise ValueError(f"expected key=json_value, got {it!r}")
+        out[k] = json.loads(v)
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("train")
+    t.add_argument("--episodes", type=int, default=12)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--set", nargs="*", default=[], help="SACConfig overrides key=json_value")
+    t.add_argument("--accel", nargs="*", default=[], help="ModelAccelerationConfig overrides key=json_value")
+    t.add_argument("--eval", type=int, default=3, help="deterministic evaluation episodes per round")
+    t.add_argument("--out", type=Path, required=True)
+    t.add_argument("--force", action="store_true", help="rerun even if --out exists")
+    sm = sub.add_parser("summary", help="tables over the train_*.json files of a directory")
+    sm.add_argument("directory", type=Path)
+    sm.add_argument("--out", type=Path, default=None)
+    args = p.parse_args()
+    if args.cmd == "summary":
+        res = summary(args.directory)
+        if args.out is not None:
+            args.out.write_text(json.dumps(res, indent=1))
+            print("wrote", args.out)
+        return
+    if args.out.exists() and not args.force:
+        print(f"{args.out} exists (use --force to rerun)")
+        return
+    res = train(args.episodes, args.seed, _parse_set(args.set), _parse_set(args.accel), args.eval)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(res, indent=1))
+    print("wrote", args.out)
+
+
+if __name__ == "__main__":
+    main()
