@@ -311,7 +311,11 @@ def _actor(m: ModelAcceleratedSAC, b: dict[str, Any], start_obs: np.ndarray) -> 
         q0 = torch.min(torch.cat(m.critic(s0, torch.as_tensor(a0)), 1), 1).values.item()
     a_env = m.policy.unscale_action(a_det)
     fxy = np.linalg.norm(a_env[:, :2], axis=1)
+    g_ent, g_q = _actor_pull(m, s0)
     return {
+        "start_grad_entropy_term": _r(g_ent, 5),
+        "start_grad_q_term": _r(g_q, 5),
+        "start_grad_ratio_q_to_entropy": _r(np.linalg.norm(g_q) / max(np.linalg.norm(g_ent), 1e-12), 4),
         "alpha": _r(float(torch.exp(m.log_ent_coef.detach()))),
         "logp_mean": _r(logp.mean()),
         "start_action": _r(m.policy.unscale_action(a0)[0], 3),
@@ -321,6 +325,33 @@ def _actor(m: ModelAcceleratedSAC, b: dict[str, Any], start_obs: np.ndarray) -> 
         "buffer_fxy_max": _r(fxy.max(), 3),
         "buffer_executed_fxy_mean": _r(np.linalg.norm(b["a_env"][:, :2], axis=1).mean(), 3),
     }
+
+
+def _actor_pull(m: ModelAcceleratedSAC, s0: torch.Tensor, n: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """Gradients of the actor loss ``alpha log pi(a|s0) - min Q(s0, a)`` (reparameterised, ``n`` samples)
+    with respect to the Gaussian's mean (pre-tanh, (5,)) at the start state, split into the entropy
+    term (its tanh correction pulls the mean to 0, the centre of the action box) and the Q term."""
+    with torch.no_grad():
+        mean, log_std, _ = m.actor.get_action_dist_params(s0.to(torch.float32))
+    alpha = float(torch.exp(m.log_ent_coef.detach()))
+    gen = torch.Generator().manual_seed(7)
+    eps = torch.randn((n, mean.shape[1]), generator=gen)
+    out = []
+    for term in ("entropy", "q"):
+        mu = mean.detach().repeat(n, 1).requires_grad_(True)
+        std = log_std.detach().exp().repeat(n, 1)
+        u = mu + std * eps
+        a = torch.tanh(u)
+        if term == "entropy":  # SB3's squashed Gaussian log-likelihood (epsilon 1e-6)
+            logp = torch.distributions.Normal(mu, std).log_prob(u).sum(-1)
+            logp = logp - torch.log(1 - a**2 + 1e-6).sum(-1)
+            loss = alpha * logp.mean()
+        else:
+            s_rep = s0.to(torch.float32).repeat(n, 1)
+            loss = -torch.min(torch.cat(m.critic(s_rep, a), 1), 1).values.mean()
+        (g,) = torch.autograd.grad(loss, mu)
+        out.append(g.sum(0).numpy())  # d(mean over samples)/d(mean of the Gaussian)
+    return out[0], out[1]
 
 
 def _eval_episodes(m: ModelAcceleratedSAC, env: PegInHoleEnv, n: int) -> list[dict[str, Any]]:

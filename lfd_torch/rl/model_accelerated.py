@@ -25,6 +25,8 @@ into hooks) and overrides three things, nothing else:
   from :class:`PegReward`; each virtual batch gets a full SAC update (critics, actor, entropy
   coefficient, target critics) whose critic target is again the lambda-return (line 14) with the
   virtual transition as its ``i = 0`` term. Virtual transitions are never stored in the replay buffer.
+  ``imagined_update='critic'`` (a documented variant, not Algorithm 1) steps only the critics there, so
+  the actor and the entropy coefficient are updated once per real update, as in plain SAC.
 
 Termination inside a model rollout and masking: a predicted state that is terminal under the task's
 rule (:meth:`PegReward.terminal`: depth reached, ``p_z >= H``, or the force / moment outside the
@@ -68,9 +70,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+import torch.nn.functional as F
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.utils import polyak_update
 
 from lfd_torch.gp import DynamicsGP
 from lfd_torch.rl.checkpoint import load_checkpoint, save_checkpoint
@@ -173,6 +177,9 @@ class ModelAccelerationConfig:
     :param gp_window: real transitions the GP is fitted on (the latest ones).
     :param gp_iterations: L-BFGS iterations of the first GP fit; :param gp_warm_iterations: of each refit.
     :param gp_dtype: ``"float64"`` or ``"float32"`` (fit and cache).
+    :param imagined_update: what an imagined update steps: ``"full"`` (Algorithm 1 line 15: critics,
+        actor, entropy coefficient, target critics) or ``"critic"`` (critics and target critics only,
+        so the actor and the entropy coefficient get one update per real update, as in plain SAC).
     """
 
     horizon: int = 4
@@ -182,6 +189,7 @@ class ModelAccelerationConfig:
     gp_iterations: int = 50
     gp_warm_iterations: int = 10
     gp_dtype: str = "float64"
+    imagined_update: str = "full"
 
     def __post_init__(self) -> None:
         for name in ("horizon", "imagination", "gp_iterations", "gp_warm_iterations"):
@@ -191,6 +199,11 @@ class ModelAccelerationConfig:
             raise ValueError(f"ModelAccelerationConfig.gp_window must be >= 2, got {self.gp_window}")
         if not (0.0 <= self.lam <= 1.0):
             raise ValueError(f"ModelAccelerationConfig.lam must be in [0, 1], got {self.lam}")
+        if self.imagined_update not in ("full", "critic"):
+            raise ValueError(
+                "ModelAccelerationConfig.imagined_update must be 'full' or 'critic', "
+                f"got {self.imagined_update!r}"
+            )
         if self.gp_dtype not in ("float64", "float32"):
             raise ValueError(
                 f"ModelAccelerationConfig.gp_dtype must be 'float64' or 'float32', got {self.gp_dtype!r}"
@@ -426,9 +439,40 @@ class ModelAcceleratedSAC(SAC):
                 dones=d.to(replay_data.dones.dtype).reshape(-1, 1),
                 rewards=r.to(replay_data.rewards.dtype).reshape(-1, 1),
             )
-            self.gradient_step(virtual, step, self._imagined_stats)
+            if self.acceleration.imagined_update == "full":
+                self.gradient_step(virtual, step, self._imagined_stats)
+            else:
+                self.critic_gradient_step(virtual, step, self._imagined_stats)
             self._round["n_imagined"] += 1
         self._round["imagined_s"] += time.perf_counter() - t0
+
+    def critic_gradient_step(
+        self, replay_data: ReplayBufferSamples, step: int, stats: dict[str, list[float]] | None = None
+    ) -> None:
+        """The critic half of :meth:`lfd_torch.rl.sac.SAC.gradient_step` (eq. 15 and the Polyak update
+        of the target critics, SB3's code and order) with the current entropy coefficient; the actor and
+        the entropy coefficient are not stepped (``imagined_update='critic'``)."""
+        if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+            ent_coef = torch.exp(self.log_ent_coef.detach())
+        else:
+            ent_coef = self.ent_coef_tensor
+        with torch.no_grad():
+            target_q_values = self.critic_target_values(replay_data, ent_coef)
+        current_q_values = self.critic(replay_data.observations, replay_data.actions)
+        q_losses = [F.mse_loss(current_q, target_q_values) for current_q in current_q_values]
+        critic_loss = 0.5 * sum(q_losses)
+        assert isinstance(critic_loss, torch.Tensor)
+        if stats is not None:
+            stats["ent_coef"].append(ent_coef.item())
+            stats["critic_loss"].append(critic_loss.item())
+            stats["q1_loss"].append(q_losses[0].item())
+            stats["q2_loss"].append(q_losses[1].item() if len(q_losses) > 1 else float("nan"))
+        self.critic.optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic.optimizer.step()
+        if step % self.target_update_interval == 0:
+            polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+            polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
     # ------------------------------------------------------------------ state
     def acceleration_state(self) -> dict[str, Any]:
@@ -529,7 +573,8 @@ class SACGPAgent(SACAgent):
                 f"{model_path}: the model-acceleration part of checkpoint {path} is missing"
             )
         state = load_checkpoint(model_path)
-        saved = json.loads(state["config"])
+        # a checkpoint written before a field existed ran with that field's default
+        saved = {**asdict(ModelAccelerationConfig()), **json.loads(state["config"])}
         if saved != asdict(self.acceleration):
             raise ValueError(f"checkpoint {path} was written with another acceleration config: {saved}")
         super().load_checkpoint(path, env)

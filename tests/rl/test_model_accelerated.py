@@ -354,3 +354,31 @@ def test_observation_scale_trains_on_the_scaled_state_while_the_gp_and_reward_se
     torch.testing.assert_close(s_next, s_next_env * torch.as_tensor(scale))
     torch.testing.assert_close(r, r_ref)
     assert torch.equal(d, d_ref)
+
+
+@pytest.mark.parametrize("mode", ["full", "critic"])
+def test_imagined_updates_step_the_actor_and_alpha_only_in_full_mode(mode):
+    """``imagined_update='full'`` (Algorithm 1 line 15) steps critics, actor and alpha on every virtual
+    batch; ``'critic'`` steps only the critics (and their targets), so the actor and alpha get one
+    update per real update, as in plain SAC. Counted by the optimizers' own step counters."""
+    model = ModelAcceleratedSAC(
+        "MlpPolicy",
+        Monitor(EpisodeTracker(_short_env(), seed=4)),
+        seed=4,
+        acceleration={"horizon": 1, "imagination": 2, "imagined_update": mode, "gp_iterations": 5},
+        **SACConfig.from_mapping(_SMALL).sb3_kwargs(),
+    )
+    model.learn(total_timesteps=30)
+    n_real, n_im = model.n_real_updates, model.n_imagined_updates
+    assert n_real > 0 and n_im == 2 * n_real
+
+    def steps(opt):
+        return {int(s["step"]) for s in opt.state.values()}
+
+    assert steps(model.critic.optimizer) == {n_real + n_im}
+    expected = n_real + n_im if mode == "full" else n_real
+    assert steps(model.actor.optimizer) == {expected}
+    assert steps(model.ent_coef_optimizer) == {expected}
+    assert len(model.imagined_history["critic_loss"]) == n_im
+    with pytest.raises(ValueError, match="imagined_update"):
+        ModelAccelerationConfig(imagined_update="actor")
