@@ -199,6 +199,17 @@ def _reward_check(m: ModelAcceleratedSAC, gp_prev: Any, b: dict[str, Any], idx: 
         "n": len(idx),
         "real_state_mismatch_by_label": dict(Counter(str(x) for x in lab[mism])),
         "real_state_max_abs_diff_except_env_exit": float(diff[lab != "env_exit"].max()),
+        "real_state_mismatch_examples": [
+            {
+                "label": str(lab[i]),
+                "s_next": _r(b["nxt"][idx[i]], 5),
+                "stored_reward": _r(rew[i], 5),
+                "peg_reward": _r(r_real[i], 5),
+                "peg_terminal": bool(d_real[i]),
+                "stored_done": bool(b["done"][idx[i]]),
+            }
+            for i in np.flatnonzero(mism & (lab != "env_exit"))[:3]
+        ],
         "pred_reward_rmse": _r(np.sqrt(((r_pred.numpy() - rew) ** 2).mean())),
         "pred_reward_rmse_nonterminal": _r(
             np.sqrt(((r_pred.numpy() - rew)[b["done"][idx] == 0] ** 2).mean())

@@ -37,3 +37,4 @@ params:
     gp_iterations: 50
     gp_warm_iterations: 10
     gp_dtype: float64
+    imagined_update: full

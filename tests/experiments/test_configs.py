@@ -46,6 +46,7 @@ def test_configs_ship_inside_the_package():
         "custom",
         "sac",
         "sac_gp",
+        "sac_gp_critic",
         "sac_gp_scaled",
         "sac_scaled",
         "impedance",
@@ -113,8 +114,8 @@ def test_every_experiment_composes_as_a_sweep(experiment):
             assert set(str(params.method).split(",")) == {"sac_gp", "sac"}
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 135
             assert list(ang.angles_deg) == list(range(9)) and ang.episodes_per_angle >= 20
-        elif experiment == "sac_gp_peg_quick_scaled":  # the scaled variants under the quick conditions
-            assert set(str(params.method).split(",")) == {"sac_gp_scaled", "sac_scaled"}
+        elif experiment == "sac_gp_peg_quick_variants":  # the variants under the quick conditions
+            assert set(str(params.method).split(",")) == {"sac_gp_critic", "sac_gp_scaled", "sac_scaled"}
             ref = _compose(["experiment=sac_gp_peg_quick"])
             assert cfg.eval == ref.eval and cfg.budget == ref.budget and cfg.env == ref.env
         else:

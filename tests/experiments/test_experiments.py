@@ -30,7 +30,7 @@ FAST_DEFAULT = {
     "ddpg_snap_fit_quick": ("ddpg",),
     "ddpg_snap_fit": ("ddpg",),
     "sac_gp_peg_quick": ("sac_gp",),
-    "sac_gp_peg_quick_scaled": ("sac_gp_scaled",),
+    "sac_gp_peg_quick_variants": ("sac_gp_critic",),
     "corrections_insert_rotate_quick": ("corrections",),
     "trunk_point_to_point_quick": ("trunk_quaternion",),
 }
@@ -41,10 +41,10 @@ PEG = (
     "sac_peg_scaled",
     "sac_gp_peg",
     "sac_gp_peg_quick",
-    "sac_gp_peg_quick_scaled",
+    "sac_gp_peg_quick_variants",
 )
 #: the SAC-family methods (a training stage with periodic evaluation)
-SAC_METHODS = ("sac", "sac_scaled", "sac_gp", "sac_gp_scaled")
+SAC_METHODS = ("sac", "sac_scaled", "sac_gp", "sac_gp_scaled", "sac_gp_critic")
 #: seed 001's corrections experiments: demonstrations recorded by the run, a correction loop, one start
 CORR = ("corrections_insert_rotate", "corrections_insert_rotate_quick")
 CORR_FAST = [

@@ -90,6 +90,16 @@ def test_sac_gp_scaled_yaml_is_sac_gp_with_sac_scaled_settings():
     assert agent.acceleration == gp.acceleration
 
 
+def test_sac_gp_critic_yaml_is_sac_gp_with_critic_only_imagined_updates():
+    from dataclasses import replace
+
+    gp = _build(_compose("method=sac_gp", "env=peg_in_hole", "seed=3").method)
+    agent = _build(_compose("method=sac_gp_critic", "env=peg_in_hole", "seed=3").method)
+    assert agent.name == "sac_gp_critic" and asdict(agent.config) == asdict(gp.config)
+    assert agent.acceleration == replace(gp.acceleration, imagined_update="critic")
+    assert gp.acceleration.imagined_update == "full"  # Algorithm 1
+
+
 def test_sac_gp_experiments_compose_and_validate():
     from lfd_torch.eval.config import validate_config
 
