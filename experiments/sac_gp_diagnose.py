@@ -431,8 +431,10 @@ def train(
         idx = np.arange(b["n"])
         row["losses"] = {k: _r(np.mean(m.update_history[k][-50:])) for k in ("critic_loss", "actor_loss")}
         if m.imagined_history["critic_loss"]:
-            row["imagined_losses"] = {
-                k: _r(np.mean(m.imagined_history[k][-150:])) for k in ("critic_loss", "actor_loss")
+            row["imagined_losses"] = {  # (no actor loss with imagined_update='critic')
+                k: _r(np.mean(m.imagined_history[k][-150:]))
+                for k in ("critic_loss", "actor_loss")
+                if m.imagined_history[k]
             }
         if state["gp_prev"] is not None:
             row["gp_heldout"] = _gp_heldout(m, state["gp_prev"], b, b["n_episodes_complete"] - 1)
@@ -523,6 +525,7 @@ def summary(directory: Path) -> dict[str, Any]:
                     "alpha": ac["alpha"],
                     "start_action": ac["start_action"],
                     "start_fxy": _r(np.linalg.norm(a0[:2]), 3),
+                    "start_grad_ratio_q_to_entropy": ac.get("start_grad_ratio_q_to_entropy"),
                     "buffer_fxy_mean": ac["buffer_fxy_mean"],
                     "q_buffer": t["q_buffer_mean"],
                     "y0": t["y0_mean"],
@@ -546,27 +549,29 @@ def summary(directory: Path) -> dict[str, Any]:
                     gp4.append(np.asarray(g["rmse_4step"]) ** 2 * w4)
                     gp4_base.append(np.asarray(g["rmse_4step_nochange"]) ** 2 * w4)
             rw = r.get("reward")
-            if rw is not None:
-                lab = rw["model_termination_by_real_label"].get("terminal")
-                if lab is not None:
-                    caught[0] += lab["model_terminates"]
-                    caught[1] += lab["n"]
+            if rw is not None:  # the last round's GP on the whole buffer (the previous rounds' overlap)
+                lab = rw["model_termination_by_real_label"].get("terminal", {"n": 0, "model_terminates": 0})
+                caught = [lab["model_terminates"], lab["n"]]
         res: dict[str, Any] = {"acceleration": d["acceleration"], "sac": d["sac_overrides"], "rounds": rounds}
+
+        def ratio(err: list[np.ndarray], base: list[np.ndarray]) -> dict[str, float | None]:
+            e, b0 = np.sum(err, 0), np.sum(base, 0)  # None where the real state never changed
+            return {
+                k: (_r(np.sqrt(x / y), 3) if y > 0 else None) for k, x, y in zip(DIMS, e, b0, strict=True)
+            }
+
         if gp_err:
-            res["gp_heldout_1step_rmse_ratio_to_nochange"] = dict(
-                zip(DIMS, _r(np.sqrt(np.sum(gp_err, 0) / np.sum(gp_base, 0)), 3), strict=True)
-            )
+            res["gp_heldout_1step_rmse_ratio_to_nochange"] = ratio(gp_err, gp_base)
         if gp4:
-            res["gp_heldout_4step_rmse_ratio_to_nochange"] = dict(
-                zip(DIMS, _r(np.sqrt(np.sum(gp4, 0) / np.sum(gp4_base, 0)), 3), strict=True)
-            )
-        res["real_success_or_force_terminations_the_model_predicts"] = caught
+            res["gp_heldout_4step_rmse_ratio_to_nochange"] = ratio(gp4, gp4_base)
+        res["last_round_real_success_or_force_terminations_the_gp_predicts"] = caught
         out[f.stem] = res
         print(f.stem, d["acceleration"], d["sac_overrides"])
         for x in rounds:
             print(
                 f"  ep {x['episode']:2d} upd {x['updates_all']:4d} a0 {x['start_action']} |fxy| "
-                f"{x['start_fxy']:.2f} Q {x['q_buffer']:+.2f} Q_exit {x['q_env_exit']}"
+                f"{x['start_fxy']:.2f} alpha {x['alpha']:.3f} ratio {x['start_grad_ratio_q_to_entropy']}"
+                f" Q {x['q_buffer']:+.2f} Q_exit {x['q_env_exit']}"
                 f" (y {x['target_env_exit']})"
                 f" y0 {x['y0']:+.2f} ylam {x['ylam']:+.2f} done virt/real {x['virtual_done_rate']:.3f}/"
                 f"{x['real_done_rate']:.3f} eval {x['eval']}"
@@ -574,7 +579,7 @@ def summary(directory: Path) -> dict[str, Any]:
         for k in ("gp_heldout_1step_rmse_ratio_to_nochange", "gp_heldout_4step_rmse_ratio_to_nochange"):
             if k in res:
                 print("  ", k, res[k])
-        print("   model predicts real success/force terminations:", caught)
+        print("   last round: real success/force terminations the GP predicts:", caught)
     return out
 
 

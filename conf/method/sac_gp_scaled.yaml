@@ -3,12 +3,11 @@
 # ent_coef_init 0.005 and the eq. 6 state divided by its MDP bounds (70 N, 4 Nm, H = 0.03 m) before the
 # actor, the critics and the replay buffer see it; the GP and the reward on predicted states still work
 # in the env's units (ModelAcceleratedSAC divides the scale out). Everything else as sac_gp.yaml.
-# Why (README GP section, "Why sac_gp leaves the envelope", measured with experiments/sac_gp_diagnose.py):
-# sac_gp makes 200 actor updates per episode (50 real + 150 imagined, Algorithm 1) against plain SAC's
-# 50, and with sac.yaml's settings the deterministic actor's start action drifts with the number of
-# updates (lateral force 0.6 N after 250 updates, 2.6-5.2 N after 1000, with or without the GP), so
-# sac_gp reaches the envelope 4x sooner in episodes. This variant removes the drift's cause instead of
-# the acceleration.
+# Measured (README GP section, "Why sac_gp leaves the envelope", experiments/sac_gp_diagnose.py): with
+# alpha_0 = 0.005 the entropy term no longer holds the actor at the 25 N press, and the start action
+# wanders from the first update round on (lateral force 3.4-4.0 N after 200 updates), so this variant
+# does not stop the drift in the instrumented 12-episode runs (seeds 0, 1); it is the sac_scaled
+# counterpart for the full study.
 name: sac_gp_scaled
 target: lfd_torch.rl.model_accelerated:SACGPAgent
 params:
