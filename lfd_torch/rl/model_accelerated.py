@@ -8,8 +8,10 @@ into hooks) and overrides three things, nothing else:
   (:class:`lfd_torch.gp.DynamicsGP`, ``(s, a) -> s' - s``, 12 -> 7) is refitted on the latest
   ``gp_window`` (400, sec. 5.1; the paper gives the number, not which ones: we take the latest) real
   transitions of the replay buffer, warm-started from the previous fit. Replay observations are the
-  env's units (float64); stored actions are SB3's scaled ``[-1, 1]`` actions and are unscaled to the
-  env's desired wrench (N, Nm) before they reach the GP or the reward.
+  env's units (float64) -- or, with ``SACConfig.observation_scale`` (the ``sac_scaled`` setting),
+  the env's units times that scale, which is divided out again -- and stored actions are SB3's scaled
+  ``[-1, 1]`` actions, unscaled to the env's desired wrench (N, Nm) before they reach the GP or the
+  reward.
 * :meth:`ModelAcceleratedSAC.critic_target_values` -- the lambda-return (eq. 29) of the n-step targets
   (eq. 28), ``n = horizon`` (4), ``lambda = lam`` (0.8). The ``i = 0`` term is the stored real
   transition ``(s_t, a_t, r_t, s_t+1, d_t)`` (so ``y^0`` is plain SAC's TD(0) target); from ``s_t+1`` on
@@ -23,6 +25,8 @@ into hooks) and overrides three things, nothing else:
   from :class:`PegReward`; each virtual batch gets a full SAC update (critics, actor, entropy
   coefficient, target critics) whose critic target is again the lambda-return (line 14) with the
   virtual transition as its ``i = 0`` term. Virtual transitions are never stored in the replay buffer.
+  ``imagined_update='critic'`` (a documented variant, not Algorithm 1) steps only the critics there, so
+  the actor and the entropy coefficient are updated once per real update, as in plain SAC.
 
 Termination inside a model rollout and masking: a predicted state that is terminal under the task's
 rule (:meth:`PegReward.terminal`: depth reached, ``p_z >= H``, or the force / moment outside the
@@ -58,7 +62,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -66,13 +70,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+import torch.nn.functional as F
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.utils import polyak_update
 
 from lfd_torch.gp import DynamicsGP
 from lfd_torch.rl.agent import config_from_mapping
 from lfd_torch.rl.checkpoint import load_checkpoint, save_checkpoint
-from lfd_torch.rl.sac import SAC, UPDATE_KEYS, SACAgent, SACConfig
+from lfd_torch.rl.sac import SAC, UPDATE_KEYS, SACAgent, SACConfig, ScaledObservation
 
 __all__ = ["ModelAccelerationConfig", "ModelAcceleratedSAC", "PegReward", "SACGPAgent", "lambda_return"]
 
@@ -170,6 +176,9 @@ class ModelAccelerationConfig:
     :param gp_window: real transitions the GP is fitted on (the latest ones).
     :param gp_iterations: L-BFGS iterations of the first GP fit; :param gp_warm_iterations: of each refit.
     :param gp_dtype: ``"float64"`` or ``"float32"`` (fit and cache).
+    :param imagined_update: what an imagined update steps: ``"full"`` (Algorithm 1 line 15: critics,
+        actor, entropy coefficient, target critics) or ``"critic"`` (critics and target critics only,
+        so the actor and the entropy coefficient get one update per real update, as in plain SAC).
     """
 
     horizon: int = 4
@@ -179,6 +188,7 @@ class ModelAccelerationConfig:
     gp_iterations: int = 50
     gp_warm_iterations: int = 10
     gp_dtype: str = "float64"
+    imagined_update: str = "full"
 
     def __post_init__(self) -> None:
         for name in ("horizon", "imagination", "gp_iterations", "gp_warm_iterations"):
@@ -188,6 +198,11 @@ class ModelAccelerationConfig:
             raise ValueError(f"ModelAccelerationConfig.gp_window must be >= 2, got {self.gp_window}")
         if not (0.0 <= self.lam <= 1.0):
             raise ValueError(f"ModelAccelerationConfig.lam must be in [0, 1], got {self.lam}")
+        if self.imagined_update not in ("full", "critic"):
+            raise ValueError(
+                "ModelAccelerationConfig.imagined_update must be 'full' or 'critic', "
+                f"got {self.imagined_update!r}"
+            )
         if self.gp_dtype not in ("float64", "float32"):
             raise ValueError(
                 f"ModelAccelerationConfig.gp_dtype must be 'float64' or 'float32', got {self.gp_dtype!r}"
@@ -206,6 +221,11 @@ class ModelAcceleratedSAC(SAC):
     :param acceleration: :class:`ModelAccelerationConfig` (or a mapping of its fields).
     :param reward_fn: the task's reward / termination / state consistency on predicted states
         (default: :meth:`PegReward.from_env` of the env).
+    :param observation_scale: the per-component factors (7,) the env's observations were multiplied by
+        before SB3 saw them (:class:`lfd_torch.rl.sac.ScaledObservation`, ``SACConfig.observation_scale``);
+        the replay buffer, actor and critics then hold the scaled state, while the GP is fitted and
+        :class:`PegReward` evaluated in the env's units (states are divided by the scale on the way in
+        and multiplied on the way out). None: the env's units throughout.
 
     :ivar gp: the :class:`~lfd_torch.gp.DynamicsGP`; :ivar dynamics: ``x (B, 12) -> Delta s (B, 7)``
         used by the rollouts (default ``gp.predict_mean``; a test puts the true dynamics here).
@@ -216,6 +236,7 @@ class ModelAcceleratedSAC(SAC):
         *args: Any,
         acceleration: ModelAccelerationConfig | Mapping[str, Any] | None = None,
         reward_fn: PegReward | None = None,
+        observation_scale: Sequence[float] | None = None,
         **kwargs: Any,
     ) -> None:
         if acceleration is None or isinstance(acceleration, Mapping):
@@ -243,16 +264,39 @@ class ModelAcceleratedSAC(SAC):
         low, high = self.action_space.low, self.action_space.high  # type: ignore[union-attr]
         self._a_low = torch.as_tensor(low, dtype=torch.float64, device=self.device)
         self._a_half = torch.as_tensor((high - low) / 2.0, dtype=torch.float64, device=self.device)
+        self._obs_scale: torch.Tensor | None = None
+        if observation_scale is not None:
+            sc = torch.as_tensor(np.asarray(observation_scale, dtype=np.float64), device=self.device)
+            if sc.shape != tuple(self.observation_space.shape or ()):  # type: ignore[union-attr]
+                raise ValueError(
+                    f"observation_scale has shape {tuple(sc.shape)} but the observation space is "
+                    f"{self.observation_space}"
+                )
+            if not bool(torch.isfinite(sc).all() and (sc > 0).all()):
+                raise ValueError(
+                    f"observation_scale must be positive finite factors, got {observation_scale!r}"
+                )
+            self._obs_scale = sc
 
     # ------------------------------------------------------------------ units
     def env_action(self, scaled: torch.Tensor) -> torch.Tensor:
         """SB3's scaled action in ``[-1, 1]`` (B, 5) -> the env's desired wrench (B, 5) float64."""
         return self._a_low + (scaled.to(torch.float64) + 1.0) * self._a_half
 
+    def env_observation(self, obs: torch.Tensor) -> torch.Tensor:
+        """SB3's (possibly scaled) observations (B, 7) -> the env's units (B, 7) float64."""
+        obs = obs.to(torch.float64)
+        return obs if self._obs_scale is None else obs / self._obs_scale
+
+    def sb3_observation(self, obs: torch.Tensor) -> torch.Tensor:
+        """The env's units (B, 7) -> SB3's (possibly scaled) observations (B, 7) float64."""
+        obs = obs.to(torch.float64)
+        return obs if self._obs_scale is None else obs * self._obs_scale
+
     # ------------------------------------------------------------------ the GP
     def latest_transitions(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The latest ``n`` (or fewer) real transitions of the replay buffer, oldest first:
-        observations (k, 7), actions in env units (k, 5), next observations (k, 7)."""
+        """The latest ``n`` (or fewer) real transitions of the replay buffer, oldest first, in the
+        env's units: observations (k, 7), actions (k, 5), next observations (k, 7)."""
         rb = self.replay_buffer
         assert rb is not None
         size = rb.buffer_size if rb.full else rb.pos
@@ -261,6 +305,9 @@ class ModelAcceleratedSAC(SAC):
         obs = np.asarray(rb.observations[idx, 0], dtype=np.float64)
         nxt = np.asarray(rb.next_observations[idx, 0], dtype=np.float64)
         act = self.policy.unscale_action(np.asarray(rb.actions[idx, 0], dtype=np.float64))
+        if self._obs_scale is not None:
+            sc = self._obs_scale.cpu().numpy()
+            obs, nxt = obs / sc, nxt / sc
         return obs, np.asarray(act, dtype=np.float64), nxt
 
     def refit_model(self) -> dict[str, Any]:
@@ -272,14 +319,15 @@ class ModelAcceleratedSAC(SAC):
     def model_step(
         self, s: torch.Tensor, a_scaled: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """One predicted transition: ``s`` (B, 7) float64, ``a_scaled`` (B, 5) in ``[-1, 1]`` ->
-        ``(s' (B, 7) float64, r (B,) float64, done (B,) bool)``."""
-        s = s.to(torch.float64)
+        """One predicted transition: ``s`` (B, 7) as SB3 sees it (scaled by ``observation_scale`` if
+        set), ``a_scaled`` (B, 5) in ``[-1, 1]`` -> ``(s' (B, 7) float64 as SB3 sees it, r (B,) float64,
+        done (B,) bool)``; the GP and the reward work in the env's units."""
+        s = self.env_observation(s)
         x = torch.cat([s, self.env_action(a_scaled)], dim=-1)
         s_next = self.reward_fn.consistent(s, s + self.dynamics(x))
         r, done = self.reward_fn(s, x[:, s.shape[1] :], s_next)
         self._round["model_steps"] = self._round.get("model_steps", 0) + 1
-        return s_next, r, done
+        return self.sb3_observation(s_next), r, done
 
     # ------------------------------------------------------------------ hooks
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
@@ -385,9 +433,40 @@ class ModelAcceleratedSAC(SAC):
                 dones=d.to(replay_data.dones.dtype).reshape(-1, 1),
                 rewards=r.to(replay_data.rewards.dtype).reshape(-1, 1),
             )
-            self.gradient_step(virtual, step, self._imagined_stats)
+            if self.acceleration.imagined_update == "full":
+                self.gradient_step(virtual, step, self._imagined_stats)
+            else:
+                self.critic_gradient_step(virtual, step, self._imagined_stats)
             self._round["n_imagined"] += 1
         self._round["imagined_s"] += time.perf_counter() - t0
+
+    def critic_gradient_step(
+        self, replay_data: ReplayBufferSamples, step: int, stats: dict[str, list[float]] | None = None
+    ) -> None:
+        """The critic half of :meth:`lfd_torch.rl.sac.SAC.gradient_step` (eq. 15 and the Polyak update
+        of the target critics, SB3's code and order) with the current entropy coefficient; the actor and
+        the entropy coefficient are not stepped (``imagined_update='critic'``)."""
+        if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+            ent_coef = torch.exp(self.log_ent_coef.detach())
+        else:
+            ent_coef = self.ent_coef_tensor
+        with torch.no_grad():
+            target_q_values = self.critic_target_values(replay_data, ent_coef)
+        current_q_values = self.critic(replay_data.observations, replay_data.actions)
+        q_losses = [F.mse_loss(current_q, target_q_values) for current_q in current_q_values]
+        critic_loss = 0.5 * sum(q_losses)
+        assert isinstance(critic_loss, torch.Tensor)
+        if stats is not None:
+            stats["ent_coef"].append(ent_coef.item())
+            stats["critic_loss"].append(critic_loss.item())
+            stats["q1_loss"].append(q_losses[0].item())
+            stats["q2_loss"].append(q_losses[1].item() if len(q_losses) > 1 else float("nan"))
+        self.critic.optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic.optimizer.step()
+        if step % self.target_update_interval == 0:
+            polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+            polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
     # ------------------------------------------------------------------ state
     def acceleration_state(self) -> dict[str, Any]:
@@ -448,16 +527,21 @@ class SACGPAgent(SACAgent):
         self.acceleration: ModelAccelerationConfig = acceleration
 
     def _make_model(self, env: gym.Env) -> ModelAcceleratedSAC:
-        """The :class:`ModelAcceleratedSAC` on the tracked env in SB3's ``Monitor`` (no
-        :class:`~lfd_torch.rl.sac.ScaledObservation`: the GP and the reward work on the env's state);
-        the reward on predicted states takes N_max, H and the limits from ``env``."""
+        """The :class:`ModelAcceleratedSAC` on the tracked env in SB3's ``Monitor`` (with
+        :class:`~lfd_torch.rl.sac.ScaledObservation` when ``config.observation_scale`` is set: the
+        networks and the buffer see the scaled state, the GP and the reward the env's units); the
+        reward on predicted states takes N_max, H and the limits from ``env``."""
+        env_sb3: gym.Env = Monitor(self.tracker)
+        if self.config.observation_scale is not None:
+            env_sb3 = ScaledObservation(env_sb3, self.config.observation_scale)
         return ModelAcceleratedSAC(
             "MlpPolicy",
-            Monitor(self.tracker),
+            env_sb3,
             seed=self.seed,
             verbose=0,
             acceleration=self.acceleration,
             reward_fn=PegReward.from_env(env),
+            observation_scale=self.config.observation_scale,
             **self.config.sb3_kwargs(),
         )
 
@@ -482,7 +566,8 @@ class SACGPAgent(SACAgent):
                 f"{model_path}: the model-acceleration part of checkpoint {path} is missing"
             )
         state = load_checkpoint(model_path)
-        saved = json.loads(state["config"])
+        # a checkpoint written before a field existed ran with that field's default
+        saved = {**asdict(ModelAccelerationConfig()), **json.loads(state["config"])}
         if saved != asdict(self.acceleration):
             raise ValueError(f"checkpoint {path} was written with another acceleration config: {saved}")
         super().load_checkpoint(path, env)

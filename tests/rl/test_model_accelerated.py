@@ -312,3 +312,73 @@ def test_agent_trains_records_counts_and_checkpoints_the_model(tmp_path):
     other = SACGPAgent(cfg, acceleration={"horizon": 3}, seed=1)
     with pytest.raises(ValueError, match="another acceleration config"):
         other.load_checkpoint(agent.checkpoint_path, env=_short_env())
+
+
+def test_observation_scale_trains_on_the_scaled_state_while_the_gp_and_reward_see_env_units():
+    """With ``observation_scale`` (the sac_scaled setting) the actor, critics and replay buffer use the
+    scaled state, as plain SAC's do; the GP is fitted and the reward evaluated in the env's units."""
+    from lfd_torch.eval.method import Budget
+    from lfd_torch.rl.model_accelerated import SACGPAgent
+
+    scale = np.array([1 / 70] * 3 + [1 / 4] * 2 + [1 / 0.03] * 2)
+    agent = SACGPAgent(
+        {**_SMALL, "observation_scale": scale.tolist()},
+        acceleration={"horizon": 2, "imagination": 1, "gp_iterations": 5},
+        seed=2,
+    )
+    recorders: list[_Recorder] = []
+    agent.learn(lambda: recorders.append(_Recorder(_short_env())) or recorders[-1], None, Budget(episodes=3))
+    m = agent.model
+    rb = m.replay_buffer
+    stored = rb.observations[: rb.pos, 0]
+    raw = np.array([o for o, _, _ in recorders[0].seen])  # the env's own observations, env units
+    assert len(raw) == rb.pos
+    env = _short_env()
+    obs, _ = env.reset(seed=5)
+    ref, _ = m.predict(obs * scale, deterministic=True)
+    np.testing.assert_array_equal(agent.act(obs), ref)  # act and training see the same (scaled) state
+    env.close()
+    # the buffer holds the scaled state; the GP's training inputs are the env's units
+    np.testing.assert_allclose(stored, raw * scale, rtol=1e-12, atol=1e-15)
+    obs_env, _, _ = m.latest_transitions(rb.pos)
+    np.testing.assert_allclose(obs_env, raw, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(m.gp.state()["x"][:, :7].numpy(), raw, rtol=1e-12, atol=1e-15)
+    # a model step on scaled states: the GP and PegReward on the env-unit state, the result scaled back
+    s = torch.as_tensor(stored[:6])
+    a = torch.as_tensor(rb.actions[:6, 0], dtype=torch.float32)
+    s_next, r, d = m.model_step(s, a)
+    s_env = s / torch.as_tensor(scale)
+    x = torch.cat([s_env, m.env_action(a)], dim=-1)
+    s_next_env = m.reward_fn.consistent(s_env, s_env + m.gp.predict_mean(x))
+    r_ref, d_ref = m.reward_fn(s_env, x[:, 7:], s_next_env)
+    torch.testing.assert_close(s_next, s_next_env * torch.as_tensor(scale))
+    torch.testing.assert_close(r, r_ref)
+    assert torch.equal(d, d_ref)
+
+
+@pytest.mark.parametrize("mode", ["full", "critic"])
+def test_imagined_updates_step_the_actor_and_alpha_only_in_full_mode(mode):
+    """``imagined_update='full'`` (Algorithm 1 line 15) steps critics, actor and alpha on every virtual
+    batch; ``'critic'`` steps only the critics (and their targets), so the actor and alpha get one
+    update per real update, as in plain SAC. Counted by the optimizers' own step counters."""
+    model = ModelAcceleratedSAC(
+        "MlpPolicy",
+        Monitor(EpisodeTracker(_short_env(), seed=4)),
+        seed=4,
+        acceleration={"horizon": 1, "imagination": 2, "imagined_update": mode, "gp_iterations": 5},
+        **SACConfig.from_mapping(_SMALL).sb3_kwargs(),
+    )
+    model.learn(total_timesteps=30)
+    n_real, n_im = model.n_real_updates, model.n_imagined_updates
+    assert n_real > 0 and n_im == 2 * n_real
+
+    def steps(opt):
+        return {int(s["step"]) for s in opt.state.values()}
+
+    assert steps(model.critic.optimizer) == {n_real + n_im}
+    expected = n_real + n_im if mode == "full" else n_real
+    assert steps(model.actor.optimizer) == {expected}
+    assert steps(model.ent_coef_optimizer) == {expected}
+    assert len(model.imagined_history["critic_loss"]) == n_im
+    with pytest.raises(ValueError, match="imagined_update"):
+        ModelAccelerationConfig(imagined_update="actor")
