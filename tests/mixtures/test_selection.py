@@ -175,9 +175,15 @@ def test_heldout_is_equivariant_to_scaling_and_shifting(
     log_scale: float, shift: list[float], seed: int
 ) -> None:
     """``x -> s x + c`` (one scale: the EM's isotropic standardisation, and so its k-means++ start,
-    is invariant to it) divides every density by ``s^D``: the scores shift by ``-D log s``, K stays."""
+    is invariant to it) divides every density by ``s^D``: the scores shift by ``-D log s``, K stays.
+
+    The shift is drawn in units of the scale (``c = s u``, ``|u| <= 1e3``). An absolute shift of 1e3 on
+    data scaled by 1e-6 leaves float64 about 7 significant digits of ``x`` (``|c| / s = 1e9``): at
+    ``s = 1e-6, c = 1e3`` the scores moved by 5.7e-6, 5.0e-6 of it from rounding ``x s + c`` alone, so
+    equivariance to 1e-6 is not a property float64 can have there."""
     x, groups = curve_demos(15, n_demos=4, seed=seed)
-    s, c = 10.0**log_scale, torch.tensor(shift, dtype=torch.float64)
+    s = 10.0**log_scale
+    c = s * torch.tensor(shift, dtype=torch.float64)
     base = select_gmm(x, ks=[1, 2, 3], criterion="heldout", groups=groups, progress=False)
     moved = select_gmm(x * s + c, ks=[1, 2, 3], criterion="heldout", groups=groups, progress=False)
     torch.testing.assert_close(moved.heldout, base.heldout - 3 * math.log(s), rtol=0, atol=1e-6)
