@@ -188,6 +188,7 @@ def add_tp_correction(
     sigma_x_form: SigmaXForm = "variance",
     x_dim: int = 0,
     min_distance: float | None = None,
+    original_components: int | None = None,
 ) -> TPGMM:
     """The correction of :func:`add_correction` on a TP-GMM, projected into every frame.
 
@@ -195,7 +196,8 @@ def add_tp_correction(
     ``N(A_j^-1 (mu - b_j), A_j^-1 Sigma A_j^-T)`` with the frames ``A`` (J, D, D), ``b`` (J, D) of the
     execution where the correction happened. ``sigma_x`` uses the frames' x-centres (x is assumed not
     transformed by the frames, as for time); ``Sigma_y`` defaults to the output variances of the
-    most responsible component at x~ of the model fused for these frames.
+    most responsible component at x~ of the model fused for these frames. ``original_components``:
+    as in :func:`add_correction` (eq. 8's ``x~^-`` / ``x~^+`` from the first this many components).
     """
     w, m, c = tp.weights, tp.means, tp.covariances
     if w.ndim != 1:
@@ -205,6 +207,9 @@ def add_tp_correction(
     y_dims = [i for i in range(d) if i != x_dim]
     a_t, b_t = check_frames(A, b, j, d, m)
     a_t, b_t = a_t[:, 0], b_t[:, 0]
+    n_orig = m.shape[1] if original_components is None else int(original_components)
+    if not 1 <= n_orig <= m.shape[1]:
+        raise ValueError(f"original_components must lie in [1, {m.shape[1]}], got {original_components!r}")
 
     def tp_default(xt: torch.Tensor) -> torch.Tensor:
         # world-frame output variances of the component most responsible at x~ in the fused model
@@ -212,7 +217,7 @@ def add_tp_correction(
         return _default_sigma_y(GMM.from_params(w, fm[0], fc[0]), xt, x_dim, y_dims)
 
     mu, cov_w = _correction_gaussian(
-        m, m[0, :, x_dim], x_tilde, y_tilde, sigma_y, tp_default, x_dim, sigma_x_form, min_distance
+        m, m[0, :n_orig, x_dim], x_tilde, y_tilde, sigma_y, tp_default, x_dim, sigma_x_form, min_distance
     )
     w_old, w_new = correction_prior(w, alpha)
     mu_j = torch.linalg.solve(a_t, (mu - b_t).unsqueeze(-1)).squeeze(-1)  # (J, D)

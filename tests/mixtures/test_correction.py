@@ -114,3 +114,22 @@ def test_a_second_correction_at_the_same_x_takes_its_width_from_the_original_cen
     torch.testing.assert_close(twice.covariances[-1][0, 0], once.covariances[-1][0, 0])
     with pytest.raises(ValueError, match="original_components"):
         add_correction(once, x_t, [0.1, 0.2, 0.3], original_components=0)
+
+
+def test_a_second_tp_correction_at_the_same_x_takes_its_width_from_the_original_centres() -> None:
+    # the TP-GMM form of eq. 8 must also read x~^- / x~^+ from the original centres only
+    g = torch.Generator().manual_seed(0)
+    t = torch.linspace(0, 1, 100, dtype=torch.float64)
+    x = torch.stack([t, t + 0.01 * torch.randn(100, generator=g, dtype=torch.float64), 0.5 * t], -1)
+    a = torch.eye(3, dtype=torch.float64).unsqueeze(0)
+    b = torch.tensor([[0.0, 0.3, -0.2]], dtype=torch.float64)
+    tp = TPGMM(4, seed=0).fit((x - b).unsqueeze(0))
+    centres = tp.means[0, :, 0].sort().values
+    x_t = float(0.5 * (centres[1] + centres[2]) + 0.1 * (centres[2] - centres[1]))
+    y = [0.4, 0.1]
+    once = add_tp_correction(tp, x_t, y, a, b, sigma_x_form="std")
+    twice = add_tp_correction(once, x_t, y, a, b, sigma_x_form="std", original_components=tp.n_components)
+    assert twice.n_components == tp.n_components + 2
+    torch.testing.assert_close(twice.covariances[0, -1, 0, 0], once.covariances[0, -1, 0, 0])
+    with pytest.raises(ValueError, match="original_components"):
+        add_tp_correction(once, x_t, y, a, b, original_components=0)
