@@ -389,3 +389,44 @@ def _insert_rotate_start(req: ConditionRequest) -> list[EpisodeSpec]:
         raise ValueError(f"eval.condition_params.insert_rotate_start.n_episodes must be >= 1, got {n}")
     base = int(req.settings.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 60_000
     return insert_rotate_specs(req.env, "insert_rotate_start", n, base)
+
+
+@register_condition("insert_rotate_novel_target")
+def _insert_rotate_novel_target(req: ConditionRequest) -> list[EpisodeSpec]:
+    """Seed 001's task with the receptacle moved (the TP-GMM extension of sec. III-B's last paragraph).
+
+    ``n_episodes`` (default 50) novel target poses: the receptacle (the fixture body; the platform
+    stays) moved uniformly by +-``offset_xy`` (default 0.03 m) in x and y on the platform and turned
+    by a uniform +-``yaw_deg`` (default 30 deg) about z. Limits: the receptacle (outer radius 30 mm)
+    stays >= 20 mm inside the platform's 80 mm half-width; 30 deg is the lock rotation itself. The
+    robot starts where it starts for the demonstrated target (:func:`insert_rotate_specs` at the
+    nominal receptacle pose, joint 3 at 0), so the start relative to the target changes too. Seeds
+    ``novel_seed + 10_000 * run_seed + 80_000 + i`` (starts) and ``... + 80_007`` (the target draws).
+    The records carry ``target_offset`` [m] and ``target_yaw_deg``.
+
+    :raises ValueError: fewer than 1 episode, a negative offset or a yaw outside [0, 90) deg.
+    """
+    s = req.settings
+    n = int(s.get("n_episodes", 50))
+    off = float(s.get("offset_xy", 0.03))
+    yaw_deg = float(s.get("yaw_deg", 30.0))
+    if n < 1:
+        raise ValueError(f"eval.condition_params.insert_rotate_novel_target.n_episodes must be >= 1, got {n}")
+    if not off >= 0.0:
+        raise ValueError(f"eval.condition_params.insert_rotate_novel_target.offset_xy must be >= 0 m, got {off}")
+    if not 0.0 <= yaw_deg < 90.0:
+        raise ValueError(
+            f"eval.condition_params.insert_rotate_novel_target.yaw_deg must be in [0, 90) deg, got {yaw_deg}"
+        )
+    base = int(s.get("novel_seed", 100_000)) + 10_000 * req.run_seed + 80_000
+    starts = insert_rotate_specs(req.env, "insert_rotate_novel_target", n, base)
+    rng = np.random.default_rng(base + 7)
+    f0 = np.asarray(req.env.spec_scene.fixture_pos, float)
+    specs = []
+    for sp in starts:
+        d = rng.uniform(-off, off, size=2)
+        yaw = float(np.radians(rng.uniform(-yaw_deg, yaw_deg)))
+        pos = _floats(f0 + np.array([d[0], d[1], 0.0]))
+        desc = {**sp.description, "target_offset": [float(d[0]), float(d[1])], "target_yaw_deg": float(np.degrees(yaw))}
+        specs.append(EpisodeSpec(sp.condition, sp.episode, sp.seed, {**sp.options, "goal": (pos, yaw)}, desc))
+    return specs

@@ -199,15 +199,15 @@ class CartesianPath:
 class InsertRotateTeacher:
     """Plans and records demonstrations of :class:`~lfd_torch.sim.tasks.insert_rotate.InsertRotateEnv`.
 
-    :param env: the env (``"joint"`` actions at the recording rate). :param style: :class:`TeacherStyle`.
+    :param env: the env (``"joint"`` actions at the recording rate to :meth:`demonstrate`; planning --
+        :meth:`start_joints`, :meth:`cartesian_path`, :meth:`joint_path` -- uses only its geometry and
+        works in any action mode). :param style: :class:`TeacherStyle`.
     :param joint3: the fixed joint-3 angle [rad] (default: :data:`~lfd_torch.sim.robot.panda.Q_HOME`'s, 0).
     """
 
     def __init__(
         self, env: InsertRotateEnv, style: TeacherStyle | None = None, joint3: float | None = None
     ) -> None:
-        if env.cfg.action_mode != "joint":
-            raise ValueError(f"the teacher needs the env's 'joint' action mode, got {env.cfg.action_mode!r}")
         self.env = env
         self.style = style or TeacherStyle()
         self.joint3 = float(Q_HOME[FIXED_JOINT] if joint3 is None else joint3)
@@ -332,6 +332,8 @@ class InsertRotateTeacher:
         """One demonstration from the env's start distribution (reset seed ``seed``): the joint
         reference is played through the joint impedance controller and the measured states recorded."""
         env = self.env
+        if env.cfg.action_mode != "joint":
+            raise ValueError(f"the teacher needs the env's 'joint' action mode, got {env.cfg.action_mode!r}")
         rng = np.random.default_rng(seed)
         env.reset(seed=int(seed))
         tip0 = env.part_in_fixture().copy()
