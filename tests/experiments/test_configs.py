@@ -57,6 +57,8 @@ def test_configs_ship_inside_the_package():
         "corrections_std",
         "redemonstration",
         "no_correction",
+        "tpgmm_corrections",  # seed 001's TP-GMM extension (issue 13)
+        "tpgmm_no_correction",
         "ddpg",  # seed 002 (issue 16)
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
@@ -138,6 +140,21 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         if experiment == "ddpg_snap_fit":
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 1200
             assert cfg.eval.condition_params.snap_positions.episodes_per_position >= 200
+        return
+    if experiment.startswith("corrections_tpgmm_insert_rotate"):
+        # seed 001's TP-GMM extension: corrected / uncorrected TP-GMM against the joint-space method,
+        # on >= 50 novel receptacle poses
+        assert set(str(params.method).split(",")) == {
+            "tpgmm_corrections",
+            "tpgmm_no_correction",
+            "corrections",
+            "corrections_std",
+        }
+        assert cfg.env.env_id == "lfd_torch/InsertRotate-v0" and cfg.env.abort_on_collision
+        assert cfg.eval.conditions == ["insert_rotate_start", "insert_rotate_novel_target"]
+        assert cfg.eval.condition_params.insert_rotate_novel_target.n_episodes >= 50
+        if experiment == "corrections_tpgmm_insert_rotate":
+            assert str(params.seed) == "range(0,20)"
         return
     if experiment.startswith("corrections_insert_rotate"):
         # seed 001: corrections (both readings of eq. 8's sigma_x) against re-demonstration / none
