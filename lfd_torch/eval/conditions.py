@@ -354,6 +354,8 @@ def _snap_positions(req: ConditionRequest) -> list[EpisodeSpec]:
     return specs
 # seed 004's trunk conditions (trunk_retrieval, trunk_novel) register themselves on import
 from lfd_torch.sim.trunk import conditions as _trunk_conditions  # noqa: E402,F401
+
+
 # ---------------------------------------------------------------------------------- insert and rotate
 def insert_rotate_specs(
     env: Any, condition: str, n: int, base_seed: int, *, joint3: float | None = None
@@ -413,7 +415,9 @@ def _insert_rotate_novel_target(req: ConditionRequest) -> list[EpisodeSpec]:
     if n < 1:
         raise ValueError(f"eval.condition_params.insert_rotate_novel_target.n_episodes must be >= 1, got {n}")
     if not off >= 0.0:
-        raise ValueError(f"eval.condition_params.insert_rotate_novel_target.offset_xy must be >= 0 m, got {off}")
+        raise ValueError(
+            f"eval.condition_params.insert_rotate_novel_target.offset_xy must be >= 0 m, got {off}"
+        )
     if not 0.0 <= yaw_deg < 90.0:
         raise ValueError(
             f"eval.condition_params.insert_rotate_novel_target.yaw_deg must be in [0, 90) deg, got {yaw_deg}"
@@ -427,6 +431,10 @@ def _insert_rotate_novel_target(req: ConditionRequest) -> list[EpisodeSpec]:
         d = rng.uniform(-off, off, size=2)
         yaw = float(np.radians(rng.uniform(-yaw_deg, yaw_deg)))
         pos = _floats(f0 + np.array([d[0], d[1], 0.0]))
-        desc = {**sp.description, "target_offset": [float(d[0]), float(d[1])], "target_yaw_deg": float(np.degrees(yaw))}
+        desc = {
+            **sp.description,
+            "target_offset": [float(d[0]), float(d[1])],
+            "target_yaw_deg": float(np.degrees(yaw)),
+        }
         specs.append(EpisodeSpec(sp.condition, sp.episode, sp.seed, {**sp.options, "goal": (pos, yaw)}, desc))
     return specs

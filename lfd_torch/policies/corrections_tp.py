@@ -213,7 +213,9 @@ class CorrectionTPGMMPolicy(Method):
 
     def __init__(self, name: str | None = None, **params: Any) -> None:
         self.cfg = _build_config(params)
-        self.name = name or {"correction": "tpgmm_corrections", "none": "tpgmm_no_correction"}[self.cfg.strategy]
+        self.name = (
+            name or {"correction": "tpgmm_corrections", "none": "tpgmm_no_correction"}[self.cfg.strategy]
+        )
         self.tp: TPGMM | None = None
         self.tp_initial: TPGMM | None = None
         self.bic_k: int | None = None
@@ -250,7 +252,9 @@ class CorrectionTPGMMPolicy(Method):
         c = self.cfg
         feats = []
         for d in demos:
-            pt, eta = pose_to_target(d.ee_position, d.ee_quaternion, d.goal_pose.position, d.goal_pose.quaternion)
+            pt, eta = pose_to_target(
+                d.ee_position, d.ee_quaternion, d.goal_pose.position, d.goal_pose.quaternion
+            )
             feats.append(torch.cat([pt, c.rotation_scale * eta], -1))
         if demos[0].joint_positions is not None:
             self.joint3 = float(torch.cat([d.joint_positions[:, 2].double() for d in demos]).mean())
@@ -339,7 +343,9 @@ class CorrectionTPGMMPolicy(Method):
         from lfd_torch.eval.rollout import run_episode
 
         if demonstrations is None:
-            raise ValueError("the TP corrections policy needs demonstrations (dataset.source must not be none)")
+            raise ValueError(
+                "the TP corrections policy needs demonstrations (dataset.source must not be none)"
+            )
         c = self.cfg
         self.fit(demonstrations)
         env = env_factory()
@@ -424,7 +430,11 @@ class CorrectionTPGMMPolicy(Method):
             self._tips.append(self._env.part_in_fixture().copy())
         fc = info.get("first_collision")
         if fc is not None and self._collision is None:
-            self._collision = {"step": int(fc["policy_step"]), "x": self.x_at(int(fc["policy_step"])), "event": fc}
+            self._collision = {
+                "step": int(fc["policy_step"]),
+                "x": self.x_at(int(fc["policy_step"])),
+                "event": fc,
+            }
 
     def episode_metrics(self) -> dict[str, float]:
         col = self._collision

@@ -30,7 +30,9 @@ EE_DOWN = torch.tensor([0.0, 1.0, 0.0, 0.0], dtype=F64)
 
 def _target(x: float, y: float, yaw_deg: float) -> tuple[torch.Tensor, torch.Tensor]:
     """A receptacle's EE goal pose: position and quaternion (fixture yaw composed with EE_DOWN)."""
-    qf = axis_angle_to_quat(torch.tensor([0.0, 0.0, 1.0], dtype=F64), torch.tensor(math.radians(yaw_deg), dtype=F64))
+    qf = axis_angle_to_quat(
+        torch.tensor([0.0, 0.0, 1.0], dtype=F64), torch.tensor(math.radians(yaw_deg), dtype=F64)
+    )
     return torch.tensor([x, y, 0.138], dtype=F64), quat_mul(qf, EE_DOWN)
 
 
@@ -38,15 +40,24 @@ def _synthetic_tp() -> TPGMM:
     """A one-frame TP-GMM on [x, p_T, eta] of a straight descent with a yaw turn at the end."""
     g = torch.Generator().manual_seed(0)
     x = torch.linspace(0, 1, 200, dtype=F64)
-    p = torch.stack([0.02 * (1 - x), 0 * x, -0.1 * (1 - x)], -1) + 1e-4 * torch.randn(200, 3, generator=g, dtype=F64)
-    eta = torch.stack([0 * x, 0 * x, -0.26 * (1 - x)], -1) + 1e-3 * torch.randn(200, 3, generator=g, dtype=F64)
+    p = torch.stack([0.02 * (1 - x), 0 * x, -0.1 * (1 - x)], -1) + 1e-4 * torch.randn(
+        200, 3, generator=g, dtype=F64
+    )
+    eta = torch.stack([0 * x, 0 * x, -0.26 * (1 - x)], -1) + 1e-3 * torch.randn(
+        200, 3, generator=g, dtype=F64
+    )
     return TPGMM(5, seed=0).fit(torch.cat([x[:, None], p, eta], -1).unsqueeze(0))
 
 
 def test_pose_to_target_and_back_round_trip() -> None:
     gp, gq = _target(0.52, -0.01, 17.0)
     p = torch.tensor([[0.50, 0.02, 0.20], [0.53, -0.02, 0.15]], dtype=F64)
-    q = quat_mul(gq, axis_angle_to_quat(torch.tensor([0.3, -0.2, 1.0], dtype=F64).expand(2, 3), torch.tensor([0.2, -0.4], dtype=F64)))
+    q = quat_mul(
+        gq,
+        axis_angle_to_quat(
+            torch.tensor([0.3, -0.2, 1.0], dtype=F64).expand(2, 3), torch.tensor([0.2, -0.4], dtype=F64)
+        ),
+    )
     pt, eta = pose_to_target(p, q, gp, gq)
     # the position is seen in the target's axes, the orientation as the half-angle log relative to it
     torch.testing.assert_close(pt, (p - gp) @ quat_to_matrix(gq))
@@ -62,7 +73,9 @@ def test_a_correction_recorded_at_one_target_maps_to_the_same_relative_pose_at_a
     g2p, g2q = _target(0.53, -0.02, 25.0)
     # the operator's corrected EE pose at target 1 (world), as the model's world variables [p, eta]
     pc = g1p + torch.tensor([0.004, -0.003, 0.012], dtype=F64)
-    qc = quat_mul(g1q, axis_angle_to_quat(torch.tensor([0.0, 0.1, 1.0], dtype=F64), torch.tensor(-0.3, dtype=F64)))
+    qc = quat_mul(
+        g1q, axis_angle_to_quat(torch.tensor([0.0, 0.1, 1.0], dtype=F64), torch.tensor(-0.3, dtype=F64))
+    )
     pt1, eta1 = pose_to_target(pc, qc, g1p, g1q)
     A1, b1 = target_frame(g1p, g1q)
     y = torch.cat([pt1 @ quat_to_matrix(g1q).T + g1p, eta1])
@@ -152,7 +165,11 @@ def test_novel_target_condition_moves_the_receptacle_within_its_limits() -> None
         assert max(abs(pos[0] - f0[0]), abs(pos[1] - f0[1])) <= 0.03 and pos[2] == f0[2]
         assert abs(math.degrees(yaw)) <= 30.0 and len(s.options["initial_joints"]) == 7
         assert s.description["target_yaw_deg"] == pytest.approx(math.degrees(yaw))
-    for bad, match in (({"n_episodes": 0}, "n_episodes"), ({"offset_xy": -0.01}, "offset_xy"), ({"yaw_deg": 95.0}, "yaw_deg")):
+    for bad, match in (
+        ({"n_episodes": 0}, "n_episodes"),
+        ({"offset_xy": -0.01}, "offset_xy"),
+        ({"yaw_deg": 95.0}, "yaw_deg"),
+    ):
         with pytest.raises(ValueError, match=match):
             make_episode_specs("insert_rotate_novel_target", env=env, run_seed=0, **bad)
     env.close()
