@@ -31,6 +31,7 @@ FAST_DEFAULT = {
     "ddpg_snap_fit": ("ddpg",),
     "sac_gp_peg_quick": ("sac_gp",),
     "corrections_insert_rotate_quick": ("corrections",),
+    "corrections_tpgmm_insert_rotate_quick": ("tpgmm_corrections",),
     "trunk_point_to_point_quick": ("trunk_quaternion",),
 }
 #: experiments on the peg-in-hole (seed 003): no demonstrations, a training stage, the angle grid
@@ -46,6 +47,9 @@ CORR_FAST = [
     "eval.progress=false",
     "eval.plot_episodes=1",
 ]
+#: seed 001's TP-GMM extension: as CORR, plus the novel receptacle poses
+CORR_TP = ("corrections_tpgmm_insert_rotate", "corrections_tpgmm_insert_rotate_quick")
+CORR_TP_FAST = [*CORR_FAST, "eval.condition_params.insert_rotate_novel_target.n_episodes=1"]
 #: seed 004's trunk experiments: the trunk's own teacher, retrieval and new situations
 TRUNK = ("trunk_point_to_point", "trunk_point_to_point_quick", "trunk_tracking", "trunk_tracking_quick")
 TRUNK_FAST = [
@@ -108,7 +112,7 @@ def small_dataset(tmp_path_factory):
 
 
 def _fast(experiment: str, method: str, dataset) -> object:
-    for family, fast in ((CORR, CORR_FAST), (TRUNK, TRUNK_FAST)):
+    for family, fast in ((CORR, CORR_FAST), (CORR_TP, CORR_TP_FAST), (TRUNK, TRUNK_FAST)):
         if experiment in family:
             with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
                 return compose("config", overrides=[f"experiment={experiment}", f"method={method}", *fast])
@@ -177,7 +181,11 @@ def _check_peg_run(res, method: str, out) -> None:
 @pytest.mark.parametrize("experiment, method", CASES)
 def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
     # the PCB experiments read a small recorded dataset; the peg ones have no demonstrations
-    dataset = None if experiment in PEG + SNAP + CORR + TRUNK else request.getfixturevalue("small_dataset")
+    dataset = (
+        None
+        if experiment in PEG + SNAP + CORR + CORR_TP + TRUNK
+        else request.getfixturevalue("small_dataset")
+    )
     cfg = _fast(experiment, method, dataset)
     if experiment in SNAP:
         out = tmp_path / experiment / method / "seed_0"
@@ -206,14 +214,22 @@ def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
         }
         assert ("Evaluation during training" in md) == (method in SAC_METHODS)
         return
-    if experiment in CORR + TRUNK:
+    if experiment in CORR + CORR_TP + TRUNK:
         out = tmp_path / experiment / method / "seed_0"
         res = run_experiment(cfg, out)
         assert res.complete and res.method == method and res.experiment == experiment
         final = [e for e in res.episodes if e.stage == "eval"]
-        conditions = ["insert_rotate_start"] if experiment in CORR else ["trunk_retrieval", "trunk_novel"]
+        conditions = (
+            ["insert_rotate_start"]
+            if experiment in CORR
+            else ["insert_rotate_start", "insert_rotate_novel_target"]
+            if experiment in CORR_TP
+            else ["trunk_retrieval", "trunk_novel"]
+        )
         assert [e.condition for e in final] == conditions and all(e.n_steps > 0 for e in final)
-        if experiment in CORR:
+        if experiment in CORR_TP:  # the novel pose moved the receptacle
+            assert "target_yaw_deg" in final[-1].extras
+        if experiment in CORR + CORR_TP:
             train = [e for e in res.episodes if e.stage == "train"]
             assert train and all("corrections_used" in e.metrics for e in train)
         md, rows = compare_dir(tmp_path)
