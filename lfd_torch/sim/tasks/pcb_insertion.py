@@ -460,6 +460,7 @@ class PCBInsertionEnv(AssemblyEnv):
             ("lip", lip),
             ("x walls", np.array([[x_lo, top], [x_lo, 0.0], [x_hi, 0.0], [x_hi, top]])),
         ]
+
     def _assembly_zone(self) -> FixtureZone:
         s = self.pcb  # the bounds of _in_assembly_zone, the same expressions
         w = s.width / 2 + 0.006
