@@ -381,10 +381,46 @@ class ReachModel:
             qh[i] = align_to(qh[i], qh[i - 1])
         return t, ph, qh
 
+    def plotted_components(
+        self, frames_p: torch.Tensor, frames_q: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, str]:
+        """The world-frame position Gaussians this model's fusion order combines, for Fig. 2.
+
+        ``fusion="components"``: eq. 3's product, means (K, 3), covariances (K, 3, 3).
+        ``fusion="outputs"``: no product of components is formed (GMR runs per frame), so each frame's
+        transformed components are returned, means (J * K, 3), covariances (J * K, 3, 3).
+
+        :param frames_p: (J, 3).  :param frames_q: (J, 4).
+        :return: means, covariances, a label naming which of the two they are.
+        """
+        if self.fusion == "components":
+            m, c = self.fused_components(frames_p, frames_q)
+            return m, c, "fused Gaussians (eq. 3)"
+        m, c = self.frame_components(frames_p, frames_q)
+        return m.reshape(-1, 3), c.reshape(-1, 3, 3), "frame Gaussians (GMR per frame, then product)"
+
+    def frame_components(
+        self, frames_p: torch.Tensor, frames_q: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Each frame's position Gaussians in the world, ``A_j mu_jk + b_j``: means (J, K, 3), covs (J, K, 3, 3)."""
+        assert self.tpgmm is not None
+        fp, fq = frames_p.double(), frames_q.double()
+        if self.orientation == "quaternion":
+            A, b, _ = _frames_reach(fp, fq, "quaternion")
+            A = self._frames_hemisphere(A)  # (J, D, D)
+            mu, cov = self.tpgmm.means, self.tpgmm.covariances  # (J, K, D), (J, K, D, D)
+            m = (A.unsqueeze(1) @ mu.unsqueeze(-1)).squeeze(-1) + b.unsqueeze(1)
+            c = A.unsqueeze(1) @ cov @ A.unsqueeze(1).transpose(-1, -2)
+            return m[..., 1:4], c[..., 1:4, 1:4]
+        m, c, _ = self._transform_tangent(fp, align_to(fq, fq[:1]))
+        return m[..., 1:4], c[..., 1:4, 1:4]
+
     def fused_components(
         self, frames_p: torch.Tensor, frames_q: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """World-frame position Gaussians of the product of frames (eq. 3): means (K, 3), covs (K, 3, 3)."""
+        """World-frame position Gaussians of the product of frames (eq. 3): means (K, 3), covs (K, 3, 3).
+
+        This is what ``fusion="components"`` conditions on; see :meth:`plotted_components`."""
         assert self.tpgmm is not None
         fp, fq = frames_p.double(), frames_q.double()
         if self.orientation == "quaternion":
@@ -789,10 +825,11 @@ class TrunkAttractorPolicy(Method):
             out["attractor"] = self._plan["p_hat"]
             out["frames"] = self._frames
             assert isinstance(self.model, ReachModel)
-            m, c = self.model.fused_components(
+            m, c, label = self.model.plotted_components(
                 torch.as_tensor(self._frames[0]), torch.as_tensor(self._frames[1])
             )
             out["gaussians"] = (m.numpy(), c.numpy())
+            out["gaussians_label"] = label
         elif env is not None:
             out["generated"] = np.asarray(self._episode["ref_p"]).reshape(-1, 3)
             out["cup"] = (env.cup_trajectory[1].copy(), env.cup_trajectory[2].copy())

@@ -61,7 +61,8 @@ def plot_reach_figure(
     policy: Any, data: Sequence[dict[str, Any]], path: Path, title: str = "", n: int = 3
 ) -> Path:
     """Fig. 2: per episode (up to ``n``) the demonstrations (grey), the frames (cones: start light, goal
-    dark), the fused Gaussians (green ellipsoids), the reproduced path (black) with orientation arrows."""
+    dark), the Gaussians the model combines (green ellipsoids: eq. 3's fused ones, or each frame's for
+    ``fusion="outputs"``; the title says which), the reproduced path (black) with orientation arrows."""
     import matplotlib.pyplot as plt
 
     data = list(data)[:n]
@@ -84,7 +85,8 @@ def plot_reach_figure(
         ax.plot(*d["generated"].T, color="tab:orange", lw=0.8, ls="--", label="reference (eq. 1-2)")
         _arrows(ax, e, d["executed_q"], max(1, len(e) // 12))
         _equal(ax, np.concatenate(pts))
-        ax.set_title(f"episode {i}", fontsize=9)
+        label = d.get("gaussians_label", "fused Gaussians (eq. 3)")
+        ax.set_title(f"episode {i}; green: {label}", fontsize=8)
         if i == 0:
             ax.legend(fontsize=7, loc="upper left")
     return save_figure(fig, path, title)

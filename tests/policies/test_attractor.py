@@ -15,6 +15,7 @@ from lfd_torch.geometry import (
     quat_conj,
     quat_mul,
     quat_slerp,
+    quat_to_matrix,
     random_quat,
 )
 from lfd_torch.mixtures import TPGMM
@@ -304,3 +305,32 @@ def test_component_fusion_moves_the_time_mean_when_frames_disagree():
 def test_reach_model_rejects_an_unknown_fusion():
     with pytest.raises(ValueError, match="fusion"):
         ReachModel(fusion="product")
+
+
+@pytest.mark.parametrize("orientation", ["tangent", "quaternion"])
+def test_plotted_components_are_what_the_fusion_order_combines(orientation):
+    """Fig. 2's green ellipsoids: eq. 3's product for ``fusion="components"``; for ``"outputs"`` (no
+    product of components is formed) each frame's components moved into the world, A_j mu_jk + b_j."""
+    demos = [_demo(s) for s in range(4)]
+    fitted = ReachModel(n_components=3, n_points=60, orientation=orientation, fusion="outputs").fit(
+        [d[0] for d in demos],
+        [d[1] for d in demos],
+        [d[2] for d in demos],
+        torch.stack([torch.stack([d[3][0], d[4][0]]) for d in demos]),
+        torch.stack([torch.stack([d[3][1], d[4][1]]) for d in demos]),
+    )
+    new = _demo(11)
+    fp = torch.stack([new[3][0], new[4][0]])
+    fq = torch.stack([new[3][1], new[4][1]])
+    m, c, label = fitted.plotted_components(fp, fq)
+    assert m.shape == (2 * 3, 3) and c.shape == (2 * 3, 3, 3) and "per frame" in label
+    # frame 1 (the goal) holds its last-in-time component's position at the goal frame's image
+    mu_local = fitted.tpgmm.means[1, :, 1:4]  # (K, 3) in the goal frame
+    k_end = int(fitted.tpgmm.means[1, :, 0].argmax())
+    R = quat_to_matrix(fq[1])
+    assert torch.allclose(m[3 + k_end], R @ mu_local[k_end] + fp[1], atol=1e-9)
+    fitted.fusion = "components"
+    m_c, c_c, label_c = fitted.plotted_components(fp, fq)
+    fm, fc = fitted.fused_components(fp, fq)
+    assert "eq. 3" in label_c and torch.equal(m_c, fm) and torch.equal(c_c, fc)
+    assert m_c.shape == (3, 3)
