@@ -31,7 +31,9 @@ allowed for the task" read off the demonstrations; a positive number = that vari
 joint). Re-plan, repeat until an episode has no unexpected collision or ``max_corrections`` (8) are
 spent (or ``budget.episodes``). An episode that ends short of the goal without any collision
 (``failure_reason="not_seated"``) asks for a correction at ``x~ = 1`` too (``correct_not_seated``,
-our extension: the paper's GMR "does not draw the robot to the target position" either, sec. III-B).
+our extension: the paper's GMR "does not draw the robot to the target position" either, sec. III-B);
+one that the env aborts without an unexpected collision (``excessive_force``) is corrected at the
+abort's ``x~`` (:func:`stop_point`; until issue 13's tight run it was put at ``x~ = 1`` as well).
 Note that with eq. 8's block-diagonal covariance ``Sigma_y`` does not
 enter the GMR *mean* (eq. 4 has ``Sigma_yx = 0`` for the added component): it changes only eq. 5.
 
@@ -79,6 +81,7 @@ __all__ = [
     "CorrectionGMMPolicy",
     "CorrectionEvent",
     "MOVING_JOINTS",
+    "stop_point",
 ]
 
 #: the joints the operator moves: all but joint 3 (index 2), which a person dragging the robot keeps
@@ -91,6 +94,19 @@ STRATEGIES = ("correction", "redemonstration", "none")
 def _check(cond: bool, name: str, what: str, value: Any) -> None:
     if not cond:
         raise ValueError(f"{name} must be {what}, got {value!r}")
+
+
+def stop_point(n_steps: int, failure_reason: str, x_at: Callable[[int], float]) -> dict[str, Any]:
+    """Where to correct an episode that failed without an unexpected collision: at the last
+    commanded env step ``n_steps - 1`` (0-based, as a collision's ``policy_step``), ``x~ = x_at`` of it.
+
+    An abort (``excessive_force``) stops the robot mid-plan, and the operator corrects the pose it
+    stands in, so ``x~`` is the abort's; for ``not_seated`` the plan ran to its end, ``x~ = 1``.
+
+    :returns: the policy's collision entry ``{"step", "x", "event", "not_seated"}``.
+    """
+    step = max(0, int(n_steps) - 1)
+    return {"step": step, "x": float(x_at(step)), "event": {}, "not_seated": failure_reason == "not_seated"}
 
 
 @dataclass(frozen=True)
@@ -243,7 +259,8 @@ class CorrectionPolicyConfig:
     :param max_corrections: the correction budget (re-demonstrations for that strategy).
     :param start_blend: share of x over which the start offset fades out.
     :param correct_not_seated: also ask for a correction when an episode ends short of the goal
-        without a collision (at ``x~ = 1``; an extension: Algorithm 1 corrects collisions only).
+        without a collision (an extension: Algorithm 1 corrects collisions only): at ``x~ = 1`` when
+        not seated, at the abort's ``x~`` after an ``excessive_force`` abort (:func:`stop_point`).
     :param train_seed: base seed of the training episodes' starts (apart from the evaluation's).
     :param operator: :class:`OperatorConfig` fields. :param redemo_seed: base seed of re-demonstrations.
     """
@@ -418,8 +435,8 @@ class CorrectionGMMPolicy(Method):
                 self._train_tips.append(np.asarray(self._tips, float))
                 collided = self._collision is not None
                 if not collided and not rec.success and c.correct_not_seated:
-                    # the plan ended short of the goal without a collision: corrected at its end
-                    self._collision = {"step": rec.n_steps, "x": 1.0, "event": {}, "not_seated": True}
+                    # failed without a collision: corrected where the robot stopped (module docstring)
+                    self._collision = stop_point(rec.n_steps, rec.failure_reason, self.x_at)
                 more = (
                     self._collision is not None
                     and i + 1 < len(specs)

@@ -80,7 +80,14 @@ from lfd_torch.eval.method import (
 )
 from lfd_torch.geometry import exp_map, log_map, quat_align, quat_to_matrix
 from lfd_torch.mixtures import TPGMM, add_tp_correction, select_gmm
-from lfd_torch.policies.corrections import CorrectionEvent, Operator, OperatorConfig, _check, _jsonable
+from lfd_torch.policies.corrections import (
+    CorrectionEvent,
+    Operator,
+    OperatorConfig,
+    _check,
+    _jsonable,
+    stop_point,
+)
 
 __all__ = [
     "CorrectionTPPolicyConfig",
@@ -142,7 +149,8 @@ class CorrectionTPPolicyConfig:
     :param alpha: eq. 6's factor in (0, 1]. :param sigma_x_form: ``"variance"`` or ``"std"``.
     :param sigma_y: None or ``(position variance [m^2], orientation variance [rad^2])``, both > 0.
     :param max_corrections: the correction budget. :param start_blend: share of x of the start fade.
-    :param correct_not_seated: also correct an episode that ends short of the goal (at ``x~ = 1``).
+    :param correct_not_seated: also correct an episode that fails without a collision: at
+        ``x~ = 1`` when not seated, at the abort's ``x~`` after an ``excessive_force`` abort.
     :param impedance_phase: the ``"pose"`` action's impedance phase in [0, 1] (0: 6000 N/m).
     :param train_seed: base seed of the training starts. :param operator: :class:`OperatorConfig`.
     """
@@ -367,7 +375,8 @@ class CorrectionTPGMMPolicy(Method):
                 rec = tr.record
                 steps += rec.n_steps
                 if self._collision is None and not rec.success and c.correct_not_seated:
-                    self._collision = {"step": rec.n_steps, "x": 1.0, "event": {}, "not_seated": True}
+                    # failed without a collision: corrected where the robot stopped (x = 1: not seated)
+                    self._collision = stop_point(rec.n_steps, rec.failure_reason, self.x_at)
                 more = (
                     self._collision is not None
                     and i + 1 < len(specs)

@@ -215,3 +215,22 @@ def test_a_correction_in_simulation_is_stored_as_the_operators_pose_in_the_targe
         # the tip of that pose is where the operator put the part (fixture frame), within the joint noise
         assert np.linalg.norm(env.ee_to_fixture(p[None], q[None])[0] - ev.tip_reached) < 3e-3
     env.close()
+
+
+def test_a_force_abort_is_corrected_where_the_robot_stopped_not_at_the_plan_end() -> None:
+    # set 0 of experiment=corrections_tpgmm_tight (2 mm demonstrations, the 0.5 mm receptacle, the
+    # precise operator): its first correction is a wrong one, and training episode 4 then ends in an
+    # excessive_force abort (15 Nm) in the insertion at x ~ 0.67, with no unexpected collision. The
+    # operator corrects the pose the robot stands in, so that correction belongs at the abort's x,
+    # not at x = 1 (where it pulled the plan's end back up to the bore's entry)
+    demos = record_demonstrations("insert_rotate", 5, seed=0, fps=50.0, progress=False)
+    precise = {"bias": 0.0, "noise_position": 1e-4, "noise_yaw_deg": 0.1, "noise_joint": 1e-4}
+    pol = CorrectionTPGMMPolicy(max_corrections=5, operator=precise)
+    recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), demos, Budget())
+    aborts = [i for i, r in enumerate(recs[:-1]) if r.failure_reason == "excessive_force"]
+    assert aborts, f"the scenario no longer has a force abort: {[r.failure_reason for r in recs]}"
+    for i in aborts:
+        assert math.isnan(recs[i].metrics["collision_x"])
+        x_stop = (recs[i].n_steps - 1) / (pol.n_plan - 1)
+        assert x_stop < 0.9
+        assert pol.corrections[i].x_tilde == pytest.approx(x_stop)

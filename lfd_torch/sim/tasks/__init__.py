@@ -4,7 +4,8 @@
 * :class:`PegInHoleEnv` -- seed 003's peg-in-hole (``lfd_torch/PegInHole-v0``);
 * :class:`SnapFitEnv` -- seed 002's snap-fit with spring-loaded latches (``lfd_torch/SnapFit-v0``).
 * :class:`InsertRotateEnv` -- seed 001's lug into an L-shaped bayonet slot, then rotated to lock
-  (``lfd_torch/InsertRotate-v0``, registered at the end of this module).
+  (``lfd_torch/InsertRotate-v0``, registered at the end of this module; ``lfd_torch/InsertRotateTight-v0``:
+  the same with 0.5 mm clearance).
 
 Shared behaviour (rates, monitoring, failure reasons, ``info`` keys, snapshots) is documented in
 :mod:`lfd_torch.sim.tasks.base`; geometry and frames in :mod:`lfd_torch.sim.tasks.scenes`; contact
@@ -113,6 +114,16 @@ if "lfd_torch/InsertRotate-v0" not in _gym.registry:
     _gym.register(
         id="lfd_torch/InsertRotate-v0",
         entry_point="lfd_torch.sim.tasks.insert_rotate:InsertRotateEnv",
+        disable_env_checker=True,
+        order_enforce=True,
+    )
+# the same task with the production receptacle, 0.5 mm clearance per direction (issue 13's tight
+# variant: the demonstrations stay on the 2 mm prototype, InsertRotate-v0, which is unchanged; frozen)
+if "lfd_torch/InsertRotateTight-v0" not in _gym.registry:
+    _gym.register(
+        id="lfd_torch/InsertRotateTight-v0",
+        entry_point="lfd_torch.sim.tasks.insert_rotate:InsertRotateEnv",
+        kwargs={"clearance": 0.0005},
         disable_env_checker=True,
         order_enforce=True,
     )
