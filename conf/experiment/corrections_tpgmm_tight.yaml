@@ -1,10 +1,10 @@
 # @package _global_
 # The TP-GMM corrections where corrections matter: demonstrations taught on the 2 mm prototype
 # receptacle (InsertRotate-v0), the cell's production receptacle with 0.5 mm clearance
-# (env=insert_rotate_tight, lfd_torch/InsertRotateTight-v0). 5 demonstration sets (5 demos each) x 4
+# (env=insert_rotate_tight, lfd_torch/InsertRotateTight-v0). Demonstration sets (5 demos each) x 4
 # methods: the corrected target-frame TP-GMM with the default operator and with a precise one
 # (method tpgmm_corrections_precise), the uncorrected TP-GMM, and the joint-space method
-# (corrections_std, default operator) for reference. Training at the demonstrated receptacle pose,
+# (corrections_std, default operator) for reference; 10 sets. Training at the demonstrated receptacle pose,
 # then 10 starts there and 50 novel receptacle poses (insert_rotate_novel_target: +-3 cm, +-30 deg).
 # One job per (seed, method), resumable (rerun the same command).
 defaults:
@@ -31,7 +31,7 @@ hydra:
     n_jobs: 1
   sweeper:
     params:
-      seed: range(0,5)        # seed-major: an interrupted sweep has whole demonstration sets
+      seed: range(0,10)       # seed-major: an interrupted sweep has whole demonstration sets
       method: tpgmm_corrections,tpgmm_corrections_precise,tpgmm_no_correction,corrections_std
   callbacks:
     corrections_report:
