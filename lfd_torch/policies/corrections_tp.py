@@ -226,6 +226,8 @@ class CorrectionTPGMMPolicy(Method):
         )
         self.tp: TPGMM | None = None
         self.tp_initial: TPGMM | None = None
+        self.tp_history: list[TPGMM] = []  # the model before the corrections and after each one
+        self.train_ee_target: list[np.ndarray] = []  # per training episode: (T, 3) EE positions, target frame
         self.bic_k: int | None = None
         self.corrections: list[CorrectionEvent] = []
         self.corrections_target: list[list[float]] = []  # [x~, p_T (3), eta (3)] per correction
@@ -281,6 +283,8 @@ class CorrectionTPGMMPolicy(Method):
         self.tp = self.tp_initial = TPGMM.from_params(
             g.weights, g.means.unsqueeze(0), g.covariances.unsqueeze(0), **g.fit_config()
         )
+        self.tp_history = [self.tp]
+        self.train_ee_target = []
         self.template_duration = (len(feats[t]) - 1) / float(demos.fps)
         self.demos = demos
         return self
@@ -335,6 +339,7 @@ class CorrectionTPGMMPolicy(Method):
             original_components=self.bic_k,
         )  # fmt: skip
         self.corrections_target.append([float(v) for v in self.tp.means[0, -1]])
+        self.tp_history.append(self.tp)
         return self.tp
 
     # ------------------------------------------------------------------ reinforcement (sec. II-C)
@@ -374,6 +379,8 @@ class CorrectionTPGMMPolicy(Method):
                 tr = run_episode(env, self, spec, seed=self._run_seed, stage="train", settle_time=0.5)
                 rec = tr.record
                 steps += rec.n_steps
+                R = quat_to_matrix(torch.as_tensor(env.goal_quat, dtype=torch.float64)).numpy()
+                self.train_ee_target.append((np.asarray(tr.executed, float) - env.goal_pos) @ R)
                 if self._collision is None and not rec.success and c.correct_not_seated:
                     # failed without a collision: corrected where the robot stopped (x = 1: not seated)
                     self._collision = stop_point(rec.n_steps, rec.failure_reason, self.x_at)
@@ -469,7 +476,12 @@ class CorrectionTPGMMPolicy(Method):
         }
 
     def episode_trace(self) -> dict[str, Any]:
-        return {"tips": np.asarray(self._tips, float)}
+        env = self._env
+        out: dict[str, Any] = {"tips": np.asarray(self._tips, float)}
+        if env is not None:  # the episode's target (the plots map the model to moved receptacles)
+            out["goal_pos"] = np.asarray(env.goal_pos, float).copy()
+            out["goal_quat"] = np.asarray(env.goal_quat, float).copy()
+        return out
 
     def run_extensions(self) -> dict[str, Any]:
         return {
@@ -482,4 +494,15 @@ class CorrectionTPGMMPolicy(Method):
         }
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
-        return []
+        """Fig. 4 / 6 in the target frame (the GMM over x and TP-GMR before / after, the added
+        Gaussians marked) and Fig. 8 (the corrections in Cartesian space: target frame, and world
+        frame at a moved receptacle): ``corrections_tp_target_frame.png``, ``corrections_tp_cartesian.png``."""
+        from lfd_torch.policies.corrections_plots import plot_tp_cartesian, plot_tp_target_frame
+
+        if self.tp is None or self.data_x is None:
+            return []
+        out = Path(output_dir)
+        return [
+            plot_tp_target_frame(self, out / "corrections_tp_target_frame.png"),
+            plot_tp_cartesian(self, traces, out / "corrections_tp_cartesian.png"),
+        ]

@@ -234,3 +234,21 @@ def test_a_force_abort_is_corrected_where_the_robot_stopped_not_at_the_plan_end(
         x_stop = (recs[i].n_steps - 1) / (pol.n_plan - 1)
         assert x_stop < 0.9
         assert pol.corrections[i].x_tilde == pytest.approx(x_stop)
+
+
+def test_the_tp_plots_draw_a_fitted_model_with_a_correction(tp_demos, tmp_path) -> None:
+    # Fig. 4 / 6 / 8 of the TP variant from a real fit, a real correction (0.5 mm receptacle) and a
+    # real roll-out at a moved receptacle: both files are written, the model history has the correction
+    pol = CorrectionTPGMMPolicy(ks=[4, 6, 8], max_corrections=1, operator={"error_rate": 0.0})
+    pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), tp_demos, Budget())
+    assert len(pol.corrections) == 1 and len(pol.tp_history) == 2 and pol.tp_history[-1] is pol.tp
+    assert len(pol.train_ee_target) == 2 and pol.train_ee_target[0].shape[1] == 3
+    env = InsertRotateEnv(clearance=0.0005, action_mode="pose")
+    spec = make_episode_specs("insert_rotate_novel_target", env=env, run_seed=0, n_episodes=1)[0]
+    tr = run_episode(env, pol, spec, seed=0, stage="eval", settle_time=0.5)
+    env.close()
+    np.testing.assert_allclose(tr.data["goal_pos"], env.goal_pos)
+    paths = pol.run_plots(tmp_path, {"insert_rotate_novel_target": [tr]})
+    assert [p.name for p in paths] == ["corrections_tp_target_frame.png", "corrections_tp_cartesian.png"]
+    for p in paths:
+        assert p.is_file() and p.stat().st_size > 20_000
