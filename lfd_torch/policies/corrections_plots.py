@@ -245,7 +245,7 @@ def plot_tp_cartesian(policy: Any, traces: Mapping[str, Sequence[Any]], path: Pa
         r = ref[:, :3] * 1000
         ax3.plot(*r.T, **style)
         ax2.plot(r[:, 0], r[:, 2], **style)
-    for m, w in zip(loc, wrong):
+    for m, w in zip(loc, wrong, strict=True):
         c = "tab:red" if w else "tab:blue"
         ax3.scatter(*(m[1:4] * 1000), marker="*", color=c, s=80)
         ax2.scatter(m[1] * 1000, m[3] * 1000, marker="*", color=c, s=80)
@@ -261,16 +261,14 @@ def plot_tp_cartesian(policy: Any, traces: Mapping[str, Sequence[Any]], path: Pa
     ax2.invert_yaxis()
     ax2.set_title("target frame, side view of the last 12 mm")
     ax3.legend(fontsize=6)
-    moved = next(
-        (t for t in traces.get("insert_rotate_novel_target", ()) if "goal_pos" in t.data), None
-    )
+    moved = next((t for t in traces.get("insert_rotate_novel_target", ()) if "goal_pos" in t.data), None)
     if moved is not None:
         gp, gq = moved.data["goal_pos"], moved.data["goal_quat"]
         for model, style in ((tp0, dict(color="k", ls="--", lw=1.0)), (tp, dict(color="tab:purple", lw=1.4))):
             axw.plot(*(policy.reference(400, gp, gq, tp=model)[:, :3] * 1000).T, **style)
         if len(loc):
             pw, _ = target_to_pose(loc[:, 1:4], loc[:, 4:], gp, gq)
-            for p, w in zip(pw, wrong):
+            for p, w in zip(pw, wrong, strict=True):
                 axw.scatter(*(p * 1000), marker="*", color="tab:red" if w else "tab:blue", s=80)
         axw.plot(*(np.asarray(moved.executed) * 1000).T, color="tab:orange", lw=1.0)
         demo = next((t for t in traces.get("insert_rotate_start", ()) if "goal_pos" in t.data), None)
@@ -289,6 +287,7 @@ def plot_tp_cartesian(policy: Any, traces: Mapping[str, Sequence[Any]], path: Pa
     return save_figure(
         fig,
         path,
-        f"{policy.name}: EE position; stars: the {len(loc)} correction(s) (red: wrong), x: where a corrected "
-        "roll-out stopped, dashed / purple: TP-GMR before / after, orange: a roll-out at the moved receptacle",
+        f"{policy.name}: EE position; stars: the {len(loc)} correction(s) (red: wrong), x: where a "
+        "corrected roll-out stopped, dashed / purple: TP-GMR before / after, orange: a roll-out at the "
+        "moved receptacle",
     )

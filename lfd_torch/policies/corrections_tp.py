@@ -496,7 +496,8 @@ class CorrectionTPGMMPolicy(Method):
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
         """Fig. 4 / 6 in the target frame (the GMM over x and TP-GMR before / after, the added
         Gaussians marked) and Fig. 8 (the corrections in Cartesian space: target frame, and world
-        frame at a moved receptacle): ``corrections_tp_target_frame.png``, ``corrections_tp_cartesian.png``."""
+        frame at a moved receptacle): ``corrections_tp_target_frame.png`` and
+        ``corrections_tp_cartesian.png``."""
         from lfd_torch.policies.corrections_plots import plot_tp_cartesian, plot_tp_target_frame
 
         if self.tp is None or self.data_x is None:
