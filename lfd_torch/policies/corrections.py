@@ -184,10 +184,14 @@ class Operator:
     configuration, joint 3 kept where it is), plus ``noise_joint`` per moving joint.
 
     :param env: the insert-and-rotate env (its frames; the reference is computed on it once).
-    :param cfg: :class:`OperatorConfig`. :param seed: seed of the operator's draws.
+    :param cfg: :class:`OperatorConfig`. :param seed: seed of the operator's draws (an int or a
+        tuple of ints, as :func:`numpy.random.default_rng` takes). The policies pass
+        ``(train_seed + 17, run seed)``: each demonstration set's operator draws its own noise and
+        wrong corrections (until issue 13's tight run the run seed was left out, and every set and
+        method drew the same: the first correction was wrong in every set at the default 10 %).
     """
 
-    def __init__(self, env: Any, cfg: OperatorConfig, seed: int, joint3: float) -> None:
+    def __init__(self, env: Any, cfg: OperatorConfig, seed: int | tuple[int, ...], joint3: float) -> None:
         from lfd_torch.sim.insert_rotate_teacher import nominal_reference
 
         self.env, self.cfg = env, cfg
@@ -418,7 +422,7 @@ class CorrectionGMMPolicy(Method):
         records = []
         try:
             operator = (
-                Operator(env, c.operator, seed=c.train_seed + 17, joint3=self.joint3)
+                Operator(env, c.operator, seed=(c.train_seed + 17, self._run_seed), joint3=self.joint3)
                 if c.strategy == "correction"
                 else None
             )

@@ -365,7 +365,7 @@ class CorrectionTPGMMPolicy(Method):
         records = []
         try:
             operator = (
-                Operator(env, c.operator, seed=c.train_seed + 17, joint3=self.joint3)
+                Operator(env, c.operator, seed=(c.train_seed + 17, self._run_seed), joint3=self.joint3)
                 if c.strategy == "correction"
                 else None
             )

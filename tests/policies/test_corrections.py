@@ -7,13 +7,14 @@ dataset and read back (the policy sees what went through disk, as in the experim
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
 from lfd_torch.data import DemonstrationSet
-from lfd_torch.eval.method import Budget
+from lfd_torch.eval.method import Budget, RunContext
 from lfd_torch.policies.corrections import CorrectionGMMPolicy, Operator, OperatorConfig
 from lfd_torch.sim import record_demonstrations
 from lfd_torch.sim.insert_rotate_teacher import FIXED_JOINT, TeacherStyle, nominal_reference
@@ -187,3 +188,20 @@ def test_the_operator_moves_the_part_towards_the_nearest_reference_pose() -> Non
 def test_bad_options_name_the_problem(params, err, match) -> None:
     with pytest.raises(err, match=match):
         CorrectionGMMPolicy(**params)
+
+
+def test_the_operator_draws_anew_for_each_demonstration_set(ir_demos) -> None:
+    # the same demonstrations and training start in two runs (run seeds 0 and 1): the first roll-out
+    # is the same, but the operator's noise (and wrong-correction draw) belongs to the run, so the
+    # corrected joints differ; the same run seed again gives the same correction
+    def first_correction(run_seed: int):
+        pol = CorrectionGMMPolicy(ks=[4, 6, 8], max_corrections=1)
+        pol.begin_run(RunContext(output_dir=Path("."), seed=run_seed))
+        recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005), ir_demos, Budget())
+        return recs[0].metrics["collision_x"], pol.corrections[0]
+
+    x0, ev0 = first_correction(0)
+    x1, ev1 = first_correction(1)
+    assert x0 == x1 and ev0.tip_collision == ev1.tip_collision
+    assert np.linalg.norm(np.subtract(ev0.y_tilde, ev1.y_tilde)) > 1e-6
+    assert first_correction(1)[1].y_tilde == ev1.y_tilde

@@ -4,6 +4,7 @@ component stored in it, bad inputs, and short roll-outs in the real simulation."
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import torch
 
 from lfd_torch.data import DemonstrationSet
 from lfd_torch.eval.conditions import make_episode_specs
-from lfd_torch.eval.method import Budget
+from lfd_torch.eval.method import Budget, RunContext
 from lfd_torch.eval.rollout import run_episode
 from lfd_torch.geometry import axis_angle_to_quat, quat_mul, quat_to_matrix
 from lfd_torch.mixtures import TPGMM, add_tp_correction
@@ -252,3 +253,20 @@ def test_the_tp_plots_draw_a_fitted_model_with_a_correction(tp_demos, tmp_path) 
     assert [p.name for p in paths] == ["corrections_tp_target_frame.png", "corrections_tp_cartesian.png"]
     for p in paths:
         assert p.is_file() and p.stat().st_size > 20_000
+
+
+def test_the_operator_draws_anew_for_each_demonstration_set(tp_demos) -> None:
+    # the same demonstrations and training start in two runs (run seeds 0 and 1): the first roll-out
+    # is the same, but the operator's noise (and wrong-correction draw) belongs to the run, so the
+    # corrected poses differ; the same run seed again gives the same correction
+    def first_correction(run_seed: int):
+        pol = CorrectionTPGMMPolicy(ks=[4, 6, 8], max_corrections=1)
+        pol.begin_run(RunContext(output_dir=Path("."), seed=run_seed))
+        recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), tp_demos, Budget())
+        return recs[0].metrics["collision_x"], pol.corrections[0]
+
+    x0, ev0 = first_correction(0)
+    x1, ev1 = first_correction(1)
+    assert x0 == x1 and ev0.tip_collision == ev1.tip_collision
+    assert np.linalg.norm(np.subtract(ev0.tip_reached, ev1.tip_reached)) > 1e-5
+    assert first_correction(1)[1].tip_reached == ev1.tip_reached
