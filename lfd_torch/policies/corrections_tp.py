@@ -80,7 +80,14 @@ from lfd_torch.eval.method import (
 )
 from lfd_torch.geometry import exp_map, log_map, quat_align, quat_to_matrix
 from lfd_torch.mixtures import TPGMM, add_tp_correction, select_gmm
-from lfd_torch.policies.corrections import CorrectionEvent, Operator, OperatorConfig, _check, _jsonable
+from lfd_torch.policies.corrections import (
+    CorrectionEvent,
+    Operator,
+    OperatorConfig,
+    _check,
+    _jsonable,
+    stop_point,
+)
 
 __all__ = [
     "CorrectionTPPolicyConfig",
@@ -142,7 +149,8 @@ class CorrectionTPPolicyConfig:
     :param alpha: eq. 6's factor in (0, 1]. :param sigma_x_form: ``"variance"`` or ``"std"``.
     :param sigma_y: None or ``(position variance [m^2], orientation variance [rad^2])``, both > 0.
     :param max_corrections: the correction budget. :param start_blend: share of x of the start fade.
-    :param correct_not_seated: also correct an episode that ends short of the goal (at ``x~ = 1``).
+    :param correct_not_seated: also correct an episode that fails without a collision: at
+        ``x~ = 1`` when not seated, at the abort's ``x~`` after an ``excessive_force`` abort.
     :param impedance_phase: the ``"pose"`` action's impedance phase in [0, 1] (0: 6000 N/m).
     :param train_seed: base seed of the training starts. :param operator: :class:`OperatorConfig`.
     """
@@ -218,6 +226,8 @@ class CorrectionTPGMMPolicy(Method):
         )
         self.tp: TPGMM | None = None
         self.tp_initial: TPGMM | None = None
+        self.tp_history: list[TPGMM] = []  # the model before the corrections and after each one
+        self.train_ee_target: list[np.ndarray] = []  # per training episode: (T, 3) EE positions, target frame
         self.bic_k: int | None = None
         self.corrections: list[CorrectionEvent] = []
         self.corrections_target: list[list[float]] = []  # [x~, p_T (3), eta (3)] per correction
@@ -273,6 +283,8 @@ class CorrectionTPGMMPolicy(Method):
         self.tp = self.tp_initial = TPGMM.from_params(
             g.weights, g.means.unsqueeze(0), g.covariances.unsqueeze(0), **g.fit_config()
         )
+        self.tp_history = [self.tp]
+        self.train_ee_target = []
         self.template_duration = (len(feats[t]) - 1) / float(demos.fps)
         self.demos = demos
         return self
@@ -327,6 +339,7 @@ class CorrectionTPGMMPolicy(Method):
             original_components=self.bic_k,
         )  # fmt: skip
         self.corrections_target.append([float(v) for v in self.tp.means[0, -1]])
+        self.tp_history.append(self.tp)
         return self.tp
 
     # ------------------------------------------------------------------ reinforcement (sec. II-C)
@@ -352,7 +365,7 @@ class CorrectionTPGMMPolicy(Method):
         records = []
         try:
             operator = (
-                Operator(env, c.operator, seed=c.train_seed + 17, joint3=self.joint3)
+                Operator(env, c.operator, seed=(c.train_seed + 17, self._run_seed), joint3=self.joint3)
                 if c.strategy == "correction"
                 else None
             )
@@ -366,8 +379,11 @@ class CorrectionTPGMMPolicy(Method):
                 tr = run_episode(env, self, spec, seed=self._run_seed, stage="train", settle_time=0.5)
                 rec = tr.record
                 steps += rec.n_steps
+                R = quat_to_matrix(torch.as_tensor(env.goal_quat, dtype=torch.float64)).numpy()
+                self.train_ee_target.append((np.asarray(tr.executed, float) - env.goal_pos) @ R)
                 if self._collision is None and not rec.success and c.correct_not_seated:
-                    self._collision = {"step": rec.n_steps, "x": 1.0, "event": {}, "not_seated": True}
+                    # failed without a collision: corrected where the robot stopped (x = 1: not seated)
+                    self._collision = stop_point(rec.n_steps, rec.failure_reason, self.x_at)
                 more = (
                     self._collision is not None
                     and i + 1 < len(specs)
@@ -460,7 +476,12 @@ class CorrectionTPGMMPolicy(Method):
         }
 
     def episode_trace(self) -> dict[str, Any]:
-        return {"tips": np.asarray(self._tips, float)}
+        env = self._env
+        out: dict[str, Any] = {"tips": np.asarray(self._tips, float)}
+        if env is not None:  # the episode's target (the plots map the model to moved receptacles)
+            out["goal_pos"] = np.asarray(env.goal_pos, float).copy()
+            out["goal_quat"] = np.asarray(env.goal_quat, float).copy()
+        return out
 
     def run_extensions(self) -> dict[str, Any]:
         return {
@@ -473,4 +494,16 @@ class CorrectionTPGMMPolicy(Method):
         }
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
-        return []
+        """Fig. 4 / 6 in the target frame (the GMM over x and TP-GMR before / after, the added
+        Gaussians marked) and Fig. 8 (the corrections in Cartesian space: target frame, and world
+        frame at a moved receptacle): ``corrections_tp_target_frame.png`` and
+        ``corrections_tp_cartesian.png``."""
+        from lfd_torch.policies.corrections_plots import plot_tp_cartesian, plot_tp_target_frame
+
+        if self.tp is None or self.data_x is None:
+            return []
+        out = Path(output_dir)
+        return [
+            plot_tp_target_frame(self, out / "corrections_tp_target_frame.png"),
+            plot_tp_cartesian(self, traces, out / "corrections_tp_cartesian.png"),
+        ]

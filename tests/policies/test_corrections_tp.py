@@ -4,6 +4,7 @@ component stored in it, bad inputs, and short roll-outs in the real simulation."
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import torch
 
 from lfd_torch.data import DemonstrationSet
 from lfd_torch.eval.conditions import make_episode_specs
-from lfd_torch.eval.method import Budget
+from lfd_torch.eval.method import Budget, RunContext
 from lfd_torch.eval.rollout import run_episode
 from lfd_torch.geometry import axis_angle_to_quat, quat_mul, quat_to_matrix
 from lfd_torch.mixtures import TPGMM, add_tp_correction
@@ -215,3 +216,57 @@ def test_a_correction_in_simulation_is_stored_as_the_operators_pose_in_the_targe
         # the tip of that pose is where the operator put the part (fixture frame), within the joint noise
         assert np.linalg.norm(env.ee_to_fixture(p[None], q[None])[0] - ev.tip_reached) < 3e-3
     env.close()
+
+
+def test_a_force_abort_is_corrected_where_the_robot_stopped_not_at_the_plan_end() -> None:
+    # set 0 of experiment=corrections_tpgmm_tight (2 mm demonstrations, the 0.5 mm receptacle, the
+    # precise operator): its first correction is a wrong one, and training episode 4 then ends in an
+    # excessive_force abort (15 Nm) in the insertion at x ~ 0.67, with no unexpected collision. The
+    # operator corrects the pose the robot stands in, so that correction belongs at the abort's x,
+    # not at x = 1 (where it pulled the plan's end back up to the bore's entry)
+    demos = record_demonstrations("insert_rotate", 5, seed=0, fps=50.0, progress=False)
+    precise = {"bias": 0.0, "noise_position": 1e-4, "noise_yaw_deg": 0.1, "noise_joint": 1e-4}
+    pol = CorrectionTPGMMPolicy(max_corrections=5, operator=precise)
+    recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), demos, Budget())
+    aborts = [i for i, r in enumerate(recs[:-1]) if r.failure_reason == "excessive_force"]
+    assert aborts, f"the scenario no longer has a force abort: {[r.failure_reason for r in recs]}"
+    for i in aborts:
+        assert math.isnan(recs[i].metrics["collision_x"])
+        x_stop = (recs[i].n_steps - 1) / (pol.n_plan - 1)
+        assert x_stop < 0.9
+        assert pol.corrections[i].x_tilde == pytest.approx(x_stop)
+
+
+def test_the_tp_plots_draw_a_fitted_model_with_a_correction(tp_demos, tmp_path) -> None:
+    # Fig. 4 / 6 / 8 of the TP variant from a real fit, a real correction (0.5 mm receptacle) and a
+    # real roll-out at a moved receptacle: both files are written, the model history has the correction
+    pol = CorrectionTPGMMPolicy(ks=[4, 6, 8], max_corrections=1, operator={"error_rate": 0.0})
+    pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), tp_demos, Budget())
+    assert len(pol.corrections) == 1 and len(pol.tp_history) == 2 and pol.tp_history[-1] is pol.tp
+    assert len(pol.train_ee_target) == 2 and pol.train_ee_target[0].shape[1] == 3
+    env = InsertRotateEnv(clearance=0.0005, action_mode="pose")
+    spec = make_episode_specs("insert_rotate_novel_target", env=env, run_seed=0, n_episodes=1)[0]
+    tr = run_episode(env, pol, spec, seed=0, stage="eval", settle_time=0.5)
+    env.close()
+    np.testing.assert_allclose(tr.data["goal_pos"], env.goal_pos)
+    paths = pol.run_plots(tmp_path, {"insert_rotate_novel_target": [tr]})
+    assert [p.name for p in paths] == ["corrections_tp_target_frame.png", "corrections_tp_cartesian.png"]
+    for p in paths:
+        assert p.is_file() and p.stat().st_size > 20_000
+
+
+def test_the_operator_draws_anew_for_each_demonstration_set(tp_demos) -> None:
+    # the same demonstrations and training start in two runs (run seeds 0 and 1): the first roll-out
+    # is the same, but the operator's noise (and wrong-correction draw) belongs to the run, so the
+    # corrected poses differ; the same run seed again gives the same correction
+    def first_correction(run_seed: int):
+        pol = CorrectionTPGMMPolicy(ks=[4, 6, 8], max_corrections=1)
+        pol.begin_run(RunContext(output_dir=Path("."), seed=run_seed))
+        recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), tp_demos, Budget())
+        return recs[0].metrics["collision_x"], pol.corrections[0]
+
+    x0, ev0 = first_correction(0)
+    x1, ev1 = first_correction(1)
+    assert x0 == x1 and ev0.tip_collision == ev1.tip_collision
+    assert np.linalg.norm(np.subtract(ev0.tip_reached, ev1.tip_reached)) > 1e-5
+    assert first_correction(1)[1].tip_reached == ev1.tip_reached
