@@ -402,7 +402,9 @@ class ReachModel:
     def frame_components(
         self, frames_p: torch.Tensor, frames_q: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Each frame's position Gaussians in the world, ``A_j mu_jk + b_j``: means (J, K, 3), covs (J, K, 3, 3)."""
+        """Each frame's position Gaussians in the world, ``A_j mu_jk + b_j``.
+
+        :return: means (J, K, 3), covariances (J, K, 3, 3)."""
         assert self.tpgmm is not None
         fp, fq = frames_p.double(), frames_q.double()
         if self.orientation == "quaternion":

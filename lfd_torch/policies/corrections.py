@@ -81,6 +81,7 @@ __all__ = [
     "CorrectionGMMPolicy",
     "CorrectionEvent",
     "MOVING_JOINTS",
+    "RunSeeds",
     "stop_point",
 ]
 
@@ -94,6 +95,39 @@ STRATEGIES = ("correction", "redemonstration", "none")
 def _check(cond: bool, name: str, what: str, value: Any) -> None:
     if not cond:
         raise ValueError(f"{name} must be {what}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class RunSeeds:
+    """The seeds of one run's training draws; each belongs to the run (the demonstration set).
+
+    Until issue 13's 20-set rerun the run seed was left out of all three: every demonstration set and
+    method drew the same training starts, operator noise and wrong corrections (the first correction
+    was wrong in every set at the default 10 %) and the same re-demonstrations.
+
+    :ivar operator: ``(train_seed + 17, run_seed)``, the :class:`Operator`'s generator.
+    :ivar train_starts: the base of the training starts, ``train_seed + 10_000 * run_seed + 5_000``
+        (start ``i`` resets with base + i; the evaluation conditions use ``100_000 + 10_000 *``
+        ``run_seed + 60_000 / 80_000 + i``, so the two never meet for fewer than 5000 starts).
+    :ivar redemo_base: re-demonstration ``i``'s teacher seed is ``redemo_base + 1000 * i``,
+        ``redemo_base = redemo_seed + run_seed`` (a failed attempt adds 100_000: apart for run seeds
+        below 1000).
+    """
+
+    operator: tuple[int, int]
+    train_starts: int
+    redemo_base: int
+
+    @classmethod
+    def of(cls, train_seed: int, redemo_seed: int, run_seed: int) -> RunSeeds:
+        s = int(run_seed)
+        if not 0 <= s < 1000:
+            raise ValueError(f"the corrections policies' run seed must be in [0, 1000), got {run_seed!r}")
+        return cls((int(train_seed) + 17, s), int(train_seed) + 10_000 * s + 5_000, int(redemo_seed) + s)
+
+    def redemo(self, i: int) -> int:
+        """Teacher seed of the ``i``-th re-demonstration."""
+        return self.redemo_base + 1000 * int(i)
 
 
 def stop_point(n_steps: int, failure_reason: str, x_at: Callable[[int], float]) -> dict[str, Any]:
@@ -186,9 +220,8 @@ class Operator:
     :param env: the insert-and-rotate env (its frames; the reference is computed on it once).
     :param cfg: :class:`OperatorConfig`. :param seed: seed of the operator's draws (an int or a
         tuple of ints, as :func:`numpy.random.default_rng` takes). The policies pass
-        ``(train_seed + 17, run seed)``: each demonstration set's operator draws its own noise and
-        wrong corrections (until issue 13's tight run the run seed was left out, and every set and
-        method drew the same: the first correction was wrong in every set at the default 10 %).
+        ``(train_seed + 17, run seed)`` (:class:`RunSeeds`): each demonstration set's operator draws
+        its own noise and wrong corrections.
     """
 
     def __init__(self, env: Any, cfg: OperatorConfig, seed: int | tuple[int, ...], joint3: float) -> None:
@@ -265,8 +298,9 @@ class CorrectionPolicyConfig:
     :param correct_not_seated: also ask for a correction when an episode ends short of the goal
         without a collision (an extension: Algorithm 1 corrects collisions only): at ``x~ = 1`` when
         not seated, at the abort's ``x~`` after an ``excessive_force`` abort (:func:`stop_point`).
-    :param train_seed: base seed of the training episodes' starts (apart from the evaluation's).
-    :param operator: :class:`OperatorConfig` fields. :param redemo_seed: base seed of re-demonstrations.
+    :param train_seed: base seed of the training starts and the operator (with the run seed:
+        :class:`RunSeeds`). :param operator: :class:`OperatorConfig` fields.
+    :param redemo_seed: base seed of re-demonstrations (with the run seed: :class:`RunSeeds`).
     """
 
     strategy: str = "correction"
@@ -421,15 +455,16 @@ class CorrectionGMMPolicy(Method):
         env = env_factory()
         records = []
         try:
+            self.run_seeds = seeds = RunSeeds.of(c.train_seed, c.redemo_seed, self._run_seed)
             operator = (
-                Operator(env, c.operator, seed=(c.train_seed + 17, self._run_seed), joint3=self.joint3)
+                Operator(env, c.operator, seed=seeds.operator, joint3=self.joint3)
                 if c.strategy == "correction"
                 else None
             )
             n_max = 1 if c.strategy == "none" else c.max_corrections + 1
             if budget.episodes is not None:
                 n_max = min(n_max, int(budget.episodes))
-            specs = insert_rotate_specs(env, "train", n_max, c.train_seed, joint3=self.joint3)
+            specs = insert_rotate_specs(env, "train", n_max, seeds.train_starts, joint3=self.joint3)
             steps = 0
             for i, spec in enumerate(specs):
                 self._last_wrong = False
@@ -462,7 +497,7 @@ class CorrectionGMMPolicy(Method):
                     from lfd_torch.sim.insert_rotate_teacher import record_insert_rotate_demonstrations
 
                     new = record_insert_rotate_demonstrations(
-                        1, c.redemo_seed + 1000 * i, fps=float(demonstrations.fps)
+                        1, seeds.redemo(i), fps=float(demonstrations.fps)
                     )
                     self._redemos += 1
                     history = self._history

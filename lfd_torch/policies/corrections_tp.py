@@ -84,6 +84,7 @@ from lfd_torch.policies.corrections import (
     CorrectionEvent,
     Operator,
     OperatorConfig,
+    RunSeeds,
     _check,
     _jsonable,
     stop_point,
@@ -152,7 +153,8 @@ class CorrectionTPPolicyConfig:
     :param correct_not_seated: also correct an episode that fails without a collision: at
         ``x~ = 1`` when not seated, at the abort's ``x~`` after an ``excessive_force`` abort.
     :param impedance_phase: the ``"pose"`` action's impedance phase in [0, 1] (0: 6000 N/m).
-    :param train_seed: base seed of the training starts. :param operator: :class:`OperatorConfig`.
+    :param train_seed: base seed of the training starts and the operator (with the run seed:
+        :class:`~lfd_torch.policies.corrections.RunSeeds`). :param operator: :class:`OperatorConfig`.
     """
 
     strategy: str = "correction"
@@ -364,15 +366,16 @@ class CorrectionTPGMMPolicy(Method):
         env = env_factory()
         records = []
         try:
+            self.run_seeds = seeds = RunSeeds.of(c.train_seed, 0, self._run_seed)
             operator = (
-                Operator(env, c.operator, seed=(c.train_seed + 17, self._run_seed), joint3=self.joint3)
+                Operator(env, c.operator, seed=seeds.operator, joint3=self.joint3)
                 if c.strategy == "correction"
                 else None
             )
             n_max = 1 if c.strategy == "none" else c.max_corrections + 1
             if budget.episodes is not None:
                 n_max = min(n_max, int(budget.episodes))
-            specs = insert_rotate_specs(env, "train", n_max, c.train_seed, joint3=self.joint3)
+            specs = insert_rotate_specs(env, "train", n_max, seeds.train_starts, joint3=self.joint3)
             steps = 0
             for i, spec in enumerate(specs):
                 self._last_wrong = False

@@ -190,18 +190,37 @@ def test_bad_options_name_the_problem(params, err, match) -> None:
         CorrectionGMMPolicy(**params)
 
 
-def test_the_operator_draws_anew_for_each_demonstration_set(ir_demos) -> None:
-    # the same demonstrations and training start in two runs (run seeds 0 and 1): the first roll-out
-    # is the same, but the operator's noise (and wrong-correction draw) belongs to the run, so the
-    # corrected joints differ; the same run seed again gives the same correction
-    def first_correction(run_seed: int):
+def test_training_draws_belong_to_the_run(ir_demos) -> None:
+    """Training starts, the operator's draws and re-demonstrations are seeded with the run seed (the
+    demonstration set): before, every set drew the same ones (the first correction was wrong in every
+    set); the same run seed repeats the run exactly."""
+
+    def first_run(run_seed: int):
         pol = CorrectionGMMPolicy(ks=[4, 6, 8], max_corrections=1)
         pol.begin_run(RunContext(output_dir=Path("."), seed=run_seed))
         recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005), ir_demos, Budget())
-        return recs[0].metrics["collision_x"], pol.corrections[0]
+        return recs[0], pol
 
-    x0, ev0 = first_correction(0)
-    x1, ev1 = first_correction(1)
-    assert x0 == x1 and ev0.tip_collision == ev1.tip_collision
-    assert np.linalg.norm(np.subtract(ev0.y_tilde, ev1.y_tilde)) > 1e-6
-    assert first_correction(1)[1].y_tilde == ev1.y_tilde
+    r0, p0 = first_run(0)
+    r1, p1 = first_run(1)
+    assert r0.extras["start_tip"] != r1.extras["start_tip"]
+    assert p0.run_seeds.operator == (300_017, 0) and p1.run_seeds.operator == (300_017, 1)
+    assert p0.run_seeds.redemo(2) != p1.run_seeds.redemo(2)
+    assert np.linalg.norm(np.subtract(p0.corrections[0].y_tilde, p1.corrections[0].y_tilde)) > 1e-6
+    r1b, p1b = first_run(1)
+    assert r1b.extras["start_tip"] == r1.extras["start_tip"]
+    assert p1b.corrections[0].y_tilde == p1.corrections[0].y_tilde
+
+
+def test_run_seeds_keep_training_starts_apart_from_the_evaluation_starts() -> None:
+    from lfd_torch.policies.corrections import RunSeeds
+
+    train = {RunSeeds.of(300_000, 700_000, s).train_starts + i for s in range(20) for i in range(9)}
+    evaluation = {
+        100_000 + 10_000 * s + off + i for s in range(20) for off in (60_000, 80_000) for i in range(50)
+    }
+    assert not train & evaluation
+    redemos = [RunSeeds.of(300_000, 700_000, s).redemo(i) for s in range(20) for i in range(9)]
+    assert len(set(redemos)) == len(redemos)
+    with pytest.raises(ValueError, match="run seed"):
+        RunSeeds.of(300_000, 700_000, 1000)

@@ -219,14 +219,15 @@ def test_a_correction_in_simulation_is_stored_as_the_operators_pose_in_the_targe
 
 
 def test_a_force_abort_is_corrected_where_the_robot_stopped_not_at_the_plan_end() -> None:
-    # set 0 of experiment=corrections_tpgmm_tight (2 mm demonstrations, the 0.5 mm receptacle, the
-    # precise operator): its first correction is a wrong one, and training episode 4 then ends in an
-    # excessive_force abort (15 Nm) in the insertion at x ~ 0.67, with no unexpected collision. The
-    # operator corrects the pose the robot stands in, so that correction belongs at the abort's x,
-    # not at x = 1 (where it pulled the plan's end back up to the bore's entry)
+    # 2 mm demonstrations, the 0.5 mm receptacle, an operator whose every correction is a wrong one
+    # (error_rate 1), run seed 1: training episodes 2 and 3 end in excessive_force aborts in the
+    # insertion, with no unexpected collision. The operator corrects the pose the robot stands in, so
+    # that correction belongs at the abort's x, not at x = 1 (found in set 0 of
+    # experiment=corrections_tpgmm_tight before the run seed entered the training draws, where the
+    # x = 1 correction pulled the plan's end back up to the bore's entry)
     demos = record_demonstrations("insert_rotate", 5, seed=0, fps=50.0, progress=False)
-    precise = {"bias": 0.0, "noise_position": 1e-4, "noise_yaw_deg": 0.1, "noise_joint": 1e-4}
-    pol = CorrectionTPGMMPolicy(max_corrections=5, operator=precise)
+    pol = CorrectionTPGMMPolicy(max_corrections=5, operator={"error_rate": 1.0})
+    pol.begin_run(RunContext(output_dir=Path("."), seed=1))
     recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), demos, Budget())
     aborts = [i for i, r in enumerate(recs[:-1]) if r.failure_reason == "excessive_force"]
     assert aborts, f"the scenario no longer has a force abort: {[r.failure_reason for r in recs]}"
@@ -255,18 +256,21 @@ def test_the_tp_plots_draw_a_fitted_model_with_a_correction(tp_demos, tmp_path) 
         assert p.is_file() and p.stat().st_size > 20_000
 
 
-def test_the_operator_draws_anew_for_each_demonstration_set(tp_demos) -> None:
-    # the same demonstrations and training start in two runs (run seeds 0 and 1): the first roll-out
-    # is the same, but the operator's noise (and wrong-correction draw) belongs to the run, so the
-    # corrected poses differ; the same run seed again gives the same correction
-    def first_correction(run_seed: int):
+def test_training_draws_belong_to_the_run(tp_demos) -> None:
+    """As the joint-space policy's: training starts and the operator's draws belong to the run seed;
+    the same run seed repeats the run exactly."""
+
+    def first_run(run_seed: int):
         pol = CorrectionTPGMMPolicy(ks=[4, 6, 8], max_corrections=1)
         pol.begin_run(RunContext(output_dir=Path("."), seed=run_seed))
         recs = pol.learn(lambda: InsertRotateEnv(clearance=0.0005, action_mode="pose"), tp_demos, Budget())
-        return recs[0].metrics["collision_x"], pol.corrections[0]
+        return recs[0], pol
 
-    x0, ev0 = first_correction(0)
-    x1, ev1 = first_correction(1)
-    assert x0 == x1 and ev0.tip_collision == ev1.tip_collision
-    assert np.linalg.norm(np.subtract(ev0.tip_reached, ev1.tip_reached)) > 1e-5
-    assert first_correction(1)[1].tip_reached == ev1.tip_reached
+    r0, p0 = first_run(0)
+    r1, p1 = first_run(1)
+    assert r0.extras["start_tip"] != r1.extras["start_tip"]
+    assert p0.run_seeds.operator == (300_017, 0) and p1.run_seeds.operator == (300_017, 1)
+    assert np.linalg.norm(np.subtract(p0.corrections[0].tip_reached, p1.corrections[0].tip_reached)) > 1e-5
+    r1b, p1b = first_run(1)
+    assert r1b.extras["start_tip"] == r1.extras["start_tip"]
+    assert p1b.corrections[0].tip_reached == p1.corrections[0].tip_reached
