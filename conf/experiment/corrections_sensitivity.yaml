@@ -1,0 +1,44 @@
+# @package _global_
+# Seed 001's sensitivity study (issue 13): the joint-space method with eq. 8's sigma_x read as a standard
+# deviation (method=corrections_std, the reading that reached success on every set; the other reading
+# is compared in corrections_insert_rotate), one parameter at a time around its defaults. Each variant
+# is a named override set conf/sensitivity/<variant>.yaml applied on top of method=corrections_std
+# (variant `default` overrides nothing); one job per (variant, seed), results in
+# <output_root>/corrections_sensitivity/multirun/<variant>/seed_<s>/results.json, resumable (rerun the
+# same command). The report (sensitivity_report.md / .json / .png) tabulates each parameter's variants
+# against `default` over the sets they share.
+#
+# Demonstration sets: alpha, Sigma_y and the operator act only where the uncorrected GMR collides; of
+# sets 0-14 those are 0, 3, 4, 8, 12, 14 (results/corrections_insert_rotate and
+# results/corrections_tpgmm_insert_rotate, episode 0 of corrections*). K changes the uncorrected GMR
+# itself, so its variants also need the other nine sets:
+#   python experiments/run.py experiment=corrections_sensitivity \
+#     'hydra.sweeper.params.sensitivity=default,k_4,k_8' 'hydra.sweeper.params.seed=1,2,5,6,7,9,10,11,13'
+defaults:
+  - /sensitivity: default   # the variant; a sweep key below
+  - override /env: insert_rotate
+  - override /dataset: insert_rotate_teacher
+  - override /method: corrections_std
+  - override /launcher: joblib
+
+name: corrections_sensitivity
+
+eval:
+  conditions: [insert_rotate_start]
+  plots: false              # the per-run Fig. 4 / 6 / 8 plots are not needed here (and cost ~20 % of a job)
+  progress: false
+  condition_params:
+    insert_rotate_start:
+      n_episodes: 10
+
+hydra:
+  mode: MULTIRUN
+  sweep:
+    subdir: ${hydra:runtime.choices.sensitivity}/seed_${seed}
+  sweeper:
+    params:
+      seed: 0,3,4,8,12,14   # seed-major: an interrupted sweep has whole demonstration sets
+      sensitivity: default,alpha_0.25,alpha_0.5,sigma_y_1e-6,sigma_y_1e-2,noise_0,noise_3x,bias_0,bias_0.5,error_rate_0,error_rate_0.3,k_4,k_8
+  callbacks:
+    corrections_report:
+      _target_: lfd_torch.policies.corrections_report.CorrectionsReportOnMultirunEnd
