@@ -5,8 +5,10 @@
 # is a named override set conf/sensitivity/<variant>.yaml applied on top of method=corrections_std
 # (variant `default` overrides nothing); one job per (variant, seed), results in
 # <output_root>/corrections_sensitivity/multirun/<variant>/seed_<s>/results.json, resumable (rerun the
-# same command). The report (sensitivity_report.md / .json / .png) tabulates each parameter's variants
-# against `default` over the sets they share.
+# same command). At the end, corrections_report.md (one row per variant) and sensitivity_report.md /
+# .json / sensitivity.png (lfd_torch.policies.corrections_report.sensitivity_report: each parameter's
+# variants against `default` over the sets they share; also experiments/corrections_report.py
+# --sensitivity DIR).
 #
 # Demonstration sets: alpha, Sigma_y and the operator act only where the uncorrected GMR collides; of
 # sets 0-14 those are 0, 3, 4, 8, 12, 14 (results/corrections_insert_rotate and
@@ -38,7 +40,11 @@ hydra:
   sweeper:
     params:
       seed: 0,3,4,8,12,14   # seed-major: an interrupted sweep has whole demonstration sets
+      method: corrections_std   # the one method; each variant below applies on top of it
       sensitivity: default,alpha_0.25,alpha_0.5,sigma_y_1e-6,sigma_y_1e-2,noise_0,noise_3x,bias_0,bias_0.5,error_rate_0,error_rate_0.3,k_4,k_8
   callbacks:
     corrections_report:
       _target_: lfd_torch.policies.corrections_report.CorrectionsReportOnMultirunEnd
+    sensitivity_report:
+      _target_: lfd_torch.policies.corrections_report.SensitivityReportOnMultirunEnd
+      reference: corrections_std

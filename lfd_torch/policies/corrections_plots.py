@@ -6,7 +6,9 @@
 * :func:`plot_corrections_cartesian` -- the part site (fixture frame) of the training roll-outs,
   the collisions (x), the operator's ideal (o) and reached (^) poses, and the evaluation roll-outs;
 * :func:`plot_corrections_until_success` -- over demonstration sets: the distribution of the corrections
-  needed and the success rate after k corrections (from the training records of many runs).
+  needed and the success rate after k corrections (from the training records of many runs);
+* :func:`plot_sensitivity` -- the sensitivity study: corrections until success against each
+  parameter's value, one panel per parameter.
 """
 
 from __future__ import annotations
@@ -24,7 +26,12 @@ from matplotlib.patches import Ellipse  # noqa: E402
 
 from lfd_torch.eval.plots import save_figure  # noqa: E402
 
-__all__ = ["plot_joint_space", "plot_corrections_cartesian", "plot_corrections_until_success"]
+__all__ = [
+    "plot_joint_space",
+    "plot_corrections_cartesian",
+    "plot_corrections_until_success",
+    "plot_sensitivity",
+]
 
 _JOINT_NAMES = ("q1", "q2", "q3", "q4", "q5", "q6", "q7")
 
@@ -138,3 +145,44 @@ def plot_corrections_until_success(summary: Mapping[str, Any], path: Path) -> Pa
     a1.legend(fontsize=8)
     a2.legend(fontsize=8)
     return save_figure(fig, path, "corrections until success")
+
+
+def plot_sensitivity(summary: Mapping[str, Any], path: Path) -> Path:
+    """One panel per parameter of the sensitivity study: corrections until success (mean ± sd over
+    the sets that succeeded) against the parameter's value, each point annotated with the sets that
+    never succeeded and the evaluation success (``summary`` of
+    :func:`lfd_torch.policies.corrections_report.sensitivity_summary`)."""
+    from lfd_torch.policies.corrections_report import _value_label
+
+    params = list(summary["parameters"].items())
+    n = len(params)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    for ax, (param, entries) in zip(axes.flat, params, strict=False):
+        labels = [_value_label(e["value"]) for e in entries]
+        xs = np.arange(len(entries))
+        means = np.array([e["mean_sd"][0] for e in entries], float)
+        sds = np.array([e["mean_sd"][1] for e in entries], float)
+        colors = ["tab:red" if e["method"] == summary["reference"] else "tab:blue" for e in entries]
+        for x, m, sd, c in zip(xs, means, sds, colors, strict=True):
+            if np.isfinite(m):
+                ax.errorbar([x], [m], yerr=[sd], fmt="o", color=c, capsize=4)
+        top = np.nanmax(np.where(np.isfinite(means + sds), means + sds, 0.0)) if len(entries) else 1.0
+        for x, e in zip(xs, entries, strict=True):
+            ok, n_ev = e["eval_success"]
+            ax.annotate(
+                f"never {e['never']}/{e['sets']}\neval {ok}/{n_ev}",
+                (x, top + 0.3),
+                ha="center",
+                va="bottom",
+                fontsize=7,
+            )
+        ax.set_xticks(xs, labels, fontsize=7, rotation=15 if max(map(len, labels)) > 8 else 0)
+        ax.set_xlim(-0.6, len(entries) - 0.4)
+        ax.set_ylim(-0.3, top + 1.6)
+        ax.set_title(f"{param} ({entries[0]['sets'] if entries else 0} sets)", fontsize=9)
+        ax.set_ylabel("corrections until success", fontsize=8)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    return save_figure(fig, path, f"sensitivity, one parameter at a time around {summary['reference']} (red)")

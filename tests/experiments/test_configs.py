@@ -147,6 +147,11 @@ def test_every_experiment_composes_as_a_sweep(experiment):
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 1200
             assert cfg.eval.condition_params.snap_positions.episodes_per_position >= 200
         return
+    if experiment == "corrections_sensitivity":
+        # seed 001's sensitivity study: variants of corrections_std (test_corrections_sensitivity.py)
+        assert str(params.method) == "corrections_std" and "default" in str(params.sensitivity).split(",")
+        assert cfg.env.env_id == "lfd_torch/InsertRotate-v0" and cfg.env.abort_on_collision
+        return
     if experiment.startswith("corrections_tpgmm_insert_rotate"):
         # seed 001's TP-GMM extension: corrected / uncorrected TP-GMM against the joint-space method,
         # on >= 50 novel receptacle poses

@@ -47,7 +47,7 @@ PEG = (
 #: the SAC-family methods (a training stage with periodic evaluation)
 SAC_METHODS = ("sac", "sac_scaled", "sac_gp", "sac_gp_scaled", "sac_gp_critic")
 #: seed 001's corrections experiments: demonstrations recorded by the run, a correction loop, one start
-CORR = ("corrections_insert_rotate", "corrections_insert_rotate_quick")
+CORR = ("corrections_insert_rotate", "corrections_insert_rotate_quick", "corrections_sensitivity")
 CORR_FAST = [
     "dataset.n_demos=3",
     "budget.episodes=2",
