@@ -182,7 +182,7 @@ def plot_sensitivity(summary: Mapping[str, Any], path: Path) -> Path:
         ax.set_xlim(-0.6, len(entries) - 0.4)
         ax.set_ylim(-0.3, top + 1.6)
         ax.set_title(f"{param} ({entries[0]['sets'] if entries else 0} sets)", fontsize=9)
-        ax.set_ylabel("corrections until success", fontsize=8)
+        ax.set_ylabel("corrections until success\n(sets that succeeded)", fontsize=8)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     return save_figure(fig, path, f"sensitivity, one parameter at a time around {summary['reference']} (red)")

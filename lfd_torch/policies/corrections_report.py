@@ -230,7 +230,8 @@ def sensitivity_summary(root: str | Path, reference: str = "corrections_std") ->
     Every method other than ``reference`` is a variant: its recorded ``method.params`` (``name``
     aside) must differ from the reference runs' in the keys of exactly one entry of
     :data:`SENSITIVITY_PARAMETERS`. Per parameter, the reference and its variants are compared over
-    the demonstration sets (seeds) that all of them have. Per variant: ``value`` (the changed keys),
+    the demonstration sets (seeds) that all of them have, in rows of ascending value (null first).
+    Per variant: ``value`` (the changed keys),
     ``sets``, ``seeds``, ``uncorrected_collided`` (sets whose episode 0 collided),
     ``corrections_until_success`` (per set, None = never) with ``mean_sd`` over the sets that
     succeeded and ``never``, ``success_after_1`` / ``success_after_2`` (fractions of sets),
@@ -305,15 +306,26 @@ def sensitivity_summary(root: str | Path, reference: str = "corrections_std") ->
                     "settings": _settings(sts[0]["params"]) if sts else {},
                 }
             )
-        out["parameters"][param] = rows
+        out["parameters"][param] = sorted(rows, key=_value_order)
     return out
 
 
+#: how a null value of a ``method.params`` key reads in the tables
+_NULL_LABELS = {"k": "BIC", "sigma_y": "null (responsible component)"}
+
+
 def _value_label(value: dict[str, Any]) -> str:
-    if len(value) == 1:
-        v = next(iter(value.values()))
-        return "null" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
-    return ", ".join(f"{k.split('.')[-1]} {'null' if v is None else v}" for k, v in value.items())
+    """A variant's value: the changed key's value, several keys' values joined by " / "."""
+    return " / ".join(
+        _NULL_LABELS.get(k, "null") if v is None else f"{v:g}" if isinstance(v, float) else str(v)
+        for k, v in value.items()
+    )
+
+
+def _value_order(row: dict[str, Any]) -> tuple:
+    """Rows by value: null first, then ascending (the first key decides)."""
+    v = next(iter(row["value"].values()), None)
+    return (v is not None, v if isinstance(v, (int, float)) else str(v))
 
 
 def _k_range(ks: list[int | None]) -> str:
@@ -334,6 +346,8 @@ def sensitivity_report(root: str | Path, reference: str = "corrections_std") -> 
     for param, rows in s["parameters"].items():
         lines += [
             f"### {param}",
+            "",
+            f"value: {' / '.join(f'method.params.{k}' for k in SENSITIVITY_PARAMETERS[param])}",
             "",
             "| value | method | sets | uncorrected collided | corrections until success (mean ± sd; never) | "
             "per set | success after <= 1 | success after <= 2 | eval success | corrections used | "

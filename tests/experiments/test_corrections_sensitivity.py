@@ -170,7 +170,9 @@ def test_the_sensitivity_summary_groups_variants_by_the_parameter_they_change(tm
         _write_run(tmp_path, "corrections_std.bias_0", seed, _with(operator_bias=0.0), 1, 2)
     s = sensitivity_summary(tmp_path)
     assert list(s["parameters"]) == ["alpha", "operator bias"]
-    ref, alpha = s["parameters"]["alpha"]
+    # rows in ascending value: alpha 0.5, then the reference's 1.0
+    alpha, ref = s["parameters"]["alpha"]
+    assert (alpha["method"], ref["method"]) == ("corrections_std.alpha_0.5", "corrections_std")
     # compared over the sets both have: 0 and 3
     assert ref["seeds"] == alpha["seeds"] == [0, 3] and ref["sets"] == 2
     assert ref["value"] == {"alpha": 1.0} and alpha["value"] == {"alpha": 0.5}
@@ -180,7 +182,7 @@ def test_the_sensitivity_summary_groups_variants_by_the_parameter_they_change(tm
     assert alpha["eval_success"] == (2, 4) and ref["eval_success"] == (4, 4)
     assert alpha["uncorrected_collided"] == 2 and alpha["wrong_corrections"] == 2.0
     assert "bias 0.25" in alpha["settings"]["operator"] and "alpha 0.5" in alpha["settings"]["model"]
-    ref_b, bias = s["parameters"]["operator bias"]
+    bias, ref_b = s["parameters"]["operator bias"]
     assert ref_b["seeds"] == [0, 3, 4] and bias["value"] == {"operator.bias": 0.0}
     assert bias["corrections_until_success"] == [1, 1, 1] and math.isclose(ref_b["mean_sd"][0], 1.0)
     md = sensitivity_report(tmp_path)
