@@ -16,6 +16,9 @@
 # itself, so its variants also need the other nine sets:
 #   python experiments/run.py experiment=corrections_sensitivity \
 #     'hydra.sweeper.params.sensitivity=default,k_4,k_8' 'hydra.sweeper.params.seed=1,2,5,6,7,9,10,11,13'
+# Every variant uses the same draws (training starts and operator: method.params.train_seed, the
+# operator seeded train_seed + 17, the same for every set); train_seed_310000 / _320000 are no
+# parameter of the method but other draws, the spread the other variants' differences compare with.
 defaults:
   - /sensitivity: default   # the variant; a sweep key below
   - override /env: insert_rotate
@@ -41,7 +44,7 @@ hydra:
     params:
       seed: 0,3,4,8,12,14   # seed-major: an interrupted sweep has whole demonstration sets
       method: corrections_std   # the one method; each variant below applies on top of it
-      sensitivity: default,alpha_0.25,alpha_0.5,sigma_y_1e-6,sigma_y_1e-2,noise_0,noise_3x,bias_0,bias_0.5,error_rate_0,error_rate_0.3,k_4,k_8
+      sensitivity: default,alpha_0.25,alpha_0.5,sigma_y_1e-6,sigma_y_1e-2,noise_0,noise_3x,bias_0,bias_0.5,error_rate_0,error_rate_0.3,k_4,k_8,train_seed_310000,train_seed_320000
   callbacks:
     corrections_report:
       _target_: lfd_torch.policies.corrections_report.CorrectionsReportOnMultirunEnd

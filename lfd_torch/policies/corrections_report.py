@@ -189,6 +189,7 @@ SENSITIVITY_PARAMETERS: dict[str, tuple[str, ...]] = {
     "operator bias": ("operator.bias",),
     "operator error rate": ("operator.error_rate",),
     "K": ("k",),
+    "train_seed (the draws)": ("train_seed",),
 }
 
 

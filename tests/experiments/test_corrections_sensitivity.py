@@ -41,6 +41,8 @@ EXPECTED = {
     "error_rate_0.3": {"operator.error_rate": 0.3},
     "k_4": {"k": 4},
     "k_8": {"k": 8},
+    "train_seed_310000": {"train_seed": 310000},
+    "train_seed_320000": {"train_seed": 320000},
 }
 #: demonstration sets 0-14 whose uncorrected corrections_std GMR collided (episode 0 of
 #: results/corrections_insert_rotate and results/corrections_tpgmm_insert_rotate)
