@@ -229,7 +229,8 @@ def sensitivity_summary(root: str | Path, reference: str = "corrections_std") ->
     """One-parameter-at-a-time sensitivity of the corrections method from the runs under ``root``.
 
     Every method other than ``reference`` is a variant: its recorded ``method.params`` (``name``
-    aside) must differ from the reference runs' in the keys of exactly one entry of
+    aside; a key left out has :class:`~lfd_torch.policies.corrections.CorrectionPolicyConfig`'s
+    default) must differ from the reference runs' in the keys of exactly one entry of
     :data:`SENSITIVITY_PARAMETERS`. Per parameter, the reference and its variants are compared over
     the demonstration sets (seeds) that all of them have, in rows of ascending value (null first).
     Per variant: ``value`` (the changed keys),
@@ -253,10 +254,17 @@ def sensitivity_summary(root: str | Path, reference: str = "corrections_std") ->
             f"sensitivity_summary: no complete run of the reference method {reference!r} under {root}"
         )
 
+    from dataclasses import asdict
+
+    from lfd_torch.policies.corrections import CorrectionPolicyConfig
+
+    defaults = _flat(asdict(CorrectionPolicyConfig()))
+
     def flat(st: dict[str, Any]) -> dict[str, Any]:
-        f = _flat(st["params"])
+        # a key the run's config left out has the policy config's default
+        f = {**defaults, **_flat(st["params"])}
         f.pop("name", None)
-        return f
+        return json.loads(json.dumps(f))  # as recorded: tuples as lists
 
     ref_flats = {json.dumps(flat(st), sort_keys=True) for st in per[reference].values()}
     if len(ref_flats) != 1:

@@ -5,6 +5,7 @@ keeps every other default, and the report tells the variants apart by their reco
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 from importlib import resources
 
 import pytest
@@ -15,6 +16,7 @@ from omegaconf import OmegaConf
 import lfd_torch.eval  # noqa: F401 - registers the schema
 from lfd_torch.eval.config import validate_config
 from lfd_torch.eval.results import EpisodeRecord, RunResults
+from lfd_torch.policies.corrections import CorrectionPolicyConfig
 from lfd_torch.policies.corrections_report import sensitivity_report, sensitivity_summary
 
 VARIANTS = sorted(
@@ -101,8 +103,10 @@ def test_each_variant_applies_exactly_its_override_and_keeps_the_other_defaults(
             assert cfg.get(key) == base.get(key), key
     assert cfg["method"]["target"] == base["method"]["target"]
     a, b = _flat(base["method"]["params"]), _flat(cfg["method"]["params"])
-    assert set(a) == set(b)
-    changed = {k: b[k] for k in a if k != "name" and a[k] != b[k]}
+    # a key method=corrections_std leaves out (train_seed) is the policy config's default there
+    defaults = _flat(asdict(CorrectionPolicyConfig()))
+    assert set(a) <= set(b) <= set(defaults) | {"name"}
+    changed = {k: b[k] for k in b if k != "name" and a.get(k, defaults.get(k)) != b[k]}
     assert changed == EXPECTED[variant]
 
 
