@@ -15,7 +15,7 @@
 # results/corrections_tpgmm_insert_rotate, episode 0 of corrections*). K changes the uncorrected GMR
 # itself, so its variants also need the other nine sets:
 #   python experiments/run.py experiment=corrections_sensitivity \
-#     'hydra.sweeper.params.sensitivity=default,k_4,k_8' 'hydra.sweeper.params.seed=1,2,5,6,7,9,10,11,13'
+#     sensitivity=default,k_4,k_8 seed=1,2,5,6,7,9,10,11,13
 # Every variant uses the same draws (training starts and operator: method.params.train_seed, the
 # operator seeded train_seed + 17, the same for every set); train_seed_310000 / _320000 are no
 # parameter of the method but other draws, the spread the other variants' differences compare with.
