@@ -13,6 +13,8 @@
   whole of x and zoomed in on the corrections;
 * :func:`plot_tp_cartesian` -- Fig. 8 for it: the training roll-outs, collisions and corrections in the
   target frame, and in the world at a moved receptacle (the corrections carried over with it).
+* :func:`plot_sensitivity` -- the sensitivity study: corrections until success against each
+  parameter's value, one panel per parameter.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ __all__ = [
     "plot_corrections_until_success",
     "plot_tp_target_frame",
     "plot_tp_cartesian",
+    "plot_sensitivity",
 ]
 
 _JOINT_NAMES = ("q1", "q2", "q3", "q4", "q5", "q6", "q7")
@@ -291,3 +294,44 @@ def plot_tp_cartesian(policy: Any, traces: Mapping[str, Sequence[Any]], path: Pa
         "corrected roll-out stopped, dashed / purple: TP-GMR before / after, orange: a roll-out at the "
         "moved receptacle",
     )
+
+
+def plot_sensitivity(summary: Mapping[str, Any], path: Path) -> Path:
+    """One panel per parameter of the sensitivity study: corrections until success (mean ± sd over
+    the sets that succeeded) against the parameter's value, each point annotated with the sets that
+    never succeeded and the evaluation success (``summary`` of
+    :func:`lfd_torch.policies.corrections_report.sensitivity_summary`)."""
+    from lfd_torch.policies.corrections_report import _value_label
+
+    params = list(summary["parameters"].items())
+    n = len(params)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    for ax, (param, entries) in zip(axes.flat, params, strict=False):
+        labels = [_value_label(e["value"]) for e in entries]
+        xs = np.arange(len(entries))
+        means = np.array([e["mean_sd"][0] for e in entries], float)
+        sds = np.array([e["mean_sd"][1] for e in entries], float)
+        colors = ["tab:red" if e["method"] == summary["reference"] else "tab:blue" for e in entries]
+        for x, m, sd, c in zip(xs, means, sds, colors, strict=True):
+            if np.isfinite(m):
+                ax.errorbar([x], [m], yerr=[sd], fmt="o", color=c, capsize=4)
+        top = np.nanmax(np.where(np.isfinite(means + sds), means + sds, 0.0)) if len(entries) else 1.0
+        for x, e in zip(xs, entries, strict=True):
+            ok, n_ev = e["eval_success"]
+            ax.annotate(
+                f"never {e['never']}/{e['sets']}\neval {ok}/{n_ev}",
+                (x, top + 0.3),
+                ha="center",
+                va="bottom",
+                fontsize=7,
+            )
+        ax.set_xticks(xs, labels, fontsize=7, rotation=15 if max(map(len, labels)) > 8 else 0)
+        ax.set_xlim(-0.6, len(entries) - 0.4)
+        ax.set_ylim(-0.3, top + 1.6)
+        ax.set_title(f"{param} ({entries[0]['sets'] if entries else 0} sets)", fontsize=9)
+        ax.set_ylabel("corrections until success\n(sets that succeeded)", fontsize=8)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    return save_figure(fig, path, f"sensitivity, one parameter at a time around {summary['reference']} (red)")
