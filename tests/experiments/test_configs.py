@@ -61,6 +61,7 @@ def test_configs_ship_inside_the_package():
         "no_correction",
         "tpgmm_corrections",  # seed 001's TP-GMM extension (issue 13)
         "tpgmm_no_correction",
+        "tpgmm_corrections_precise",  # the tight-receptacle experiment's precise operator
         "ddpg",  # seed 002 (issue 16)
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
@@ -151,6 +152,20 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         # seed 001's sensitivity study: variants of corrections_std (test_corrections_sensitivity.py)
         assert str(params.method) == "corrections_std" and "default" in str(params.sensitivity).split(",")
         assert cfg.env.env_id == "lfd_torch/InsertRotate-v0" and cfg.env.abort_on_collision
+        return
+    if experiment == "corrections_tpgmm_tight":
+        # seed 001's TP-GMM extension where corrections matter: the 0.5 mm production receptacle,
+        # demonstrations from the 2 mm one; the default and a precise operator
+        assert set(str(params.method).split(",")) == {
+            "tpgmm_corrections",
+            "tpgmm_corrections_precise",
+            "tpgmm_no_correction",
+            "corrections_std",
+        }
+        assert cfg.env.env_id == "lfd_torch/InsertRotateTight-v0" and cfg.env.abort_on_collision
+        assert cfg.eval.conditions == ["insert_rotate_start", "insert_rotate_novel_target"]
+        assert cfg.eval.condition_params.insert_rotate_novel_target.n_episodes >= 50
+        assert str(params.seed) == "range(0,10)"
         return
     if experiment.startswith("corrections_tpgmm_insert_rotate"):
         # seed 001's TP-GMM extension: corrected / uncorrected TP-GMM against the joint-space method,
