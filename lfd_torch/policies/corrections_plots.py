@@ -256,10 +256,21 @@ def plot_tp_cartesian(policy: Any, traces: Mapping[str, Sequence[Any]], path: Pa
     ax3.set_title("target frame (the EE goal pose; z_T along the tool, down)")
     ax2.set_xlabel("x_T [mm]")
     ax2.set_ylabel("z_T [mm] (the tool axis: down in the world, drawn down)")
-    ax2.set_xlim(-2.5, 2.5)
-    ax2.set_ylim(-12, 3)
+    # the side view spans the last 12 mm of the insertion and every correction
+    z_lo = min([-12.0, *(float(m[3]) * 1000 - 3.0 for m in loc)])
+    x_hw = max([2.5, *(abs(float(m[1])) * 1000 + 1.0 for m in loc)])
+    clearance = getattr(getattr(policy._env, "bayonet", None), "clearance", None)
+    if clearance is not None:  # the receptacle the policy last ran in (the bore's lateral play)
+        for sgn in (-1, 1):
+            ax2.axvline(sgn * clearance * 1000, color="0.5", ls=":", lw=0.8)
+    ax2.set_xlim(-x_hw, x_hw)
+    ax2.set_ylim(z_lo, 3)
     ax2.invert_yaxis()
-    ax2.set_title("target frame, side view of the last 12 mm")
+    ax2.set_title(
+        f"target frame, side view of the last {-z_lo:.0f} mm"
+        + ("" if clearance is None else f" (dotted: +-{clearance * 1000:.1f} mm clearance)"),
+        fontsize=9,
+    )
     ax3.legend(fontsize=6)
     moved = next((t for t in traces.get("insert_rotate_novel_target", ()) if "goal_pos" in t.data), None)
     if moved is not None:
