@@ -61,6 +61,7 @@ def test_configs_ship_inside_the_package():
         "no_correction",
         "tpgmm_corrections",  # seed 001's TP-GMM extension (issue 13)
         "tpgmm_no_correction",
+        "tpgmm_corrections_precise",  # issue 13's tight receptacle: the precise operator
         "ddpg",  # seed 002 (issue 16)
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
@@ -146,6 +147,21 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         if experiment == "ddpg_snap_fit":
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 1200
             assert cfg.eval.condition_params.snap_positions.episodes_per_position >= 200
+        return
+    if experiment == "corrections_tpgmm_tight":
+        # issue 13: the TP-GMM corrections where they matter -- demonstrations on the 2 mm prototype
+        # (task_kwargs empty), roll-outs in the 0.5 mm receptacle, two operators
+        assert set(str(params.method).split(",")) == {
+            "tpgmm_corrections",
+            "tpgmm_corrections_precise",
+            "tpgmm_no_correction",
+            "corrections_std",
+        }
+        assert cfg.env.env_id == "lfd_torch/InsertRotateTight-v0" and cfg.env.abort_on_collision
+        assert cfg.env.task == "insert_rotate" and dict(cfg.env.task_kwargs) == {}
+        assert cfg.eval.conditions == ["insert_rotate_start", "insert_rotate_novel_target"]
+        assert cfg.eval.condition_params.insert_rotate_novel_target.n_episodes >= 50
+        assert str(params.seed) == "range(0,10)" and cfg.hydra.launcher.n_jobs == 1
         return
     if experiment.startswith("corrections_tpgmm_insert_rotate"):
         # seed 001's TP-GMM extension: corrected / uncorrected TP-GMM against the joint-space method,

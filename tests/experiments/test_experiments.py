@@ -33,6 +33,7 @@ FAST_DEFAULT = {
     "sac_gp_peg_quick_variants": ("sac_gp_critic",),
     "corrections_insert_rotate_quick": ("corrections",),
     "corrections_tpgmm_insert_rotate_quick": ("tpgmm_corrections",),
+    "corrections_tpgmm_tight": ("tpgmm_corrections_precise",),
     "trunk_point_to_point_quick": ("trunk_quaternion",),
 }
 #: experiments on the peg-in-hole (seed 003): no demonstrations, a training stage, the angle grid
@@ -56,7 +57,11 @@ CORR_FAST = [
     "eval.plot_episodes=1",
 ]
 #: seed 001's TP-GMM extension: as CORR, plus the novel receptacle poses
-CORR_TP = ("corrections_tpgmm_insert_rotate", "corrections_tpgmm_insert_rotate_quick")
+CORR_TP = (
+    "corrections_tpgmm_insert_rotate",
+    "corrections_tpgmm_insert_rotate_quick",
+    "corrections_tpgmm_tight",
+)
 CORR_TP_FAST = [*CORR_FAST, "eval.condition_params.insert_rotate_novel_target.n_episodes=1"]
 #: seed 004's trunk experiments: the trunk's own teacher, retrieval and new situations
 TRUNK = ("trunk_point_to_point", "trunk_point_to_point_quick", "trunk_tracking", "trunk_tracking_quick")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -49,6 +50,19 @@ def test_gym_id_builds_the_env_with_joint_actions_and_collision_abort() -> None:
     assert e.action_space.shape == (7,)
     assert e.bayonet.clearance == pytest.approx(0.002)
     e.close()
+
+
+def test_the_tight_id_is_the_same_task_with_the_production_clearance() -> None:
+    # issue 13: lfd_torch/InsertRotateTight-v0 = InsertRotate-v0 with 0.5 mm per direction; the
+    # prototype id keeps its 2 mm, and every other size is the same
+    tight = gym.make("lfd_torch/InsertRotateTight-v0").unwrapped
+    proto = gym.make("lfd_torch/InsertRotate-v0").unwrapped
+    assert tight.bayonet.clearance == pytest.approx(0.0005)
+    assert proto.bayonet.clearance == pytest.approx(0.002)
+    assert dataclasses.replace(tight.bayonet, clearance=0.002) == proto.bayonet
+    assert tight.cfg == proto.cfg
+    tight.close()
+    proto.close()
 
 
 def test_nominal_scripted_motion_succeeds_without_unexpected_contact(env, nominal) -> None:
