@@ -37,6 +37,10 @@ abort's ``x~`` (:func:`stop_point`; until issue 13's tight run it was put at ``x
 Note that with eq. 8's block-diagonal covariance ``Sigma_y`` does not
 enter the GMR *mean* (eq. 4 has ``Sigma_yx = 0`` for the added component): it changes only eq. 5.
 
+The episode life cycle (the training loop above, the plan playback, the collision bookkeeping and
+the records) is :class:`~lfd_torch.policies.corrections_base.CorrectionLoopPolicy`, shared by the
+joint-space and the target-frame policy; this module holds the model.
+
 Baselines (the same class): ``strategy="redemonstration"`` -- at a collision, the teacher records one
 more whole demonstration (:func:`~lfd_torch.sim.insert_rotate_teacher.record_insert_rotate_demonstrations`,
 seeds apart from the set's) and the model is refitted from all of them (effort: demonstrated points
@@ -52,8 +56,8 @@ evaluation records carry the same numbers of the final model.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields, replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -63,16 +67,12 @@ import torch
 from lfd_torch.align import dtw_align, dtw_medoid, resample
 from lfd_torch.data import DemonstrationSet
 from lfd_torch.eval.method import (
-    Budget,
     EnvRequirements,
     EpisodeContext,
-    Method,
-    Observation,
-    RecordCallback,
     RunContext,
-    Transition,
 )
 from lfd_torch.mixtures import GMM, add_correction, select_gmm
+from lfd_torch.policies.corrections_base import CorrectionLoopPolicy, build_policy_config, stop_point
 
 __all__ = [
     "OperatorConfig",
@@ -94,19 +94,6 @@ STRATEGIES = ("correction", "redemonstration", "none")
 def _check(cond: bool, name: str, what: str, value: Any) -> None:
     if not cond:
         raise ValueError(f"{name} must be {what}, got {value!r}")
-
-
-def stop_point(n_steps: int, failure_reason: str, x_at: Callable[[int], float]) -> dict[str, Any]:
-    """Where to correct an episode that failed without an unexpected collision: at the last
-    commanded env step ``n_steps - 1`` (0-based, as a collision's ``policy_step``), ``x~ = x_at`` of it.
-
-    An abort (``excessive_force``) stops the robot mid-plan, and the operator corrects the pose it
-    stands in, so ``x~`` is the abort's; for ``not_seated`` the plan ran to its end, ``x~ = 1``.
-
-    :returns: the policy's collision entry ``{"step", "x", "event", "not_seated"}``.
-    """
-    step = max(0, int(n_steps) - 1)
-    return {"step": step, "x": float(x_at(step)), "event": {}, "not_seated": failure_reason == "not_seated"}
 
 
 @dataclass(frozen=True)
@@ -301,24 +288,10 @@ class CorrectionPolicyConfig:
 
 
 def _build_config(params: Mapping[str, Any]) -> CorrectionPolicyConfig:
-    names = {f.name for f in fields(CorrectionPolicyConfig)}
-    unknown = sorted(set(params) - names)
-    if unknown:
-        raise TypeError(f"unknown corrections option(s) {unknown}; the options are {sorted(names)}")
-    p = dict(params)
-    if "operator" in p and not isinstance(p["operator"], OperatorConfig):
-        op = dict(p["operator"] or {})
-        onames = {f.name for f in fields(OperatorConfig)}
-        bad = sorted(set(op) - onames)
-        if bad:
-            raise TypeError(f"unknown operator option(s) {bad}; the options are {sorted(onames)}")
-        p["operator"] = OperatorConfig(**op)
-    if "ks" in p:
-        p["ks"] = tuple(int(k) for k in p["ks"])
-    return CorrectionPolicyConfig(**p)
+    return build_policy_config(CorrectionPolicyConfig, params, "corrections")
 
 
-class CorrectionGMMPolicy(Method):
+class CorrectionGMMPolicy(CorrectionLoopPolicy):
     """Seed 001's joint-space GMM / GMR policy with local human corrections (module docstring).
 
     :param name: method name in the results. :param params: :class:`CorrectionPolicyConfig` fields
@@ -326,6 +299,7 @@ class CorrectionGMMPolicy(Method):
     """
 
     def __init__(self, name: str | None = None, **params: Any) -> None:
+        super().__init__()
         self.cfg = _build_config(params)
         self.name = (
             name
@@ -335,31 +309,19 @@ class CorrectionGMMPolicy(Method):
         )
         self.gmm: GMM | None = None
         self.gmm_initial: GMM | None = None
-        self.bic_k: int | None = None
-        self.corrections: list[CorrectionEvent] = []
-        self.demos: DemonstrationSet | None = None
-        self.data_x: np.ndarray | None = None  # (M, N, 7) the fitted points [x, moving joints]
-        self.n_plan = 0
-        self.joint3 = 0.0
-        self._plan: np.ndarray | None = None
+        self._plan: np.ndarray | None = None  # (n_plan, 7) the GMR plan of ``_plan_model``
         self._plan_model: GMM | None = None
-        self._plan_start: np.ndarray | None = None
-        self._env: Any = None
-        self._collision: dict[str, Any] | None = None
-        self._step = 0
-        self._last_wrong = False
         self._redemos = 0
         self._history: list[np.ndarray] = []  # the GMR reference of every model (before / after)
         self._out: Path | None = None
         self._train_tips: list[np.ndarray] = []
-        self._run_seed = 0  # the run seed of the records (RunContext.seed when the runner gives one)
 
     def env_requirements(self) -> EnvRequirements:
         return EnvRequirements(action_mode="joint")
 
     def begin_run(self, run: RunContext) -> None:
+        super().begin_run(run)
         self._out = Path(run.output_dir)
-        self._run_seed = int(run.seed)
 
     # ------------------------------------------------------------------ policy learning (sec. II-B)
     def fit(self, demos: DemonstrationSet) -> CorrectionGMMPolicy:
@@ -403,89 +365,41 @@ class CorrectionGMMPolicy(Method):
         return mean.detach().numpy().copy()
 
     # ------------------------------------------------------------------ policy reinforcement (sec. II-C)
-    def learn(
-        self,
-        env_factory: Callable[[], Any],
-        demonstrations: DemonstrationSet | None,
-        budget: Budget,
-        callbacks: Sequence[RecordCallback] = (),
-    ) -> list[Any]:
-        """Fit, then roll out -> abort at the collision -> correct -> re-plan (module docstring)."""
-        from lfd_torch.eval.conditions import insert_rotate_specs
-        from lfd_torch.eval.rollout import run_episode
+    def _n_components(self) -> int:
+        return 0 if self.gmm is None else self.gmm.n_components
 
-        if demonstrations is None:
-            raise ValueError("the corrections policy needs demonstrations (dataset.source must not be none)")
+    def _after_training_episode(self, trace: Any, env: Any) -> None:
+        self._train_tips.append(np.asarray(self._tips, float))
+
+    def _add_operator_correction(self, env: Any, event: CorrectionEvent, y_joints: np.ndarray) -> None:
+        """One Gaussian (eq. 6-8) at ``(x~, y~)`` in joint space; the GMR reference kept for the plots."""
         c = self.cfg
-        self.fit(demonstrations)
-        env = env_factory()
-        records = []
-        try:
-            operator = (
-                Operator(env, c.operator, seed=(c.train_seed + 17, self._run_seed), joint3=self.joint3)
-                if c.strategy == "correction"
-                else None
-            )
-            n_max = 1 if c.strategy == "none" else c.max_corrections + 1
-            if budget.episodes is not None:
-                n_max = min(n_max, int(budget.episodes))
-            specs = insert_rotate_specs(env, "train", n_max, c.train_seed, joint3=self.joint3)
-            steps = 0
-            for i, spec in enumerate(specs):
-                self._last_wrong = False
-                tr = run_episode(env, self, spec, seed=self._run_seed, stage="train", settle_time=0.5)
-                rec = tr.record
-                steps += rec.n_steps
-                self._train_tips.append(np.asarray(self._tips, float))
-                collided = self._collision is not None
-                if not collided and not rec.success and c.correct_not_seated:
-                    # failed without a collision: corrected where the robot stopped (module docstring)
-                    self._collision = stop_point(rec.n_steps, rec.failure_reason, self.x_at)
-                more = (
-                    self._collision is not None
-                    and i + 1 < len(specs)
-                    and (budget.env_steps is None or steps < budget.env_steps)
-                )
-                if more and c.strategy == "correction":
-                    assert operator is not None
-                    y, ev = operator.correct(self._collision["x"], i)
-                    self._last_wrong = ev.wrong
-                    self.corrections.append(ev)
-                    self.gmm = add_correction(
-                        self.gmm, ev.x_tilde, torch.as_tensor(y), alpha=c.alpha,
-                        sigma_y=None if c.sigma_y is None else torch.full((_NJ,), float(c.sigma_y)),
-                        sigma_x_form=c.sigma_x_form,  # type: ignore[arg-type]
-                        original_components=self.bic_k,
-                    )  # fmt: skip
-                    self._history.append(self.reference(200))
-                elif more and c.strategy == "redemonstration":
-                    from lfd_torch.sim.insert_rotate_teacher import record_insert_rotate_demonstrations
+        self.gmm = add_correction(
+            self.gmm, event.x_tilde, torch.as_tensor(y_joints), alpha=c.alpha,
+            sigma_y=None if c.sigma_y is None else torch.full((_NJ,), float(c.sigma_y)),
+            sigma_x_form=c.sigma_x_form,  # type: ignore[arg-type]
+            original_components=self.bic_k,
+        )  # fmt: skip
+        self._history.append(self.reference(200))
 
-                    new = record_insert_rotate_demonstrations(
-                        1, c.redemo_seed + 1000 * i, fps=float(demonstrations.fps)
-                    )
-                    self._redemos += 1
-                    history = self._history
-                    self.fit(
-                        DemonstrationSet(
-                            [*self.demos, *new], fps=self.demos.fps, robot_type=self.demos.robot_type
-                        )
-                    )
-                    self._history = [*history, self.reference(200)]  # (fit starts a new history)
-                rec.metrics["operator_wrong"] = float(self._last_wrong)
-                records.append(rec)
-                for cb in callbacks:
-                    cb(rec)
-                if not more:
-                    break
-        finally:
-            env.close()
-        return records
+    def _revise(self, episode: int, demonstrations: DemonstrationSet) -> None:
+        """``strategy="redemonstration"``: one more whole demonstration, then refit from all."""
+        from lfd_torch.sim.insert_rotate_teacher import record_insert_rotate_demonstrations
+
+        if self.cfg.strategy != "redemonstration":
+            super()._revise(episode, demonstrations)
+        assert self.demos is not None
+        new = record_insert_rotate_demonstrations(
+            1, self.cfg.redemo_seed + 1000 * episode, fps=float(demonstrations.fps)
+        )
+        self._redemos += 1
+        history = self._history
+        self.fit(DemonstrationSet([*self.demos, *new], fps=self.demos.fps, robot_type=self.demos.robot_type))
+        self._history = [*history, self.reference(200)]  # (fit starts a new history)
 
     # ------------------------------------------------------------------ acting
     def reset(self, context: EpisodeContext) -> None:
         env = context.env
-        self._env = env
         if self._plan_model is not self.gmm or self._plan is None:
             self.n_plan = max(2, int(round(self.template_duration / env.dt)) + 1)
             self._plan = self.reference(self.n_plan)
@@ -495,61 +409,10 @@ class CorrectionGMMPolicy(Method):
         s = np.clip(np.linspace(0.0, 1.0, self.n_plan) / self.cfg.start_blend, 0.0, 1.0)
         fade = 1.0 - s**3 * (10 - 15 * s + 6 * s**2)
         self._episode_plan = self._plan + fade[:, None] * off
-        self._collision = None
-        self._step = 0
-        self._tips = [env.part_in_fixture().copy()]
+        self._begin_episode(env)
 
-    def x_at(self, step: int) -> float:
-        """The decaying variable commanded at env step ``step`` (0-based)."""
-        return float(min(step, self.n_plan - 1) / (self.n_plan - 1))
-
-    def act(self, observation: Observation) -> np.ndarray:
-        self._step = observation.step
-        return self._episode_plan[min(observation.step, self.n_plan - 1)]
-
-    @property
-    def done(self) -> bool:
-        return self._step >= self.n_plan - 1
-
-    def observe(self, transition: Transition) -> None:
-        info = transition.next_observation.info
-        if self._env is not None:
-            self._tips.append(self._env.part_in_fixture().copy())
-        fc = info.get("first_collision")
-        if fc is not None and self._collision is None:
-            self._collision = {
-                "step": int(fc["policy_step"]),
-                "x": self.x_at(int(fc["policy_step"])),
-                "event": fc,
-            }
-
-    def episode_metrics(self) -> dict[str, float]:
-        col = self._collision
-        n_demo = 0 if self.demos is None else len(self.demos)
-        return {
-            "corrections_used": float(len(self.corrections)),
-            "collision_x": float("nan") if col is None else col["x"],
-            "collision_step": float("nan") if col is None else float(col["step"]),
-            "demonstrations_used": float(n_demo),
-            "redemonstrations_used": float(self._redemos),
-            "demonstrated_points": float(0 if self.demos is None else sum(len(d) for d in self.demos)),
-            "n_components": float(0 if self.gmm is None else self.gmm.n_components),
-            "bic_k": float(self.bic_k or 0),
-        }
-
-    def episode_extras(self) -> dict[str, Any]:
-        col = self._collision
-        if col is None:
-            return {}
-        ev = col["event"]
-        return {
-            "collision_phase": ev.get("phase", ""),
-            "collision_reason": ev.get("reason", ""),
-            "collision_normal_force": ev.get("normal_force", float("nan")),
-        }
-
-    def episode_trace(self) -> dict[str, Any]:
-        return {"tips": np.asarray(self._tips, float)}
+    def _extra_metrics(self) -> dict[str, float]:
+        return {"redemonstrations_used": float(self._redemos)}
 
     # ------------------------------------------------------------------ outputs
     def component_views(self) -> list[Any]:
@@ -584,15 +447,8 @@ class CorrectionGMMPolicy(Method):
         out.append(plot_corrections_cartesian(self, traces, Path(output_dir) / "corrections_cartesian.png"))
         return out
 
-    def run_extensions(self) -> dict[str, Any]:
-        return {
-            "config": _jsonable(asdict(self.cfg)),
-            "bic_k": self.bic_k,
-            "joint3": self.joint3,
-            "template_duration_s": getattr(self, "template_duration", None),
-            "corrections": [asdict(e) for e in self.corrections],
-            "redemonstrations": self._redemos,
-        }
+    def _extra_extensions(self) -> dict[str, Any]:
+        return {"redemonstrations": self._redemos}
 
 
 def _jsonable(v: Any) -> Any:

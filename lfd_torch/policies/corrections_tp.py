@@ -50,6 +50,10 @@ variance [rad^2, of eta])`` on the diagonal. The component is stored in the targ
 (``A^-1 (mu - b)``): the correction is an EE pose relative to the receptacle, and it moves with it.
 The event's target-frame pose is in ``run_extensions()["corrections_target_frame"]``.
 
+The episode life cycle (the training loop above, the plan playback, the collision bookkeeping and
+the records) is :class:`~lfd_torch.policies.corrections_base.CorrectionLoopPolicy`, shared by the
+joint-space and the target-frame policy; this module holds the model.
+
 Strategies: ``"correction"`` (the method) and ``"none"`` (the uncorrected TP-GMM: one training
 roll-out). Records have the joint-space method's metrics (``corrections_used``, ``collision_x``,
 ``collision_step``, ``operator_wrong``, ...).
@@ -58,8 +62,8 @@ roll-out). Records have the joint-space method's metrics (``corrections_used``, 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -68,26 +72,11 @@ import torch
 
 from lfd_torch.align import dtw_align, dtw_medoid, resample
 from lfd_torch.data import DemonstrationSet
-from lfd_torch.eval.method import (
-    Budget,
-    EnvRequirements,
-    EpisodeContext,
-    Method,
-    Observation,
-    RecordCallback,
-    RunContext,
-    Transition,
-)
+from lfd_torch.eval.method import EnvRequirements, EpisodeContext
 from lfd_torch.geometry import exp_map, log_map, quat_align, quat_to_matrix
 from lfd_torch.mixtures import TPGMM, add_tp_correction, select_gmm
-from lfd_torch.policies.corrections import (
-    CorrectionEvent,
-    Operator,
-    OperatorConfig,
-    _check,
-    _jsonable,
-    stop_point,
-)
+from lfd_torch.policies.corrections import CorrectionEvent, OperatorConfig, _check
+from lfd_torch.policies.corrections_base import CorrectionLoopPolicy, build_policy_config
 
 __all__ = [
     "CorrectionTPPolicyConfig",
@@ -194,32 +183,22 @@ class CorrectionTPPolicyConfig:
 
 
 def _build_config(params: Mapping[str, Any]) -> CorrectionTPPolicyConfig:
-    names = {f.name for f in fields(CorrectionTPPolicyConfig)}
-    unknown = sorted(set(params) - names)
-    if unknown:
-        raise TypeError(f"unknown TP corrections option(s) {unknown}; the options are {sorted(names)}")
     p = dict(params)
-    if "operator" in p and not isinstance(p["operator"], OperatorConfig):
-        op = dict(p["operator"] or {})
-        onames = {f.name for f in fields(OperatorConfig)}
-        bad = sorted(set(op) - onames)
-        if bad:
-            raise TypeError(f"unknown operator option(s) {bad}; the options are {sorted(onames)}")
-        p["operator"] = OperatorConfig(**op)
-    if "ks" in p:
-        p["ks"] = tuple(int(k) for k in p["ks"])
     if p.get("sigma_y") is not None:
         p["sigma_y"] = tuple(float(v) for v in p["sigma_y"])
-    return CorrectionTPPolicyConfig(**p)
+    return build_policy_config(CorrectionTPPolicyConfig, p, "TP corrections")
 
 
-class CorrectionTPGMMPolicy(Method):
+class CorrectionTPGMMPolicy(CorrectionLoopPolicy):
     """Seed 001's correction loop on a target-frame TP-GMM of the EE pose (module docstring).
 
     :param name: method name in the results. :param params: :class:`CorrectionTPPolicyConfig` fields.
     """
 
+    what = "TP corrections"
+
     def __init__(self, name: str | None = None, **params: Any) -> None:
+        super().__init__()
         self.cfg = _build_config(params)
         self.name = (
             name or {"correction": "tpgmm_corrections", "none": "tpgmm_no_correction"}[self.cfg.strategy]
@@ -228,28 +207,11 @@ class CorrectionTPGMMPolicy(Method):
         self.tp_initial: TPGMM | None = None
         self.tp_history: list[TPGMM] = []  # the model before the corrections and after each one
         self.train_ee_target: list[np.ndarray] = []  # per training episode: (T, 3) EE positions, target frame
-        self.bic_k: int | None = None
-        self.corrections: list[CorrectionEvent] = []
         self.corrections_target: list[list[float]] = []  # [x~, p_T (3), eta (3)] per correction
-        self.demos: DemonstrationSet | None = None
-        self.data_x: np.ndarray | None = None  # (M, N, 7) fitted points [x, p_T, eta]
-        self.template_duration = 0.0
-        self.joint3 = 0.0
-        self.n_plan = 0
-        self._plan: np.ndarray | None = None  # (n_plan, 14) the episode's pose actions
-        self._env: Any = None
-        self._collision: dict[str, Any] | None = None
-        self._step = 0
-        self._last_wrong = False
-        self._tips: list[np.ndarray] = []
-        self._run_seed = 0
         self._scratch: Any = None
 
     def env_requirements(self) -> EnvRequirements:
         return EnvRequirements(action_mode="pose")
-
-    def begin_run(self, run: RunContext) -> None:
-        self._run_seed = int(run.seed)
 
     # ------------------------------------------------------------------ learning (sec. II-B)
     def fit(self, demos: DemonstrationSet) -> CorrectionTPGMMPolicy:
@@ -343,72 +305,19 @@ class CorrectionTPGMMPolicy(Method):
         return self.tp
 
     # ------------------------------------------------------------------ reinforcement (sec. II-C)
-    def learn(
-        self,
-        env_factory: Callable[[], Any],
-        demonstrations: DemonstrationSet | None,
-        budget: Budget,
-        callbacks: Sequence[RecordCallback] = (),
-    ) -> list[Any]:
-        """Fit, then roll out -> abort at the collision -> correct -> re-plan, at the demonstrated
-        receptacle pose (module docstring)."""
-        from lfd_torch.eval.conditions import insert_rotate_specs
-        from lfd_torch.eval.rollout import run_episode
+    def _n_components(self) -> int:
+        return 0 if self.tp is None else self.tp.n_components
 
-        if demonstrations is None:
-            raise ValueError(
-                "the TP corrections policy needs demonstrations (dataset.source must not be none)"
-            )
-        c = self.cfg
-        self.fit(demonstrations)
-        env = env_factory()
-        records = []
-        try:
-            operator = (
-                Operator(env, c.operator, seed=(c.train_seed + 17, self._run_seed), joint3=self.joint3)
-                if c.strategy == "correction"
-                else None
-            )
-            n_max = 1 if c.strategy == "none" else c.max_corrections + 1
-            if budget.episodes is not None:
-                n_max = min(n_max, int(budget.episodes))
-            specs = insert_rotate_specs(env, "train", n_max, c.train_seed, joint3=self.joint3)
-            steps = 0
-            for i, spec in enumerate(specs):
-                self._last_wrong = False
-                tr = run_episode(env, self, spec, seed=self._run_seed, stage="train", settle_time=0.5)
-                rec = tr.record
-                steps += rec.n_steps
-                R = quat_to_matrix(torch.as_tensor(env.goal_quat, dtype=torch.float64)).numpy()
-                self.train_ee_target.append((np.asarray(tr.executed, float) - env.goal_pos) @ R)
-                if self._collision is None and not rec.success and c.correct_not_seated:
-                    # failed without a collision: corrected where the robot stopped (x = 1: not seated)
-                    self._collision = stop_point(rec.n_steps, rec.failure_reason, self.x_at)
-                more = (
-                    self._collision is not None
-                    and i + 1 < len(specs)
-                    and (budget.env_steps is None or steps < budget.env_steps)
-                )
-                if more and c.strategy == "correction":
-                    assert operator is not None
-                    y, ev = operator.correct(self._collision["x"], i)
-                    self._last_wrong = ev.wrong
-                    self.corrections.append(ev)
-                    self.add_correction(env, ev.x_tilde, y)
-                rec.metrics["operator_wrong"] = float(self._last_wrong)
-                records.append(rec)
-                for cb in callbacks:
-                    cb(rec)
-                if not more:
-                    break
-        finally:
-            env.close()
-        return records
+    def _add_operator_correction(self, env: Any, event: CorrectionEvent, y_joints: np.ndarray) -> None:
+        self.add_correction(env, event.x_tilde, y_joints)
+
+    def _after_training_episode(self, trace: Any, env: Any) -> None:
+        R = quat_to_matrix(torch.as_tensor(env.goal_quat, dtype=torch.float64)).numpy()
+        self.train_ee_target.append((np.asarray(trace.executed, float) - env.goal_pos) @ R)
 
     # ------------------------------------------------------------------ acting
     def reset(self, context: EpisodeContext) -> None:
         env = context.env
-        self._env = env
         c = self.cfg
         self.n_plan = max(2, int(round(self.template_duration / env.dt)) + 1)
         ref = self.reference(self.n_plan, env.goal_pos, env.goal_quat)  # (n, 6) [p world, eta]
@@ -422,76 +331,19 @@ class CorrectionTPGMMPolicy(Method):
         local = local + fade[:, None] * off
         p, q = target_to_pose(local[:, :3], local[:, 3:], env.goal_pos, env.goal_quat)
         n = self.n_plan
-        self._plan = np.concatenate([p, q, np.zeros((n, 6)), np.full((n, 1), c.impedance_phase)], -1)
-        self._collision = None
-        self._step = 0
-        self._tips = [env.part_in_fixture().copy()]
-
-    def x_at(self, step: int) -> float:
-        """The decaying variable commanded at env step ``step`` (0-based)."""
-        return float(min(step, self.n_plan - 1) / (self.n_plan - 1))
-
-    def act(self, observation: Observation) -> np.ndarray:
-        assert self._plan is not None
-        self._step = observation.step
-        return self._plan[min(observation.step, self.n_plan - 1)]
-
-    @property
-    def done(self) -> bool:
-        return self._step >= self.n_plan - 1
-
-    def observe(self, transition: Transition) -> None:
-        info = transition.next_observation.info
-        if self._env is not None:
-            self._tips.append(self._env.part_in_fixture().copy())
-        fc = info.get("first_collision")
-        if fc is not None and self._collision is None:
-            self._collision = {
-                "step": int(fc["policy_step"]),
-                "x": self.x_at(int(fc["policy_step"])),
-                "event": fc,
-            }
-
-    def episode_metrics(self) -> dict[str, float]:
-        col = self._collision
-        return {
-            "corrections_used": float(len(self.corrections)),
-            "collision_x": float("nan") if col is None else col["x"],
-            "collision_step": float("nan") if col is None else float(col["step"]),
-            "demonstrations_used": float(0 if self.demos is None else len(self.demos)),
-            "demonstrated_points": float(0 if self.demos is None else sum(len(d) for d in self.demos)),
-            "n_components": float(0 if self.tp is None else self.tp.n_components),
-            "bic_k": float(self.bic_k or 0),
-        }
-
-    def episode_extras(self) -> dict[str, Any]:
-        col = self._collision
-        if col is None:
-            return {}
-        ev = col["event"]
-        return {
-            "collision_phase": ev.get("phase", ""),
-            "collision_reason": ev.get("reason", ""),
-            "collision_normal_force": ev.get("normal_force", float("nan")),
-        }
+        self._episode_plan = np.concatenate([p, q, np.zeros((n, 6)), np.full((n, 1), c.impedance_phase)], -1)
+        self._begin_episode(env)
 
     def episode_trace(self) -> dict[str, Any]:
         env = self._env
-        out: dict[str, Any] = {"tips": np.asarray(self._tips, float)}
+        out = super().episode_trace()
         if env is not None:  # the episode's target (the plots map the model to moved receptacles)
             out["goal_pos"] = np.asarray(env.goal_pos, float).copy()
             out["goal_quat"] = np.asarray(env.goal_quat, float).copy()
         return out
 
-    def run_extensions(self) -> dict[str, Any]:
-        return {
-            "config": _jsonable(asdict(self.cfg)),
-            "bic_k": self.bic_k,
-            "joint3": self.joint3,
-            "template_duration_s": self.template_duration,
-            "corrections": [asdict(e) for e in self.corrections],
-            "corrections_target_frame": self.corrections_target,
-        }
+    def _extra_extensions(self) -> dict[str, Any]:
+        return {"corrections_target_frame": self.corrections_target}
 
     def run_plots(self, output_dir: Path, traces: Mapping[str, Sequence[Any]]) -> list[Path]:
         """Fig. 4 / 6 in the target frame (the GMM over x and TP-GMR before / after, the added
