@@ -28,7 +28,10 @@
   subset of it (Table 2's ablation: ``"ft"`` force / torque only, ``"ft_pos"`` + position, ``"all"``
   the 26-d state), with the EE position rounded onto a grid of pitch ``c`` around the base (Fig. 9:
   lateral errors within ``c / 2`` of a node read as that node -- robustness to position errors,
-  [33]) and fixed per-feature scales (rad, 10 Nm, 10 mm, rad, 10 N, 1 Nm) so no input dominates.
+  [33]), the Euler angles about the tool-down orientation ``(pi, 0, 0)`` wrapped to [-pi, pi) (the
+  raw alpha sits at +-pi and flipped sign under sub-degree tilts: a 2 pi jump in the input between
+  two states 2 mrad apart; issue 16's diagnosis) and fixed per-feature scales (rad, 10 Nm, 10 mm,
+  rad, 10 N, 1 Nm) so no input dominates.
 * :class:`DDPGConfig` -- seed 002 sec. IV-C as defaults (run settings and shared checks:
   :class:`lfd_torch.rl.agent.AgentConfig`); :class:`DDPGAgent` -- the experiment method, an
   :class:`lfd_torch.rl.agent.SB3Agent` (the life cycle it shares with
@@ -90,6 +93,9 @@ STATE_FEATURES: Mapping[str, tuple[int, ...]] = {
     "ft_pos": (14, 15, 16, 17, 18, 19, *range(20, 26)),
 }
 _SCALE_26 = np.array([1.0] * 7 + [10.0] * 7 + [0.01] * 3 + [1.0] * 3 + [10.0] * 3 + [1.0] * 3)
+#: the Euler angles (alpha, beta, gamma) are read about this reference [rad], wrapped to [-pi, pi):
+#: the tool pointing down (alpha = pi), where the raw alpha flips between +pi and -pi
+_EULER_REF = np.array([np.pi, 0.0, 0.0])
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -125,6 +131,7 @@ class StateTransform:
             raise ValueError(f"need the 26-d multimodal state, got shape {s.shape}")
         rel = s[..., 14:16] - np.asarray(base_xy, float)  # EE x, y relative to the base centre
         s[..., 14:16] = self.grid * np.round(rel / self.grid) if self.grid > 0 else rel
+        s[..., 17:20] = (s[..., 17:20] - _EULER_REF + np.pi) % (2 * np.pi) - np.pi
         s = s / _SCALE_26
         return s[..., self.index]
 

@@ -136,6 +136,24 @@ def test_state_transform_rounds_the_position_onto_the_grid_around_the_base():
         tr(np.zeros(7), np.zeros(2))
 
 
+def test_state_transform_is_continuous_across_the_euler_angle_wrap():
+    """The tool points down, so the EE's extrinsic x angle alpha sits at +-pi and flips sign under
+    a tilt of a fraction of a degree (measured on a training run's replay buffer: alpha in
+    [-3.142, 3.142], std 3.03). Two states 2 mrad apart must stay close in the networks' input."""
+    env = SnapFitEnv()
+    try:
+        obs, _ = env.reset(seed=0)
+    finally:
+        env.close()
+    assert abs(abs(obs[17]) - np.pi) < 0.05  # the start orientation is at the wrap
+    a, b = obs.copy(), obs.copy()
+    a[17], b[17] = np.pi - 1e-3, -np.pi + 1e-3
+    tr = StateTransform("all", grid=0.0)
+    base = np.zeros(2)
+    assert np.max(np.abs(tr(a, base) - tr(b, base))) < 1e-2
+    np.testing.assert_allclose(tr(a, base)[17], -1e-3, atol=1e-12)  # alpha about the tool-down pi
+
+
 def test_agent_switches_to_parameter_noise_and_evaluates_the_unperturbed_actor():
     ag = DDPGAgent({**_SMALL, "switch_max_episodes": 2}, seed=0)
     recs = ag.learn(SnapFitEnv, None, Budget(episodes=4))
