@@ -426,6 +426,11 @@ class DDPGConfig(AgentConfig):
         param_target_distance / param_factor: :class:`ParameterNoise`;
         :param switch_window / switch_success_rate / switch_max_episodes: :class:`ExplorationSwitch`.
     :param state_features / grid: :class:`StateTransform`.
+    :param n_critics / policy_delay / target_policy_noise / target_noise_clip: TD3's corrections
+        (Fujimoto et al. 2018: the minimum of ``n_critics`` target critics, the actor and the targets
+        updated every ``policy_delay`` critic updates, clipped Gaussian noise on the target action,
+        SB3's [-1, 1] scale), for the variant ``ddpg_td3``; the defaults (1, 1, 0, 0) are DDPG
+        (Algorithm 1; SB3's DDPG draws its zero-clipped target noise as before).
     :param device / torch_threads / log_dir / log_formats / progress / checkpoint_dir /
         checkpoint_every / resume / eval_every: the run settings of :class:`lfd_torch.rl.agent.AgentConfig`.
     """
@@ -461,9 +466,17 @@ class DDPGConfig(AgentConfig):
     switch_max_episodes: int | None = 300
     state_features: str = "all"
     grid: float = 0.001
+    n_critics: int = 1
+    policy_delay: int = 1
+    target_policy_noise: float = 0.0
+    target_noise_clip: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if not (self.n_critics >= 1 and self.policy_delay >= 1):
+            raise ValueError("DDPGConfig.n_critics and policy_delay must be >= 1")
+        if not (self.target_policy_noise >= 0 and self.target_noise_clip >= 0):
+            raise ValueError("DDPGConfig.target_policy_noise and target_noise_clip must be >= 0")
         if not (self.critic_learning_rate > 0 and self.actor_learning_rate > 0):
             raise ValueError("DDPGConfig learning rates must be > 0")
         if self.optimizer not in _OPTIMIZERS:
@@ -500,6 +513,7 @@ class DDPGConfig(AgentConfig):
                 np.zeros(action_dim), np.full(action_dim, self.ou_sigma), theta=self.ou_theta, dt=self.ou_dt
             ),
             "policy_kwargs": {
+                "n_critics": self.n_critics,
                 "net_arch": list(self.hidden_sizes),
                 "activation_fn": nn.ReLU,
                 "optimizer_class": _OPTIMIZERS[self.optimizer],
@@ -557,9 +571,14 @@ class DDPGAgent(SB3Agent):
         cfg = self.config
         wrapped = Monitor(_StateWrapper(self.tracker, self.transform))
         policy: Any = LayerNormTD3Policy if cfg.layer_norm else "MlpPolicy"
-        return DDPG(
+        model = DDPG(
             policy, wrapped, seed=self.seed, verbose=0, **cfg.sb3_kwargs(int(env.action_space.shape[0]))
         )
+        model.policy_delay = cfg.policy_delay  # SB3's TD3.train reads these (DDPG: 1, clip 0)
+        if cfg.target_policy_noise > 0:
+            model.target_policy_noise = cfg.target_policy_noise
+            model.target_noise_clip = cfg.target_noise_clip
+        return model
 
     def annotate_record(self, rec: EpisodeRecord) -> None:
         """Each training record's ``metrics`` gain ``param_noise`` (1 in a parameter-noise episode),

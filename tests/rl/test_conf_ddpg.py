@@ -48,3 +48,15 @@ def test_experiments_compose_and_their_conditions_build():
     assert [s.description["group"] for s in specs] == ["position 1", "position 2", "position 3"] * 2
     obs, _ = env.reset(seed=specs[1].seed, options=specs[1].reset_options())
     assert abs(env.fixture_pos[0] - 0.52) < 1e-9
+
+
+def test_ddpg_td3_yaml_differs_from_the_paper_settings_only_in_the_td3_corrections():
+    cfg = _compose("method=ddpg_td3", "env=snap_fit")
+    agent = DDPGAgent(**OmegaConf.to_container(cfg.method.params, resolve=True))
+    assert agent.name == "ddpg_td3"
+    ours, paper = asdict(agent.config), asdict(DDPGConfig())
+    changed = {k for k in paper if ours[k] != paper[k]}
+    assert changed == {"n_critics", "policy_delay", "target_policy_noise", "target_noise_clip"}
+    assert (ours["n_critics"], ours["policy_delay"]) == (2, 2)
+    exp = _compose("experiment=ddpg_snap_fit_td3")
+    assert exp.name == "ddpg_snap_fit_td3" and exp.budget.episodes == 1200

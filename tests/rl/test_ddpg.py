@@ -173,6 +173,23 @@ def test_agent_switches_to_parameter_noise_and_evaluates_the_unperturbed_actor()
     assert env.action_space.contains(a)
 
 
+def test_td3_corrections_are_off_by_default_and_set_by_the_variant_config():
+    env = SnapFitEnv()
+    try:
+        plain = DDPGAgent(_SMALL, seed=0).build(env)
+        assert len(plain.critic.q_networks) == 1 and plain.policy_delay == 1 and plain.target_noise_clip == 0
+        td3 = DDPGAgent(
+            {**_SMALL, "n_critics": 2, "policy_delay": 2, "target_policy_noise": 0.2, "target_noise_clip": 0.5},
+            seed=0,
+        ).build(env)
+        assert len(td3.critic.q_networks) == 2 and len(td3.critic_target.q_networks) == 2
+        assert (td3.policy_delay, td3.target_policy_noise, td3.target_noise_clip) == (2, 0.2, 0.5)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="n_critics"):
+        DDPGConfig(n_critics=0)
+
+
 def test_checkpoint_is_weights_only_and_resume_repeats_the_uninterrupted_run(tmp_path):
     cfg = {**_SMALL, "switch_max_episodes": 2}
     full = DDPGAgent({**cfg, "checkpoint_dir": str(tmp_path / "a")}, seed=3)
