@@ -142,6 +142,17 @@ def _discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) ->
     return g
 
 
+def _steps_to_end(dones: np.ndarray) -> np.ndarray:
+    """Per transition (buffer order) the steps to its episode's last transition (0 = the last);
+    -1 for the episode still open at the buffer's end."""
+    k = np.full(len(dones), -1)
+    acc = -1
+    for i in range(len(dones) - 1, -1, -1):
+        acc = 0 if dones[i] else (acc + 1 if acc >= 0 else -1)
+        k[i] = acc
+    return k
+
+
 def checkpoint(ck: Path, seed: int, episodes: int, seed0: int) -> dict[str, Any]:
     """The checkpoint's actor / critic against its replay buffer (module docstring)."""
     from lfd_torch.rl.checkpoint import load_checkpoint
@@ -182,6 +193,17 @@ def checkpoint(ck: Path, seed: int, episodes: int, seed0: int) -> dict[str, Any]
     gnorm = float(torch.sqrt(sum((p.grad**2).sum() for p in m.actor.parameters() if p.grad is not None)))
     m.actor.zero_grad()
     term_r = rew[done]
+    k_end = _steps_to_end(done)
+    by_k = {}
+    for lo, hi in ((0, 0), (1, 1), (2, 3), (4, 7), (8, 19)):
+        sel = ok & (k_end >= lo) & (k_end <= hi)
+        if sel.any():
+            by_k[f"{lo}-{hi}"] = {
+                "n": int(sel.sum()),
+                "return": float(g[sel].mean()),
+                "q_buffer": float(q_buf[sel].mean()),
+                "q_actor": float(q_mu[sel].mean()),
+            }
     out: dict[str, Any] = {
         "checkpoint": str(ck),
         "num_timesteps": int(m.num_timesteps),
@@ -204,6 +226,7 @@ def checkpoint(ck: Path, seed: int, episodes: int, seed0: int) -> dict[str, Any]
         "q_minus_return_mean": float((q_buf[ok] - g[ok]).mean()),
         "q_minus_return_rms": float(np.sqrt(((q_buf[ok] - g[ok]) ** 2).mean())),
         "q_return_corr": float(np.corrcoef(q_buf[ok], g[ok])[0, 1]),
+        "by_steps_to_end": by_k,
         "recent_2000": {
             "return_mean": float(np.nanmean(g[recent])),
             "q_buffer_actions_mean": float(q_buf[recent].mean()),
