@@ -46,7 +46,8 @@ step (Algorithm 1's inner loop) after ``learning_starts`` = 64 steps of uniform 
 [100], ``step_max`` = 20 (the env's). OU noise: theta 0.15, sigma 0.3, dt 0.05 in SB3's [-1, 1]
 action scale (stationary std ~0.12 of the joint-offset bound; the paper gives no values);
 parameter noise: initial sigma 0.01, target distance 0.1, factor 1.01 (Plappert et al.'s scheme;
-their DDPG used 0.2 as the target with larger actions). The actor has layer normalisation after each
+their DDPG used 0.2 as the target with larger actions). The episode's end at ``step_max`` is terminal
+in the critic's target (``timeout_is_terminal``; SB3 would bootstrap through it). The actor has layer normalisation after each
 hidden layer when parameter noise is on (Plappert et al.; the paper's figure shows none): config
 ``actor_layer_norm``.
 """
@@ -426,6 +427,11 @@ class DDPGConfig(AgentConfig):
         param_target_distance / param_factor: :class:`ParameterNoise`;
         :param switch_window / switch_success_rate / switch_max_episodes: :class:`ExplorationSwitch`.
     :param state_features / grid: :class:`StateTransform`.
+    :param timeout_is_terminal: the episode's end at ``step_max`` (gymnasium's ``truncated``) is
+        terminal in the critic's target (``y = r``): seed 002 pays eq. 6's failure reward there and
+        eq. 3's return ends there. False: SB3's default, a timeout bootstrapped through (``y = r +
+        gamma Q'``), right for a time limit that is not part of the task; with the end reward it
+        values a timed-out episode above the same failure one step earlier (issue 16's diagnosis).
     :param n_critics / policy_delay / target_policy_noise / target_noise_clip: TD3's corrections
         (Fujimoto et al. 2018: the minimum of ``n_critics`` target critics, the actor and the targets
         updated every ``policy_delay`` critic updates, clipped Gaussian noise on the target action,
@@ -466,6 +472,7 @@ class DDPGConfig(AgentConfig):
     switch_max_episodes: int | None = 300
     state_features: str = "all"
     grid: float = 0.001
+    timeout_is_terminal: bool = True
     n_critics: int = 1
     policy_delay: int = 1
     target_policy_noise: float = 0.0
@@ -518,6 +525,7 @@ class DDPGConfig(AgentConfig):
                 "activation_fn": nn.ReLU,
                 "optimizer_class": _OPTIMIZERS[self.optimizer],
             },
+            "replay_buffer_kwargs": {"handle_timeout_termination": not self.timeout_is_terminal},
             "device": self.device,
         }
         if self.parameter_noise:

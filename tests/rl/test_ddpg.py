@@ -190,6 +190,23 @@ def test_td3_corrections_are_off_by_default_and_set_by_the_variant_config():
         DDPGConfig(n_critics=0)
 
 
+def test_the_episode_end_at_step_max_is_terminal_in_the_critic_target():
+    """Seed 002 pays eq. 6's failure reward at the episode's end, step_max included (eq. 3: the
+    return ends there). The env reports that end as ``truncated`` (gymnasium's time limit), which SB3
+    would store as a timeout and bootstrap through (y = r + gamma Q'(s', mu'(s')) after the
+    penalty). The critic's target must see it as terminal."""
+    env = SnapFitEnv()
+    try:
+        m = DDPGAgent(_SMALL, seed=0).build(env)
+        o = np.zeros((1, m.observation_space.shape[0]))
+        a = np.zeros((1, 7))
+        m.replay_buffer.add(o, o, a, np.array([-1.0]), np.array([True]), [{"TimeLimit.truncated": True}])
+        batch = m.replay_buffer.sample(1)
+        assert float(batch.dones[0, 0]) == 1.0
+    finally:
+        env.close()
+
+
 def test_checkpoint_is_weights_only_and_resume_repeats_the_uninterrupted_run(tmp_path):
     cfg = {**_SMALL, "switch_max_episodes": 2}
     full = DDPGAgent({**cfg, "checkpoint_dir": str(tmp_path / "a")}, seed=3)
