@@ -1,9 +1,10 @@
 # Seed 002's DDPG (conf/method/ddpg.yaml: every setting of the paper as there) with TD3's three
 # corrections (Fujimoto et al. 2018) -- a documented variant, not the paper's method. The measured
 # reason (README, "DDPG with a multi-modal state", "Why the paper's DDPG does not learn here"): on its
-# own replay buffer the paper-settings critic values the actor's actions above zero (Q(s, mu(s)) up to
-# +0.1 on states 8+ steps before the end) although no reward in the buffer is positive (all 724
-# episode ends failed, mean -0.96): the actor climbs the critic's over-estimate. Changes: two critics
+# own replay buffer the paper-settings critic (cbbb521, 1200 episodes) values the actor's actions
+# above zero (Q(s, mu(s)) +0.08 on states 8+ steps before the end, realised return -0.26) although no
+# reward in the buffer is positive (1154 episode ends, all failed, mean -0.96): the actor climbs the
+# critic's over-estimate. Built and tested, not run yet. Changes: two critics
 # and the minimum of their targets, the actor and the targets updated every second critic update,
 # clipped Gaussian noise (0.2, clip 0.5, SB3's [-1, 1] scale; TD3's values) on the target action.
 name: ddpg_td3
