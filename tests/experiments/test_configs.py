@@ -62,6 +62,7 @@ def test_configs_ship_inside_the_package():
         "tpgmm_corrections",  # seed 001's TP-GMM extension (issue 13)
         "tpgmm_no_correction",
         "ddpg",  # seed 002 (issue 16)
+        "ddpg_td3",  # its TD3-corrected variant
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
@@ -138,12 +139,13 @@ def test_every_experiment_composes_as_a_sweep(experiment):
             assert str(params.seed) == "range(5)" and cfg.eval.condition_params.trunk_novel.n_episodes >= 50
         return
     if experiment.startswith("ddpg_snap_fit"):
-        # seed 002: DDPG pose adjustment, the snap-fit's own start distribution and Table 1's positions
-        assert str(params.method) == "ddpg"
+        # seed 002: DDPG pose adjustment, the snap-fit's own start distribution and Table 1's positions;
+        # ddpg_snap_fit_td3 runs the TD3-corrected variant alone under ddpg_snap_fit's conditions
+        assert str(params.method) == ("ddpg_td3" if experiment == "ddpg_snap_fit_td3" else "ddpg")
         assert cfg.env.env_id == "lfd_torch/SnapFit-v0" and cfg.dataset.source == "none"
         assert cfg.eval.conditions == ["snap_start", "snap_positions"]
         assert cfg.eval.periodic.condition == "snap_start"
-        if experiment == "ddpg_snap_fit":
+        if experiment in ("ddpg_snap_fit", "ddpg_snap_fit_td3"):
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 1200
             assert cfg.eval.condition_params.snap_positions.episodes_per_position >= 200
         return

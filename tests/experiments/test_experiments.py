@@ -29,6 +29,7 @@ FAST_DEFAULT = {
     "sac_peg": ("sac",),
     "ddpg_snap_fit_quick": ("ddpg",),
     "ddpg_snap_fit": ("ddpg",),
+    "ddpg_snap_fit_td3": ("ddpg_td3",),
     "sac_gp_peg_quick": ("sac_gp",),
     "sac_gp_peg_quick_variants": ("sac_gp_critic",),
     "corrections_insert_rotate_quick": ("corrections",),
@@ -79,7 +80,7 @@ PEG_FAST = [
     "eval.plot_episodes=1",
 ]
 #: experiments on the snap-fit (seed 002): no demonstrations, DDPG training, its two conditions
-SNAP = ("ddpg_snap_fit", "ddpg_snap_fit_quick")
+SNAP = ("ddpg_snap_fit", "ddpg_snap_fit_quick", "ddpg_snap_fit_td3")
 #: the fast snap-fit variant: 4-step episodes, 2 training episodes (parameter noise in the second)
 SNAP_FAST = [
     "env.max_episode_time=2.0",
