@@ -219,7 +219,11 @@ def checkpoint(ck: Path, seed: int, episodes: int, seed0: int) -> dict[str, Any]
         "actor_share_beyond_0.95_recent_2000": float((np.abs(mu_np[recent]) > 0.95).mean()),
         "buffer_abs_action_mean_per_joint": np.abs(act_np).mean(0).round(3).tolist(),
         "buffer_share_beyond_0.95": float((np.abs(act_np) > 0.95).mean()),
-        "terminal_rewards": {"n": int(done.sum()), "mean": float(term_r.mean()), "successes": int((term_r > 0).sum())},
+        "terminal_rewards": {
+            "n": int(done.sum()),
+            "mean": float(term_r.mean()),
+            "successes": int((term_r > 0).sum()),
+        },
         "return_mean": float(g[ok].mean()),
         "q_buffer_actions_mean": float(q_buf[ok].mean()),
         "q_actor_actions_mean": float(q_mu[ok].mean()),
@@ -241,7 +245,7 @@ def checkpoint(ck: Path, seed: int, episodes: int, seed0: int) -> dict[str, Any]
         for i in range(episodes):
             acts: list[list[float]] = []
 
-            def pol(o: np.ndarray, k: int) -> np.ndarray:
+            def pol(o: np.ndarray, k: int, acts: list[list[float]] = acts) -> np.ndarray:
                 a = agent.act_on(env, o)
                 acts.append((a / env.action_space.high).round(3).tolist())
                 return a
@@ -252,7 +256,9 @@ def checkpoint(ck: Path, seed: int, episodes: int, seed0: int) -> dict[str, Any]
         out["eval"] = _summary(rows)
         out["eval_first_episode_actions_over_bound"] = rows[0]["actions_over_bound"]
     env.close()
-    print(json.dumps({k: v for k, v in out.items() if k != "eval_first_episode_actions_over_bound"}, indent=1))
+    print(
+        json.dumps({k: v for k, v in out.items() if k != "eval_first_episode_actions_over_bound"}, indent=1)
+    )
     return out
 
 

@@ -47,9 +47,9 @@ step (Algorithm 1's inner loop) after ``learning_starts`` = 64 steps of uniform 
 action scale (stationary std ~0.12 of the joint-offset bound; the paper gives no values);
 parameter noise: initial sigma 0.01, target distance 0.1, factor 1.01 (Plappert et al.'s scheme;
 their DDPG used 0.2 as the target with larger actions). The episode's end at ``step_max`` is terminal
-in the critic's target (``timeout_is_terminal``; SB3 would bootstrap through it). The actor has layer normalisation after each
-hidden layer when parameter noise is on (Plappert et al.; the paper's figure shows none): config
-``actor_layer_norm``.
+in the critic's target (``timeout_is_terminal``; SB3 would bootstrap through it). The actor has
+layer normalisation after each hidden layer when parameter noise is on (Plappert et al.; the
+paper's figure shows none): config ``actor_layer_norm``.
 """
 
 from __future__ import annotations

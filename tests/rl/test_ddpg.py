@@ -179,7 +179,13 @@ def test_td3_corrections_are_off_by_default_and_set_by_the_variant_config():
         plain = DDPGAgent(_SMALL, seed=0).build(env)
         assert len(plain.critic.q_networks) == 1 and plain.policy_delay == 1 and plain.target_noise_clip == 0
         td3 = DDPGAgent(
-            {**_SMALL, "n_critics": 2, "policy_delay": 2, "target_policy_noise": 0.2, "target_noise_clip": 0.5},
+            {
+                **_SMALL,
+                "n_critics": 2,
+                "policy_delay": 2,
+                "target_policy_noise": 0.2,
+                "target_noise_clip": 0.5,
+            },
             seed=0,
         ).build(env)
         assert len(td3.critic.q_networks) == 2 and len(td3.critic_target.q_networks) == 2
