@@ -28,7 +28,10 @@
   subset of it (Table 2's ablation: ``"ft"`` force / torque only, ``"ft_pos"`` + position, ``"all"``
   the 26-d state), with the EE position rounded onto a grid of pitch ``c`` around the base (Fig. 9:
   lateral errors within ``c / 2`` of a node read as that node -- robustness to position errors,
-  [33]) and fixed per-feature scales (rad, 10 Nm, 10 mm, rad, 10 N, 1 Nm) so no input dominates.
+  [33]), the Euler angles about the tool-down orientation ``(pi, 0, 0)`` wrapped to [-pi, pi) (the
+  raw alpha sits at +-pi and flipped sign under sub-degree tilts: a 2 pi jump in the input between
+  two states 2 mrad apart; issue 16's diagnosis) and fixed per-feature scales (rad, 10 Nm, 10 mm,
+  rad, 10 N, 1 Nm) so no input dominates.
 * :class:`DDPGConfig` -- seed 002 sec. IV-C as defaults (run settings and shared checks:
   :class:`lfd_torch.rl.agent.AgentConfig`); :class:`DDPGAgent` -- the experiment method, an
   :class:`lfd_torch.rl.agent.SB3Agent` (the life cycle it shares with
@@ -43,9 +46,10 @@ step (Algorithm 1's inner loop) after ``learning_starts`` = 64 steps of uniform 
 [100], ``step_max`` = 20 (the env's). OU noise: theta 0.15, sigma 0.3, dt 0.05 in SB3's [-1, 1]
 action scale (stationary std ~0.12 of the joint-offset bound; the paper gives no values);
 parameter noise: initial sigma 0.01, target distance 0.1, factor 1.01 (Plappert et al.'s scheme;
-their DDPG used 0.2 as the target with larger actions). The actor has layer normalisation after each
-hidden layer when parameter noise is on (Plappert et al.; the paper's figure shows none): config
-``actor_layer_norm``.
+their DDPG used 0.2 as the target with larger actions). The episode's end at ``step_max`` is terminal
+in the critic's target (``timeout_is_terminal``; SB3 would bootstrap through it). The actor has
+layer normalisation after each hidden layer when parameter noise is on (Plappert et al.; the
+paper's figure shows none): config ``actor_layer_norm``.
 """
 
 from __future__ import annotations
@@ -90,6 +94,9 @@ STATE_FEATURES: Mapping[str, tuple[int, ...]] = {
     "ft_pos": (14, 15, 16, 17, 18, 19, *range(20, 26)),
 }
 _SCALE_26 = np.array([1.0] * 7 + [10.0] * 7 + [0.01] * 3 + [1.0] * 3 + [10.0] * 3 + [1.0] * 3)
+#: the Euler angles (alpha, beta, gamma) are read about this reference [rad], wrapped to [-pi, pi):
+#: the tool pointing down (alpha = pi), where the raw alpha flips between +pi and -pi
+_EULER_REF = np.array([np.pi, 0.0, 0.0])
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -125,6 +132,7 @@ class StateTransform:
             raise ValueError(f"need the 26-d multimodal state, got shape {s.shape}")
         rel = s[..., 14:16] - np.asarray(base_xy, float)  # EE x, y relative to the base centre
         s[..., 14:16] = self.grid * np.round(rel / self.grid) if self.grid > 0 else rel
+        s[..., 17:20] = (s[..., 17:20] - _EULER_REF + np.pi) % (2 * np.pi) - np.pi
         s = s / _SCALE_26
         return s[..., self.index]
 
@@ -419,6 +427,16 @@ class DDPGConfig(AgentConfig):
         param_target_distance / param_factor: :class:`ParameterNoise`;
         :param switch_window / switch_success_rate / switch_max_episodes: :class:`ExplorationSwitch`.
     :param state_features / grid: :class:`StateTransform`.
+    :param timeout_is_terminal: the episode's end at ``step_max`` (gymnasium's ``truncated``) is
+        terminal in the critic's target (``y = r``): seed 002 pays eq. 6's failure reward there and
+        eq. 3's return ends there. False: SB3's default, a timeout bootstrapped through (``y = r +
+        gamma Q'``), right for a time limit that is not part of the task; with the end reward it
+        values a timed-out episode above the same failure one step earlier (issue 16's diagnosis).
+    :param n_critics / policy_delay / target_policy_noise / target_noise_clip: TD3's corrections
+        (Fujimoto et al. 2018: the minimum of ``n_critics`` target critics, the actor and the targets
+        updated every ``policy_delay`` critic updates, clipped Gaussian noise on the target action,
+        SB3's [-1, 1] scale), for the variant ``ddpg_td3``; the defaults (1, 1, 0, 0) are DDPG
+        (Algorithm 1; SB3's DDPG draws its zero-clipped target noise as before).
     :param device / torch_threads / log_dir / log_formats / progress / checkpoint_dir /
         checkpoint_every / resume / eval_every: the run settings of :class:`lfd_torch.rl.agent.AgentConfig`.
     """
@@ -454,9 +472,18 @@ class DDPGConfig(AgentConfig):
     switch_max_episodes: int | None = 300
     state_features: str = "all"
     grid: float = 0.001
+    timeout_is_terminal: bool = True
+    n_critics: int = 1
+    policy_delay: int = 1
+    target_policy_noise: float = 0.0
+    target_noise_clip: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if not (self.n_critics >= 1 and self.policy_delay >= 1):
+            raise ValueError("DDPGConfig.n_critics and policy_delay must be >= 1")
+        if not (self.target_policy_noise >= 0 and self.target_noise_clip >= 0):
+            raise ValueError("DDPGConfig.target_policy_noise and target_noise_clip must be >= 0")
         if not (self.critic_learning_rate > 0 and self.actor_learning_rate > 0):
             raise ValueError("DDPGConfig learning rates must be > 0")
         if self.optimizer not in _OPTIMIZERS:
@@ -493,10 +520,12 @@ class DDPGConfig(AgentConfig):
                 np.zeros(action_dim), np.full(action_dim, self.ou_sigma), theta=self.ou_theta, dt=self.ou_dt
             ),
             "policy_kwargs": {
+                "n_critics": self.n_critics,
                 "net_arch": list(self.hidden_sizes),
                 "activation_fn": nn.ReLU,
                 "optimizer_class": _OPTIMIZERS[self.optimizer],
             },
+            "replay_buffer_kwargs": {"handle_timeout_termination": not self.timeout_is_terminal},
             "device": self.device,
         }
         if self.parameter_noise:
@@ -550,9 +579,14 @@ class DDPGAgent(SB3Agent):
         cfg = self.config
         wrapped = Monitor(_StateWrapper(self.tracker, self.transform))
         policy: Any = LayerNormTD3Policy if cfg.layer_norm else "MlpPolicy"
-        return DDPG(
+        model = DDPG(
             policy, wrapped, seed=self.seed, verbose=0, **cfg.sb3_kwargs(int(env.action_space.shape[0]))
         )
+        model.policy_delay = cfg.policy_delay  # SB3's TD3.train reads these (DDPG: 1, clip 0)
+        if cfg.target_policy_noise > 0:
+            model.target_policy_noise = cfg.target_policy_noise
+            model.target_noise_clip = cfg.target_noise_clip
+        return model
 
     def annotate_record(self, rec: EpisodeRecord) -> None:
         """Each training record's ``metrics`` gain ``param_noise`` (1 in a parameter-noise episode),

@@ -136,6 +136,24 @@ def test_state_transform_rounds_the_position_onto_the_grid_around_the_base():
         tr(np.zeros(7), np.zeros(2))
 
 
+def test_state_transform_is_continuous_across_the_euler_angle_wrap():
+    """The tool points down, so the EE's extrinsic x angle alpha sits at +-pi and flips sign under
+    a tilt of a fraction of a degree (measured on a training run's replay buffer: alpha in
+    [-3.142, 3.142], std 3.03). Two states 2 mrad apart must stay close in the networks' input."""
+    env = SnapFitEnv()
+    try:
+        obs, _ = env.reset(seed=0)
+    finally:
+        env.close()
+    assert abs(abs(obs[17]) - np.pi) < 0.05  # the start orientation is at the wrap
+    a, b = obs.copy(), obs.copy()
+    a[17], b[17] = np.pi - 1e-3, -np.pi + 1e-3
+    tr = StateTransform("all", grid=0.0)
+    base = np.zeros(2)
+    assert np.max(np.abs(tr(a, base) - tr(b, base))) < 1e-2
+    np.testing.assert_allclose(tr(a, base)[17], -1e-3, atol=1e-12)  # alpha about the tool-down pi
+
+
 def test_agent_switches_to_parameter_noise_and_evaluates_the_unperturbed_actor():
     ag = DDPGAgent({**_SMALL, "switch_max_episodes": 2}, seed=0)
     recs = ag.learn(SnapFitEnv, None, Budget(episodes=4))
@@ -153,6 +171,46 @@ def test_agent_switches_to_parameter_noise_and_evaluates_the_unperturbed_actor()
     np.testing.assert_allclose(a, plain, rtol=1e-6, atol=1e-9)
     assert not np.allclose(a, noisy)
     assert env.action_space.contains(a)
+
+
+def test_td3_corrections_are_off_by_default_and_set_by_the_variant_config():
+    env = SnapFitEnv()
+    try:
+        plain = DDPGAgent(_SMALL, seed=0).build(env)
+        assert len(plain.critic.q_networks) == 1 and plain.policy_delay == 1 and plain.target_noise_clip == 0
+        td3 = DDPGAgent(
+            {
+                **_SMALL,
+                "n_critics": 2,
+                "policy_delay": 2,
+                "target_policy_noise": 0.2,
+                "target_noise_clip": 0.5,
+            },
+            seed=0,
+        ).build(env)
+        assert len(td3.critic.q_networks) == 2 and len(td3.critic_target.q_networks) == 2
+        assert (td3.policy_delay, td3.target_policy_noise, td3.target_noise_clip) == (2, 0.2, 0.5)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="n_critics"):
+        DDPGConfig(n_critics=0)
+
+
+def test_the_episode_end_at_step_max_is_terminal_in_the_critic_target():
+    """Seed 002 pays eq. 6's failure reward at the episode's end, step_max included (eq. 3: the
+    return ends there). The env reports that end as ``truncated`` (gymnasium's time limit), which SB3
+    would store as a timeout and bootstrap through (y = r + gamma Q'(s', mu'(s')) after the
+    penalty). The critic's target must see it as terminal."""
+    env = SnapFitEnv()
+    try:
+        m = DDPGAgent(_SMALL, seed=0).build(env)
+        o = np.zeros((1, m.observation_space.shape[0]))
+        a = np.zeros((1, 7))
+        m.replay_buffer.add(o, o, a, np.array([-1.0]), np.array([True]), [{"TimeLimit.truncated": True}])
+        batch = m.replay_buffer.sample(1)
+        assert float(batch.dones[0, 0]) == 1.0
+    finally:
+        env.close()
 
 
 def test_checkpoint_is_weights_only_and_resume_repeats_the_uninterrupted_run(tmp_path):
