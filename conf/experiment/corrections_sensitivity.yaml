@@ -11,14 +11,16 @@
 # --sensitivity DIR).
 #
 # Demonstration sets: alpha, Sigma_y and the operator act only where the uncorrected GMR collides; of
-# sets 0-14 those are 0, 3, 4, 8, 12, 14 (results/corrections_insert_rotate and
-# results/corrections_tpgmm_insert_rotate, episode 0 of corrections*). K changes the uncorrected GMR
+# sets 0-14 those are 0, 3, 4, 8, 12, 14 (episode 0 of corrections_std in results/corrections_insert_rotate,
+# re-derived from its rerun at the run-seed fix, 1745cce / 35cd96a: the same six sets as before it;
+# of 0-19 also 15 and 18). K changes the uncorrected GMR
 # itself, so its variants also need the other nine sets:
 #   python experiments/run.py experiment=corrections_sensitivity \
 #     sensitivity=default,k_4,k_8 seed=1,2,5,6,7,9,10,11,13
-# Every variant uses the same draws (training starts and operator: method.params.train_seed, the
-# operator seeded train_seed + 17, the same for every set); train_seed_310000 / _320000 are no
-# parameter of the method but other draws, the spread the other variants' differences compare with.
+# Every variant uses the same draws for a given set (lfd_torch.policies.corrections.RunSeeds: the
+# training starts and the operator from method.params.train_seed and the run seed, so they differ
+# between sets); train_seed_310000 / _320000 are no parameter of the method but other draws, the
+# spread the other variants' differences compare with.
 defaults:
   - /sensitivity: default   # the variant; a sweep key below
   - override /env: insert_rotate

@@ -47,7 +47,7 @@ EXPECTED = {
     "train_seed_320000": {"train_seed": 320000},
 }
 #: demonstration sets 0-14 whose uncorrected corrections_std GMR collided (episode 0 of
-#: results/corrections_insert_rotate and results/corrections_tpgmm_insert_rotate)
+#: results/corrections_insert_rotate, rerun at the run-seed fix: the same sets as before it)
 COLLIDING_SETS = "0,3,4,8,12,14"
 
 
