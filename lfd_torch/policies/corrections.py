@@ -102,6 +102,19 @@ def _check(cond: bool, name: str, what: str, value: Any) -> None:
         raise ValueError(f"{name} must be {what}, got {value!r}")
 
 
+def check_common_fields(cfg: Any, strategies: Sequence[str]) -> None:
+    """Validate the fields both correction policies' configs share (strategy, N, K, eq. 6-8's
+    options, the budget, the start blend); each config checks its own fields after this."""
+    _check(cfg.strategy in strategies, "strategy", f"one of {list(strategies)}", cfg.strategy)
+    _check(cfg.n_points >= 10, "n_points", ">= 10", cfg.n_points)
+    _check(len(cfg.ks) > 0 and min(cfg.ks) >= 1, "ks", "a non-empty list of K >= 1", cfg.ks)
+    _check(cfg.k is None or cfg.k >= 1, "k", "None or >= 1", cfg.k)
+    _check(0.0 < cfg.alpha <= 1.0, "alpha", "in (0, 1]", cfg.alpha)
+    _check(cfg.sigma_x_form in ("variance", "std"), "sigma_x_form", "'variance' or 'std'", cfg.sigma_x_form)
+    _check(cfg.max_corrections >= 0, "max_corrections", ">= 0", cfg.max_corrections)
+    _check(0.0 < cfg.start_blend <= 1.0, "start_blend", "in (0, 1]", cfg.start_blend)
+
+
 @dataclass(frozen=True)
 class OperatorConfig:
     """The simulated operator (see :class:`Operator`); results depend on these, so they are recorded.
@@ -280,17 +293,8 @@ class CorrectionPolicyConfig:
     operator: OperatorConfig = field(default_factory=OperatorConfig)
 
     def __post_init__(self) -> None:
-        _check(self.strategy in STRATEGIES, "strategy", f"one of {list(STRATEGIES)}", self.strategy)
-        _check(self.n_points >= 10, "n_points", ">= 10", self.n_points)
-        _check(len(self.ks) > 0 and min(self.ks) >= 1, "ks", "a non-empty list of K >= 1", self.ks)
-        _check(self.k is None or self.k >= 1, "k", "None or >= 1", self.k)
-        _check(0.0 < self.alpha <= 1.0, "alpha", "in (0, 1]", self.alpha)
-        _check(
-            self.sigma_x_form in ("variance", "std"), "sigma_x_form", "'variance' or 'std'", self.sigma_x_form
-        )
+        check_common_fields(self, STRATEGIES)
         _check(self.sigma_y is None or self.sigma_y > 0, "sigma_y", "None or > 0", self.sigma_y)
-        _check(self.max_corrections >= 0, "max_corrections", ">= 0", self.max_corrections)
-        _check(0.0 < self.start_blend <= 1.0, "start_blend", "in (0, 1]", self.start_blend)
 
 
 def _build_config(params: Mapping[str, Any]) -> CorrectionPolicyConfig:

@@ -30,6 +30,7 @@ A subclass sets ``cfg`` (with ``strategy``, ``max_corrections``, ``train_seed``,
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
@@ -143,17 +144,18 @@ class CorrectionLoopPolicy(Method):
         self._run_seed = int(run.seed)
 
     # ------------------------------------------------------------------ what a subclass provides
-    def fit(self, demos: DemonstrationSet) -> CorrectionLoopPolicy:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def fit(self, demos: DemonstrationSet) -> CorrectionLoopPolicy:
+        """Fit the model to the demonstrations (and start a new model history)."""
 
-    def _n_components(self) -> int:  # pragma: no cover - abstract
+    @abstractmethod
+    def _n_components(self) -> int:
         """K of the model now (the fitted ones and the added ones)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _add_operator_correction(self, env: Any, event: Any, y_joints: np.ndarray) -> None:
         """Add one Gaussian (eq. 6-8) for the operator's corrected joints ``y_joints`` (7,) at
         ``event.x_tilde``; the env stands in the collision pose."""
-        raise NotImplementedError  # pragma: no cover - abstract
 
     def _after_training_episode(self, trace: Any, env: Any) -> None:
         """Keep what the plots need of a training episode (``trace``: its

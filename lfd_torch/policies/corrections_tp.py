@@ -75,7 +75,7 @@ from lfd_torch.data import DemonstrationSet
 from lfd_torch.eval.method import EnvRequirements, EpisodeContext
 from lfd_torch.geometry import exp_map, log_map, quat_align, quat_to_matrix
 from lfd_torch.mixtures import TPGMM, add_tp_correction, select_gmm
-from lfd_torch.policies.corrections import CorrectionEvent, OperatorConfig, _check
+from lfd_torch.policies.corrections import CorrectionEvent, OperatorConfig, _check, check_common_fields
 from lfd_torch.policies.corrections_base import CorrectionLoopPolicy, build_policy_config
 
 __all__ = [
@@ -164,22 +164,13 @@ class CorrectionTPPolicyConfig:
     operator: OperatorConfig = field(default_factory=OperatorConfig)
 
     def __post_init__(self) -> None:
-        _check(self.strategy in STRATEGIES, "strategy", f"one of {list(STRATEGIES)}", self.strategy)
-        _check(self.n_points >= 10, "n_points", ">= 10", self.n_points)
-        _check(len(self.ks) > 0 and min(self.ks) >= 1, "ks", "a non-empty list of K >= 1", self.ks)
-        _check(self.k is None or self.k >= 1, "k", "None or >= 1", self.k)
+        check_common_fields(self, STRATEGIES)
         _check(self.rotation_scale > 0, "rotation_scale", "> 0 m/rad", self.rotation_scale)
-        _check(0.0 < self.alpha <= 1.0, "alpha", "in (0, 1]", self.alpha)
-        _check(
-            self.sigma_x_form in ("variance", "std"), "sigma_x_form", "'variance' or 'std'", self.sigma_x_form
-        )
         _check(
             self.sigma_y is None
             or (len(self.sigma_y) == 2 and all(math.isfinite(v) and v > 0 for v in self.sigma_y)),
             "sigma_y", "None or (position variance, orientation variance), both > 0", self.sigma_y,
         )  # fmt: skip
-        _check(self.max_corrections >= 0, "max_corrections", ">= 0", self.max_corrections)
-        _check(0.0 < self.start_blend <= 1.0, "start_blend", "in (0, 1]", self.start_blend)
         _check(0.0 <= self.impedance_phase <= 1.0, "impedance_phase", "in [0, 1]", self.impedance_phase)
 
 
