@@ -39,6 +39,7 @@ __all__ = [
     "K_ASSEMBLE",
     "POSE_ACTION",
     "command_to_action",
+    "impedance_arrays",
     "impedance_observation",
 ]
 
@@ -105,13 +106,14 @@ def command_to_action(cmd: Command, rtol: float = 1e-9) -> np.ndarray:
     return np.concatenate([_np(cmd.position), q, w, [phase]])
 
 
-def impedance_observation(observation: Observation) -> ImpedanceObservation:
-    """The policies' view of an env observation (module docstring): time, measured pose, wrench.
+def impedance_arrays(observation: Observation) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """The policies' view of an env observation (module docstring) as float64 numpy copies:
+    ``(time [s], ee_position (3,), ee_quaternion (4,), wrench (6,))`` (what
+    :func:`impedance_observation` wraps into tensors; the tracking policies' command path takes
+    these arrays directly).
 
     :raises ValueError: the env observation is not the default pose-first vector.
     """
-    from lfd_torch.policies.base import ImpedanceObservation
-
     obs = np.asarray(observation.obs)
     if obs.ndim != 1 or obs.shape[0] < 7:
         raise ValueError(
@@ -120,9 +122,22 @@ def impedance_observation(observation: Observation) -> ImpedanceObservation:
         )
     info = observation.info
     w = info.get("wrench_mean", info.get("wrench", _ZEROS6))
+    return (
+        float(observation.time_s),
+        np.array(obs[:3], dtype=np.float64),  # copies
+        np.array(obs[3:7], dtype=np.float64),
+        np.array(w, dtype=np.float64).reshape(6),
+    )
+
+
+def impedance_observation(observation: Observation) -> ImpedanceObservation:
+    """:func:`impedance_arrays` as an :class:`~lfd_torch.policies.base.ImpedanceObservation` (tensors).
+
+    :raises ValueError: the env observation is not the default pose-first vector.
+    """
+    from lfd_torch.policies.base import ImpedanceObservation
+
+    t, p, q, w = impedance_arrays(observation)
     return ImpedanceObservation(
-        time=float(observation.time_s),
-        ee_position=torch.from_numpy(np.array(obs[:3], dtype=np.float64)),  # copies
-        ee_quaternion=torch.from_numpy(np.array(obs[3:7], dtype=np.float64)),
-        wrench=torch.from_numpy(np.array(w, dtype=np.float64)),
+        time=t, ee_position=torch.from_numpy(p), ee_quaternion=torch.from_numpy(q), wrench=torch.from_numpy(w)
     )

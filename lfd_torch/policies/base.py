@@ -203,9 +203,14 @@ class Policy(Method):
         """``command(impedance view of observation)`` as the env's pose action."""
         if self._plan_error is not None:
             raise RuntimeError(f"{self.name} has no plan for this episode ({self._plan_error})")
-        cmd = self.command(impedance_observation(observation))
+        cmd = self._command_from(observation)
         self._last_command = cmd
         return command_to_action(cmd)
+
+    def _command_from(self, observation: Observation) -> Command:
+        """:meth:`command` for an env observation (its :func:`impedance_observation`); the tracking
+        policies take the observation's arrays without the tensors."""
+        return self.command(impedance_observation(observation))
 
     @property
     def done(self) -> bool:

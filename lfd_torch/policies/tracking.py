@@ -16,12 +16,18 @@ wrench (when active) and for online orientation (when enabled), throttled by the
 
 Command path cost: everything that does not depend on the measurement is computed once -- the wrench
 GMM's per-component Cholesky factors of the input block, log-determinants, regression gains and
-conditional covariances once per fit (:meth:`WrenchModel.predict_point`,
-:class:`lfd_torch.mixtures.gmr.Conditioner`), and per plan (:meth:`TrackingPolicy.start`) the float64
-plan rows, each point's phase, stiffness and gains, and the goal's rotation terms. Distances for the
-tracker and the contact check are ``sqrt(dot(e, e))`` in numpy (equal to torch's float64 norm bit for
-bit, tested). The commands are those of the uncached computation bit for bit
-(``tests/policies/test_command_cache.py``).
+conditional covariances once per fit (:class:`lfd_torch.mixtures.gmr.Conditioner` and its numpy copy
+:class:`lfd_torch.mixtures.gmr_np.PointConditioner`), and per plan (:meth:`TrackingPolicy.start`) the
+float64 plan rows, each point's phase, stiffness, gains and band activity, and the goal's rotation
+terms. The per-command path is numpy float64 (the 1 kHz loop's array library; torch is for the
+models): the env observation's arrays go straight in (:meth:`Policy.act`, no tensors), the tracker's
+and the contact check's distances are ``sqrt(dot(e, e))`` (torch's float64 norm bit for bit, tested),
+the wrench GMR is :meth:`WrenchModel.predict_point_np` and the band
+:func:`~lfd_torch.policies.wrench.wrench_band_np`. Tracker indices, targets, gains and band decisions
+equal the uncached torch computation's; the feed-forward wrench and the band ratio agree with it to
+1e-12 relative (they differ from torch's in the last bits: another summation order), which leaves the
+episode records unchanged (``tests/policies/test_command_cache.py``, the golden records test,
+``benchmarks/bench_policy_loop.py``'s record check).
 """
 
 from __future__ import annotations
@@ -36,10 +42,12 @@ import torch
 from torch import Tensor
 
 from lfd_torch.data import Pose
+from lfd_torch.eval.method import Observation
 from lfd_torch.impedance import seed000_gains
+from lfd_torch.policies.adapters import impedance_arrays
 from lfd_torch.policies.base import Command, ImpedanceObservation, Plan, Policy
 from lfd_torch.policies.config import PolicyCommonConfig, TrackingConfig, WrenchBandConfig
-from lfd_torch.policies.wrench import WrenchModel, wrench_band
+from lfd_torch.policies.wrench import WrenchModel, wrench_band_np
 
 __all__ = ["PointTracker", "TrackingPolicy", "seed000_gains"]
 
@@ -149,13 +157,13 @@ class TrackingPolicy(Policy):
         self._violations = 0
         self._q_online: Tensor | None = None
         self._q_time = -math.inf
-        self._w_cache: tuple[Tensor, Tensor] | None = None
+        self._w_cache: tuple[np.ndarray, np.ndarray, Tensor] | None = None
         self._w_time = -math.inf
         self._goal: Pose | None = plan.extras.get("goal_pose")
         self.last_band: dict[str, float] = {}
         # per-plan constants of the command path (computed once here, not at every command):
         # float64 rows of the plan, the phase name / stiffness / gains of every point, the goal's
-        # rotation terms for the wrench GMR, and the feed-forward zeros
+        # rotation terms for the wrench GMR (numpy), and the feed-forward zeros
         self._plan_positions = plan.positions.to(torch.float64).unbind(0)
         self._plan_quaternions = plan.quaternions.to(torch.float64).unbind(0)
         names = plan.phase_names
@@ -165,8 +173,9 @@ class TrackingPolicy(Policy):
         self._goal_terms = (
             None
             if self.wrench_model is None or self._goal is None
-            else self.wrench_model.goal_terms(self._goal)
+            else self.wrench_model.goal_terms_np(self._goal)
         )
+        self._band_phase = [name in self.band_phases for name in self._point_phase]
         self._zeros6 = torch.zeros(6, dtype=torch.float64)
 
     @property
@@ -175,21 +184,33 @@ class TrackingPolicy(Policy):
             raise RuntimeError("call start(plan) before command()")
         return self._tracker
 
-    def _wrench_query(self, time: float, position: Tensor) -> tuple[Tensor, Tensor]:
-        """Wrench GMR at the measured position (cached factorisations and goal terms: one 1-point
-        query is the per-command cost), re-queried at most every ``band.query_period_s``."""
+    def _wrench_query(self, time: float, position: np.ndarray) -> tuple[np.ndarray, np.ndarray, Tensor]:
+        """Wrench GMR at the measured position in numpy (cached factorisations and goal terms: one
+        1-point query is the per-command cost), re-queried at most every ``band.query_period_s``:
+        ``(w_hat (6,), Sigma_hat (6, 6), feed-forward (6,) tensor)``."""
         assert self.wrench_model is not None and self._goal_terms is not None
         if self._w_cache is None or time - self._w_time >= self.band.query_period_s:
-            mean, cov = self.wrench_model.predict_point(position, self._goal_terms, self.band.covariance)
-            self._w_cache = (mean[0], cov[0])
+            mean, cov = self.wrench_model.predict_point_np(position, self._goal_terms, self.band.covariance)
+            ff = torch.from_numpy(self.band.ff_scale * mean) if self.band.feedforward else self._zeros6
+            self._w_cache = (mean, cov, ff)
             self._w_time = time
         return self._w_cache
 
     def command(self, observation: ImpedanceObservation) -> Command:
+        return self._command(
+            float(observation.time),
+            _f64(observation.ee_position, 3),
+            _f64(observation.ee_quaternion, 4),
+            _f64(observation.wrench, 6),
+        )
+
+    def _command_from(self, observation: Observation) -> Command:
+        """The env observation's arrays straight into the numpy command path (no tensors)."""
+        return self._command(*impedance_arrays(observation))
+
+    def _command(self, t: float, p: np.ndarray, q_meas: np.ndarray, w_meas: np.ndarray) -> Command:
+        """:meth:`command` on float64 numpy ``p (3,)``, ``q_meas (4,)``, ``w_meas (6,)`` at time ``t``."""
         tr = self.tracker
-        plan = self._plan
-        t = float(observation.time)
-        p = observation.ee_position.to(torch.float64).reshape(3)
         if self._stopped is not None:
             assert self._stop_position is not None and self._stop_quaternion is not None
             i = tr.index
@@ -212,37 +233,27 @@ class TrackingPolicy(Policy):
         k = self._phase_k[name]
         if self.orientation_mode == "online":
             if self._q_online is None or t - self._q_time >= self.requery_period_s:
-                self._q_online = self._online_orientation(plan, i, p)
+                self._q_online = self._online_orientation(self._plan, i, torch.from_numpy(p))
                 self._q_time = t
             q = self._q_online
         else:
             q = self._plan_quaternions[i]
-        w_meas = observation.wrench.to(torch.float64).reshape(6)
         if not self._contact:
-            f = w_meas.numpy()[:3] if w_meas.device.type == "cpu" else w_meas[:3].cpu().numpy()
+            f = w_meas[:3]
             if math.sqrt(float(np.dot(f, f))) > self.band.contact_force:  # torch's norm bit for bit
                 self._contact = True
         active = self._goal_terms is not None and (
-            name in self.band_phases if self.band.start == "phase" else self._contact
+            self._band_phase[i] if self.band.start == "phase" else self._contact
         )
         ff = self._zeros6
         info: dict[str, float] = {"band_active": float(active), "n_timeouts": float(tr.n_timeouts)}
         stop: str | None = None
         if active:
-            w_hat, w_cov = self._wrench_query(t, p)
-            if self.band.feedforward:
-                ff = self.band.ff_scale * w_hat
+            w_hat, w_cov, ff = self._wrench_query(t, p)
             if self.band.enabled:
-                chk = wrench_band(
-                    w_meas,
-                    w_hat,
-                    w_cov,
-                    self.band.beta,
-                    self.band.force_noise,
-                    self.band.torque_noise,
-                    self.band.blocks,
-                )
-                info["band_ratio"] = float(chk.max_ratio)
+                b = self.band
+                chk = wrench_band_np(w_meas, w_hat, w_cov, b.beta, b.force_noise, b.torque_noise, b.blocks)
+                info["band_ratio"] = float(chk.ratio.max())
                 if bool(chk.inside):
                     self._violations = 0
                 else:
@@ -253,8 +264,8 @@ class TrackingPolicy(Policy):
         gains = dict(self._phase_gains[name])
         if stop is not None:
             self._stopped = stop
-            self._stop_position = p.clone()
-            self._stop_quaternion = observation.ee_quaternion.to(torch.float64).reshape(4).clone()
+            self._stop_position = torch.from_numpy(p.copy())
+            self._stop_quaternion = torch.from_numpy(q_meas.copy())
             return Command(
                 self._stop_position,
                 self._stop_quaternion,
@@ -268,3 +279,10 @@ class TrackingPolicy(Policy):
                 info,
             )
         return Command(self._plan_positions[i], q, k, ff, name, i, tr.done, None, gains, info)
+
+
+def _f64(x: Tensor | np.ndarray, n: int) -> np.ndarray:
+    """``x`` as a float64 numpy array ``(n,)`` (a view where it already is one)."""
+    if isinstance(x, Tensor):
+        x = x.detach().to("cpu", torch.float64).numpy()
+    return np.asarray(x, dtype=np.float64).reshape(n)

@@ -25,7 +25,9 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -33,11 +35,12 @@ from lfd_torch.data import Pose
 from lfd_torch.geometry import quat_to_matrix
 from lfd_torch.mixtures import GMM
 from lfd_torch.mixtures.gmr import condition_prepared
+from lfd_torch.mixtures.gmr_np import PointConditioner, condition_point
 from lfd_torch.policies.config import ModelSelectionConfig
 from lfd_torch.policies.fitting import demo_groups, fit_mixture
 from lfd_torch.policies.frames import to_f64_pose
 
-__all__ = ["WrenchModel", "BandCheck", "wrench_band"]
+__all__ = ["WrenchModel", "BandCheck", "BandCheckNP", "wrench_band", "wrench_band_np"]
 
 #: the GMM's input (goal-frame position) and output (goal-frame wrench) dimensions
 IN_DIMS, OUT_DIMS = [0, 1, 2], list(range(3, 9))
@@ -78,6 +81,7 @@ class WrenchModel:
         self.gmm = gmm
         self._goal_cache: tuple[Tensor, Tensor, Tensor, Tensor, Tensor] | None = None
         self._conditioner = gmm.conditioner(IN_DIMS, OUT_DIMS)  # per-component factorisations, once
+        self._point_conditioner = PointConditioner.from_conditioner(self._conditioner)  # their numpy copy
         return self
 
     def goal_terms(self, goal: Pose) -> tuple[Tensor, Tensor, Tensor, Tensor]:
@@ -92,6 +96,13 @@ class WrenchModel:
         big = _block_rotation(r)
         self._goal_cache = (g.position.clone(), g.quaternion.clone(), r, big, big.T)
         return g.position, r, big, big.T
+
+    def goal_terms_np(self, goal: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`goal_terms` as float64 numpy arrays ``(origin (3,), R (3, 3), B (6, 6), B^T)`` for
+        :meth:`predict_point_np` (made once per plan by the controller)."""
+        return tuple(
+            np.ascontiguousarray(t.detach().to("cpu", torch.float64).numpy()) for t in self.goal_terms(goal)
+        )  # type: ignore[return-value]
 
     def _model(self) -> GMM:
         if self.gmm is None:
@@ -127,6 +138,23 @@ class WrenchModel:
         mean, cov, _ = condition_prepared(self._conditioner, x, covariance)  # type: ignore[arg-type]
         return mean @ big_t, big @ cov @ big_t
 
+    def predict_point_np(
+        self,
+        position: np.ndarray,
+        goal_terms: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        covariance: str = "exact",
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`predict_point` in numpy float64, the controller's per-command query: world position
+        ``(3,)`` and :meth:`goal_terms_np` in, mean ``(6,)`` and covariance ``(6, 6)`` (world axes)
+        out, by :func:`lfd_torch.mixtures.gmr_np.condition_point` on the numpy copy of the same
+        factorisations (equal to :meth:`predict_point` to ~1e-14 relative, not bit for bit:
+        ``tests/policies/test_command_cache.py``). No validation of ``position``."""
+        if self.gmm is None:
+            raise RuntimeError("WrenchModel is not fitted: call fit() first")
+        origin, r, big, big_t = goal_terms
+        mean, cov = condition_point(self._point_conditioner, (position - origin) @ r, covariance)  # type: ignore[arg-type]
+        return mean @ big_t, big @ cov @ big_t
+
 
 @dataclass
 class BandCheck:
@@ -145,6 +173,19 @@ class BandCheck:
     @property
     def max_ratio(self) -> Tensor:
         return self.ratio.amax(-1)
+
+
+class BandCheckNP(NamedTuple):
+    """Result of :func:`wrench_band_np` (numpy), the fields of :class:`BandCheck`: ``inside (...)``
+    bool, ``ratio (..., 6)``, ``eigenvalues (..., 6)``."""
+
+    inside: np.ndarray
+    ratio: np.ndarray
+    eigenvalues: np.ndarray
+
+    @property
+    def max_ratio(self) -> np.ndarray:
+        return self.ratio.max(-1)
 
 
 @functools.lru_cache(maxsize=32)
@@ -193,3 +234,51 @@ def wrench_band(
     lam = lam.clamp_min(torch.finfo(torch.float64).tiny)
     ratio = proj.squeeze(-1).abs() / (beta * lam.sqrt())
     return BandCheck((ratio <= 1.0).all(-1), ratio, lam)
+
+
+@functools.lru_cache(maxsize=32)
+def _noise_floor_np(force_noise: float, torque_noise: float) -> np.ndarray:
+    """:func:`_noise_floor` as a read-only numpy array (6, 6), for :func:`wrench_band_np`."""
+    floor = np.diag(np.array([force_noise**2] * 3 + [torque_noise**2] * 3, dtype=np.float64))
+    floor.flags.writeable = False
+    return floor
+
+
+def wrench_band_np(
+    measured: np.ndarray,
+    predicted: np.ndarray,
+    covariance: np.ndarray,
+    beta: float = 3.0,
+    force_noise: float = 1.0,
+    torque_noise: float = 0.1,
+    blocks: str = "force_torque",
+) -> BandCheckNP:
+    """:func:`wrench_band` in numpy float64 (the controller's per-command check; the same test, the
+    same arguments, ``(...)`` leading dimensions): ``|v_i^T (measured - predicted)| <= beta
+    sqrt(lambda_i)`` in the eigenbasis of ``covariance + diag(sigma_f^2 I3, sigma_m^2 I3)`` (its force
+    and moment blocks separately for ``"force_torque"``). Equal to :func:`wrench_band` to ~1e-14
+    (``numpy.linalg.eigh`` against ``torch.linalg.eigh``; tested).
+
+    :param measured: ``(..., 6)``.  :param predicted: ``(..., 6)``.  :param covariance: ``(..., 6, 6)``.
+    """
+    if not beta > 0:
+        raise ValueError(f"beta must be > 0, got {beta}")
+    if force_noise < 0 or torque_noise < 0:
+        raise ValueError("noise floors must be >= 0")
+    d = np.asarray(measured, dtype=np.float64) - np.asarray(predicted, dtype=np.float64)
+    c = np.asarray(covariance, dtype=np.float64) + _noise_floor_np(float(force_noise), float(torque_noise))
+    lead = c.shape[:-2]
+    if blocks == "force_torque":
+        # the two diagonal 3x3 blocks as (..., 2, 3, 3), decomposed in one call
+        cb = np.moveaxis(c.reshape(*lead, 2, 3, 2, 3).diagonal(axis1=-4, axis2=-2), -1, -3)
+        lam, v = np.linalg.eigh(cb)
+        proj = (np.swapaxes(v, -1, -2) @ d.reshape(*lead, 2, 3, 1)).reshape(*lead, 6)
+        lam = lam.reshape(*lead, 6)
+    elif blocks == "full":
+        lam, v = np.linalg.eigh(c)
+        proj = (np.swapaxes(v, -1, -2) @ d[..., None])[..., 0]
+    else:
+        raise ValueError(f"blocks must be 'force_torque' or 'full', got {blocks!r}")
+    lam = np.maximum(lam, np.finfo(np.float64).tiny)
+    ratio = np.abs(proj) / (beta * np.sqrt(lam))
+    return BandCheckNP((ratio <= 1.0).all(-1), ratio, lam)
