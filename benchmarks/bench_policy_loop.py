@@ -108,6 +108,22 @@ def compose_config(env_name: str, method: str, seed: int, period: float) -> Any:
         )
 
 
+def _largest_record_difference(a: list[dict], b: list[dict]) -> float:
+    """The largest relative difference of the records' float fields (``inf`` for unequal discrete
+    values or episode counts)."""
+    if len(a) != len(b):
+        return math.inf
+    worst = 0.0
+    for x, y in zip(a, b, strict=True):
+        for k in RECORD_KEYS:
+            u, v = x.get(k), y.get(k)
+            if isinstance(u, float) and isinstance(v, float):
+                worst = max(worst, abs(u - v) / max(abs(u), abs(v), 1e-300))
+            elif u != v:
+                return math.inf
+    return worst
+
+
 def measure(
     methods: list[str],
     periods: list[float],
@@ -156,26 +172,28 @@ def measure(
             # inflates wall time by preemption); wall-clock figures come from the episode records
             cpu = {"act": 0.0, "step": 0.0}
             act = policy.act
-            actions: list[np.ndarray] = []
-            observed: list[list[Observation]] = []
+            timed_act = _cpu_timed(act, cpu, "act")  # the CPU column: act only, not the logging
+            actions: list[np.ndarray] = []  # for the action check (a fresh array per call)
+            observed: list[list[Observation]] = []  # for --profile only
 
-            def logged_act(observation, act=act, actions=actions, observed=observed):
-                if observation.step == 0:
-                    observed.append([])
-                w = observation.info.get("wrench_mean", observation.info.get("wrench"))
-                observed[-1].append(
-                    Observation(
-                        np.array(observation.obs),
-                        {"wrench_mean": np.array(w)},
-                        observation.step,
-                        observation.time_s,
+            def logged_act(observation, timed_act=timed_act, actions=actions, observed=observed):
+                if profile:
+                    if observation.step == 0:
+                        observed.append([])
+                    w = observation.info.get("wrench_mean", observation.info.get("wrench"))
+                    observed[-1].append(
+                        Observation(
+                            np.array(observation.obs),
+                            {"wrench_mean": np.array(w)},
+                            observation.step,
+                            observation.time_s,
+                        )
                     )
-                )
-                a = act(observation)
-                actions.append(np.array(a, dtype=np.float64))
+                a = timed_act(observation)
+                actions.append(a)
                 return a
 
-            policy.act = _cpu_timed(logged_act, cpu, "act")
+            policy.act = logged_act
             env.step = _cpu_timed(env.step, cpu, "step")
             wall = plan = act_s = 0.0
             steps = ok = 0
@@ -196,7 +214,9 @@ def measure(
             total = time.perf_counter() - t0
             env.close()
             if actions_dir is not None:
-                np.save(Path(actions_dir) / f"{env_name}_{method}_{period:g}.npy", np.stack(actions))
+                np.save(
+                    Path(actions_dir) / f"{env_name}_{method}_{period:g}.npy", np.stack(actions).astype(float)
+                )
             if profile and not rows:
                 _profile_replay(act, policy, plans, observed, profile)
             rows.append(
@@ -363,12 +383,15 @@ def main(argv: list[str] | None = None) -> int:
     new = results[("this tree", args.env)]
     for rev in baselines:
         old = results[(rev, args.env)]
-        exact = all(x["records"] == y["records"] for x, y in zip(old[0], new[0], strict=True))
-        close = all(_records_close(x["records"], y["records"]) for x, y in zip(old[0], new[0], strict=True))
+        pairs = [(x["records"], y["records"]) for x, y in zip(old[0], new[0], strict=True)]
+        exact = all(x == y for x, y in pairs)
+        close = all(_records_close(x, y) for x, y in pairs)
+        worst = max(_largest_record_difference(x, y) for x, y in pairs)
         print(
             f"\nEpisode records ({', '.join(RECORD_KEYS)}) on {args.env}, {rev} against this tree: "
             f"identical bit for bit: {exact}; identical within the golden records tolerance "
-            f"(discrete equal, floats to {REL_TOL:g} relative): {close}"
+            f"(discrete equal, floats to {REL_TOL:g} relative): {close}; largest relative difference of a "
+            f"float field: {worst:.1e}"
         )
         for j, r in enumerate(new[0]):
             ratio = [run[j]["cpu_act"] / run[j]["steps"] for run in new]

@@ -39,8 +39,10 @@ __all__ = [
     "K_ASSEMBLE",
     "POSE_ACTION",
     "command_to_action",
+    "gain_phase",
     "impedance_arrays",
     "impedance_observation",
+    "pose_action",
 ]
 
 #: seed 000 sec. 3.2 stiffness of the approaching / assembling phase [N/m] (the env's phase 0 / 1)
@@ -66,17 +68,21 @@ def _np(x: Any) -> np.ndarray:
 _CHECKED: dict[tuple[Any, ...], float] = {}
 
 
-def _gain_phase(cmd: Command, rtol: float) -> float:
-    """The env's gain phase for ``cmd.k_pos``, after checking ``cmd.gains`` against the env's gains."""
-    k = float(cmd.k_pos)
-    key = (k, rtol, None if cmd.gains is None else tuple(cmd.gains.items()))
+def gain_phase(k_pos: float, gains: dict[str, float] | None = None, rtol: float = 1e-9) -> float:
+    """The env's gain phase for ``k_pos``, after checking explicit ``gains`` against the env's gains
+    (:func:`command_to_action`'s check; a tracking policy calls it once per phase and plan).
+
+    :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply.
+    """
+    k = float(k_pos)
+    key = (k, rtol, None if gains is None else tuple(gains.items()))
     phase = _CHECKED.get(key)
     if phase is not None:
         return phase
     phase = stiffness_phase(k)
-    if cmd.gains is not None:
+    if gains is not None:
         env_g = phase_gains(phase)
-        for name, v in cmd.gains.items():
+        for name, v in gains.items():
             ref = env_g.get(name)
             if ref is None or abs(float(v) - ref) > rtol * max(abs(ref), 1.0):
                 raise ValueError(
@@ -89,6 +95,20 @@ def _gain_phase(cmd: Command, rtol: float) -> float:
     return phase
 
 
+def pose_action(
+    position: np.ndarray, quaternion: np.ndarray, wrench_ff: np.ndarray | None, phase: float
+) -> np.ndarray:
+    """The 14-d ``"pose"`` action ``[p (3), q / |q| (4), w_ff (6), gain phase (1)]`` from float64
+    arrays (the layout of :func:`command_to_action`; ``wrench_ff`` None = zeros). A fresh array."""
+    out = np.empty(14)
+    out[:3] = position
+    q = quaternion
+    out[3:7] = q / max(math.sqrt(float(np.dot(q, q))), 1e-12)  # np.linalg.norm's own formula for a vector
+    out[7:13] = _ZEROS6 if wrench_ff is None else wrench_ff
+    out[13] = phase
+    return out
+
+
 def command_to_action(cmd: Command, rtol: float = 1e-9) -> np.ndarray:
     """The env's 14-d ``"pose"`` action ``[p (3), q (4), w_ff (6), gain phase (1)]`` for a command.
 
@@ -99,11 +119,9 @@ def command_to_action(cmd: Command, rtol: float = 1e-9) -> np.ndarray:
     :raises ValueError: ``k_pos`` outside [3000, 6000] N/m, or ``gains`` the env cannot apply (e.g. a
         ``d_pos`` other than 100 N s/m, or ``k_ori`` off the ``sqrt(k_pos)`` rule).
     """
-    phase = _gain_phase(cmd, rtol)
-    q = _np(cmd.quaternion)
-    q = q / max(math.sqrt(float(np.dot(q, q))), 1e-12)  # np.linalg.norm's own formula for a vector
-    w = _ZEROS6 if cmd.wrench_ff is None else _np(cmd.wrench_ff)
-    return np.concatenate([_np(cmd.position), q, w, [phase]])
+    phase = gain_phase(cmd.k_pos, cmd.gains, rtol)
+    w = None if cmd.wrench_ff is None else _np(cmd.wrench_ff)
+    return pose_action(_np(cmd.position), _np(cmd.quaternion), w, phase)
 
 
 def impedance_arrays(observation: Observation) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:

@@ -203,14 +203,16 @@ class Policy(Method):
         """``command(impedance view of observation)`` as the env's pose action."""
         if self._plan_error is not None:
             raise RuntimeError(f"{self.name} has no plan for this episode ({self._plan_error})")
-        cmd = self._command_from(observation)
+        cmd, action = self._command_and_action(observation)
         self._last_command = cmd
-        return command_to_action(cmd)
+        return action
 
-    def _command_from(self, observation: Observation) -> Command:
-        """:meth:`command` for an env observation (its :func:`impedance_observation`); the tracking
-        policies take the observation's arrays without the tensors."""
-        return self.command(impedance_observation(observation))
+    def _command_and_action(self, observation: Observation) -> tuple[Command, np.ndarray]:
+        """:meth:`command` for an env observation (its :func:`impedance_observation`) and its action
+        (:func:`command_to_action`); the tracking policies compute both from the observation's arrays
+        without tensors (the same values bit for bit)."""
+        cmd = self.command(impedance_observation(observation))
+        return cmd, command_to_action(cmd)
 
     @property
     def done(self) -> bool:

@@ -44,7 +44,7 @@ from torch import Tensor
 from lfd_torch.data import Pose
 from lfd_torch.eval.method import Observation
 from lfd_torch.impedance import seed000_gains
-from lfd_torch.policies.adapters import impedance_arrays
+from lfd_torch.policies.adapters import gain_phase, impedance_arrays, pose_action
 from lfd_torch.policies.base import Command, ImpedanceObservation, Plan, Policy
 from lfd_torch.policies.config import PolicyCommonConfig, TrackingConfig, WrenchBandConfig
 from lfd_torch.policies.wrench import WrenchModel, wrench_band_np
@@ -157,7 +157,7 @@ class TrackingPolicy(Policy):
         self._violations = 0
         self._q_online: Tensor | None = None
         self._q_time = -math.inf
-        self._w_cache: tuple[np.ndarray, np.ndarray, Tensor] | None = None
+        self._w_cache: tuple[np.ndarray, np.ndarray, np.ndarray, Tensor] | None = None
         self._w_time = -math.inf
         self._goal: Pose | None = plan.extras.get("goal_pose")
         self.last_band: dict[str, float] = {}
@@ -177,6 +177,12 @@ class TrackingPolicy(Policy):
         )
         self._band_phase = [name in self.band_phases for name in self._point_phase]
         self._zeros6 = torch.zeros(6, dtype=torch.float64)
+        # the pose actions: the gain phase of each phase's gains (checked here, once per plan, by
+        # command_to_action's check), the plan rows in numpy, each point's action made on first use
+        self._phase_action = {n: gain_phase(k, self._phase_gains[n]) for n, k in self._phase_k.items()}
+        self._positions_np = plan.positions.detach().to("cpu", torch.float64).numpy()
+        self._quaternions_np = plan.quaternions.detach().to("cpu", torch.float64).numpy()
+        self._action_rows: list[np.ndarray | None] = [None] * int(plan.positions.shape[0])
 
     @property
     def tracker(self) -> PointTracker:
@@ -184,15 +190,17 @@ class TrackingPolicy(Policy):
             raise RuntimeError("call start(plan) before command()")
         return self._tracker
 
-    def _wrench_query(self, time: float, position: np.ndarray) -> tuple[np.ndarray, np.ndarray, Tensor]:
+    def _wrench_query(
+        self, time: float, position: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Tensor]:
         """Wrench GMR at the measured position in numpy (cached factorisations and goal terms: one
         1-point query is the per-command cost), re-queried at most every ``band.query_period_s``:
-        ``(w_hat (6,), Sigma_hat (6, 6), feed-forward (6,) tensor)``."""
+        ``(w_hat (6,), Sigma_hat (6, 6), feed-forward (6,) array and the same as a tensor)``."""
         assert self.wrench_model is not None and self._goal_terms is not None
         if self._w_cache is None or time - self._w_time >= self.band.query_period_s:
             mean, cov = self.wrench_model.predict_point_np(position, self._goal_terms, self.band.covariance)
-            ff = torch.from_numpy(self.band.ff_scale * mean) if self.band.feedforward else self._zeros6
-            self._w_cache = (mean, cov, ff)
+            ff = self.band.ff_scale * mean if self.band.feedforward else np.zeros(6)
+            self._w_cache = (mean, cov, ff, torch.from_numpy(ff))
             self._w_time = time
         return self._w_cache
 
@@ -202,21 +210,33 @@ class TrackingPolicy(Policy):
             _f64(observation.ee_position, 3),
             _f64(observation.ee_quaternion, 4),
             _f64(observation.wrench, 6),
-        )
+        )[0]
 
-    def _command_from(self, observation: Observation) -> Command:
+    def _command_and_action(self, observation: Observation) -> tuple[Command, np.ndarray]:
         """The env observation's arrays straight into the numpy command path (no tensors)."""
         return self._command(*impedance_arrays(observation))
 
-    def _command(self, t: float, p: np.ndarray, q_meas: np.ndarray, w_meas: np.ndarray) -> Command:
-        """:meth:`command` on float64 numpy ``p (3,)``, ``q_meas (4,)``, ``w_meas (6,)`` at time ``t``."""
+    def _plan_action(self, i: int, name: str) -> np.ndarray:
+        """The pose action of plan point ``i`` with zero feed-forward (made on first use, per plan)."""
+        row = self._action_rows[i]
+        if row is None:
+            row = pose_action(self._positions_np[i], self._quaternions_np[i], None, self._phase_action[name])
+            self._action_rows[i] = row
+        return row
+
+    def _command(
+        self, t: float, p: np.ndarray, q_meas: np.ndarray, w_meas: np.ndarray
+    ) -> tuple[Command, np.ndarray]:
+        """:meth:`command` on float64 numpy ``p (3,)``, ``q_meas (4,)``, ``w_meas (6,)`` at time ``t``,
+        and its pose action (:func:`~lfd_torch.policies.adapters.command_to_action` of the command,
+        bit for bit: the same :func:`~lfd_torch.policies.adapters.pose_action` of the same values)."""
         tr = self.tracker
         if self._stopped is not None:
             assert self._stop_position is not None and self._stop_quaternion is not None
             i = tr.index
             name = self._point_phase[i]
             k = self._phase_k[name]
-            return Command(
+            cmd = Command(
                 self._stop_position,
                 self._stop_quaternion,
                 k,
@@ -228,12 +248,17 @@ class TrackingPolicy(Policy):
                 dict(self._phase_gains[name]),
                 dict(self.last_band),
             )
+            p_stop, q_stop = self._stop_position.numpy(), self._stop_quaternion.numpy()
+            return cmd, pose_action(p_stop, q_stop, None, self._phase_action[name])
         i = tr.update(t, p)
         name = self._point_phase[i]
         k = self._phase_k[name]
-        if self.orientation_mode == "online":
+        online = self.orientation_mode == "online"
+        if online:
             if self._q_online is None or t - self._q_time >= self.requery_period_s:
-                self._q_online = self._online_orientation(self._plan, i, torch.from_numpy(p))
+                self._q_online = self._online_orientation(self._plan, i, torch.from_numpy(p)).to(
+                    torch.float64
+                )
                 self._q_time = t
             q = self._q_online
         else:
@@ -245,11 +270,11 @@ class TrackingPolicy(Policy):
         active = self._goal_terms is not None and (
             self._band_phase[i] if self.band.start == "phase" else self._contact
         )
-        ff = self._zeros6
+        ff, ff_np = self._zeros6, None
         info: dict[str, float] = {"band_active": float(active), "n_timeouts": float(tr.n_timeouts)}
         stop: str | None = None
         if active:
-            w_hat, w_cov, ff = self._wrench_query(t, p)
+            w_hat, w_cov, ff_np, ff = self._wrench_query(t, p)
             if self.band.enabled:
                 b = self.band
                 chk = wrench_band_np(w_meas, w_hat, w_cov, b.beta, b.force_noise, b.torque_noise, b.blocks)
@@ -262,11 +287,12 @@ class TrackingPolicy(Policy):
                         stop = "wrench_band"
         self.last_band = info
         gains = dict(self._phase_gains[name])
+        phase = self._phase_action[name]
         if stop is not None:
             self._stopped = stop
             self._stop_position = torch.from_numpy(p.copy())
             self._stop_quaternion = torch.from_numpy(q_meas.copy())
-            return Command(
+            cmd = Command(
                 self._stop_position,
                 self._stop_quaternion,
                 k,
@@ -278,7 +304,15 @@ class TrackingPolicy(Policy):
                 gains,
                 info,
             )
-        return Command(self._plan_positions[i], q, k, ff, name, i, tr.done, None, gains, info)
+            return cmd, pose_action(p, q_meas, None, phase)
+        cmd = Command(self._plan_positions[i], q, k, ff, name, i, tr.done, None, gains, info)
+        if online:
+            q_np = q.detach().to("cpu", torch.float64).numpy()
+            return cmd, pose_action(self._positions_np[i], q_np, ff_np, phase)
+        action = self._plan_action(i, name).copy()
+        if ff_np is not None:
+            action[7:13] = ff_np
+        return cmd, action
 
 
 def _f64(x: Tensor | np.ndarray, n: int) -> np.ndarray:

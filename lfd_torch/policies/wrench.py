@@ -236,6 +236,12 @@ def wrench_band(
     return BandCheck((ratio <= 1.0).all(-1), ratio, lam)
 
 
+#: index arrays of the force and the moment 3x3 diagonal blocks of a 6x6 matrix: ``c[..., R, C]`` is
+#: ``(..., 2, 3, 3)``
+_BLOCK_ROWS = np.array([0, 3])[:, None, None] + np.arange(3)[None, :, None]
+_BLOCK_COLS = np.array([0, 3])[:, None, None] + np.arange(3)[None, None, :]
+
+
 @functools.lru_cache(maxsize=32)
 def _noise_floor_np(force_noise: float, torque_noise: float) -> np.ndarray:
     """:func:`_noise_floor` as a read-only numpy array (6, 6), for :func:`wrench_band_np`."""
@@ -269,14 +275,14 @@ def wrench_band_np(
     c = np.asarray(covariance, dtype=np.float64) + _noise_floor_np(float(force_noise), float(torque_noise))
     lead = c.shape[:-2]
     if blocks == "force_torque":
-        # the two diagonal 3x3 blocks as (..., 2, 3, 3), decomposed in one call
-        cb = np.moveaxis(c.reshape(*lead, 2, 3, 2, 3).diagonal(axis1=-4, axis2=-2), -1, -3)
-        lam, v = np.linalg.eigh(cb)
-        proj = (np.swapaxes(v, -1, -2) @ d.reshape(*lead, 2, 3, 1)).reshape(*lead, 6)
+        # the two diagonal 3x3 blocks as (..., 2, 3, 3), decomposed in one call; row j of
+        # d_block^T V is v_j^T d_block
+        lam, v = np.linalg.eigh(c[..., _BLOCK_ROWS, _BLOCK_COLS])
+        proj = (d.reshape(*lead, 2, 1, 3) @ v).reshape(*lead, 6)
         lam = lam.reshape(*lead, 6)
     elif blocks == "full":
         lam, v = np.linalg.eigh(c)
-        proj = (np.swapaxes(v, -1, -2) @ d[..., None])[..., 0]
+        proj = (d[..., None, :] @ v)[..., 0, :]
     else:
         raise ValueError(f"blocks must be 'force_torque' or 'full', got {blocks!r}")
     lam = np.maximum(lam, np.finfo(np.float64).tiny)

@@ -8,6 +8,7 @@ relative (the documented tolerance of the numpy path; the golden episode records
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -163,12 +164,15 @@ def test_wrench_band_np_agrees_with_the_torch_band() -> None:
         wrench_band_np(measured, predicted, cov, force_noise=-1.0)
 
 
+@pytest.mark.parametrize(("orientation_mode", "query_period_s"), [("plan", 0.0), ("online", 0.02)])
 def test_act_on_env_observations_equals_command_through_tensors(
-    two_phase: TwoPhasePolicy, pcb_demos: DemonstrationSet
+    two_phase: TwoPhasePolicy, pcb_demos: DemonstrationSet, orientation_mode: str, query_period_s: float
 ) -> None:
-    """``act`` feeds the env observation's arrays straight into the numpy command path; the same
-    observations through :meth:`command` (tensors, ``impedance_observation``) give the same actions
-    bit for bit, through the approach, the band's queries and a band stop."""
+    """``act`` feeds the env observation's arrays straight into the numpy command path and assembles
+    the action from per-plan rows; the same observations through :meth:`command` (tensors,
+    ``impedance_observation``) and ``command_to_action`` give the same actions bit for bit, through
+    the band's queries and a band stop, with the plan's or the online orientation and with a
+    re-query period (the cached wrench)."""
     pol = two_phase
     d = pcb_demos[4]
     assert d.initial_pose is not None and d.goal_pose is not None and d.wrench is not None
@@ -183,14 +187,20 @@ def test_act_on_env_observations_equals_command_through_tensors(
         if j > 0.6 * len(samples):
             w = w + np.array([0.0, 0.0, 80.0, 0.0, 0.0, 0.0])  # leaves the band: a stop
         obs.append(Observation(vec, {"wrench_mean": w}, j, float(d.timestamps[n]) - t0))
-    pol._plan_error = None
-    pol.start(plan)
-    pol.tracker.index = i_ass  # from the plan's first assembling point, as above
-    direct = [pol.act(o) for o in obs]
-    stops = [pol.stop_reason]
-    pol.start(plan)
-    pol.tracker.index = i_ass
-    via = [command_to_action(pol.command(impedance_observation(o))) for o in obs]
+    saved = pol.orientation_mode, pol.band
+    pol.orientation_mode = orientation_mode
+    pol.band = dataclasses.replace(pol.band, query_period_s=query_period_s)
+    try:
+        pol._plan_error = None
+        pol.start(plan)
+        pol.tracker.index = i_ass  # from the plan's first assembling point, as above
+        direct = [pol.act(o) for o in obs]
+        stops = [pol.stop_reason]
+        pol.start(plan)
+        pol.tracker.index = i_ass
+        via = [command_to_action(pol.command(impedance_observation(o))) for o in obs]
+    finally:
+        pol.orientation_mode, pol.band = saved
     assert all(np.array_equal(a, b) for a, b in zip(direct, via, strict=True))
     assert stops == ["wrench_band"]
     assert any(a[7:13].any() for a in direct)  # feed-forward commands were among them
