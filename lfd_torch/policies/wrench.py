@@ -29,6 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
+from scipy.linalg.lapack import dsyevd
 from torch import Tensor
 
 from lfd_torch.data import Pose
@@ -263,7 +264,8 @@ def wrench_band_np(
     same arguments, ``(...)`` leading dimensions): ``|v_i^T (measured - predicted)| <= beta
     sqrt(lambda_i)`` in the eigenbasis of ``covariance + diag(sigma_f^2 I3, sigma_m^2 I3)`` (its force
     and moment blocks separately for ``"force_torque"``). Equal to :func:`wrench_band` to ~1e-14
-    (``numpy.linalg.eigh`` against ``torch.linalg.eigh``; tested).
+    (LAPACK's ``dsyevd`` through scipy for one query, ``numpy.linalg.eigh`` for a batch, against
+    ``torch.linalg.eigh``; tested).
 
     :param measured: ``(..., 6)``.  :param predicted: ``(..., 6)``.  :param covariance: ``(..., 6, 6)``.
     """
@@ -274,7 +276,16 @@ def wrench_band_np(
     d = np.asarray(measured, dtype=np.float64) - np.asarray(predicted, dtype=np.float64)
     c = np.asarray(covariance, dtype=np.float64) + _noise_floor_np(float(force_noise), float(torque_noise))
     lead = c.shape[:-2]
-    if blocks == "force_torque":
+    if blocks == "force_torque" and not lead:
+        # one query (the controller's): LAPACK's dsyevd on each 3x3 block directly (numpy.linalg.eigh
+        # calls the same routine, through ~5 us of wrapper per call here)
+        lam_f, v_f, info_f = dsyevd(c[:3, :3])
+        lam_t, v_t, info_t = dsyevd(c[3:, 3:])
+        if info_f or info_t:
+            raise np.linalg.LinAlgError(f"dsyevd did not converge (info {info_f}, {info_t})")
+        proj = np.concatenate((d[:3] @ v_f, d[3:] @ v_t))  # entry j: v_j^T d of the block
+        lam = np.concatenate((lam_f, lam_t))
+    elif blocks == "force_torque":
         # the two diagonal 3x3 blocks as (..., 2, 3, 3), decomposed in one call; row j of
         # d_block^T V is v_j^T d_block
         lam, v = np.linalg.eigh(c[..., _BLOCK_ROWS, _BLOCK_COLS])

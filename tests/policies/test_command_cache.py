@@ -132,8 +132,8 @@ def test_cached_command_path_equals_uncached_on_recorded_queries(
 
 def test_wrench_band_np_agrees_with_the_torch_band() -> None:
     """Random floored covariances (eigenvalues well apart, so the eigenbases are determined), both
-    block forms, leading dimensions: the same ratios to 1e-12 and the same decisions; arguments are
-    checked by name as in :func:`wrench_band`."""
+    block forms, leading dimensions and single queries: the same ratios to 1e-12 and the same
+    decisions; arguments are checked by name as in :func:`wrench_band`."""
     g = np.random.default_rng(5)
     a = g.normal(size=(4, 3, 6, 6))
     s = np.sqrt(np.array([5.0] * 3 + [0.05] * 3))
@@ -155,6 +155,11 @@ def test_wrench_band_np_agrees_with_the_torch_band() -> None:
         assert _rel(got.ratio, ref.ratio) <= REL and _rel(got.eigenvalues, ref.eigenvalues) <= REL
         assert np.array_equal(got.inside, ref.inside.numpy())
         assert _rel(got.max_ratio, ref.max_ratio) <= REL
+        for idx in ((0, 0), (1, 2), (3, 1)):  # one query at a time (the controller's; LAPACK directly)
+            one = wrench_band_np(measured[idx], predicted[idx], cov[idx], 2.5, 1.0, 0.1, blocks)
+            assert one.ratio.shape == (6,) and bool(one.inside) == bool(ref.inside[idx])
+            assert _rel(one.ratio, ref.ratio[idx]) <= REL
+            assert _rel(one.eigenvalues, ref.eigenvalues[idx]) <= REL
     assert 0 < int(got.inside.sum()) < got.inside.size  # both decisions occur
     with pytest.raises(ValueError, match="blocks"):
         wrench_band_np(measured, predicted, cov, blocks="diag")
