@@ -3,8 +3,9 @@ r"""Gaussian mixture regression at one query point in numpy float64: the control
 The one numpy counterpart of :func:`lfd_torch.mixtures.gmr.condition_prepared` (same model, same
 formulas, the module docstring of :mod:`lfd_torch.mixtures.gmr`), for the 1 kHz loop's array library:
 a controller queries one point of one fitted mixture per command, where torch's per-operation dispatch
-costs more than the arithmetic (~30 small tensor operations, ~100 us on this machine, against ~25 us
-for the same work here). The query-independent terms come from the torch :class:`Conditioner`
+costs more than the arithmetic (K = 8, 3 inputs, 6 outputs: ~120 us per query through
+:func:`~lfd_torch.mixtures.gmr.condition_prepared` against ~30 us here, measured back to back at load
+2-5 on the shared 2-core machine). The query-independent terms come from the torch :class:`Conditioner`
 (:meth:`PointConditioner.from_conditioner`: its Cholesky factors, log-determinants, gains and
 conditional covariances, plus the inverse Cholesky factors and the constant part of each component's
 log-density), so both array libraries share one factorisation.
