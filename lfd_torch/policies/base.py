@@ -203,9 +203,16 @@ class Policy(Method):
         """``command(impedance view of observation)`` as the env's pose action."""
         if self._plan_error is not None:
             raise RuntimeError(f"{self.name} has no plan for this episode ({self._plan_error})")
-        cmd = self.command(impedance_observation(observation))
+        cmd, action = self._command_and_action(observation)
         self._last_command = cmd
-        return command_to_action(cmd)
+        return action
+
+    def _command_and_action(self, observation: Observation) -> tuple[Command, np.ndarray]:
+        """:meth:`command` for an env observation (its :func:`impedance_observation`) and its action
+        (:func:`command_to_action`); the tracking policies compute both from the observation's arrays
+        without tensors (the same values bit for bit)."""
+        cmd = self.command(impedance_observation(observation))
+        return cmd, command_to_action(cmd)
 
     @property
     def done(self) -> bool:
