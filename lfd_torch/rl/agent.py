@@ -340,6 +340,10 @@ class SB3Agent(EvaluationTraces, Method):
     def _restore_extra(self, agent_state: Mapping[str, Any]) -> None:
         """Restore :meth:`_checkpoint_extra` from the checkpoint's ``agent`` entry (model built)."""
 
+    def _before_training(self, resumed: bool) -> None:
+        """Called in :meth:`learn` after the model is built (and restored when ``resumed``), before
+        the first env step (default: nothing; e.g. filling a demonstration buffer in a fresh run)."""
+
     # ------------------------------------------------------------------ interface
     def begin_run(self, run: RunContext) -> None:
         """In an experiment: SB3's CSV / TensorBoard logs go to ``<run dir>/logs`` and the checkpoints
@@ -433,6 +437,7 @@ class SB3Agent(EvaluationTraces, Method):
                 self.load_checkpoint(ck)
                 self.config = replace(self.config, log_dir=log_dir)
                 self._continue_logs(len(self.records))
+            self._before_training(resumed)
             n = len(self.records)
             if budget.episodes is not None and n >= budget.episodes:
                 model.stop_requested = True

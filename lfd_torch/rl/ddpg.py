@@ -561,6 +561,8 @@ class DDPGAgent(SB3Agent):
 
     config_class = DDPGConfig
     extension_prefix = "ddpg"
+    #: the SB3 algorithm class :meth:`_make_model` builds (a variant names its subclass of :class:`DDPG`)
+    model_class: ClassVar[type[DDPG]] = DDPG
     config: DDPGConfig
     model: DDPG | None
 
@@ -579,7 +581,7 @@ class DDPGAgent(SB3Agent):
         cfg = self.config
         wrapped = Monitor(_StateWrapper(self.tracker, self.transform))
         policy: Any = LayerNormTD3Policy if cfg.layer_norm else "MlpPolicy"
-        model = DDPG(
+        model = self.model_class(
             policy, wrapped, seed=self.seed, verbose=0, **cfg.sb3_kwargs(int(env.action_space.shape[0]))
         )
         model.policy_delay = cfg.policy_delay  # SB3's TD3.train reads these (DDPG: 1, clip 0)
