@@ -60,3 +60,20 @@ def test_ddpg_td3_yaml_differs_from_the_paper_settings_only_in_the_td3_correctio
     assert (ours["n_critics"], ours["policy_delay"]) == (2, 2)
     exp = _compose("experiment=ddpg_snap_fit_td3")
     assert exp.name == "ddpg_snap_fit_td3" and exp.budget.episodes == 1200
+
+
+def test_ddpg_demo_yaml_is_the_paper_settings_plus_the_demonstrations():
+    from lfd_torch.rl.ddpg_demo import DDPGDemoAgent
+
+    cfg = _compose("method=ddpg_demo", "env=snap_fit")
+    mod, _, cls = cfg.method.target.partition(":")
+    agent = getattr(importlib.import_module(mod), cls)(**OmegaConf.to_container(cfg.method.params, resolve=True))
+    assert isinstance(agent, DDPGDemoAgent) and agent.name == "ddpg_demo"
+    ours, paper = asdict(agent.config), asdict(DDPGConfig())
+    assert {k for k in ours if k not in paper or ours[k] != paper[k]} == {
+        "demo_episodes", "demo_down", "demo_batch_fraction", "bc_weight", "q_filter",
+    }  # fmt: skip
+    assert ours["demo_episodes"] == 100
+    exp = _compose("experiment=ddpg_snap_fit_demo")
+    assert exp.name == "ddpg_snap_fit_demo" and exp.budget.episodes == 1200
+    assert exp.eval.conditions == ["snap_start", "snap_positions"]
