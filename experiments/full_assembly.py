@@ -5,6 +5,8 @@ the robot 20 cm above and away from the base, localises the base in the ``table_
 reaches above it, descends to the contact switch and runs the pose adjustment: a trained DDPG
 (``--checkpoint`` of :class:`lfd_torch.rl.ddpg.DDPGAgent`, with ``--seed`` its run seed) or the
 scripted resolved-rate reference (:func:`lfd_torch.sim.tasks.snap_fit.resolved_rate_action`).
+``--method ddpg_demo`` loads a :class:`lfd_torch.rl.ddpg_demo.DDPGDemoAgent` checkpoint (DDPG from
+demonstrations); the agent's config is read from the checkpoint.
 Prints per-trial outcomes and the simulated / wall times of the phases (paper: 3-5 s in all).
 
     MUJOCO_GL=egl python experiments/full_assembly.py --trials 10 [--checkpoint runs/.../last.pt --seed 0]
@@ -31,21 +33,27 @@ def main() -> None:
     ap.add_argument("--distractors", type=int, default=4)
     ap.add_argument("--checkpoint", type=Path, default=None)
     ap.add_argument("--seed", type=int, default=0, help="the DDPG run's seed (checkpoint) / trial seed base")
+    ap.add_argument("--method", choices=("ddpg", "ddpg_demo"), default="ddpg", help="the checkpoint's agent")
     ap.add_argument("--backend", default="egl")
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
     logging.disable(logging.WARNING)
     env = SnapFitEnv(n_distractors=a.distractors)
     if a.checkpoint is not None:
+        from lfd_torch.rl.checkpoint import load_checkpoint
         from lfd_torch.rl.ddpg import DDPGAgent
+        from lfd_torch.rl.ddpg_demo import DDPGDemoAgent
 
-        agent = DDPGAgent({"progress": False}, seed=a.seed)
+        saved = json.loads(load_checkpoint(a.checkpoint)["agent"]["config"])
+        saved = {k: tuple(v) if isinstance(v, list) else v for k, v in saved.items()}
+        cls = DDPGDemoAgent if a.method == "ddpg_demo" else DDPGAgent
+        agent = cls({**saved, "progress": False, "log_dir": None, "checkpoint_dir": None}, seed=a.seed)
         agent.load_checkpoint(a.checkpoint, env=SnapFitEnv())
 
         def act(obs: np.ndarray) -> np.ndarray:
             return agent.act_on(env, obs)
 
-        policy = "ddpg"
+        policy = a.method
     else:
 
         def act(obs: np.ndarray) -> np.ndarray:

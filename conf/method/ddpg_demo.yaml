@@ -42,6 +42,7 @@ params:
     demo_batch_fraction: 0.25
     bc_weight: 1.0
     q_filter: true
+    demo_pretrain_steps: 0
     device: cpu
     torch_threads: 1
     progress: true

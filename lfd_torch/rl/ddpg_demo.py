@@ -23,6 +23,8 @@ Learning with Demonstrations"):
   cannot overwrite them. Each mini-batch of ``batch_size`` (64, the paper's) draws
   ``round(demo_batch_fraction * batch_size)`` rows uniformly from the demonstrations and the rest
   from the agent's FIFO buffer.
+* **Optional pre-training** (``demo_pretrain_steps``; DQfD's phase, Hester et al. 2018): that many
+  updates on demonstration-only batches before the first env step.
 * **Optional behaviour-cloning term with a Q-filter** (Nair et al. eq. 2-3): the actor minimises
   ``-mean_B Q(s, mu(s)) + bc_weight * mean_{demo rows} [ ||mu(s) - a_demo||^2 * 1(Q(s, a_demo) >
   Q(s, mu(s))) ]`` (actions in SB3's [-1, 1] scale; with ``q_filter`` off the indicator is 1).
@@ -119,55 +121,73 @@ class DDPGfD(DDPG):
         assert self.demo_buffer is not None and self.replay_buffer is not None
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        actor_losses, critic_losses, bc_losses = [], [], []
+        losses: dict[str, list[float]] = {"actor": [], "critic": [], "bc": []}
         for _ in range(gradient_steps):
-            self._n_updates += 1
             agent_rows = self.replay_buffer.sample(batch_size - k, env=self._vec_normalize_env)
             demo_rows = self.demo_buffer.sample(k, env=self._vec_normalize_env)
-            d = _concat(agent_rows, demo_rows)
-            with torch.no_grad():
-                noise = d.actions.clone().data.normal_(0, self.target_policy_noise)
-                noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
-                next_actions = (self.actor_target(d.next_observations) + noise).clamp(-1, 1)
-                next_q = torch.cat(self.critic_target(d.next_observations, next_actions), dim=1)
-                next_q, _ = torch.min(next_q, dim=1, keepdim=True)
-                target_q = d.rewards + (1 - d.dones) * self.gamma * next_q
-            current_q = self.critic(d.observations, d.actions)
-            critic_loss = sum(F.mse_loss(q, target_q) for q in current_q)
-            assert isinstance(critic_loss, torch.Tensor)
-            critic_losses.append(critic_loss.item())
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-            if self._n_updates % self.policy_delay == 0:
-                mu = self.actor(d.observations)
-                q_mu = self.critic.q1_forward(d.observations, mu)
-                actor_loss = -q_mu.mean()
-                if self.bc_weight > 0:
-                    mu_d, a_d = mu[-k:], d.actions[-k:]
-                    if self.q_filter:
-                        with torch.no_grad():
-                            keep = (self.critic.q1_forward(d.observations[-k:], a_d) > q_mu[-k:]).float()
-                        self.q_filter_pass.append(float(keep.mean()))
-                    else:
-                        keep = torch.ones(k, 1, dtype=mu.dtype, device=mu.device)
-                    bc = (((mu_d - a_d) ** 2).sum(dim=1, keepdim=True) * keep).mean()
-                    bc_losses.append(bc.item())
-                    actor_loss = actor_loss + self.bc_weight * bc
-                actor_losses.append(actor_loss.item())
-                self.actor.optimizer.zero_grad()
-                actor_loss.backward()
-                self.actor.optimizer.step()
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
-                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+            self._gradient_step(_concat(agent_rows, demo_rows), k, losses)
+        self._log_losses(losses)
+
+    def pretrain(self, steps: int) -> None:
+        """``steps`` updates on batches of demonstrations only (``batch_size`` rows each), before
+        the first env step (the learning rates, losses and target updates of :meth:`train`)."""
+        assert self.demo_buffer is not None and self.demo_buffer.size() > 0
+        self.policy.set_training_mode(True)  # (the learning rates are constant, set at construction)
+        losses: dict[str, list[float]] = {"actor": [], "critic": [], "bc": []}
+        for _ in range(int(steps)):
+            d = self.demo_buffer.sample(self.batch_size, env=self._vec_normalize_env)
+            self._gradient_step(d, self.batch_size, losses)
+        self.policy.set_training_mode(False)
+
+    def _gradient_step(self, d: ReplayBufferSamples, k: int, losses: dict[str, list[float]]) -> None:
+        """One update of TD3.train on batch ``d`` whose last ``k`` rows are demonstrations."""
+        self._n_updates += 1
+        with torch.no_grad():
+            noise = d.actions.clone().data.normal_(0, self.target_policy_noise)
+            noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+            next_actions = (self.actor_target(d.next_observations) + noise).clamp(-1, 1)
+            next_q = torch.cat(self.critic_target(d.next_observations, next_actions), dim=1)
+            next_q, _ = torch.min(next_q, dim=1, keepdim=True)
+            target_q = d.rewards + (1 - d.dones) * self.gamma * next_q
+        current_q = self.critic(d.observations, d.actions)
+        critic_loss = sum(F.mse_loss(q, target_q) for q in current_q)
+        assert isinstance(critic_loss, torch.Tensor)
+        losses["critic"].append(critic_loss.item())
+        self.critic.optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic.optimizer.step()
+        if self._n_updates % self.policy_delay != 0:
+            return
+        mu = self.actor(d.observations)
+        q_mu = self.critic.q1_forward(d.observations, mu)
+        actor_loss = -q_mu.mean()
+        if self.bc_weight > 0:
+            mu_d, a_d = mu[-k:], d.actions[-k:]
+            if self.q_filter:
+                with torch.no_grad():
+                    keep = (self.critic.q1_forward(d.observations[-k:], a_d) > q_mu[-k:]).float()
+                self.q_filter_pass.append(float(keep.mean()))
+            else:
+                keep = torch.ones(k, 1, dtype=mu.dtype, device=mu.device)
+            bc = (((mu_d - a_d) ** 2).sum(dim=1, keepdim=True) * keep).mean()
+            losses["bc"].append(bc.item())
+            actor_loss = actor_loss + self.bc_weight * bc
+        losses["actor"].append(actor_loss.item())
+        self.actor.optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor.optimizer.step()
+        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+        polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
+        polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+
+    def _log_losses(self, losses: dict[str, list[float]]) -> None:
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        if actor_losses:
-            self.logger.record("train/actor_loss", np.mean(actor_losses))
-        if bc_losses:
-            self.logger.record("train/bc_loss", np.mean(bc_losses))
-        self.logger.record("train/critic_loss", np.mean(critic_losses))
+        if losses["actor"]:
+            self.logger.record("train/actor_loss", np.mean(losses["actor"]))
+        if losses["bc"]:
+            self.logger.record("train/bc_loss", np.mean(losses["bc"]))
+        self.logger.record("train/critic_loss", np.mean(losses["critic"]))
 
 
 def record_demonstrations(
@@ -238,6 +258,8 @@ class DDPGDemoConfig(DDPGConfig):
     :param demo_batch_fraction: share of each mini-batch drawn from the demonstrations, in (0, 1).
     :param bc_weight: weight of the behaviour-cloning term (0: none); :param q_filter: Nair et al.'s
         Q-filter on it.
+    :param demo_pretrain_steps: updates on demonstration-only batches after recording, before the
+        first env step (0: none; DQfD's pre-training phase, Hester et al. 2018).
     """
 
     demo_episodes: int = 0
@@ -245,11 +267,14 @@ class DDPGDemoConfig(DDPGConfig):
     demo_batch_fraction: float = 0.25
     bc_weight: float = 0.0
     q_filter: bool = True
+    demo_pretrain_steps: int = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if int(self.demo_episodes) != self.demo_episodes or self.demo_episodes < 0:
-            raise ValueError(f"DDPGDemoConfig.demo_episodes must be an integer >= 0, got {self.demo_episodes!r}")
+            raise ValueError(
+                f"DDPGDemoConfig.demo_episodes must be an integer >= 0, got {self.demo_episodes!r}"
+            )
         if not 0.0 < self.demo_batch_fraction < 1.0:
             raise ValueError(
                 f"DDPGDemoConfig.demo_batch_fraction must be in (0, 1), got {self.demo_batch_fraction!r}"
@@ -262,6 +287,13 @@ class DDPGDemoConfig(DDPGConfig):
             )
         if not (np.isfinite(self.bc_weight) and self.bc_weight >= 0):
             raise ValueError(f"DDPGDemoConfig.bc_weight must be a finite number >= 0, got {self.bc_weight!r}")
+        if int(self.demo_pretrain_steps) != self.demo_pretrain_steps or self.demo_pretrain_steps < 0:
+            raise ValueError(
+                "DDPGDemoConfig.demo_pretrain_steps must be an integer >= 0, "
+                f"got {self.demo_pretrain_steps!r}"
+            )
+        if self.demo_pretrain_steps > 0 and self.demo_episodes == 0:
+            raise ValueError("DDPGDemoConfig.demo_pretrain_steps > 0 needs demo_episodes > 0")
         if not (np.isfinite(self.demo_down) and self.demo_down > 0):
             raise ValueError(f"DDPGDemoConfig.demo_down must be a length > 0 m, got {self.demo_down!r}")
 
@@ -292,7 +324,11 @@ class DDPGDemoAgent(DDPGAgent):
     model: DDPGfD | None
 
     def __init__(
-        self, config: DDPGDemoConfig | Mapping[str, Any] | None = None, *, seed: int = 0, name: str = "ddpg_demo"
+        self,
+        config: DDPGDemoConfig | Mapping[str, Any] | None = None,
+        *,
+        seed: int = 0,
+        name: str = "ddpg_demo",
     ) -> None:
         super().__init__(config, seed=seed, name=name)
         #: what recording the demonstrations cost (:func:`record_demonstrations`' summary)
@@ -323,6 +359,11 @@ class DDPGDemoAgent(DDPGAgent):
             self._raw_env, m.demo_buffer, self.transform, m.policy.scale_action, cfg.demo_episodes,
             self.seed, down=cfg.demo_down,
         )  # fmt: skip
+        if cfg.demo_pretrain_steps > 0:
+            t0 = time.perf_counter()
+            m.pretrain(cfg.demo_pretrain_steps)
+            self.demo_stats["pretrain_steps"] = int(cfg.demo_pretrain_steps)
+            self.demo_stats["pretrain_wall_s"] = time.perf_counter() - t0
 
     def _extensions(self) -> dict[str, Any]:
         """The parent's, plus ``ddpg_demo_stats`` (the demonstrations' episodes, successes, env steps,

@@ -67,11 +67,13 @@ def test_ddpg_demo_yaml_is_the_paper_settings_plus_the_demonstrations():
 
     cfg = _compose("method=ddpg_demo", "env=snap_fit")
     mod, _, cls = cfg.method.target.partition(":")
-    agent = getattr(importlib.import_module(mod), cls)(**OmegaConf.to_container(cfg.method.params, resolve=True))
+    agent = getattr(importlib.import_module(mod), cls)(
+        **OmegaConf.to_container(cfg.method.params, resolve=True)
+    )
     assert isinstance(agent, DDPGDemoAgent) and agent.name == "ddpg_demo"
     ours, paper = asdict(agent.config), asdict(DDPGConfig())
     assert {k for k in ours if k not in paper or ours[k] != paper[k]} == {
-        "demo_episodes", "demo_down", "demo_batch_fraction", "bc_weight", "q_filter",
+        "demo_episodes", "demo_down", "demo_batch_fraction", "bc_weight", "q_filter", "demo_pretrain_steps",
     }  # fmt: skip
     assert ours["demo_episodes"] == 100
     exp = _compose("experiment=ddpg_snap_fit_demo")

@@ -105,7 +105,9 @@ def test_checkpoint_keeps_the_demonstrations_and_resume_repeats_the_uninterrupte
     assert resumed.resumed_from == 3 and resumed.demo_stats == part.demo_stats
     assert resumed.demo_stats["transitions"] == n  # restored, not recorded again
     for k in ("observations", "actions", "rewards", "dones"):
-        np.testing.assert_array_equal(getattr(resumed.model.demo_buffer, k), getattr(full.model.demo_buffer, k))
+        np.testing.assert_array_equal(
+            getattr(resumed.model.demo_buffer, k), getattr(full.model.demo_buffer, k)
+        )
     _same_records(rec_full, rec_res)
     for k, v in full.model.policy.state_dict().items():
         assert torch.equal(v, resumed.model.policy.state_dict()[k]), k
@@ -131,6 +133,15 @@ def test_the_bc_term_pulls_the_actor_toward_the_demonstrated_actions():
     assert bc() < 0.5 * before
 
 
+def test_pretraining_updates_on_demonstrations_before_the_first_env_step():
+    cfg = {**_SMALL, "demo_episodes": 2, "bc_weight": 1.0, "demo_pretrain_steps": 30, "learning_starts": 1000}
+    ag = DDPGDemoAgent(cfg, seed=0)
+    ag.learn(SnapFitEnv, None, Budget(episodes=1))  # one episode, before learning_starts: no update
+    m = ag.model
+    assert m._n_updates == 30 and ag.demo_stats["pretrain_steps"] == 30
+    assert len(m.q_filter_pass) == 30 and 0 < m.num_timesteps < 1000
+
+
 def test_bad_config_errors():
     with pytest.raises(ValueError, match="demo_episodes"):
         DDPGDemoConfig(demo_episodes=-1)
@@ -140,6 +151,8 @@ def test_bad_config_errors():
         DDPGDemoConfig(demo_episodes=10, batch_size=2, demo_batch_fraction=0.1)
     with pytest.raises(ValueError, match="bc_weight"):
         DDPGDemoConfig(bc_weight=float("nan"))
+    with pytest.raises(ValueError, match="demo_pretrain_steps"):
+        DDPGDemoConfig(demo_pretrain_steps=10)  # no demonstrations to pre-train on
     with pytest.raises(ValueError, match="demo_down"):
         DDPGDemoConfig(demo_down=0.0)
     with pytest.raises(TypeError, match="unknown DDPGDemoConfig option"):
