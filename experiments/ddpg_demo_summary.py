@@ -11,7 +11,10 @@ From a run's ``episodes.partial.jsonl`` (or ``results.json``) and its checkpoint
   switch episode, and the critic on the demonstration buffer: ``Q(s, a_demo)``, ``Q(s, mu(s))``, the
   Q-filter's pass rate ``P[Q(s, a_demo) > Q(s, mu(s))]``, the squared distance ``||mu(s) -
   a_demo||^2`` ([-1, 1] scale) and the discounted return the demonstrations realised; likewise
-  ``Q(s, a)`` / ``Q(s, mu(s))`` on the agent's FIFO buffer.
+  ``Q(s, a)`` / ``Q(s, mu(s))`` on the agent's FIFO buffer;
+* ``rollouts`` (``--rollouts N``): the unperturbed actor and the teacher from the same N starts of the
+  training distribution: the cover's depth below the wall tops after each step [mm], the outcome,
+  and the mean ``|a|`` over the bound per step.
 
     PYTHONPATH=$PWD python experiments/ddpg_demo_summary.py RUN_DIR --out summary.json
 """
@@ -97,11 +100,59 @@ def checkpoint_summary(ck: Path) -> dict[str, Any]:
     return out
 
 
+def rollouts(ck: Path, n: int, seed0: int = 555_000) -> dict[str, Any]:
+    """The actor against the teacher from the same ``n`` starts (module docstring)."""
+    from lfd_torch.rl.checkpoint import load_checkpoint
+    from lfd_torch.rl.ddpg_demo import DDPGDemoAgent
+    from lfd_torch.sim.tasks import SnapFitEnv
+    from lfd_torch.sim.tasks.snap_fit import resolved_rate_action
+
+    st = load_checkpoint(ck)
+    cfg = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(st["agent"]["config"]).items()}
+    cfg.update(progress=False, log_dir=None, checkpoint_dir=None)
+    ag = DDPGDemoAgent(cfg, seed=int(st["agent"]["seed"]))
+    ag.load_checkpoint(ck, env=SnapFitEnv())
+    env = SnapFitEnv()
+    high = env.action_space.high
+    out: dict[str, Any] = {}
+    for name in ("actor", "teacher"):
+        rows = []
+        for i in range(n):
+            obs, _ = env.reset(seed=seed0 + i)
+            done, depth, act = False, [], []
+            while not done:
+                if name == "actor":
+                    a = ag.act_on(env, obs)
+                else:
+                    a = np.clip(resolved_rate_action(env, cfg.get("demo_down", 0.002)), -high, high)
+                act.append(float(np.mean(np.abs(a) / high)))
+                obs, _, term, trunc, info = env.step(a)
+                depth.append(1e3 * float(info["insertion_depth"]))
+                done = term or trunc
+            outcome = "success" if info["success"] else info["failure_reason"]
+            rows.append(
+                {"outcome": outcome, "depth_mm": depth, "mean_abs_action_over_bound": float(np.mean(act))}
+            )
+        steps = max(len(r["depth_mm"]) for r in rows)
+        out[name] = {
+            "outcomes": dict(Counter(r["outcome"] for r in rows)),
+            "mean_depth_mm_after_step": [
+                float(np.mean([r["depth_mm"][min(k, len(r["depth_mm"]) - 1)] for r in rows]))
+                for k in range(steps)
+            ],
+            "mean_abs_action_over_bound": float(np.mean([r["mean_abs_action_over_bound"] for r in rows])),
+            "rows": rows,
+        }
+    env.close()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("run", type=Path, help="the run folder (episodes.partial.jsonl or results.json)")
     ap.add_argument("--checkpoint", type=Path, default=None, help="default: RUN/checkpoints/last.pt")
     ap.add_argument("--every", type=int, default=50)
+    ap.add_argument("--rollouts", type=int, default=0, help="actor vs teacher from N starts (0: none)")
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args()
     logging.disable(logging.WARNING)
@@ -137,11 +188,16 @@ def main() -> None:
     ck = a.checkpoint or a.run / "checkpoints" / "last.pt"
     if ck.exists():
         out["checkpoint"] = checkpoint_summary(ck)
+        if a.rollouts > 0:
+            out["rollouts"] = rollouts(ck, a.rollouts)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(out, indent=1))
     for c in curve:
         print(c)
-    print(json.dumps({k: v for k, v in out.items() if k not in ("curve",)}, indent=1))
+    short = {k: v for k, v in out.items() if k not in ("curve", "rollouts")}
+    for k, v in out.get("rollouts", {}).items():
+        short[f"rollouts_{k}"] = {kk: vv for kk, vv in v.items() if kk != "rows"}
+    print(json.dumps(short, indent=1))
 
 
 if __name__ == "__main__":
