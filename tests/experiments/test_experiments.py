@@ -30,6 +30,7 @@ FAST_DEFAULT = {
     "ddpg_snap_fit_quick": ("ddpg",),
     "ddpg_snap_fit": ("ddpg",),
     "ddpg_snap_fit_td3": ("ddpg_td3",),
+    "ddpg_snap_fit_demo": ("ddpg_demo",),
     "sac_gp_peg_quick": ("sac_gp",),
     "sac_gp_peg_quick_variants": ("sac_gp_critic",),
     "corrections_insert_rotate_quick": ("corrections",),
@@ -85,7 +86,7 @@ PEG_FAST = [
     "eval.plot_episodes=1",
 ]
 #: experiments on the snap-fit (seed 002): no demonstrations, DDPG training, its two conditions
-SNAP = ("ddpg_snap_fit", "ddpg_snap_fit_quick", "ddpg_snap_fit_td3")
+SNAP = ("ddpg_snap_fit", "ddpg_snap_fit_quick", "ddpg_snap_fit_td3", "ddpg_snap_fit_demo")
 #: the fast snap-fit variant: 4-step episodes, 2 training episodes (parameter noise in the second)
 SNAP_FAST = [
     "env.max_episode_time=2.0",
@@ -131,8 +132,11 @@ def _fast(experiment: str, method: str, dataset) -> object:
             with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
                 return compose("config", overrides=[f"experiment={experiment}", f"method={method}", *fast])
     if experiment in SNAP:
+        demo = ["method.params.config.demo_episodes=2"] if method == "ddpg_demo" else []
         with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
-            return compose("config", overrides=[f"experiment={experiment}", f"method={method}", *SNAP_FAST])
+            return compose(
+                "config", overrides=[f"experiment={experiment}", f"method={method}", *SNAP_FAST, *demo]
+            )
     if experiment in PEG:
         overrides = [f"experiment={experiment}", f"method={method}", *PEG_FAST]
         overrides += SAC_FAST if method in SAC_METHODS else []
@@ -211,6 +215,8 @@ def test_fast_variant_runs_to_completion(experiment, method, request, tmp_path):
         assert [e.condition for e in final] == ["snap_start"] + ["snap_positions"] * 3
         assert res.extensions["method"]["ddpg_switch_episode"] == 1
         assert (out / "checkpoints" / "last.pt").exists() and (out / "exploration.png").exists()
+        if method == "ddpg_demo":  # the teacher's episodes were recorded before training
+            assert res.extensions["method"]["ddpg_demo_stats"]["episodes"] == 2
         md, rows = compare_dir(tmp_path)
         assert {r.condition for r in rows} == {"snap_start"} | {
             f"snap_positions (position {j})" for j in (1, 2, 3)
