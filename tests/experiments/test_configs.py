@@ -141,12 +141,14 @@ def test_every_experiment_composes_as_a_sweep(experiment):
         return
     if experiment.startswith("ddpg_snap_fit"):
         # seed 002: DDPG pose adjustment, the snap-fit's own start distribution and Table 1's positions;
-        # ddpg_snap_fit_td3 runs the TD3-corrected variant alone under ddpg_snap_fit's conditions
-        assert str(params.method) == ("ddpg_td3" if experiment == "ddpg_snap_fit_td3" else "ddpg")
+        # ddpg_snap_fit_td3 / ddpg_snap_fit_demo run the TD3-corrected variant / DDPG from
+        # demonstrations alone under ddpg_snap_fit's conditions
+        variant = {"ddpg_snap_fit_td3": "ddpg_td3", "ddpg_snap_fit_demo": "ddpg_demo"}
+        assert str(params.method) == variant.get(experiment, "ddpg")
         assert cfg.env.env_id == "lfd_torch/SnapFit-v0" and cfg.dataset.source == "none"
         assert cfg.eval.conditions == ["snap_start", "snap_positions"]
         assert cfg.eval.periodic.condition == "snap_start"
-        if experiment in ("ddpg_snap_fit", "ddpg_snap_fit_td3"):
+        if experiment in ("ddpg_snap_fit", "ddpg_snap_fit_td3", "ddpg_snap_fit_demo"):
             assert str(params.seed) == "range(5)" and cfg.budget.episodes == 1200
             assert cfg.eval.condition_params.snap_positions.episodes_per_position >= 200
         return
