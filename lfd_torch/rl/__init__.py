@@ -13,6 +13,9 @@
   experiment method); import it from there (it loads gpytorch);
 * :mod:`lfd_torch.rl.ddpg` -- DDPG with adaptive parameter-space noise (seed 002 sec. III-B):
   :class:`~lfd_torch.rl.ddpg.DDPGAgent`;
+* :mod:`lfd_torch.rl.ddpg_demo` -- DDPG from demonstrations (Vecerik et al. 2017 / Nair et al. 2018),
+  a documented variant for the snap-fit: the scripted teacher's episodes in a separate buffer sampled
+  in a fixed ratio, a Q-filtered BC term: :class:`~lfd_torch.rl.ddpg_demo.DDPGDemoAgent`;
 * :mod:`lfd_torch.rl.impedance` -- seed 003's "pure impedance control" baseline (fixed desired force);
 * :mod:`lfd_torch.rl.checkpoint` -- tensor-only checkpoints of SB3 off-policy agents (weights-only load);
 * :mod:`lfd_torch.rl.episodes` -- seeded training resets, per-episode summaries and traces, the one
