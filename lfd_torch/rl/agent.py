@@ -260,13 +260,16 @@ class _EpisodeCallback(BaseCallback):
         if a.evaluation_hook is not None and cfg.eval_every > 0 and n % cfg.eval_every == 0:
             a.evaluation_hook(a, n)
         row["eval_s"] = time.perf_counter() - t_eval
+        # the row is in the checkpoint, its checkpoint time is not yet known there (NaN in a resumed
+        # run's restored rows; set here once the checkpoint is written)
+        row["checkpoint_s"] = float("nan")
+        a.timing.append(row)
         t_ck = time.perf_counter()
         if cfg.checkpoint_dir is not None and (
             (cfg.checkpoint_every > 0 and n % cfg.checkpoint_every == 0) or self.model.stop_requested
         ):
             a.save_checkpoint()
         row["checkpoint_s"] = time.perf_counter() - t_ck
-        a.timing.append(row)
         self._env_s0 = a.tracker.env_time_s
         self._t_rollout_start = time.perf_counter()
         self._t_done = None
@@ -492,6 +495,7 @@ class SB3Agent(EvaluationTraces, Method):
                 "seed": self.seed,
                 "config": json.dumps(asdict(self.config)),
                 "records": json.dumps([r.as_dict() for r in self.records]),
+                "timing": json.dumps(self.timing),
                 **self._checkpoint_extra(),
             },
         }
@@ -522,5 +526,8 @@ class SB3Agent(EvaluationTraces, Method):
         load_algorithm_state(self.model, state["algorithm"])
         self._restore_extra(ag)
         self.records = [EpisodeRecord.from_dict(d) for d in json.loads(ag["records"])]
+        # the per-episode wall-time split of the episodes before the checkpoint (none from a checkpoint
+        # written before it was saved)
+        self.timing = list(json.loads(ag["timing"])) if "timing" in ag else []
         self.tracker.next_episode = len(self.records)
         self.resumed_from = len(self.records)

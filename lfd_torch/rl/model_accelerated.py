@@ -470,21 +470,26 @@ class ModelAcceleratedSAC(SAC):
 
     # ------------------------------------------------------------------ state
     def acceleration_state(self) -> dict[str, Any]:
-        """Counters, the GP and the imagined losses as tensors / plain values (for checkpoints)."""
+        """Counters, the GP, the imagined losses and every update round's log (:attr:`round_log`, as
+        JSON text) as tensors / plain values (for checkpoints)."""
         out: dict[str, Any] = {
             "n_real_updates": self.n_real_updates,
             "n_imagined_updates": self.n_imagined_updates,
             "imagined": {k: torch.tensor(v, dtype=torch.float64) for k, v in self.imagined_history.items()},
+            "round_log": json.dumps(self.round_log),
         }
         if self.gp.is_fitted:
             out["gp"] = self.gp.state()
         return out
 
     def load_acceleration_state(self, state: Mapping[str, Any]) -> None:
-        """Restore :meth:`acceleration_state` (the GP, so the next refit warm-starts as before)."""
+        """Restore :meth:`acceleration_state` (the GP, so the next refit warm-starts as before; the
+        round log, so a resumed run's ``sac_gp_rounds`` holds every round; a checkpoint written before
+        the round log was saved restores none)."""
         self.n_real_updates = int(state["n_real_updates"])
         self.n_imagined_updates = int(state["n_imagined_updates"])
         self.imagined_history = {k: [float(x) for x in state["imagined"][k].tolist()] for k in UPDATE_KEYS}
+        self.round_log = list(json.loads(state["round_log"])) if "round_log" in state else []
         if "gp" in state:
             self.gp = DynamicsGP.from_state(state["gp"])
             self.dynamics = self.gp.predict_mean

@@ -382,3 +382,62 @@ def test_imagined_updates_step_the_actor_and_alpha_only_in_full_mode(mode):
     assert len(model.imagined_history["critic_loss"]) == n_im
     with pytest.raises(ValueError, match="imagined_update"):
         ModelAccelerationConfig(imagined_update="actor")
+
+
+_TIMING_KEYS = {"gp_fit_s", "real_update_s", "imagined_update_s"}
+
+
+def _round_log_without_timing(rounds):
+    return [{k: v for k, v in r.items() if k not in _TIMING_KEYS} for r in rounds]
+
+
+@pytest.mark.slow
+def test_resumed_run_repeats_the_uninterrupted_run_gp_included(tmp_path):
+    """A sac_gp run stopped after 3 episodes and resumed from its checkpoint (a fresh agent, as a
+    restarted job) ends with the uninterrupted 5-episode run's training records, weights, GP, update
+    counters, every update's losses (real and imagined) and each update round's GP / update log (all
+    but the wall times)."""
+    from lfd_torch.eval.method import Budget
+    from lfd_torch.rl.model_accelerated import SACGPAgent
+
+    accel = {"horizon": 2, "imagination": 1, "gp_iterations": 5, "gp_warm_iterations": 3}
+
+    def agent(folder):
+        return SACGPAgent(dict(_SMALL, checkpoint_dir=str(tmp_path / folder)), acceleration=accel, seed=3)
+
+    full = agent("full")
+    rec_full = full.learn(_short_env, None, Budget(episodes=5))
+    first = agent("part")
+    first.learn(_short_env, None, Budget(episodes=3))
+    assert first.model.n_real_updates > 0, "the interruption must come after the first GP fit"
+    resumed = agent("part")
+    rec_res = resumed.learn(_short_env, None, Budget(episodes=5))
+    assert resumed.resumed_from == 3
+    drop = {"duration_s"}
+    assert [{k: v for k, v in r.as_dict().items() if k not in drop} for r in rec_res] == [
+        {k: v for k, v in r.as_dict().items() if k not in drop} for r in rec_full
+    ]
+    for k, v in full.model.policy.state_dict().items():
+        assert torch.equal(v, resumed.model.policy.state_dict()[k]), k
+    a, b = full.model, resumed.model
+    assert (a.n_real_updates, a.n_imagined_updates) == (b.n_real_updates, b.n_imagined_updates)
+    assert a.update_history == b.update_history and a.imagined_history == b.imagined_history
+    ga, gb = a.gp.state(), b.gp.state()
+    assert ga["n_fits"] == gb["n_fits"] and torch.equal(ga["x"], gb["x"]) and torch.equal(ga["y"], gb["y"])
+    for k, v in ga["gp_state"].items():
+        assert torch.equal(v, gb["gp_state"][k]), k
+    q = torch.zeros(3, 12, dtype=torch.float64)
+    torch.testing.assert_close(a.gp.predict(q), b.gp.predict(q), rtol=0, atol=0)
+    ext_a, ext_b = full.run_extensions(), resumed.run_extensions()
+    assert ext_a["sac_gp_updates"] == ext_b["sac_gp_updates"]
+    assert len(ext_a["sac_gp_rounds"]) == a.n_real_updates // _SMALL["gradient_steps"]
+    assert _round_log_without_timing(ext_b["sac_gp_rounds"]) == _round_log_without_timing(
+        ext_a["sac_gp_rounds"]
+    )
+    # the per-episode wall-time split covers every episode, the restored ones too (their measured
+    # times; the checkpoint time of the episode whose checkpoint was resumed is not known: NaN)
+    ta, tb = ext_a["sac_timing"], ext_b["sac_timing"]
+    assert len(ta) == len(tb) == 5 and [r.keys() for r in ta] == [r.keys() for r in tb]
+    assert np.isnan(tb[2]["checkpoint_s"]) and all(np.isfinite(r["checkpoint_s"]) for r in ta)
+    assert all(np.isfinite(r["env_s"]) and r["env_s"] > 0 for r in tb)
+    assert ext_b["sac_gp_time_split"]["env_s"] == pytest.approx(sum(r["env_s"] for r in tb))
