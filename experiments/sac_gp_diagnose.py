@@ -32,6 +32,15 @@ Sub-command ``summary DIR`` tabulates the ``train_*.json`` files of ``DIR`` per 
 Q against its targets, termination rates, evaluation outcomes) and pools the GP's held-out error
 (``--out`` writes it as JSON).
 
+Sub-command ``quality JOB_DIR`` (seed 003 Fig. 8 and the GP's quality, no training): loads a sac_gp
+job's ``checkpoints/last.pt`` + ``last_model.pt`` (the GP of the job's last update round, fitted on the
+buffer's latest ``gp_window`` transitions) and measures, with the same helpers as ``train``'s
+read-out: the one-step RMSE per state dimension against "no change" and the calibration (share of
+errors within 1 / 2 predicted sd, latent and with the fitted noise) on its training set, on the older
+real transitions of the buffer (held out) and on the final evaluation's episodes replayed from their
+starts (held out; each replay checked against the job's record); ``--fig`` draws one replayed episode
+(real, one-step and open-loop predictions per dimension). ``--out`` gets the JSON.
+
 The run writes ``--out`` (one small JSON) and skips a run whose output exists (``--force`` reruns):
 each variant is one resumable piece. Run from the repository root with ``PYTHONPATH=$PWD``, one torch
 thread, e.g. ``python experiments/sac_gp_diagnose.py train --out results/sac_gp_diagnosis/train_seed0.json``.
@@ -143,36 +152,63 @@ def _model_next(
 
 
 # ------------------------------------------------------------------------------------ GP error
+def _gp_step_errors(
+    m: ModelAcceleratedSAC, gp: Any, s: torch.Tensor, a: torch.Tensor, s1: torch.Tensor
+) -> dict[str, np.ndarray]:
+    """One-step errors of ``gp`` on real transitions ``(s (n, 7), a (n, 5), s1 (n, 7))`` (env units), in
+    the reporting units (``TO_UNITS``; (n, 7) each): ``err`` of the successor made consistent with eq. 6
+    (as in the rollouts), ``nochange`` of "no change" (``s' = s``, i.e. ``dp_z' = 0``), ``raw_err`` of
+    ``s + mean`` (the GP's own prediction, for calibration), ``sd`` the latent predictive sd (eq. 27)
+    and ``sd_noisy`` the sd of a new observation (latent variance plus the fitted noise)."""
+    x = torch.cat([s, a], -1)
+    with torch.no_grad():
+        pred = _model_next(m, gp.predict_mean, s, a)
+        mean, var = gp.predict(x)
+    noise = gp.noise.to(torch.float64)
+    if gp.standardize:  # the noise lives in the standardised output space
+        noise = noise * gp._stats["y_std"].to(torch.float64) ** 2
+    nochange = (s - s1).numpy() * TO_UNITS
+    nochange[:, 6] = s1[:, 6].numpy() * 1e3  # "no change" of the state means dp_z' = 0
+    return {
+        "err": (pred - s1).numpy() * TO_UNITS,
+        "nochange": nochange,
+        "raw_err": ((s + mean) - s1).numpy() * TO_UNITS,
+        "sd": np.sqrt(var.numpy()) * TO_UNITS,
+        "sd_noisy": np.sqrt(var.numpy() + noise.numpy()) * TO_UNITS,
+    }
+
+
+def _open_loop(m: ModelAcceleratedSAC, gp: Any, s0: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """The GP's open-loop prediction from states ``s0`` (B, 7) under the executed actions
+    ``actions`` (k, B, 5), each step made consistent with eq. 6: states (k, B, 7), env units."""
+    out, st = [], s0
+    with torch.no_grad():
+        for a in actions:
+            st = _model_next(m, gp.predict_mean, st, a)
+            out.append(st)
+    return torch.stack(out)
+
+
 def _gp_heldout(m: ModelAcceleratedSAC, gp_prev: Any, b: dict[str, Any], episode: int) -> dict[str, Any]:
     """One-step and 4-step error of the previous round's GP on episode ``episode``'s transitions."""
     idx = np.flatnonzero(b["ep"] == episode)
     s = torch.as_tensor(b["obs"][idx])
     a = torch.as_tensor(b["a_env"][idx])
     s1 = torch.as_tensor(b["nxt"][idx])
-    with torch.no_grad():
-        pred = _model_next(m, gp_prev.predict_mean, s, a)
-        _, var = gp_prev.predict(torch.cat([s, a], -1))
-    err = (pred - s1).numpy() * TO_UNITS
-    nochange = (s - s1).numpy() * TO_UNITS
-    nochange[:, 6] = s1[:, 6].numpy() * 1e3  # "no change" of the state means dp_z' = 0
-    sd = np.sqrt(var.numpy()) * TO_UNITS
-    raw_err = ((s + gp_prev.predict_mean(torch.cat([s, a], -1))) - s1).numpy() * TO_UNITS
+    e = _gp_step_errors(m, gp_prev, s, a, s1)
     out: dict[str, Any] = {
         "episode": int(episode),
         "n": len(idx),
         "gp_n_train": int(gp_prev.n_train),
-        "rmse_1step": _r(np.sqrt((err**2).mean(0))),
-        "rmse_nochange": _r(np.sqrt((nochange**2).mean(0))),
-        "within_2sd": _r((np.abs(raw_err) <= 2 * sd + 1e-12).mean(0), 3),
+        "rmse_1step": _r(np.sqrt((e["err"] ** 2).mean(0))),
+        "rmse_nochange": _r(np.sqrt((e["nochange"] ** 2).mean(0))),
+        "within_2sd": _r((np.abs(e["raw_err"]) <= 2 * e["sd"] + 1e-12).mean(0), 3),
     }
     # 4-step open-loop along the episode with the executed actions
     k = 4
     if len(idx) > k:
         starts = np.arange(len(idx) - k)
-        st = s[starts]
-        with torch.no_grad():
-            for j in range(k):
-                st = _model_next(m, gp_prev.predict_mean, st, a[starts + j])
+        st = _open_loop(m, gp_prev, s[starts], torch.stack([a[starts + j] for j in range(k)]))[-1]
         e4 = (st - s1[starts + k - 1]).numpy() * TO_UNITS
         base4 = (s[starts] - s1[starts + k - 1]).numpy() * TO_UNITS
         out["rmse_4step"] = _r(np.sqrt((e4**2).mean(0)))
@@ -499,6 +535,215 @@ def train(
     }
 
 
+# ------------------------------------------------------------------------------------ quality
+def _load_job(job_dir: Path) -> tuple[Any, SACGPAgent, Any]:
+    """The job's resolved config, its :class:`SACGPAgent` restored from ``checkpoints/last.pt`` (with
+    ``last_model.pt``: the GP of the last update round) and a rollout env built as the runner builds it."""
+    from omegaconf import OmegaConf
+
+    from lfd_torch.eval.pipeline import build_method, make_env
+
+    cfg = OmegaConf.load(job_dir / "resolved_config.yaml")
+    agent = build_method(cfg.method)
+    if not isinstance(agent, SACGPAgent):
+        raise ValueError(f"{job_dir}: method {cfg.method.name!r} is not a sac_gp agent")
+    ck = job_dir / "checkpoints" / "last.pt"
+    if not ck.exists():
+        raise FileNotFoundError(f"{ck}: the job has no checkpoint")
+    agent.load_checkpoint(ck, env=make_env(cfg, agent.env_requirements()))
+    return cfg, agent, make_env(cfg, agent.env_requirements())
+
+
+def _replay(agent: SACGPAgent, env: Any, spec: Any) -> dict[str, np.ndarray]:
+    """One evaluation episode of the trained deterministic actor from ``spec``'s reset (as
+    ``run_episode`` starts it): states (T + 1, 7) and the executed actions (T, 5), env units."""
+    obs, _ = env.reset(seed=int(spec.seed), options=spec.reset_options())
+    states, actions, info, done = [obs.copy()], [], {}, False
+    while not done:
+        a = agent.act(obs)
+        obs, _, term, trunc, info = env.step(a)
+        done = term or trunc
+        states.append(obs.copy())
+        actions.append(np.asarray(a, np.float64))
+    return {
+        "states": np.asarray(states, np.float64),
+        "actions": np.asarray(actions, np.float64),
+        "success": bool(info["success"]),
+        "failure_reason": info.get("failure_reason"),
+    }
+
+
+def _calibration(e: dict[str, np.ndarray]) -> dict[str, Any]:
+    """RMSE against "no change" and the share of errors within 1 / 2 predicted sd, per dimension."""
+    rm, base = np.sqrt((e["err"] ** 2).mean(0)), np.sqrt((e["nochange"] ** 2).mean(0))
+    raw = np.abs(e["raw_err"])
+    return {
+        "n": int(len(e["err"])),
+        "rmse_1step": dict(zip(DIMS, _r(rm), strict=True)),
+        "rmse_nochange": dict(zip(DIMS, _r(base), strict=True)),
+        "rmse_ratio_to_nochange": {
+            k: (_r(x / y, 3) if y > 0 else None) for k, x, y in zip(DIMS, rm, base, strict=True)
+        },
+        "within_1sd_latent": dict(zip(DIMS, _r((raw <= e["sd"]).mean(0), 3), strict=True)),
+        "within_2sd_latent": dict(zip(DIMS, _r((raw <= 2 * e["sd"]).mean(0), 3), strict=True)),
+        "within_1sd_with_noise": dict(zip(DIMS, _r((raw <= e["sd_noisy"]).mean(0), 3), strict=True)),
+        "within_2sd_with_noise": dict(zip(DIMS, _r((raw <= 2 * e["sd_noisy"]).mean(0), 3), strict=True)),
+    }
+
+
+def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[str, Any]:
+    """Fig. 8 and the GP's held-out quality for a finished (or checkpointed) sac_gp job.
+
+    The GP is the one of the job's last update round, fitted on the latest ``gp_window`` real
+    transitions of the replay buffer (checked against the GP's stored training inputs). Held-out sets:
+    (a) the older real transitions in the buffer (earlier policies), (b) the final evaluation's
+    episodes, replayed: the first ``per_angle`` episodes of each angle of the job's ``angular_error``
+    condition (same starts, deterministic actor; each replay is checked against the recorded outcome
+    and step count where ``results.json`` has it). Fig. 8: the replayed episode that succeeded after
+    the most steps (else the longest), each state dimension real against the GP's one-step
+    prediction (+- 2 predictive sd) and its open-loop prediction from the first state under the
+    executed actions."""
+    from omegaconf import OmegaConf
+
+    from lfd_torch.eval.conditions import make_episode_specs
+
+    torch.set_num_threads(1)
+    cfg, agent, env = _load_job(job_dir)
+    m = agent.model
+    assert m is not None
+    gp = m.gp
+    rb = m.replay_buffer
+    assert rb is not None
+    size = rb.buffer_size if rb.full else rb.pos
+    obs, act, nxt = m.latest_transitions(size)
+    w = int(m.acceleration.gp_window)
+    x_gp = gp.state()["x"].numpy()
+    if not np.array_equal(x_gp, np.concatenate([obs, act], 1)[-len(x_gp) :]):
+        raise RuntimeError(f"{job_dir}: the GP's training inputs are not the buffer's latest {len(x_gp)}")
+    out: dict[str, Any] = {
+        "job": str(job_dir),
+        "train_episodes": len(agent.records),
+        "buffer_transitions": int(size),
+        "gp_n_train": int(gp.n_train),
+        "gp_window": w,
+        "gp_noise_var": _r(gp.noise.numpy(), 6),
+        "gp_lml": _r(gp.log_marginal_likelihood(), 2),
+        "units": dict(zip(DIMS, UNITS, strict=True)),
+    }
+    t = lambda x: torch.as_tensor(x, dtype=torch.float64)  # noqa: E731
+    n_old = size - len(x_gp)
+    if n_old > 0:
+        e = _gp_step_errors(m, gp, t(obs[:n_old]), t(act[:n_old]), t(nxt[:n_old]))
+        out["heldout_buffer"] = _calibration(e)
+    out["train_set"] = _calibration(_gp_step_errors(m, gp, t(obs[n_old:]), t(act[n_old:]), t(nxt[n_old:])))
+    # the final evaluation's episodes, replayed
+    ev = cfg.eval
+    params = OmegaConf.to_container(ev.condition_params, resolve=True).get("angular_error") or {}
+    settings = {"novel_seed": int(ev.novel_seed)}
+    specs = make_episode_specs("angular_error", env=env, run_seed=int(cfg.seed), **{**settings, **params})
+    recorded: dict[int, dict[str, Any]] = {}
+    res_path = job_dir / "results.json"
+    if res_path.exists():
+        for r in json.loads(res_path.read_text())["episodes"]:
+            if r["stage"] == "eval" and r["condition"] == "angular_error":
+                recorded[int(r["episode"])] = r
+    picked, seen = [], Counter()
+    for spec in specs:
+        g = spec.description.get("group")
+        if seen[g] < per_angle:
+            seen[g] += 1
+            picked.append(spec)
+    episodes, pooled = [], []
+    for spec in picked:
+        ep = _replay(agent, env, spec)
+        T = len(ep["actions"])
+        rec = recorded.get(int(spec.episode))
+        if rec is not None and (rec["n_steps"] != T or bool(rec["success"]) != ep["success"]):
+            raise RuntimeError(
+                f"replay of evaluation episode {spec.episode} ({spec.description.get('group')}) gave "
+                f"{T} steps / success {ep['success']}, the record says {rec['n_steps']} / {rec['success']}"
+            )
+        s, a = t(ep["states"][:-1]), t(ep["actions"])
+        s1 = t(ep["states"][1:])
+        e = _gp_step_errors(m, gp, s, a, s1)
+        pooled.append(e)
+        ol = _open_loop(m, gp, s[:1], a[:, None, :])[:, 0]  # (T, 7)
+        succ, fail = m.reward_fn.terminal(ol)
+        ends = torch.nonzero(succ | fail).flatten()
+        ol_end = None
+        if len(ends):
+            k = int(ends[0])
+            ol_end = {"step": k + 1, "outcome": "success" if bool(succ[k]) else "force"}
+        episodes.append(
+            {
+                "episode": int(spec.episode),
+                "group": spec.description.get("group"),
+                "n_steps": T,
+                "success": ep["success"],
+                "failure_reason": ep["failure_reason"],
+                "matches_record": rec is not None,
+                "real": _r(ep["states"] * TO_UNITS, 5),
+                "one_step": _r(
+                    np.concatenate([ep["states"][:1], s1.numpy() + (e["err"] / TO_UNITS)]) * TO_UNITS, 5
+                ),
+                "one_step_sd": _r(np.concatenate([np.zeros((1, 7)), e["sd_noisy"]]), 5),
+                "open_loop_terminates": ol_end,
+                "open_loop": _r(np.concatenate([ep["states"][:1], ol.numpy()]) * TO_UNITS, 5),
+            }
+        )
+    env.close()
+    if pooled:
+        out["heldout_eval_episodes"] = _calibration(
+            {k: np.concatenate([p[k] for p in pooled]) for k in pooled[0]}
+        )
+    ok = [e for e in episodes if e["success"]]
+    shown = max(ok or episodes, key=lambda e: e["n_steps"])
+    out["fig8_episode"] = shown["episode"]
+    out["eval_episodes"] = episodes
+    if fig_path is not None:
+        _plot_fig8(
+            shown,
+            fig_path,
+            title=f"{job_dir.parent.name} {job_dir.name}, GP after {len(agent.records)} episodes",
+        )
+        out["figure"] = str(fig_path)
+    return out
+
+
+def _plot_fig8(ep: dict[str, Any], path: Path, title: str) -> None:
+    """Seed 003 Fig. 8 style: per state dimension the real states, the GP's one-step prediction (band:
+    +- 2 predictive sd, noise included) and its open-loop prediction under the executed actions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    real, one, sd, ol = (np.asarray(ep[k]) for k in ("real", "one_step", "one_step_sd", "open_loop"))
+    steps = np.arange(len(real))
+    fig, axes = plt.subplots(len(DIMS), 1, figsize=(7, 12), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(steps, real[:, i], "k.-", label="real")
+        ax.plot(steps[1:], one[1:, i], "C0.-", label="GP one step")
+        ax.fill_between(
+            steps[1:], one[1:, i] - 2 * sd[1:, i], one[1:, i] + 2 * sd[1:, i], color="C0", alpha=0.2
+        )
+        ax.plot(steps, ol[:, i], "C3--", label="GP open loop")
+        end = ep.get("open_loop_terminates")
+        if end is not None:
+            ax.axvline(end["step"], color="C3", lw=0.8, ls=":", label=f"open loop ends ({end['outcome']})")
+        ax.set_ylabel(f"{DIMS[i]} [{UNITS[i]}]")
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("policy step")
+    outcome = "success" if ep["success"] else ep["failure_reason"]
+    fig.suptitle(
+        f"{title}\nevaluation episode {ep['episode']} ({ep['group']}, {outcome}, {ep['n_steps']} steps)"
+    )
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 # ------------------------------------------------------------------------------------ summary
 def summary(directory: Path) -> dict[str, Any]:
     """Per run and round: actor drift, Q / targets, termination rates, evaluation; GP error pooled."""
@@ -607,7 +852,25 @@ def main() -> None:
     sm = sub.add_parser("summary", help="tables over the train_*.json files of a directory")
     sm.add_argument("directory", type=Path)
     sm.add_argument("--out", type=Path, default=None)
+    q = sub.add_parser("quality", help="Fig. 8 and the GP's held-out RMSE / calibration of a sac_gp job")
+    q.add_argument("job_dir", type=Path, help="the job's output folder (resolved_config.yaml, checkpoints/)")
+    q.add_argument("--out", type=Path, required=True, help="the JSON to write")
+    q.add_argument("--fig", type=Path, default=None, help="the Fig. 8 plot to write")
+    q.add_argument("--per-angle", type=int, default=1, help="replayed evaluation episodes per angle")
     args = p.parse_args()
+    if args.cmd == "quality":
+        res = quality(args.job_dir, args.fig, args.per_angle)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(res, indent=1))
+        for k in ("train_set", "heldout_buffer", "heldout_eval_episodes"):
+            if k in res:
+                c = res[k]
+                print(k, "n", c["n"], "ratio", c["rmse_ratio_to_nochange"])
+                print(
+                    "   within 1 / 2 sd (noise incl.)", c["within_1sd_with_noise"], c["within_2sd_with_noise"]
+                )
+        print("wrote", args.out)
+        return
     if args.cmd == "summary":
         res = summary(args.directory)
         if args.out is not None:
