@@ -598,9 +598,10 @@ def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[st
     transitions of the replay buffer (checked against the GP's stored training inputs). Held-out sets:
     (a) the older real transitions in the buffer (earlier policies), (b) the final evaluation's
     episodes, replayed: the first ``per_angle`` episodes of each angle of the job's ``angular_error``
-    condition (same starts, deterministic actor; each replay is checked against the recorded outcome
-    and step count where ``results.json`` has it). Fig. 8: the replayed episode that succeeded after
-    the most steps (else the longest), each state dimension real against the GP's one-step
+    condition, plus the recorded success with the most steps (else the longest recorded episode)
+    (same starts, deterministic actor; each replay is checked against the recorded outcome and step
+    count where ``results.json`` has it). Fig. 8: the replayed episode that succeeded after the most
+    steps (else the longest), each state dimension real against the GP's one-step
     prediction (+- 2 predictive sd) and its open-loop prediction from the first state under the
     executed actions."""
     from omegaconf import OmegaConf
@@ -628,6 +629,9 @@ def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[st
         "gp_window": w,
         "gp_noise_var": _r(gp.noise.numpy(), 6),
         "gp_lml": _r(gp.log_marginal_likelihood(), 2),
+        "alpha": _r(float(torch.exp(m.log_ent_coef.detach()).item()), 6)
+        if m.log_ent_coef is not None
+        else None,
         "units": dict(zip(DIMS, UNITS, strict=True)),
     }
     t = lambda x: torch.as_tensor(x, dtype=torch.float64)  # noqa: E731
@@ -653,6 +657,11 @@ def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[st
         if seen[g] < per_angle:
             seen[g] += 1
             picked.append(spec)
+    if recorded:  # Fig. 8's episode: the recorded success with the most steps, else the longest episode
+        ok = [r for r in recorded.values() if r["success"]]
+        best = max(ok or list(recorded.values()), key=lambda r: (r["n_steps"], -int(r["episode"])))
+        if all(int(sp.episode) != int(best["episode"]) for sp in picked):
+            picked.append(specs[int(best["episode"])])
     episodes, pooled = [], []
     for spec in picked:
         ep = _replay(agent, env, spec)
@@ -687,6 +696,7 @@ def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[st
                     np.concatenate([ep["states"][:1], s1.numpy() + (e["err"] / TO_UNITS)]) * TO_UNITS, 5
                 ),
                 "one_step_sd": _r(np.concatenate([np.zeros((1, 7)), e["sd_noisy"]]), 5),
+                "actions": _r(ep["actions"], 4),
                 "open_loop_terminates": ol_end,
                 "open_loop": _r(np.concatenate([ep["states"][:1], ol.numpy()]) * TO_UNITS, 5),
             }
@@ -697,7 +707,7 @@ def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[st
             {k: np.concatenate([p[k] for p in pooled]) for k in pooled[0]}
         )
     ok = [e for e in episodes if e["success"]]
-    shown = max(ok or episodes, key=lambda e: e["n_steps"])
+    shown = max(ok or episodes, key=lambda e: (e["n_steps"], -e["episode"]))
     out["fig8_episode"] = shown["episode"]
     out["eval_episodes"] = episodes
     if fig_path is not None:
