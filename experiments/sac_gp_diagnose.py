@@ -38,8 +38,10 @@ buffer's latest ``gp_window`` transitions) and measures, with the same helpers a
 read-out: the one-step RMSE per state dimension against "no change" and the calibration (share of
 errors within 1 / 2 predicted sd, latent and with the fitted noise) on its training set, on the older
 real transitions of the buffer (held out) and on the final evaluation's episodes replayed from their
-starts (held out; each replay checked against the job's record); ``--fig`` draws one replayed episode
-(real, one-step and open-loop predictions per dimension). ``--out`` gets the JSON.
+starts (held out; each replay checked against the job's record); the trained actor at the first
+replayed start (``train``'s start-state read-out: action, Q, the entropy / Q split of the actor-loss
+gradient); ``--fig`` draws one replayed episode (real, one-step and open-loop predictions per
+dimension). ``--out`` gets the JSON.
 
 The run writes ``--out`` (one small JSON) and skips a run whose output exists (``--force`` reruns):
 each variant is one resumable piece. Run from the repository root with ``PYTHONPATH=$PWD``, one torch
@@ -662,9 +664,11 @@ def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[st
         best = max(ok or list(recorded.values()), key=lambda r: (r["n_steps"], -int(r["episode"])))
         if all(int(sp.episode) != int(best["episode"]) for sp in picked):
             picked.append(specs[int(best["episode"])])
-    episodes, pooled = [], []
+    episodes, pooled, first_state = [], [], None
     for spec in picked:
         ep = _replay(agent, env, spec)
+        if first_state is None:
+            first_state = ep["states"][0]
         T = len(ep["actions"])
         rec = recorded.get(int(spec.episode))
         if rec is not None and (rec["n_steps"] != T or bool(rec["success"]) != ep["success"]):
@@ -702,6 +706,22 @@ def quality(job_dir: Path, fig_path: Path | None, per_angle: int = 1) -> dict[st
             }
         )
     env.close()
+    # the actor at the first replayed start (the quick-run read-out: alpha, the start action, the
+    # actor-loss gradient w.r.t. the Gaussian's mean split into the entropy and the Q term)
+    assert first_state is not None
+    s0 = m.sb3_observation(torch.as_tensor(first_state, dtype=torch.float64)[None])
+    g_ent, g_q = _actor_pull(m, s0)
+    with torch.no_grad():
+        a0 = m.actor(s0.to(torch.float32), deterministic=True)
+        q0 = torch.min(torch.cat(m.critic(s0.to(torch.float32), a0), 1), 1).values.item()
+    out["actor_at_start"] = {
+        "episode": episodes[0]["episode"],
+        "start_action": _r(m.policy.unscale_action(a0.numpy())[0], 3),
+        "q_start": _r(q0),
+        "start_grad_entropy_term": _r(g_ent, 5),
+        "start_grad_q_term": _r(g_q, 5),
+        "start_grad_ratio_q_to_entropy": _r(np.linalg.norm(g_q) / max(np.linalg.norm(g_ent), 1e-12), 4),
+    }
     if pooled:
         out["heldout_eval_episodes"] = _calibration(
             {k: np.concatenate([p[k] for p in pooled]) for k in pooled[0]}
