@@ -24,8 +24,8 @@ novel-initial episodes of each (defaults 9 and 4: the paper's Tables 1 and 2) an
   the orientation policy's output as commanded at every step (blue) and the recorded one (orange);
 * ``fig11_wrench_retrieval.png``: the assembling phase's wrench, as Fig. 11: demonstrated (grey) and the
   wrench policy's retrieved profile along the plan of the first retrieval episode (blue; shaded: +-3
-  standard deviations of each component, the diagonal of the GMR covariance) against the phase's
-  progress (0-1; demonstrations by time, the plan by point index).
+  standard deviations of each component, the diagonal of the GMR covariance) against the path still to
+  go to the goal (the last 4 mm; the wrench policy is queried by position).
 
 The approaching phase of every trajectory (demonstration, plan, recorded episode, any method) ends where
 it passes closest to the pre-assembly position, so every method is cut by the same rule (the baselines
@@ -140,12 +140,12 @@ def _row_title(name: str, runs: list[dict]) -> str:
 
 def _positions_figure(demos, runs, outlines, goal, path: Path, title: str, dpi: int) -> None:
     methods = list(runs)
-    fig = plt.figure(figsize=(11, 4.3 * len(methods)))
+    fig = plt.figure(figsize=(10, 4.0 * len(methods)))
     allx = np.concatenate([line for _, line in outlines]) if outlines else None
     window = None
     if allx is not None:
         (x0, z0), (x1, z1) = allx.min(0), allx.max(0)
-        window = (x0 - 0.004, x1 + 0.004, z0 - 0.002, z1 + 0.012)
+        window = (x0 - 0.003, x1 + 0.003, z0 - 0.0015, z1 + 0.008)
     gp, gq = _np(goal.position), _np(goal.quaternion)
     for row, name in enumerate(methods):
         ax = fig.add_subplot(len(methods), 2, 2 * row + 1, projection="3d")
@@ -229,8 +229,9 @@ def remaining_path(positions: np.ndarray) -> np.ndarray:
 
 
 def _wrench_figure(demos, runs, pre, path: Path, title: str, dpi: int) -> None:
-    """Fig. 11: the assembling phase's wrench against the path still to go to the goal [mm] (the contact
-    happens in the last ~15 mm: the drop over the pins and the press on the seat)."""
+    """Fig. 11: the assembling phase's wrench against the path still to go to the goal [mm], its last 4 mm
+    (on v2's set 0 the demonstrated and retrieved wrenches are zero before the last ~1.5 mm, the drop
+    onto the seat and the press)."""
     methods = list(runs)
     pp = _np(pre.position)
     fig, axes = plt.subplots(len(methods), 6, figsize=(16, 2.4 * len(methods)), squeeze=False)
@@ -251,7 +252,7 @@ def _wrench_figure(demos, runs, pre, path: Path, title: str, dpi: int) -> None:
                     sd = np.sqrt(np.clip(cov[k:, j, j] if cov.ndim == 3 else cov[k:, j], 0.0, None))
                     ax.fill_between(s, w - 3 * sd, w + 3 * sd, color="tab:blue", alpha=0.15, lw=0)
                 ax.plot(s, w, color="tab:blue", lw=1.1)
-            ax.set_xlim(20.0, -0.5)
+            ax.set_xlim(4.0, -0.2)
             ax.set_title(f"{name}: {WRENCH_LABELS[j]}", fontsize=8)
             ax.set_xlabel("path to the goal [mm]", fontsize=7)
             ax.tick_params(labelsize=7)
@@ -273,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--retrieval", type=int, default=9, help="retrieval episodes per method (Table 1: 9)")
     ap.add_argument("--novel", type=int, default=4, help="novel-initial episodes per method (Table 2: 4)")
     ap.add_argument("--work", default="outputs/seed000_figures")
-    ap.add_argument("--dpi", type=int, default=80)
+    ap.add_argument("--dpi", type=int, default=72)
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of the experiment config (e.g. env=...)")
     args = ap.parse_args(argv)
     logging.getLogger().setLevel(logging.ERROR)

@@ -143,6 +143,10 @@ def set_equal_3d(ax: Any, points: Sequence[Any], min_span: float = 1e-3) -> None
     ax.set_ylim(ctr[1] - half, ctr[1] + half)
     ax.set_zlim(ctr[2] - half, ctr[2] + half)
     ax.set_box_aspect((1, 1, 1))
+    from matplotlib.ticker import MaxNLocator
+
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # equal spans: the same few ticks on each
+        axis.set_major_locator(MaxNLocator(4))
 
 
 def draw_outlines(ax: Any, outlines: Sequence[tuple[str, Any]], *, legend: str | None = "upper left") -> None:
