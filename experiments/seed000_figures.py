@@ -259,6 +259,43 @@ def _wrench_figure(demos, runs, pre, path: Path, title: str, dpi: int) -> None:
     save_figure(fig, path, title, dpi=dpi)
 
 
+def _length(p: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+def split_lengths(positions: np.ndarray, pre_position: np.ndarray) -> tuple[float, float]:
+    """Path length [m] of a trajectory (T, 3) before and after its closest pass to the pre-assembly
+    position (the approaching and assembling parts, :func:`approach_end`)."""
+    k = approach_end(positions, pre_position)
+    return _length(positions[: k + 1]), _length(positions[k:])
+
+
+def length_table(demos, runs: dict[str, dict[str, list[dict]]], pre) -> str:
+    """Markdown: generated and executed path lengths split into the approaching and assembling parts,
+    mean ± sd over the rolled-out episodes, per condition and method, and the demonstrations'."""
+
+    def ms(v: list[float]) -> str:
+        return f"{1e3 * np.mean(v):.0f} ± {1e3 * np.std(v, ddof=1) if len(v) > 1 else 0.0:.0f}"
+
+    pp = _np(pre.position)
+    lines = [
+        "| condition | method | episodes | generated: approaching [mm] | assembling [mm] "
+        "| executed: approaching [mm] | assembling [mm] |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    d = [split_lengths(_np(x.ee_position), pp) for x in demos]
+    lines.append(f"| - | demonstrations | {len(d)} | {ms([a for a, _ in d])} | {ms([b for _, b in d])} | | |")
+    for cond, per in runs.items():
+        for name, rs in per.items():
+            g = [split_lengths(r["plan_pos"], pp) for r in rs if len(r["plan_pos"])]
+            e = [split_lengths(r["pos"], pp) for r in rs]
+            lines.append(
+                f"| {cond} | {name} | {len(rs)} | {ms([a for a, _ in g])} | {ms([b for _, b in g])} "
+                f"| {ms([a for a, _ in e])} | {ms([b for _, b in e])} |"
+            )
+    return "\n".join(lines)
+
+
 def _compose(name: str, set_id: int, overrides: list[str]):
     with initialize_config_module(version_base="1.3", config_module="lfd_torch.conf"):
         return compose(
@@ -375,6 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     for cond, per in runs.items():
         for name, rs in per.items():
             print(cond, name, [(r["success"], r["failure"]) for r in rs])
+    print(length_table(demos, runs, pre))
     return 0
 
 

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -26,6 +27,8 @@ def test_phase_cut_and_remaining_path() -> None:
     fig = _script()
     p = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, 0.05], [0.0, 0.0, 0.02], [0.01, 0.0, 0.0]])
     assert fig.approach_end(p, np.array([0.0, 0.0, 0.03])) == 2  # closest to the pre-assembly position
+    a, b = fig.split_lengths(p, np.array([0.0, 0.0, 0.03]))
+    assert (a, b) == (pytest.approx(0.08), pytest.approx(np.hypot(0.01, 0.02)))
     rem = fig.remaining_path(p)
     assert np.allclose(
         rem, [0.05 + 0.03 + np.hypot(0.01, 0.02), 0.03 + np.hypot(0.01, 0.02), np.hypot(0.01, 0.02), 0]
@@ -69,3 +72,4 @@ def test_figures_for_a_small_v0_set(tmp_path: Path) -> None:
         "fig13_orientation_novel_initial.png",
     ]
     assert "retrieval two_phase [(" in proc.stdout
+    assert "| retrieval | two_phase | 1 |" in proc.stdout  # the split path lengths
