@@ -1,7 +1,9 @@
 """K chosen by each selection criterion on recorded demonstration sets (seed 000 experiment).
 
 For every LeRobot dataset given (e.g. the ``dataset`` folders of an experiment's jobs, one per
-demonstration set), fits the position models of the two-phase policy (approaching and assembling
+demonstration set), keeps the demonstrations a run fits (the failed ones dropped, as
+``dataset.require_success`` does: :func:`lfd_torch.eval.pipeline.successful_demonstrations`), fits the
+position models of the two-phase policy (approaching and assembling
 TP-GMM) and of the single TP-GMM baseline with ``criterion = bic, aic, heldout`` and prints the chosen
 K; with ``--densities`` also at other resampling densities (points per demonstration and phase), the
 figure that shows whether a criterion depends on how densely the demonstrations are resampled.
@@ -29,23 +31,25 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from lfd_torch.data import DemonstrationSet
+    from lfd_torch.eval.pipeline import successful_demonstrations
     from lfd_torch.policies import make_policy
 
     torch.set_num_threads(1)
     print(
-        "| set | criterion | points per demo | K approaching | K assembling |"
+        "| set | demos used (of) | criterion | points per demo | K approaching | K assembling |"
         + (" K baseline |" if args.baseline else "")
     )
-    print("|---|---|---:|---:|---:|" + ("---:|" if args.baseline else ""))
+    print("|---|---:|---|---:|---:|---:|" + ("---:|" if args.baseline else ""))
     for path in args.datasets:
-        demos = DemonstrationSet.from_lerobot(path)
+        recorded = DemonstrationSet.from_lerobot(path)
+        demos = successful_demonstrations(recorded)
         for crit in args.criteria:
             for n in args.densities:
                 sel = {"criterion": crit}
                 two = make_policy("two_phase", n_approach=n, n_assembly=n, approach=sel, assembly=sel)
                 two.fit(demos)
                 label = next((p for p in path.parts if p.startswith("seed_")), path.name)
-                row = f"| {label} | {crit} | {n} | "
+                row = f"| {label} | {len(demos)} ({len(recorded)}) | {crit} | {n} | "
                 row += f"{two.fit_info['k_approach']} | {two.fit_info['k_assembly']} |"
                 if args.baseline:
                     base = make_policy("tpgmm_bic", n_points=2 * n, criterion=crit).fit(demos)

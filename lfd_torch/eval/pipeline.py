@@ -89,6 +89,15 @@ def build_method(method: DictConfig | dict) -> Method:
     return policy
 
 
+def successful_demonstrations(demos: DemonstrationSet) -> DemonstrationSet:
+    """The demonstrations not marked failed (``success is not False``), in order: what a run fits with
+    ``dataset.require_success`` (the default); ``demos`` itself when none is marked failed."""
+    ok = [d for d in demos if d.success is not False]
+    if len(ok) == len(demos):
+        return demos
+    return DemonstrationSet(ok, fps=demos.fps, robot_type=demos.robot_type)
+
+
 def load_demonstrations(
     cfg: DictConfig, run_dir: Path
 ) -> tuple[DemonstrationSet | None, dict[str, Any], dict[str, float]]:
@@ -159,10 +168,10 @@ def load_demonstrations(
     else:
         raise ValueError(f"dataset.source must be 'demonstrator', 'lerobot' or 'none', got {ds_cfg.source!r}")
     n_all = len(demos)
-    ok = [d for d in demos if d.success is not False]
-    if ds_cfg.require_success and len(ok) < n_all:
-        demos = DemonstrationSet(ok, fps=demos.fps, robot_type=demos.robot_type)
-    info = {"path": str(root), "n_demos": n_all, "n_successful": len(ok), "n_used": len(demos)}
+    n_ok = len(successful_demonstrations(demos))
+    if ds_cfg.require_success:
+        demos = successful_demonstrations(demos)
+    info = {"path": str(root), "n_demos": n_all, "n_successful": n_ok, "n_used": len(demos)}
     if ds_cfg.source == "demonstrator" and teacher:
         # the teacher's clearances per demonstration and the discarded candidates (PCB task v1)
         info["teacher"] = teacher
