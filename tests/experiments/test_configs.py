@@ -64,6 +64,7 @@ def test_configs_ship_inside_the_package():
         "tpgmm_corrections_precise",  # issue 13's tight receptacle: the precise operator
         "ddpg",  # seed 002 (issue 16)
         "ddpg_td3",  # its TD3-corrected variant
+        "ddpg_demo",  # its variant from demonstrations (issue 16)
     }
     assert {"joblib", "slurm", "submitit_local", "ray_local", "ray_cluster", "basic"} <= set(
         _options("launcher")
